@@ -1,0 +1,1 @@
+"""Frequency-based Overlapping Patrol (fence patrol) with a realistic motion model."""

@@ -1,0 +1,1 @@
+"""Spanning-Tree Patrolling (area patrol): cycles, initialization, events, robot loss."""
