@@ -1,0 +1,208 @@
+"""Clocks and phase deadlines (runtime.md, "Cycles and deadlines").
+
+A phase waits for the messages it expects until its deadline, then goes on with what it has
+(anytime). The waiting is ``queue.get(timeout=remaining)``, done through the clock, so that the
+same shell code runs on the real monotonic clock (:class:`MonotonicClock`) and on a manual one
+(:class:`ManualClock`, for tests: when nothing is queued, waiting makes the time jump to the
+deadline at once, like a discrete-event simulation, instead of blocking).
+
+:class:`Deadline` is a point in time on a clock; :func:`drain` takes items off a queue until a
+predicate says the expected ones are in or the deadline passes; :class:`Mailbox` adds what a
+phase needs on top: messages of the current cycle and phase are collected (first one per
+sender), those of a later phase or cycle are kept for later, stale ones are dropped and
+counted.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Collection
+from dataclasses import dataclass, field
+from typing import Protocol, TypeVar
+
+from netguide.runtime.messages import Envelope
+from netguide.runtime.transport import Delivery
+
+T = TypeVar("T")
+
+
+class Clock(Protocol):
+    """Seconds on a monotonic time line, and a queue wait measured on it."""
+
+    def now(self) -> float: ...
+
+    def get(self, q: queue.Queue[T], timeout: float) -> T:
+        """Take an item from ``q`` waiting at most ``timeout`` seconds of this clock's time;
+        raise :class:`queue.Empty` when none came."""
+        ...
+
+
+class MonotonicClock:
+    """The real clock: :func:`time.monotonic` and a blocking ``get(timeout=...)``."""
+
+    def now(self) -> float:
+        return time.monotonic()
+
+    def get(self, q: queue.Queue[T], timeout: float) -> T:
+        return q.get(timeout=max(0.0, timeout))
+
+
+class ManualClock:
+    """A clock that moves only when told (or when a wait finds nothing to take)."""
+
+    def __init__(self, start: float = 0.0) -> None:
+        self._t = start
+        self._lock = threading.Lock()
+
+    def now(self) -> float:
+        with self._lock:
+            return self._t
+
+    def advance(self, seconds: float) -> None:
+        if seconds < 0:
+            raise ValueError(f"a clock does not go back ({seconds} s)")
+        with self._lock:
+            self._t += seconds
+
+    def set(self, t: float) -> None:
+        with self._lock:
+            if t < self._t:
+                raise ValueError(f"a clock does not go back ({t} < {self._t})")
+            self._t = t
+
+    def get(self, q: queue.Queue[T], timeout: float) -> T:
+        try:
+            return q.get_nowait()
+        except queue.Empty:
+            self.advance(max(0.0, timeout))
+            raise
+
+
+@dataclass(frozen=True)
+class Deadline:
+    """The instant ``at`` on ``clock``."""
+
+    clock: Clock
+    at: float
+
+    @classmethod
+    def after(cls, clock: Clock, seconds: float) -> Deadline:
+        return cls(clock, clock.now() + seconds)
+
+    def remaining(self) -> float:
+        return max(0.0, self.at - self.clock.now())
+
+    def expired(self) -> bool:
+        return self.clock.now() >= self.at
+
+
+@dataclass
+class Drained:
+    """What :func:`drain` got: ``items`` in arrival order; ``missed`` when the deadline
+    passed before ``done`` held."""
+
+    items: list[Delivery]
+    missed: bool
+
+
+def drain(
+    q: queue.Queue[Delivery],
+    deadline: Deadline,
+    done: Callable[[list[Delivery]], bool],
+) -> Drained:
+    """Take deliveries off ``q`` until ``done(items)`` holds or ``deadline`` passes.
+
+    Items already queued are taken even if the deadline has passed; the wait itself never
+    outlasts the deadline.
+    """
+    items: list[Delivery] = []
+    while not done(items):
+        try:
+            items.append(q.get_nowait())
+            continue
+        except queue.Empty:
+            pass
+        remaining = deadline.remaining()
+        if remaining <= 0:
+            return Drained(items, True)
+        try:
+            items.append(deadline.clock.get(q, remaining))
+        except queue.Empty:
+            continue
+    return Drained(items, False)
+
+
+@dataclass
+class Collected:
+    """One phase's harvest: ``messages`` by sender, the ``missing`` senders, whether the
+    deadline was ``missed``, and ``sizes`` (bytes) by sender."""
+
+    messages: dict[str, Envelope]
+    missing: set[str]
+    missed: bool
+    sizes: dict[str, int] = field(default_factory=dict)
+
+
+class Mailbox:
+    """Phase-aware reading of one process's input queue.
+
+    ``collect(cycle, phase, expected, deadline)`` returns the first message per sender in
+    ``expected`` with that cycle and phase (and, if given, ``where(msg)`` true). Messages of
+    the same cycle in another phase, or of a later cycle, are kept for the ``collect`` that
+    wants them; messages of an earlier cycle are dropped (``dropped["stale"]``); a second
+    message from the same sender for the same phase is dropped (``dropped["duplicate"]``),
+    as is a message from a sender not in ``expected`` (``dropped["unexpected"]``).
+    """
+
+    def __init__(self, q: queue.Queue[Delivery], clock: Clock) -> None:
+        self.queue = q
+        self.clock = clock
+        self._kept: list[Delivery] = []
+        self.dropped: Counter[str] = Counter()
+
+    def collect(
+        self,
+        cycle: int,
+        phase: str,
+        expected: Collection[str],
+        deadline: Deadline,
+        where: Callable[[Envelope], bool] | None = None,
+    ) -> Collected:
+        want = set(expected)
+        got: dict[str, Envelope] = {}
+        sizes: dict[str, int] = {}
+        seen: set[tuple[str, int, str]] = set()
+
+        def take(d: Delivery) -> bool:
+            """File one delivery; True when it was kept for later."""
+            m = d.msg
+            if m.cycle < cycle:
+                self.dropped["stale"] += 1
+                return False
+            if m.cycle > cycle or m.phase != phase or (where is not None and not where(m)):
+                return True
+            if m.src not in want:
+                self.dropped["unexpected"] += 1
+            elif m.src in got or (m.src, m.seq, m.phase) in seen:
+                self.dropped["duplicate"] += 1
+            else:
+                got[m.src] = m
+                sizes[m.src] = d.size
+                seen.add((m.src, m.seq, m.phase))
+            return False
+
+        kept, self._kept = self._kept, []
+        self._kept = [d for d in kept if take(d)]
+
+        def done(items: list[Delivery]) -> bool:
+            while items:
+                d = items.pop(0)
+                if take(d):
+                    self._kept.append(d)
+            return want <= got.keys()
+
+        result = drain(self.queue, deadline, done)
+        return Collected(got, want - got.keys(), result.missed, sizes)

@@ -1,0 +1,371 @@
+"""Wire messages: one pydantic model per kind, and the msgpack codec (runtime.md, "Messages").
+
+On the wire every message is one msgpack map whose keys are the model's field names, plus
+``kind`` naming the model. Every kind carries the envelope
+
+    ``kind: str, v: int, run: str, cycle: int >= 0, phase: str, src: str, seq: int >= 0``
+
+``v`` is :data:`SCHEMA_VERSION`; ``run`` the deployment id; ``phase`` a key chunk naming the
+phase the message belongs to; ``src`` the sending process name ``<role>/<id>``; ``seq`` the
+sender's running message counter (per process, for duplicate detection and ordering).
+Robot and vertex ids are ints; ``None`` travels as msgpack nil. Floats are finite.
+
+Validation is strict (no coercion: ``"1"`` is not an int) and unknown fields are rejected, so
+anything that decodes is exactly what the schema says. :func:`decode` raises
+:class:`DecodeError` (with a ``cause`` the shell counts drops by) for oversized, non-msgpack,
+unknown-kind, wrong-version and schema-violating payloads; it never raises anything else.
+
+To add a kind: subclass :class:`Envelope` with a ``kind: Literal["..."] = "..."`` field and
+decorate it with :func:`register`.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Annotated, Any, ClassVar, Literal, TypeAlias, TypeVar
+
+import msgpack
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+SCHEMA_VERSION = 1
+#: payloads larger than this are dropped unread (``DecodeError(cause="oversized")``)
+MAX_MESSAGE_BYTES = 4 * 1024 * 1024
+
+DecodeCause = Literal["oversized", "msgpack", "kind", "version", "schema"]
+
+Chunk = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.\-]+$", max_length=64)]
+ProcName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.\-]+/[A-Za-z0-9_.\-]+$", max_length=96)]
+Count = Annotated[int, Field(ge=0)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Vertex: TypeAlias = int
+RobotId: TypeAlias = int
+#: the values of ``netguide.nodes.protocol.Status``
+Status = Literal["queued", "active", "done"]
+
+
+class DecodeError(ValueError):
+    """A payload that is not a valid message. ``cause`` is one of :data:`DecodeCause`."""
+
+    def __init__(self, cause: DecodeCause, detail: str) -> None:
+        super().__init__(f"{cause}: {detail}")
+        self.cause: DecodeCause = cause
+        self.detail = detail
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
+
+
+class Envelope(_Model):
+    """Fields every message carries (see the module docstring)."""
+
+    kind: str
+    v: int = SCHEMA_VERSION
+    run: Chunk
+    cycle: Count
+    phase: Chunk
+    src: ProcName
+    seq: Count = 0
+
+    KIND: ClassVar[str] = ""
+
+
+Message: TypeAlias = Envelope
+M = TypeVar("M", bound=type[Envelope])
+E = TypeVar("E", bound=Envelope)
+
+#: kind name -> model class
+KINDS: dict[str, type[Envelope]] = {}
+
+
+def register(cls: M) -> M:
+    """Register a message model under the default of its ``kind`` field."""
+    fields: dict[str, Any] = cls.__pydantic_fields__
+    default = fields["kind"].default
+    if not isinstance(default, str) or not default:
+        raise TypeError(f"{cls.__name__} needs a kind: Literal[...] = '...' field")
+    if default in KINDS:
+        raise TypeError(f"message kind {default!r} registered twice")
+    cls.KIND = default
+    KINDS[default] = cls
+    return cls
+
+
+# -- nested values ---------------------------------------------------------------------------
+
+
+class RobotReport(_Model):
+    """``{robot: int, vertex: int|None, prev: int|None, goal: int, status: str,
+    start: int|None, queued_since: int}``.
+
+    ``vertex`` is ``None`` while the robot is not on the roadmap (queued or done);
+    ``queued_since`` orders an entry queue (the cycle the robot started waiting).
+    """
+
+    robot: RobotId
+    vertex: Vertex | None
+    prev: Vertex | None
+    goal: Vertex
+    status: Status
+    start: Vertex | None = None
+    queued_since: Count = 0
+
+
+class CandidateSet(_Model):
+    """``{robot: int, paths: [[int, ...], ...], payoffs: [float, ...], lengths: [int, ...] |
+    None}``: one entry per candidate.
+
+    A path lists vertices starting at the robot's current vertex (it may be only the prefix
+    the horizon needs); the zero path is ``[v]``. ``lengths``, if given, are the full path
+    lengths in moves.
+    """
+
+    robot: RobotId
+    paths: list[list[Vertex]] = Field(min_length=1)
+    payoffs: list[Finite]
+    lengths: list[Count] | None = None
+
+    @model_validator(mode="after")
+    def _same_length(self) -> CandidateSet:
+        if len(self.paths) != len(self.payoffs):
+            raise ValueError("paths and payoffs differ in length")
+        if self.lengths is not None and len(self.lengths) != len(self.paths):
+            raise ValueError("paths and lengths differ in length")
+        if any(not p for p in self.paths):
+            raise ValueError("a candidate path is empty")
+        return self
+
+
+class MaxPlusEdge(_Model):
+    """``{from_robot: int, to_robot: int, values: [float, ...]}``: the message
+    ``mu_{from,to}``, one value per candidate of ``to_robot``."""
+
+    from_robot: RobotId
+    to_robot: RobotId
+    values: list[Finite]
+
+
+class SelectedMove(_Model):
+    """``{robot: int, vertex: int, target: int|None, follow: int|None, priority: [int, int]}``:
+    a robot's chosen first move from ``vertex`` (``target=None``: stay; ``follow``: the
+    occupied vertex it waits for, for acceleration)."""
+
+    robot: RobotId
+    vertex: Vertex
+    target: Vertex | None
+    follow: Vertex | None = None
+    priority: list[int] = Field(default_factory=lambda: [0, 0], min_length=2, max_length=2)
+
+
+# -- message kinds ---------------------------------------------------------------------------
+
+
+@register
+class Ping(Envelope):
+    """Node -> its robots: "report now". Envelope only."""
+
+    kind: Literal["ping"] = "ping"
+
+
+@register
+class Report(Envelope):
+    """Robot -> owning node: the fields of :class:`RobotReport` (``robot, vertex, prev, goal,
+    status, start, queued_since``)."""
+
+    kind: Literal["report"] = "report"
+    robot: RobotId
+    vertex: Vertex | None
+    prev: Vertex | None
+    goal: Vertex
+    status: Status
+    start: Vertex | None = None
+    queued_since: Count = 0
+
+    def as_entry(self) -> RobotReport:
+        return RobotReport.model_validate(self.model_dump(include=set(RobotReport.model_fields)))
+
+
+@register
+class Action(Envelope):
+    """Node -> robot: ``robot: int, next: int|None`` (``None``: stay), ``mode: str`` (``move``,
+    ``stay``, ``enter``, ``accel``)."""
+
+    kind: Literal["action"] = "action"
+    robot: RobotId
+    next: Vertex | None
+    mode: Literal["move", "stay", "enter", "accel"] = "move"
+
+
+@register
+class Ack(Envelope):
+    """Robot -> orchestrator (ctl): ``robot: int, vertex: int|None`` after executing ``cycle``."""
+
+    kind: Literal["ack"] = "ack"
+    robot: RobotId
+    vertex: Vertex | None
+
+
+@register
+class Start(Envelope):
+    """Orchestrator -> all: ``epoch: float|None`` (realtime: wall time of cycle 0),
+    ``period_ms: float|None`` (realtime period)."""
+
+    kind: Literal["start"] = "start"
+    epoch: Finite | None = None
+    period_ms: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+
+
+@register
+class Tick(Envelope):
+    """Orchestrator -> all: start cycle ``cycle``; ``budget_ms: float|None`` for the cycle."""
+
+    kind: Literal["tick"] = "tick"
+    budget_ms: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+
+
+@register
+class Stop(Envelope):
+    """Orchestrator -> all: stop after this message; ``reason: str``."""
+
+    kind: Literal["stop"] = "stop"
+    reason: Annotated[str, Field(max_length=200)] = ""
+
+
+@register
+class Heartbeat(Envelope):
+    """Every process -> orchestrator, once per cycle: ``busy_ms: float`` spent in ``cycle``."""
+
+    kind: Literal["heartbeat"] = "heartbeat"
+    busy_ms: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+
+
+@register
+class Metrics(Envelope):
+    """Every process -> orchestrator, per cycle.
+
+    ``phase_ms: {phase: float}``, ``iterations: int`` (max-plus), ``converged: bool``,
+    ``messages: {phase: int}``, ``bytes: {phase: int}`` (sent), ``deadline_misses: {phase:
+    int}``, ``dropped: {cause: int}``.
+    """
+
+    kind: Literal["metrics"] = "metrics"
+    phase_ms: dict[Chunk, Annotated[float, Field(ge=0, allow_inf_nan=False)]] = Field(
+        default_factory=dict
+    )
+    iterations: Count = 0
+    converged: bool = True
+    messages: dict[Chunk, Count] = Field(default_factory=dict)
+    bytes: dict[Chunk, Count] = Field(default_factory=dict)
+    deadline_misses: dict[Chunk, Count] = Field(default_factory=dict)
+    dropped: dict[Chunk, Count] = Field(default_factory=dict)
+
+
+@register
+class Info(Envelope):
+    """Node -> neighbour nodes: ``reports: [RobotReport, ...]`` of the sender's robots."""
+
+    kind: Literal["info"] = "info"
+    reports: list[RobotReport]
+
+
+@register
+class Candidates(Envelope):
+    """Node -> neighbour nodes: ``sets: [CandidateSet, ...]``, one per own robot."""
+
+    kind: Literal["candidates"] = "candidates"
+    sets: list[CandidateSet]
+
+
+@register
+class MaxPlus(Envelope):
+    """Node -> neighbour node, per iteration: ``iteration: int``, ``edges: [MaxPlusEdge, ...]``
+    (every message from a sender's robot to a receiver's robot, batched), ``delta: float``
+    (the largest change the sender saw this iteration), ``done: bool`` (the sender stopped
+    iterating; its last messages stand)."""
+
+    kind: Literal["maxplus"] = "maxplus"
+    iteration: Count
+    edges: list[MaxPlusEdge]
+    delta: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    done: bool = False
+
+
+@register
+class Selection(Envelope):
+    """Node -> neighbour nodes: ``choices: {robot: candidate index}`` and, optionally,
+    ``moves: [SelectedMove, ...]`` (the chosen first moves)."""
+
+    kind: Literal["selection"] = "selection"
+    choices: dict[RobotId, Count]
+    moves: list[SelectedMove] = Field(default_factory=list)
+
+
+@register
+class Finals(Envelope):
+    """Node -> neighbour nodes: ``moves: {robot: next vertex | None (stay)}``."""
+
+    kind: Literal["finals"] = "finals"
+    moves: dict[RobotId, Vertex | None]
+
+
+@register
+class State(Envelope):
+    """Robot -> monitor (ground truth, never read by the planner): ``robot, vertex, prev,
+    goal, status`` at the end of ``cycle`` (``vertex=None``: queued or done)."""
+
+    kind: Literal["state"] = "state"
+    robot: RobotId
+    vertex: Vertex | None
+    prev: Vertex | None
+    goal: Vertex
+    status: Status
+
+
+# -- codec -----------------------------------------------------------------------------------
+
+
+def encode(msg: Envelope) -> bytes:
+    """The msgpack bytes of ``msg`` (a map of its fields, ``kind`` included)."""
+    data: bytes = msgpack.packb(msg.model_dump(mode="python"), use_bin_type=True)
+    return data
+
+
+def decode(data: bytes | bytearray | memoryview, max_bytes: int = MAX_MESSAGE_BYTES) -> Envelope:
+    """Parse and validate one message; raise :class:`DecodeError` for anything invalid."""
+    if len(data) > max_bytes:
+        raise DecodeError("oversized", f"{len(data)} bytes > {max_bytes}")
+    try:
+        obj: Any = msgpack.unpackb(data, raw=False, strict_map_key=False)
+    except (ValueError, TypeError, OverflowError) as err:
+        # msgpack's errors on garbage: ExtraData/FormatError/StackError/UnicodeDecodeError are
+        # ValueErrors; an unhashable map key is a TypeError
+        raise DecodeError("msgpack", f"{type(err).__name__}: {err}") from err
+    if not isinstance(obj, dict):
+        raise DecodeError("schema", f"top level is {type(obj).__name__}, not a map")
+    kind = obj.get("kind")
+    cls = KINDS.get(kind) if isinstance(kind, str) else None
+    if cls is None:
+        raise DecodeError("kind", f"unknown message kind {kind!r}")
+    if obj.get("v") != SCHEMA_VERSION:
+        raise DecodeError("version", f"schema version {obj.get('v')!r} != {SCHEMA_VERSION}")
+    try:
+        return cls.model_validate(obj)
+    except ValidationError as err:
+        first = err.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise DecodeError("schema", f"{kind}.{where}: {first['msg']}") from err
+
+
+class MessageFactory:
+    """Fills ``run``, ``src`` and a running ``seq`` into new messages of one process.
+
+    ``make = MessageFactory("r1", "node/3"); make(Ping, cycle=4, phase="ping")``.
+    """
+
+    def __init__(self, run: str, src: str) -> None:
+        self.run = run
+        self.src = src
+        self._seq = itertools.count()
+
+    def __call__(self, cls: type[E], /, **fields: Any) -> E:
+        return cls(run=self.run, src=self.src, seq=next(self._seq), **fields)

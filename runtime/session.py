@@ -1,0 +1,244 @@
+"""Zenoh session configuration for every process, and the deployment's router.
+
+Topology (runtime.md, "Processes"): a star. The orchestrator opens a session in ``router`` mode
+listening on ``tcp/127.0.0.1:<free port>``; every node and robot is a ``client`` connected to
+it. Multicast and gossip scouting are off, so nothing is discovered that the config does not
+name, and two deployments on one machine never meet.
+
+:func:`zenoh_config` is the one config builder; :class:`SessionSpec` is the same thing as a
+small frozen value that pickles (and turns into a plain dict) so it can travel to a forked
+child, which calls :meth:`SessionSpec.to_config` itself (a session opened before a fork is
+dead in the child). :class:`Router` starts the router session on a port the OS picked.
+
+Authentication (optional): a client names ``user``/``password``; the router names a
+``dictionary_file`` of ``user:password`` lines (``Router(credentials={...})`` writes one in a
+private temporary directory). A wrong password is refused at ``open``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import re
+import shutil
+import socket
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+log = logging.getLogger(__name__)
+
+Mode = Literal["router", "client", "peer"]
+_ENDPOINT = re.compile(r"^(tcp|udp|tls|quic|unixsock-stream)/.+$")
+#: a frozen process is declared dead after this lease (the Zenoh default is 10 s)
+DEFAULT_LEASE_MS = 2000
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port the OS reports free on ``host`` now (it may be taken again later)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+def _endpoints(what: str, endpoints: Sequence[str]) -> list[str]:
+    out = []
+    for e in endpoints:
+        if not isinstance(e, str) or not _ENDPOINT.match(e):
+            raise ValueError(f"{what} endpoint {e!r} is not <proto>/<address> (tcp/127.0.0.1:7447)")
+        out.append(e)
+    return out
+
+
+def zenoh_config(
+    mode: Mode,
+    *,
+    connect: Sequence[str] = (),
+    listen: Sequence[str] = (),
+    lease_ms: int | None = DEFAULT_LEASE_MS,
+    user: str | None = None,
+    password: str | None = None,
+    dictionary_file: str | None = None,
+    multicast: bool = False,
+    gossip: bool = False,
+    shared_memory: bool | None = None,
+) -> Any:
+    """Build the ``zenoh.Config`` of one process (the only place configs are made)."""
+    import zenoh
+
+    if mode not in ("router", "client", "peer"):
+        raise ValueError(f"zenoh mode {mode!r} is not router, client or peer")
+    if mode == "client" and not connect:
+        raise ValueError("a zenoh client needs a connect endpoint (the router's)")
+    if (user is None) != (password is None):
+        raise ValueError("zenoh authentication needs both user and password")
+    if lease_ms is not None and lease_ms < 100:
+        raise ValueError(f"zenoh lease_ms {lease_ms} is below 100 ms")
+    conf = zenoh.Config()
+
+    def put(key: str, value: Any) -> None:
+        conf.insert_json5(key, json.dumps(value))
+
+    put("mode", mode)
+    put("connect/endpoints", _endpoints("connect", connect))
+    put("listen/endpoints", _endpoints("listen", listen))
+    put("scouting/multicast/enabled", multicast)
+    put("scouting/gossip/enabled", gossip)
+    if lease_ms is not None:
+        put("transport/link/tx/lease", int(lease_ms))
+    if user is not None:
+        put("transport/auth/usrpwd/user", user)
+        put("transport/auth/usrpwd/password", password)
+    if dictionary_file is not None:
+        put("transport/auth/usrpwd/dictionary_file", dictionary_file)
+    if shared_memory is not None:
+        put("transport/shared_memory/enabled", shared_memory)
+    return conf
+
+
+@dataclass(frozen=True)
+class SessionSpec:
+    """The arguments of :func:`zenoh_config` as a value (picklable, ``to_dict``-able)."""
+
+    mode: Mode = "client"
+    connect: tuple[str, ...] = ()
+    listen: tuple[str, ...] = ()
+    lease_ms: int | None = DEFAULT_LEASE_MS
+    user: str | None = None
+    password: str | None = field(default=None, repr=False)
+    dictionary_file: str | None = None
+    multicast: bool = False
+    gossip: bool = False
+    shared_memory: bool | None = None
+
+    def to_config(self) -> Any:
+        return zenoh_config(
+            self.mode,
+            connect=self.connect,
+            listen=self.listen,
+            lease_ms=self.lease_ms,
+            user=self.user,
+            password=self.password,
+            dictionary_file=self.dictionary_file,
+            multicast=self.multicast,
+            gossip=self.gossip,
+            shared_memory=self.shared_memory,
+        )
+
+    def open(self) -> Any:
+        """Open a ``zenoh.Session`` with this spec."""
+        import zenoh
+
+        return zenoh.open(self.to_config())
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["connect"], d["listen"] = list(self.connect), list(self.listen)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> SessionSpec:
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"session spec: unknown fields {sorted(unknown)}")
+        kw = dict(d)
+        for k in ("connect", "listen"):
+            if k in kw:
+                kw[k] = tuple(kw[k])
+        return cls(**kw)
+
+
+class Router:
+    """The deployment's router: a Python Zenoh session in ``router`` mode.
+
+    It listens on ``tcp/<host>:<port>`` (a free port from the OS unless ``port`` is given) with
+    scouting off. ``credentials`` (``{user: password}``) turns user/password authentication on.
+    Use :meth:`client_spec` for the spec every client gets, and :meth:`transport` to use the
+    router's own session as a transport (the orchestrator's subscriptions).
+    """
+
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int | None = None,
+        *,
+        credentials: Mapping[str, str] | None = None,
+        lease_ms: int | None = DEFAULT_LEASE_MS,
+        attempts: int = 5,
+    ) -> None:
+        import zenoh
+
+        self.host = host
+        self.lease_ms = lease_ms
+        self._tmp: str | None = None
+        dictionary = None
+        if credentials:
+            self._tmp = tempfile.mkdtemp(prefix="ng-router-")
+            dictionary = os.path.join(self._tmp, "credentials")
+            fd = os.open(dictionary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "w") as f:
+                for user, pw in credentials.items():
+                    if ":" in user or "\n" in user + pw:
+                        raise ValueError(f"router credentials: bad user name {user!r}")
+                    f.write(f"{user}:{pw}\n")
+        last: Exception | None = None
+        for _ in range(1 if port is not None else attempts):
+            p = port if port is not None else free_port(host)
+            spec = SessionSpec(
+                mode="router",
+                listen=(f"tcp/{host}:{p}",),
+                lease_ms=lease_ms,
+                dictionary_file=dictionary,
+            )
+            try:
+                self.session = zenoh.open(spec.to_config())
+            except zenoh.ZError as err:  # the port was taken between asking and binding
+                last = err
+                log.debug("router on port %s: %s", p, err)
+                continue
+            self.port = p
+            self.endpoint = f"tcp/{host}:{p}"
+            break
+        else:
+            self._cleanup()
+            raise RuntimeError(f"could not start a zenoh router on {host}: {last}")
+
+    def client_spec(
+        self, user: str | None = None, password: str | None = None, **kw: Any
+    ) -> SessionSpec:
+        """The spec of a client of this router."""
+        return SessionSpec(
+            mode="client",
+            connect=(self.endpoint,),
+            lease_ms=self.lease_ms,
+            user=user,
+            password=password,
+            **kw,
+        )
+
+    def transport(self, name: str = "orchestrator/0", run: str | None = None) -> Any:
+        """A :class:`~netguide.runtime.transport.ZenohTransport` on the router's session
+        (closing it leaves the router running)."""
+        from netguide.runtime.transport import ZenohTransport
+
+        return ZenohTransport(self.session, name, run, owns_session=False)
+
+    def _cleanup(self) -> None:
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            self._tmp = None
+
+    def close(self) -> None:
+        session = getattr(self, "session", None)
+        if session is not None and not session.is_closed():
+            session.close()
+        self._cleanup()
+
+    def __enter__(self) -> Router:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,522 @@
+"""The transport interface, its Zenoh implementation and an in-memory twin.
+
+A process talks to the deployment only through a :class:`Transport`:
+
+- ``publish(key, msg)`` encodes and sends one message (a publisher is declared once per key
+  and kept; Zenoh publishers use congestion control BLOCK);
+- ``subscribe(key_expr, sink=None)`` returns a :class:`queue.Queue` that receives a
+  :class:`Delivery` ``(key, msg, size)`` per valid message. The subscriber callback only
+  decodes and enqueues (it never blocks and never calls Zenoh); invalid payloads are dropped
+  and counted in :attr:`Transport.stats` by cause (``oversized``, ``msgpack``, ``schema``, ...,
+  ``run`` for a message of another deployment, ``overflow`` for a full bounded sink);
+- ``declare_token(key)`` / ``subscribe_liveliness(key_expr)`` for liveliness: a
+  :class:`LivelinessEvent` ``(key, alive)`` per token appearing or vanishing;
+- ``close()`` releases everything (idempotent).
+
+Waiting with a deadline is the caller's business (:mod:`netguide.runtime.deadlines`), with
+``queue.get(timeout=...)``. Key expressions follow Zenoh: chunks separated by ``/``, ``*``
+matches exactly one chunk, ``**`` any number (zero included); wildcards never match a chunk
+starting with ``@`` (so ``**`` does not see liveliness keys). :func:`key_expr_intersects`
+implements that for the in-memory twin, :class:`InMemoryTransport`, whose :class:`InMemoryBus`
+delivers synchronously in the publisher's thread.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+from abc import ABC, abstractmethod
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cache, lru_cache
+from typing import Any, NamedTuple, Protocol
+
+from netguide.runtime.messages import MAX_MESSAGE_BYTES, DecodeError, Envelope, decode, encode
+from netguide.runtime.session import Router, SessionSpec, free_port, zenoh_config
+
+__all__ = [
+    "Delivery",
+    "InMemoryBus",
+    "InMemoryTransport",
+    "LivelinessEvent",
+    "Router",
+    "SessionSpec",
+    "Token",
+    "Transport",
+    "TransportStats",
+    "ZenohTransport",
+    "free_port",
+    "key_expr_intersects",
+    "zenoh_config",
+]
+
+log = logging.getLogger(__name__)
+
+
+class Delivery(NamedTuple):
+    """One received message: the concrete key, the decoded message, its size in bytes."""
+
+    key: str
+    msg: Envelope
+    size: int
+
+
+class LivelinessEvent(NamedTuple):
+    """A liveliness token ``key`` appeared (``alive``) or vanished."""
+
+    key: str
+    alive: bool
+
+
+class Token(Protocol):
+    def undeclare(self) -> None: ...
+
+
+@dataclass
+class TransportStats:
+    """Counters of one transport, safe to update from callback threads.
+
+    ``sent``/``sent_bytes``/``received``/``received_bytes`` are keyed by message phase,
+    ``dropped`` by cause.
+    """
+
+    sent: Counter[str] = field(default_factory=Counter)
+    sent_bytes: Counter[str] = field(default_factory=Counter)
+    received: Counter[str] = field(default_factory=Counter)
+    received_bytes: Counter[str] = field(default_factory=Counter)
+    dropped: Counter[str] = field(default_factory=Counter)
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
+
+    def count_sent(self, phase: str, size: int) -> None:
+        with self._lock:
+            self.sent[phase] += 1
+            self.sent_bytes[phase] += size
+
+    def count_received(self, phase: str, size: int) -> None:
+        with self._lock:
+            self.received[phase] += 1
+            self.received_bytes[phase] += size
+
+    def count_drop(self, cause: str) -> None:
+        with self._lock:
+            self.dropped[cause] += 1
+
+    def snapshot(self) -> dict[str, dict[str, int]]:
+        """A copy of every counter, as plain dicts."""
+        with self._lock:
+            return {
+                "sent": dict(self.sent),
+                "sent_bytes": dict(self.sent_bytes),
+                "received": dict(self.received),
+                "received_bytes": dict(self.received_bytes),
+                "dropped": dict(self.dropped),
+            }
+
+
+class Transport(ABC):
+    """How a process sends and receives messages (see the module docstring).
+
+    ``name`` is the process name (``node/3``); ``run``, when given, makes the transport drop
+    (cause ``run``) any message whose envelope names another deployment.
+    """
+
+    def __init__(self, name: str, run: str | None = None, max_bytes: int = MAX_MESSAGE_BYTES):
+        self.name = name
+        self.run = run
+        self.max_bytes = max_bytes
+        self.stats = TransportStats()
+
+    # -- to implement ------------------------------------------------------------------------
+    @abstractmethod
+    def declare_publisher(self, key: str) -> None:
+        """Declare the publisher of ``key`` now (``publish`` does it on first use)."""
+
+    @abstractmethod
+    def publish_bytes(self, key: str, payload: bytes) -> None:
+        """Send raw bytes on ``key`` (fault injection and tests; not counted as sent)."""
+
+    @abstractmethod
+    def subscribe(
+        self, key_expr: str, sink: queue.Queue[Delivery] | None = None
+    ) -> queue.Queue[Delivery]:
+        """Deliver every valid message on keys matching ``key_expr`` into ``sink`` (a new
+        unbounded queue if ``None``), which is returned. Several subscriptions may share one
+        sink."""
+
+    @abstractmethod
+    def declare_token(self, key: str) -> Token:
+        """Declare a liveliness token on ``key`` (undeclared on ``close``)."""
+
+    @abstractmethod
+    def subscribe_liveliness(
+        self,
+        key_expr: str,
+        sink: queue.Queue[LivelinessEvent] | None = None,
+        history: bool = True,
+    ) -> queue.Queue[LivelinessEvent]:
+        """Liveliness changes on ``key_expr``; ``history`` first reports the live tokens."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Undeclare everything and close the session (idempotent)."""
+
+    # -- shared ------------------------------------------------------------------------------
+    def publish(self, key: str, msg: Envelope) -> int:
+        """Encode and send ``msg`` on ``key``; return its size in bytes."""
+        payload = encode(msg)
+        if len(payload) > self.max_bytes:
+            raise ValueError(
+                f"{self.name}: {msg.kind} message of {len(payload)} bytes on {key} exceeds "
+                f"the {self.max_bytes}-byte limit"
+            )
+        self._send(key, payload)
+        self.stats.count_sent(msg.phase, len(payload))
+        return len(payload)
+
+    def _send(self, key: str, payload: bytes) -> None:
+        self.publish_bytes(key, payload)
+
+    def _deliver(self, key: str, payload: bytes, sink: queue.Queue[Delivery]) -> None:
+        """Decode ``payload`` and enqueue it; count and drop it if invalid. Never raises."""
+        try:
+            msg = decode(payload, self.max_bytes)
+        except DecodeError as err:
+            self.stats.count_drop(err.cause)
+            log.debug("%s: dropped a payload on %s: %s", self.name, key, err)
+            return
+        if self.run is not None and msg.run != self.run:
+            self.stats.count_drop("run")
+            return
+        try:
+            sink.put_nowait(Delivery(key, msg, len(payload)))
+        except queue.Full:
+            self.stats.count_drop("overflow")
+            return
+        self.stats.count_received(msg.phase, len(payload))
+
+    def __enter__(self) -> Transport:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# -- key expressions -------------------------------------------------------------------------
+
+
+def _check_expr(expr: str) -> tuple[str, ...]:
+    chunks = tuple(expr.split("/"))
+    for c in chunks:
+        if not c:
+            raise ValueError(f"key expression {expr!r} has an empty chunk")
+        if c not in ("*", "**") and ("*" in c or "$" in c or "?" in c or "#" in c):
+            raise ValueError(f"key expression {expr!r}: chunk {c!r} is not supported")
+    return chunks
+
+
+def _wild_ok(c: str) -> bool:
+    return not c.startswith("@")
+
+
+@lru_cache(maxsize=4096)
+def key_expr_intersects(a: str, b: str) -> bool:
+    """Whether some concrete key matches both expressions (Zenoh's ``*``/``**`` semantics)."""
+    ca, cb = _check_expr(a), _check_expr(b)
+
+    @cache
+    def go(i: int, j: int) -> bool:
+        if i == len(ca) and j == len(cb):
+            return True
+        if i < len(ca) and ca[i] == "**":
+            if go(i + 1, j):
+                return True
+            return j < len(cb) and (cb[j] == "**" or _wild_ok(cb[j])) and go(i, j + 1)
+        if j < len(cb) and cb[j] == "**":
+            if go(i, j + 1):
+                return True
+            return i < len(ca) and _wild_ok(ca[i]) and go(i + 1, j)
+        if i == len(ca) or j == len(cb):
+            return False
+        x, y = ca[i], cb[j]
+        if x == "*" and y == "*":
+            ok = True
+        elif x == "*":
+            ok = _wild_ok(y)
+        elif y == "*":
+            ok = _wild_ok(x)
+        else:
+            ok = x == y
+        return ok and go(i + 1, j + 1)
+
+    return go(0, 0)
+
+
+# -- in-memory twin --------------------------------------------------------------------------
+
+
+class _MemToken:
+    def __init__(self, bus: InMemoryBus, key: str, owner: InMemoryTransport) -> None:
+        self._bus, self.key, self._owner, self._live = bus, key, owner, True
+
+    def undeclare(self) -> None:
+        if self._live:
+            self._live = False
+            self._bus._token_gone(self)
+
+
+class InMemoryBus:
+    """An in-process stand-in for a router: every :class:`InMemoryTransport` made from one
+    bus sees the others' messages and tokens, with Zenoh's key-expression matching."""
+
+    def __init__(self) -> None:
+        self._lock = threading.RLock()
+        self._subs: list[tuple[str, InMemoryTransport, queue.Queue[Delivery]]] = []
+        self._lsubs: list[tuple[str, InMemoryTransport, queue.Queue[LivelinessEvent]]] = []
+        self._tokens: list[_MemToken] = []
+
+    def transport(self, name: str, run: str | None = None) -> InMemoryTransport:
+        return InMemoryTransport(self, name, run)
+
+    def _publish(self, key: str, payload: bytes) -> None:
+        _check_expr(key)
+        with self._lock:
+            targets = [(t, s) for e, t, s in self._subs if key_expr_intersects(e, key)]
+        for transport, sink in targets:
+            transport._deliver(key, payload, sink)
+
+    def _subscribe(self, expr: str, owner: InMemoryTransport, sink: queue.Queue[Delivery]) -> None:
+        _check_expr(expr)
+        with self._lock:
+            self._subs.append((expr, owner, sink))
+
+    def _declare_token(self, key: str, owner: InMemoryTransport) -> _MemToken:
+        _check_expr(key)
+        token = _MemToken(self, key, owner)
+        with self._lock:
+            self._tokens.append(token)
+            sinks = [s for e, _, s in self._lsubs if key_expr_intersects(e, key)]
+        for s in sinks:
+            s.put_nowait(LivelinessEvent(key, True))
+        return token
+
+    def _token_gone(self, token: _MemToken) -> None:
+        with self._lock:
+            self._tokens.remove(token)
+            sinks = [s for e, _, s in self._lsubs if key_expr_intersects(e, token.key)]
+        for s in sinks:
+            s.put_nowait(LivelinessEvent(token.key, False))
+
+    def _subscribe_liveliness(
+        self,
+        expr: str,
+        owner: InMemoryTransport,
+        sink: queue.Queue[LivelinessEvent],
+        history: bool,
+    ) -> None:
+        _check_expr(expr)
+        with self._lock:
+            self._lsubs.append((expr, owner, sink))
+            live = [t.key for t in self._tokens if key_expr_intersects(expr, t.key)]
+        if history:
+            for key in live:
+                sink.put_nowait(LivelinessEvent(key, True))
+
+    def _detach(self, owner: InMemoryTransport) -> None:
+        with self._lock:
+            self._subs = [x for x in self._subs if x[1] is not owner]
+            self._lsubs = [x for x in self._lsubs if x[1] is not owner]
+            mine = [t for t in self._tokens if t._owner is owner]
+        for t in mine:
+            t.undeclare()
+
+
+class InMemoryTransport(Transport):
+    """A :class:`Transport` on an :class:`InMemoryBus` (unit tests; no Zenoh session).
+
+    Messages go through the same codec as on the wire, so sizes, limits and drops behave the
+    same; delivery is synchronous and in publish order.
+    """
+
+    def __init__(self, bus: InMemoryBus, name: str, run: str | None = None) -> None:
+        super().__init__(name, run)
+        self.bus = bus
+        self._declared: set[str] = set()
+        self._closed = False
+
+    def _live(self) -> None:
+        if self._closed:
+            raise RuntimeError(f"transport {self.name} is closed")
+
+    def declare_publisher(self, key: str) -> None:
+        self._live()
+        _check_expr(key)
+        self._declared.add(key)
+
+    def publish_bytes(self, key: str, payload: bytes) -> None:
+        self._live()
+        if key not in self._declared:
+            self.declare_publisher(key)
+        self.bus._publish(key, bytes(payload))
+
+    def subscribe(
+        self, key_expr: str, sink: queue.Queue[Delivery] | None = None
+    ) -> queue.Queue[Delivery]:
+        self._live()
+        q: queue.Queue[Delivery] = queue.Queue() if sink is None else sink
+        self.bus._subscribe(key_expr, self, q)
+        return q
+
+    def declare_token(self, key: str) -> Token:
+        self._live()
+        return self.bus._declare_token(key, self)
+
+    def subscribe_liveliness(
+        self,
+        key_expr: str,
+        sink: queue.Queue[LivelinessEvent] | None = None,
+        history: bool = True,
+    ) -> queue.Queue[LivelinessEvent]:
+        self._live()
+        q: queue.Queue[LivelinessEvent] = queue.Queue() if sink is None else sink
+        self.bus._subscribe_liveliness(key_expr, self, q, history)
+        return q
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.bus._detach(self)
+
+
+# -- Zenoh -----------------------------------------------------------------------------------
+
+
+class ZenohTransport(Transport):
+    """A :class:`Transport` on a Zenoh session.
+
+    Build it with :meth:`open` (a new session from a :class:`~netguide.runtime.session.SessionSpec`,
+    closed with the transport) or around an existing session (``owns_session=False``: the
+    router's own session in the orchestrator).
+    """
+
+    def __init__(
+        self,
+        session: Any,
+        name: str,
+        run: str | None = None,
+        *,
+        owns_session: bool = True,
+        express: bool = False,
+    ) -> None:
+        super().__init__(name, run)
+        import zenoh
+
+        self._zenoh = zenoh
+        self.session = session
+        self._owns = owns_session
+        self._express = express
+        self._lock = threading.Lock()
+        self._publishers: dict[str, Any] = {}
+        self._entities: list[Any] = []
+        self._closed = False
+
+    @classmethod
+    def open(
+        cls, spec: SessionSpec, name: str, run: str | None = None, **kw: Any
+    ) -> ZenohTransport:
+        """Open a session from ``spec`` and wrap it (the session closes with the transport)."""
+        return cls(spec.open(), name, run, owns_session=True, **kw)
+
+    def _live(self) -> None:
+        if self._closed:
+            raise RuntimeError(f"transport {self.name} is closed")
+
+    def _publisher(self, key: str) -> Any:
+        pub = self._publishers.get(key)
+        if pub is None:
+            with self._lock:
+                self._live()
+                pub = self._publishers.get(key)
+                if pub is None:
+                    pub = self.session.declare_publisher(
+                        key,
+                        congestion_control=self._zenoh.CongestionControl.BLOCK,
+                        express=self._express,
+                    )
+                    self._publishers[key] = pub
+        return pub
+
+    def declare_publisher(self, key: str) -> None:
+        self._publisher(key)
+
+    def publish_bytes(self, key: str, payload: bytes) -> None:
+        self._live()
+        self._publisher(key).put(bytes(payload))
+
+    def _callback(self, sink: queue.Queue[Delivery]) -> Callable[[Any], None]:
+        def on_sample(sample: Any) -> None:
+            # runs on a Zenoh thread: decode and enqueue only
+            try:
+                key = str(sample.key_expr)
+                payload = sample.payload.to_bytes()
+            except Exception:  # a callback must never raise into Zenoh
+                self.stats.count_drop("internal")
+                log.exception("%s: unreadable sample", self.name)
+                return
+            self._deliver(key, payload, sink)
+
+        return on_sample
+
+    def subscribe(
+        self, key_expr: str, sink: queue.Queue[Delivery] | None = None
+    ) -> queue.Queue[Delivery]:
+        q: queue.Queue[Delivery] = queue.Queue() if sink is None else sink
+        with self._lock:
+            self._live()
+            self._entities.append(self.session.declare_subscriber(key_expr, self._callback(q)))
+        return q
+
+    def declare_token(self, key: str) -> Token:
+        with self._lock:
+            self._live()
+            token = self.session.liveliness().declare_token(key)
+            self._entities.append(token)
+        return token
+
+    def subscribe_liveliness(
+        self,
+        key_expr: str,
+        sink: queue.Queue[LivelinessEvent] | None = None,
+        history: bool = True,
+    ) -> queue.Queue[LivelinessEvent]:
+        q: queue.Queue[LivelinessEvent] = queue.Queue() if sink is None else sink
+        put_kind = self._zenoh.SampleKind.PUT
+
+        def on_change(sample: Any) -> None:
+            try:
+                q.put_nowait(LivelinessEvent(str(sample.key_expr), sample.kind == put_kind))
+            except Exception:  # a callback must never raise into Zenoh
+                log.exception("%s: unreadable liveliness sample", self.name)
+
+        with self._lock:
+            self._live()
+            sub = self.session.liveliness().declare_subscriber(key_expr, on_change, history=history)
+            self._entities.append(sub)
+        return q
+
+    def close(self) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            entities = list(self._publishers.values()) + self._entities
+            self._publishers.clear()
+            self._entities.clear()
+        for e in reversed(entities):
+            try:
+                e.undeclare()
+            except self._zenoh.ZError as err:  # already gone with a closed session
+                log.debug("%s: undeclare: %s", self.name, err)
+        if self._owns and not self.session.is_closed():
+            self.session.close()

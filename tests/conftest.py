@@ -1,0 +1,65 @@
+"""Shared fixtures: a loopback Zenoh router on a free port, and process-listing helpers."""
+
+from __future__ import annotations
+
+import os
+import select
+from collections.abc import Iterable, Iterator
+
+import pytest
+
+
+def process_state(pid: int) -> str | None:
+    """The state letter of ``pid`` from ``/proc`` (``R``, ``S``, ``Z``...), ``None`` if gone."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            stat = f.read()
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    return stat.rsplit(")", 1)[1].split()[0]
+
+
+def running(pids: Iterable[int]) -> set[int]:
+    """The pids that still run (a zombie has exited and does not count)."""
+    return {p for p in pids if process_state(p) not in (None, "Z", "X")}
+
+
+def wait_gone(pids: Iterable[int], timeout: float) -> set[int]:
+    """Wait (on pidfds, no polling) until every pid has exited; return those still running."""
+    fds = []
+    for p in set(pids):
+        try:
+            fds.append(os.pidfd_open(p))
+        except ProcessLookupError:
+            continue
+    try:
+        pending = list(fds)
+        poller = select.poll()
+        for fd in pending:
+            poller.register(fd, select.POLLIN)
+        import time
+
+        end = time.monotonic() + timeout
+        while pending:
+            left = end - time.monotonic()
+            if left <= 0:
+                break
+            for fd, _ in poller.poll(left * 1000):
+                poller.unregister(fd)
+                pending.remove(fd)
+    finally:
+        for fd in fds:
+            os.close(fd)
+    return running(pids)
+
+
+@pytest.fixture
+def router() -> Iterator[object]:
+    """A Zenoh router on ``tcp/127.0.0.1:<free port>``, scouting off."""
+    from netguide.runtime.session import Router
+
+    r = Router()
+    try:
+        yield r
+    finally:
+        r.close()

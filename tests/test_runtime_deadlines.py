@@ -1,0 +1,102 @@
+"""Clocks, deadlines and the phase mailbox (anytime: what arrived, plus a miss flag)."""
+
+from __future__ import annotations
+
+import queue
+
+import pytest
+
+from netguide.runtime.deadlines import Deadline, Mailbox, ManualClock, MonotonicClock, drain
+from netguide.runtime.messages import Envelope, MaxPlus, MessageFactory, Ping
+from netguide.runtime.transport import Delivery
+
+pytestmark = pytest.mark.timeout(30)
+
+
+def deliver(q: queue.Queue[Delivery], msg: Envelope) -> None:
+    q.put(Delivery("k", msg, 10))
+
+
+def ping(src: str, cycle: int, phase: str, seq: int = 0) -> Ping:
+    return Ping(run="r", src=src, cycle=cycle, phase=phase, seq=seq)
+
+
+def test_manual_clock_jumps_to_the_deadline_when_nothing_comes() -> None:
+    clock = ManualClock(100.0)
+    q: queue.Queue[Delivery] = queue.Queue()
+    deliver(q, ping("node/1", 0, "info"))
+    dl = Deadline.after(clock, 0.5)
+    got = drain(q, dl, lambda items: len(items) >= 2)
+    assert got.missed and len(got.items) == 1
+    assert clock.now() == pytest.approx(100.5)
+    with pytest.raises(ValueError):
+        clock.advance(-1)
+
+
+def test_drain_stops_as_soon_as_done() -> None:
+    clock = ManualClock()
+    q: queue.Queue[Delivery] = queue.Queue()
+    for i in range(3):
+        deliver(q, ping(f"node/{i}", 0, "info"))
+    got = drain(q, Deadline.after(clock, 1.0), lambda items: len(items) >= 2)
+    assert not got.missed and len(got.items) == 2 and q.qsize() == 1
+    assert clock.now() == 0.0
+
+
+def test_drain_takes_queued_items_after_the_deadline() -> None:
+    clock = ManualClock(5.0)
+    q: queue.Queue[Delivery] = queue.Queue()
+    deliver(q, ping("node/1", 0, "info"))
+    got = drain(q, Deadline(clock, 1.0), lambda items: len(items) >= 1)
+    assert not got.missed and len(got.items) == 1
+
+
+def test_real_clock_deadline_flags_a_miss() -> None:
+    q: queue.Queue[Delivery] = queue.Queue()
+    got = drain(q, Deadline.after(MonotonicClock(), 0.01), lambda items: bool(items))
+    assert got.missed and got.items == []
+
+
+def test_mailbox_collects_keeps_and_drops() -> None:
+    clock = ManualClock()
+    q: queue.Queue[Delivery] = queue.Queue()
+    box = Mailbox(q, clock)
+    deliver(q, ping("node/1", 4, "candidates"))  # early: next phase
+    deliver(q, ping("node/2", 5, "info"))  # early: next cycle
+    deliver(q, ping("node/1", 3, "info"))  # stale
+    deliver(q, ping("node/1", 4, "info", seq=1))
+    deliver(q, ping("node/1", 4, "info", seq=2))  # second from the same sender
+    deliver(q, ping("node/9", 4, "info"))  # not a neighbour
+    got = box.collect(4, "info", {"node/1", "node/2"}, Deadline.after(clock, 0.2))
+    assert set(got.messages) == {"node/1"} and got.messages["node/1"].seq == 1
+    assert got.missing == {"node/2"} and got.missed
+    assert box.dropped == {"stale": 1, "duplicate": 1, "unexpected": 1}
+    later = box.collect(4, "candidates", {"node/1"}, Deadline.after(clock, 0.2))
+    assert set(later.messages) == {"node/1"} and not later.missed
+    nxt = box.collect(5, "info", {"node/2"}, Deadline.after(clock, 0.2))
+    assert set(nxt.messages) == {"node/2"} and not nxt.missed
+
+
+def test_mailbox_where_selects_an_iteration() -> None:
+    clock = ManualClock()
+    q: queue.Queue[Delivery] = queue.Queue()
+    box = Mailbox(q, clock)
+    make = MessageFactory("r", "node/1")
+    for it in (2, 1):
+        deliver(q, make(MaxPlus, cycle=0, phase="maxplus", iteration=it, edges=[]))
+
+    def at(i: int):
+        return lambda m: isinstance(m, MaxPlus) and m.iteration == i
+
+    first = box.collect(0, "maxplus", {"node/1"}, Deadline.after(clock, 0.1), where=at(1))
+    second = box.collect(0, "maxplus", {"node/1"}, Deadline.after(clock, 0.1), where=at(2))
+    assert first.messages["node/1"].iteration == 1  # type: ignore[attr-defined]
+    assert second.messages["node/1"].iteration == 2  # type: ignore[attr-defined]
+    assert not first.missed and not second.missed
+
+
+def test_nothing_expected_is_not_a_miss() -> None:
+    clock = ManualClock()
+    box = Mailbox(queue.Queue(), clock)
+    got = box.collect(0, "info", set(), Deadline.after(clock, 1.0))
+    assert not got.missed and got.messages == {} and clock.now() == 0.0

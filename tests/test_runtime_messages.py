@@ -1,0 +1,195 @@
+"""The wire codec: round trips of every kind, and malformed input never crashes decode."""
+
+from __future__ import annotations
+
+import msgpack
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from netguide.runtime import messages as m
+
+pytestmark = pytest.mark.timeout(60)
+
+ENV = {"run": "r1", "cycle": 3, "phase": "info", "src": "node/2", "seq": 7}
+
+SAMPLES: list[m.Envelope] = [
+    m.Ping(**ENV),
+    m.Report(**ENV, robot=4, vertex=10, prev=None, goal=20, status="active", start=3),
+    m.Report(**ENV, robot=5, vertex=None, prev=None, goal=1, status="queued", queued_since=2),
+    m.Action(**ENV, robot=4, next=None),
+    m.Action(**ENV, robot=4, next=11, mode="accel"),
+    m.Ack(**ENV, robot=4, vertex=11),
+    m.Start(**ENV, epoch=12.5, period_ms=200.0),
+    m.Tick(**ENV, budget_ms=500.0),
+    m.Stop(**ENV, reason="done"),
+    m.Heartbeat(**ENV, busy_ms=1.5),
+    m.Metrics(
+        **ENV,
+        phase_ms={"info": 1.0, "maxplus": 12.25},
+        iterations=17,
+        converged=False,
+        messages={"info": 3},
+        bytes={"info": 300},
+        deadline_misses={"maxplus": 1},
+        dropped={"schema": 2},
+    ),
+    m.Info(
+        **ENV,
+        reports=[m.RobotReport(robot=1, vertex=2, prev=3, goal=4, status="active")],
+    ),
+    m.Candidates(
+        **ENV,
+        sets=[m.CandidateSet(robot=1, paths=[[2, 3, 4], [2]], payoffs=[96.5, 0.0], lengths=[5, 0])],
+    ),
+    m.MaxPlus(
+        **ENV,
+        iteration=4,
+        edges=[m.MaxPlusEdge(from_robot=1, to_robot=9, values=[0.0, -1e6, -3.5])],
+        delta=0.25,
+    ),
+    m.Selection(
+        **ENV,
+        choices={1: 0, 9: 2},
+        moves=[m.SelectedMove(robot=1, vertex=2, target=3, follow=None, priority=[4, 1])],
+    ),
+    m.Finals(**ENV, moves={1: 3, 9: None}),
+    m.State(**ENV, robot=4, vertex=None, prev=10, goal=20, status="done"),
+]
+
+
+def test_every_kind_has_a_sample() -> None:
+    assert {s.kind for s in SAMPLES} == set(m.KINDS)
+
+
+@pytest.mark.parametrize("msg", SAMPLES, ids=lambda s: s.kind)
+def test_round_trip(msg: m.Envelope) -> None:
+    data = m.encode(msg)
+    back = m.decode(data)
+    assert back == msg
+    assert type(back) is type(msg)
+    assert back.v == m.SCHEMA_VERSION
+
+
+def test_wire_layout_is_a_map_of_field_names() -> None:
+    raw = msgpack.unpackb(m.encode(SAMPLES[1]), strict_map_key=False)
+    assert raw["kind"] == "report"
+    assert {"v", "run", "cycle", "phase", "src", "seq", "robot", "vertex", "prev", "goal"} <= set(
+        raw
+    )
+
+
+@st.composite
+def reports(draw: st.DrawFn) -> m.Report:
+    return m.Report(
+        run=draw(st.from_regex(r"[a-z0-9]{1,8}", fullmatch=True)),
+        cycle=draw(st.integers(0, 10**6)),
+        phase="report",
+        src=f"robot/{draw(st.integers(0, 999))}",
+        seq=draw(st.integers(0, 2**40)),
+        robot=draw(st.integers(0, 10**4)),
+        vertex=draw(st.none() | st.integers(0, 10**5)),
+        prev=draw(st.none() | st.integers(0, 10**5)),
+        goal=draw(st.integers(0, 10**5)),
+        status=draw(st.sampled_from(["queued", "active", "done"])),
+    )
+
+
+@given(reports())
+@settings(max_examples=50, deadline=None)
+def test_report_round_trip_property(msg: m.Report) -> None:
+    assert m.decode(m.encode(msg)) == msg
+
+
+@given(
+    st.lists(st.floats(allow_nan=False, allow_infinity=False, width=64), min_size=1, max_size=20)
+)
+@settings(max_examples=50, deadline=None)
+def test_maxplus_values_round_trip_exactly(values: list[float]) -> None:
+    msg = m.MaxPlus(**ENV, iteration=1, edges=[m.MaxPlusEdge(from_robot=1, to_robot=2, values=values)])
+    assert m.decode(m.encode(msg)).edges[0].values == values  # type: ignore[attr-defined]
+
+
+@given(st.binary(max_size=200))
+@settings(max_examples=300, deadline=None)
+def test_random_bytes_raise_only_decode_error(data: bytes) -> None:
+    try:
+        m.decode(data)
+    except m.DecodeError as err:
+        assert err.cause in ("msgpack", "schema", "kind", "version")
+
+
+@given(
+    st.dictionaries(
+        st.sampled_from(["kind", "v", "run", "cycle", "phase", "src", "seq", "robot", "x"]),
+        st.none()
+        | st.integers(-(2**63), 2**64 - 1)
+        | st.text(max_size=5)
+        | st.floats()
+        | st.lists(st.integers(-(2**63), 2**63))
+    )
+)
+@settings(max_examples=300, deadline=None)
+def test_random_maps_raise_only_decode_error(obj: dict) -> None:
+    try:
+        m.decode(msgpack.packb(obj))
+    except m.DecodeError:
+        pass
+
+
+def _raw(**over: object) -> bytes:
+    base = {"kind": "action", "v": 1, **ENV, "robot": 1, "next": 2}
+    base.update(over)
+    return msgpack.packb(base)
+
+
+@pytest.mark.parametrize(
+    ("payload", "cause"),
+    [
+        (b"\xc1", "msgpack"),
+        (b"", "msgpack"),
+        (msgpack.packb([1, 2]), "schema"),
+        (_raw(kind="teleport"), "kind"),
+        (_raw(kind=None), "kind"),
+        (_raw(v=99), "version"),
+        (_raw(robot="1"), "schema"),  # strict: no coercion
+        (_raw(robot=True), "schema"),
+        (_raw(cycle=-1), "schema"),
+        (_raw(src="node3"), "schema"),
+        (_raw(phase="a/b"), "schema"),
+        (_raw(extra=1), "schema"),
+        (_raw(next=1.5), "schema"),
+        (msgpack.packb({"kind": "maxplus", "v": 1, **ENV, "iteration": 0, "edges": [
+            {"from_robot": 1, "to_robot": 2, "values": [float("nan")]}]}), "schema"),
+        (msgpack.packb({"kind": "candidates", "v": 1, **ENV, "sets": [
+            {"robot": 1, "paths": [[1]], "payoffs": [1.0, 2.0]}]}), "schema"),
+        (m.encode(SAMPLES[3])[:-2], "msgpack"),
+    ],
+)
+def test_malformed_payloads(payload: bytes, cause: str) -> None:
+    with pytest.raises(m.DecodeError) as info:
+        m.decode(payload)
+    assert info.value.cause == cause
+
+
+def test_oversized_payload_is_refused_unread() -> None:
+    big = m.Info(**ENV, reports=[
+        m.RobotReport(robot=i, vertex=i, prev=None, goal=i, status="active") for i in range(2000)
+    ])
+    data = m.encode(big)
+    with pytest.raises(m.DecodeError) as info:
+        m.decode(data, max_bytes=len(data) - 1)
+    assert info.value.cause == "oversized"
+    assert m.decode(data, max_bytes=len(data)) == big
+
+
+def test_factory_fills_envelope_and_counts() -> None:
+    make = m.MessageFactory("r9", "robot/3")
+    a = make(m.Ping, cycle=1, phase="ping")
+    b = make(m.Ack, cycle=1, phase="ack", robot=3, vertex=None)
+    assert (a.run, a.src, a.seq, b.seq) == ("r9", "robot/3", 0, 1)
+
+
+def test_register_refuses_duplicates() -> None:
+    with pytest.raises(TypeError):
+        m.register(m.Ping)
