@@ -139,7 +139,7 @@ def resolve_target(name: str) -> Callable[[Any], Any]:
         obj = getattr(obj, part)
     if not callable(obj):
         raise ValueError(f"child target {name!r} is not callable")
-    return obj  # type: ignore[no-any-return]
+    return obj
 
 
 def _sigterm_exit(signum: int, frame: object) -> None:

@@ -439,10 +439,9 @@ class Supervisor:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=self.sigkill_timeout)
-        try:  # anything still in the group (a child that escaped its server's reaping)
+        # anything still in the group (a child that escaped its server's reaping)
+        with contextlib.suppress(ProcessLookupError, PermissionError):
             os.killpg(proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
         if self._reader is not None:
             self._reader.join(timeout=5)
         if self._sock is not None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import msgpack
 import pytest
 from hypothesis import given, settings
@@ -106,7 +108,9 @@ def test_report_round_trip_property(msg: m.Report) -> None:
 )
 @settings(max_examples=50, deadline=None)
 def test_maxplus_values_round_trip_exactly(values: list[float]) -> None:
-    msg = m.MaxPlus(**ENV, iteration=1, edges=[m.MaxPlusEdge(from_robot=1, to_robot=2, values=values)])
+    msg = m.MaxPlus(
+        **ENV, iteration=1, edges=[m.MaxPlusEdge(from_robot=1, to_robot=2, values=values)]
+    )
     assert m.decode(m.encode(msg)).edges[0].values == values  # type: ignore[attr-defined]
 
 
@@ -126,15 +130,13 @@ def test_random_bytes_raise_only_decode_error(data: bytes) -> None:
         | st.integers(-(2**63), 2**64 - 1)
         | st.text(max_size=5)
         | st.floats()
-        | st.lists(st.integers(-(2**63), 2**63))
+        | st.lists(st.integers(-(2**63), 2**63)),
     )
 )
 @settings(max_examples=300, deadline=None)
 def test_random_maps_raise_only_decode_error(obj: dict) -> None:
-    try:
+    with contextlib.suppress(m.DecodeError):
         m.decode(msgpack.packb(obj))
-    except m.DecodeError:
-        pass
 
 
 def _raw(**over: object) -> bytes:
@@ -159,10 +161,29 @@ def _raw(**over: object) -> bytes:
         (_raw(phase="a/b"), "schema"),
         (_raw(extra=1), "schema"),
         (_raw(next=1.5), "schema"),
-        (msgpack.packb({"kind": "maxplus", "v": 1, **ENV, "iteration": 0, "edges": [
-            {"from_robot": 1, "to_robot": 2, "values": [float("nan")]}]}), "schema"),
-        (msgpack.packb({"kind": "candidates", "v": 1, **ENV, "sets": [
-            {"robot": 1, "paths": [[1]], "payoffs": [1.0, 2.0]}]}), "schema"),
+        (
+            msgpack.packb(
+                {
+                    "kind": "maxplus",
+                    "v": 1,
+                    **ENV,
+                    "iteration": 0,
+                    "edges": [{"from_robot": 1, "to_robot": 2, "values": [float("nan")]}],
+                }
+            ),
+            "schema",
+        ),
+        (
+            msgpack.packb(
+                {
+                    "kind": "candidates",
+                    "v": 1,
+                    **ENV,
+                    "sets": [{"robot": 1, "paths": [[1]], "payoffs": [1.0, 2.0]}],
+                }
+            ),
+            "schema",
+        ),
         (m.encode(SAMPLES[3])[:-2], "msgpack"),
     ],
 )
@@ -173,9 +194,13 @@ def test_malformed_payloads(payload: bytes, cause: str) -> None:
 
 
 def test_oversized_payload_is_refused_unread() -> None:
-    big = m.Info(**ENV, reports=[
-        m.RobotReport(robot=i, vertex=i, prev=None, goal=i, status="active") for i in range(2000)
-    ])
+    big = m.Info(
+        **ENV,
+        reports=[
+            m.RobotReport(robot=i, vertex=i, prev=None, goal=i, status="active")
+            for i in range(2000)
+        ],
+    )
     data = m.encode(big)
     with pytest.raises(m.DecodeError) as info:
         m.decode(data, max_bytes=len(data) - 1)

@@ -50,9 +50,12 @@ class TransportContract:
         qb = b.subscribe(K.inbox_expr(2))
         qc = c.subscribe(K.inbox_expr(3))
         make = MessageFactory(RUN, "node/1")
-        msg = make(Info, cycle=1, phase="info", reports=[
-            RobotReport(robot=1, vertex=5, prev=None, goal=9, status="active")
-        ])
+        msg = make(
+            Info,
+            cycle=1,
+            phase="info",
+            reports=[RobotReport(robot=1, vertex=5, prev=None, goal=9, status="active")],
+        )
         size = a.publish(K.inbox(2, 1, "info"), msg)
         d = get(qb)
         assert d.key == K.inbox(2, 1, "info") and d.msg == msg and d.size == size
@@ -94,7 +97,9 @@ class TransportContract:
     def test_other_runs_envelopes_are_dropped(self) -> None:
         a, b = self.make("node/1", run=None), self.make("node/2")
         q = b.subscribe(K.inbox_expr(2))
-        a.publish(K.inbox(2, 1, "info"), MessageFactory("other", "node/1")(Ping, cycle=0, phase="info"))
+        a.publish(
+            K.inbox(2, 1, "info"), MessageFactory("other", "node/1")(Ping, cycle=0, phase="info")
+        )
         a.publish(K.inbox(2, 1, "info"), MessageFactory(RUN, "node/1")(Ping, cycle=1, phase="info"))
         assert get(q).msg.cycle == 1
         assert b.stats.dropped["run"] == 1
@@ -102,9 +107,15 @@ class TransportContract:
     def test_oversized_messages_are_refused_by_the_sender(self) -> None:
         a = self.make("node/1")
         a.max_bytes = 64
-        msg = MessageFactory(RUN, "node/1")(Info, cycle=0, phase="info", reports=[
-            RobotReport(robot=i, vertex=i, prev=None, goal=i, status="active") for i in range(20)
-        ])
+        msg = MessageFactory(RUN, "node/1")(
+            Info,
+            cycle=0,
+            phase="info",
+            reports=[
+                RobotReport(robot=i, vertex=i, prev=None, goal=i, status="active")
+                for i in range(20)
+            ],
+        )
         with pytest.raises(ValueError, match="exceeds"):
             a.publish(K.inbox(2, 1, "info"), msg)
 
