@@ -72,7 +72,7 @@ def interval_plot(panels: Sequence[Panel], length: float, heading: str = "") -> 
                 f'<line x1="{LEFT - 4}" x2="{LEFT}" y1="{y:.1f}" y2="{y:.1f}" stroke="#444"/>'
             )
             out.append(f'<text x="{LEFT - 6}" y="{y + 4:.1f}" text-anchor="end">{tick:g}</text>')
-        for tick in _ticks(length, 6):
+        for tick in (x for x in _ticks(length, 6) if x <= length * (1 + 1e-9)):
             x = sx(tick)
             out.append(
                 f'<text x="{x:.1f}" y="{y0 + plot_h + 14}" text-anchor="middle">{tick:g}</text>'
