@@ -217,8 +217,10 @@ def parse_faults(items: Sequence[Any]) -> list[FaultSpec]:
     try:
         return _ADAPTER.validate_python(list(items))
     except ValidationError as err:
-        first = err.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
+        errors = err.errors()
+        # in a union, a failed check of the right branch says more than a type mismatch
+        first = next((e for e in errors if e["type"] == "value_error"), errors[0])
+        where = ".".join(str(p) for p in first["loc"] if "-" not in str(p))
         raise ValueError(f"faults[{where}]: {first['msg']}") from None
 
 
