@@ -526,11 +526,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             f"\no = {o['overlap']} ({o['runs']} runs; robots kept apart: {o['robots_kept_apart']})"
         )
         print("  Figure 5: mean |observed - predicted| interval (s) per point")
-        print("    point (cm)   n " + "".join(f"{x:>13}" for x in models) + "   observed sd")
+        print("    point (cm)   n " + "".join(f"{x:>14}" for x in models) + "   observed sd")
         for p in o["points"]:
-            errs = "".join(
-                f"{p['error'][x]:>8.2f} p={p['z_test'][x]['p']:.2f}"[-13:] for x in models
-            )
+            errs = "".join(f"{p['error'][x]:7.2f} p={p['z_test'][x]['p'] or 0:.2f}" for x in models)
             print(
                 f"    {p['at'] * 100:9.0f} {p['observations']:4d} {errs} {p['observed_sd']:13.2f}"
             )
