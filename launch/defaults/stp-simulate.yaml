@@ -6,5 +6,5 @@ grid: {width: 16, height: 16}
 robots: {count: 4}
 generate_events: {count: 3, seed: 1}
 losses:
-  - {robot: 3, time: 1500}
+  - {robot: 0, time: 1500}
 laps: 3
