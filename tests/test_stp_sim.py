@@ -176,3 +176,23 @@ def test_events_and_losses_together_keep_robots_apart():
     res = simulate_patrol(grid, costs, cycle, robots, events, [RobotLoss(2, 5 * cycle.length + 1)])
     no_conflicts(grid, costs, res)
     assert math.isfinite(res.end)
+
+
+def test_cooperate_with_capped_passes_and_reduced_rounds():
+    grid, costs, cycle, robots = setup((8, 8), 4, 11, integer_costs=False)
+    L = cycle.length  # 64, spacing 16, per-pass cap 16 - 1
+    events = [
+        Event(cycle.cells[5], 10.0, 200.0, 0.75 * L + 200 + 70),
+        Event(cycle.cells[9], 600.0, 140.0, 194.0 + 16),
+    ]
+    res = simulate_patrol(grid, costs, cycle, robots, events)
+    no_conflicts(grid, costs, res)
+    capped, reduced = res.events
+    assert capped.kind is EventKind.COOPERATE
+    assert capped.handled == pytest.approx(200.0)
+    assert max(p.handled for p in capped.passes) <= L / 4 - cycle.max_move + 1e-9
+    assert reduced.kind is EventKind.COOPERATE
+    assert reduced.rounds is not None and reduced.seed_rounds is not None
+    if reduced.rounds < reduced.seed_rounds:
+        assert "overrun" in reduced.note
+    assert reduced.handled == pytest.approx(140.0)
