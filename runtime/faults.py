@@ -431,6 +431,9 @@ class FaultyTransport(Transport):
     def publish_bytes(self, key: str, payload: bytes) -> None:
         self.inner.publish_bytes(key, payload)
 
+    def wait_matching(self, key: str, timeout: float) -> bool:
+        return self.inner.wait_matching(key, timeout)
+
     def subscribe(
         self, key_expr: str, sink: queue.Queue[Delivery] | None = None
     ) -> queue.Queue[Delivery]:

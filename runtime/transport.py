@@ -26,6 +26,7 @@ from __future__ import annotations
 import logging
 import queue
 import threading
+import time
 from abc import ABC, abstractmethod
 from collections import Counter
 from collections.abc import Callable
@@ -132,6 +133,13 @@ class Transport(ABC):
     @abstractmethod
     def declare_publisher(self, key: str) -> None:
         """Declare the publisher of ``key`` now (``publish`` does it on first use)."""
+
+    @abstractmethod
+    def wait_matching(self, key: str, timeout: float) -> bool:
+        """Declare the publisher of ``key`` and wait until at least one subscriber matches it
+        (so a first message is not sent into the void); False on timeout. A subscriber that
+        declared its liveliness token after its subscriptions is matched once the token is
+        seen, so this is needed only between peers that do not watch each other's tokens."""
 
     @abstractmethod
     def publish_bytes(self, key: str, payload: bytes) -> None:
@@ -286,6 +294,10 @@ class InMemoryBus:
         for transport, sink in targets:
             transport._deliver(key, payload, sink)
 
+    def _has_subscriber(self, key: str) -> bool:
+        with self._lock:
+            return any(key_expr_intersects(e, key) for e, _, _ in self._subs)
+
     def _subscribe(self, expr: str, owner: InMemoryTransport, sink: queue.Queue[Delivery]) -> None:
         _check_expr(expr)
         with self._lock:
@@ -353,6 +365,10 @@ class InMemoryTransport(Transport):
         self._live()
         _check_expr(key)
         self._declared.add(key)
+
+    def wait_matching(self, key: str, timeout: float) -> bool:
+        self.declare_publisher(key)
+        return self.bus._has_subscriber(key)
 
     def publish_bytes(self, key: str, payload: bytes) -> None:
         self._live()
@@ -449,6 +465,30 @@ class ZenohTransport(Transport):
 
     def declare_publisher(self, key: str) -> None:
         self._publisher(key)
+
+    def wait_matching(self, key: str, timeout: float) -> bool:
+        pub = self._publisher(key)
+        changes: queue.Queue[bool] = queue.Queue()
+
+        def on_change(status: Any) -> None:
+            changes.put_nowait(bool(status.matching))
+
+        listener = pub.declare_matching_listener(on_change)
+        try:
+            if pub.matching_status.matching:
+                return True
+            end = time.monotonic() + timeout
+            while True:
+                left = end - time.monotonic()
+                if left <= 0:
+                    return bool(pub.matching_status.matching)
+                try:
+                    if changes.get(timeout=left):
+                        return True
+                except queue.Empty:
+                    continue
+        finally:
+            listener.undeclare()
 
     def publish_bytes(self, key: str, payload: bytes) -> None:
         self._live()

@@ -56,6 +56,8 @@ class TransportContract:
             phase="info",
             reports=[RobotReport(robot=1, vertex=5, prev=None, goal=9, status="active")],
         )
+        assert a.wait_matching(K.inbox(2, 1, "info"), WAIT)
+        assert a.wait_matching(K.inbox(3, 1, "info"), WAIT)
         size = a.publish(K.inbox(2, 1, "info"), msg)
         d = get(qb)
         assert d.key == K.inbox(2, 1, "info") and d.msg == msg and d.size == size
@@ -68,6 +70,7 @@ class TransportContract:
     def test_order_is_kept_per_publisher(self) -> None:
         a, b = self.make("node/1"), self.make("robot/4")
         q = b.subscribe(K.action(4))
+        assert a.wait_matching(K.action(4), WAIT)
         make = MessageFactory(RUN, "node/1")
         for c in range(200):
             a.publish(K.action(4), make(Action, cycle=c, phase="action", robot=4, next=c))
@@ -78,6 +81,7 @@ class TransportContract:
         sink: queue.Queue[Delivery] = queue.Queue()
         b.subscribe(K.report_expr(2), sink)
         b.subscribe(K.ctl_expr(), sink)
+        assert a.wait_matching(K.report(2, 4), WAIT) and a.wait_matching(K.ctl("tick"), WAIT)
         make = MessageFactory(RUN, "robot/4")
         a.publish(K.report(3, 4), make(Ping, cycle=0, phase="report"))  # another node's
         a.publish(K.report(2, 4), make(Ping, cycle=1, phase="report"))
@@ -87,6 +91,7 @@ class TransportContract:
     def test_garbage_is_dropped_and_counted(self) -> None:
         a, b = self.make("node/1"), self.make("node/2")
         q = b.subscribe(K.inbox_expr(2))
+        assert a.wait_matching(K.inbox(2, 1, "info"), WAIT)
         a.publish_bytes(K.inbox(2, 1, "info"), b"\xc1\x00garbage")
         a.publish_bytes(K.inbox(2, 1, "info"), b"\x92\x01\x02")
         make = MessageFactory(RUN, "node/1")
@@ -97,6 +102,7 @@ class TransportContract:
     def test_other_runs_envelopes_are_dropped(self) -> None:
         a, b = self.make("node/1", run=None), self.make("node/2")
         q = b.subscribe(K.inbox_expr(2))
+        assert a.wait_matching(K.inbox(2, 1, "info"), WAIT)
         a.publish(
             K.inbox(2, 1, "info"), MessageFactory("other", "node/1")(Ping, cycle=0, phase="info")
         )
@@ -130,6 +136,13 @@ class TransportContract:
         assert get(q) == LivelinessEvent(K.alive("node", 2), False)
         a.close()  # closing a process's transport withdraws its tokens
         assert get(q) == LivelinessEvent(K.alive("node", 1), False)
+
+    def test_wait_matching_sees_a_subscriber(self) -> None:
+        a, b = self.make("node/1"), self.make("node/2")
+        key = K.inbox(2, 1, "select")
+        assert not a.wait_matching(key, 0.05)
+        b.subscribe(K.inbox_expr(2))
+        assert a.wait_matching(key, WAIT)
 
     def test_closed_transport_refuses_use(self) -> None:
         a = self.make("node/1")
@@ -179,6 +192,8 @@ def test_two_routers_do_not_mix() -> None:
         b2 = ZenohTransport.open(r2.client_spec(), "node/2", "same-run")
         try:
             q1, q2 = b1.subscribe(keys.inbox_expr(2)), b2.subscribe(keys.inbox_expr(2))
+            assert a1.wait_matching(keys.inbox(2, 1, "info"), WAIT)
+            assert a2.wait_matching(keys.inbox(2, 1, "info"), WAIT)
             l1 = b1.subscribe_liveliness(keys.alive_expr())
             a1.declare_token(keys.alive("node", 1))
             assert get(l1).key == keys.alive("node", 1)
@@ -200,6 +215,7 @@ def test_the_router_session_serves_as_a_transport(router: Router) -> None:
     node = ZenohTransport.open(router.client_spec(), "node/1", RUN)
     try:
         q = orch.subscribe(K.metrics_expr())
+        assert node.wait_matching(K.metrics("node/1"), WAIT)
         node.publish(K.metrics("node/1"), MessageFactory(RUN, "node/1")(Ping, cycle=0, phase="m"))
         assert get(q).msg.src == "node/1"
     finally:
