@@ -1,0 +1,166 @@
+"""The deployment config (interfaces.md "Config"): parsed and validated once, here, with
+pydantic; unknown keys are an error. Every process gets the typed objects built from it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from netguide.launch.errors import InputError
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class RoadmapConfig(_Strict):
+    """``generator`` (seeded by the run's seed) or ``file`` (.map, node-link .json, .graphml)."""
+
+    generator: Literal["dense-grid", "sparse-random", "sparse-urban", "grid"] | None = None
+    file: str | None = None
+    width: int = Field(default=16, ge=2, le=1024, description="grid generator")
+    height: int = Field(default=16, ge=2, le=1024, description="grid generator")
+    obstacles: float = Field(default=0.0, ge=0.0, lt=0.9, description="grid generator: fraction")
+    connectivity: Literal[4, 8] = 4
+
+    @model_validator(mode="after")
+    def _one_source(self) -> RoadmapConfig:
+        if (self.generator is None) == (self.file is None):
+            raise ValueError("give exactly one of roadmap.generator and roadmap.file")
+        return self
+
+
+class SensorsConfig(_Strict):
+    count: int = Field(default=25, ge=1, le=4096)
+    layout: Literal["lattice"] = "lattice"
+
+
+class RobotsConfig(_Strict):
+    count: int = Field(default=75, ge=1, le=100000)
+    scenario: Literal["boundary", "west-east", "random"] = "boundary"
+    scen: str | None = None
+    agents: str | None = None
+    on_arrival: Literal["exit", "stay"] = "exit"
+    entry: Literal["auto", "queue", "present"] = Field(
+        default="auto",
+        description="queue: robots wait in entry queues (the seed's protocol); present: every "
+        "robot on its start at cycle 0 (MAPF); auto: queue for generated boundary/west-east "
+        "scenarios, present otherwise",
+    )
+
+
+class PlannerConfig(_Strict):
+    kind: Literal["maxplus", "prioritized", "coupled"] = "maxplus"
+    horizon: int = Field(default=3, ge=1, le=16)
+    max_iterations: int = Field(default=100, ge=1, le=100000)
+    budget_ms: float = Field(default=1500.0, gt=0, description="max-plus deadline per cycle")
+    backtrack_factor: float = Field(default=0.5, ge=0.0, le=1.0)
+    damping: float = Field(default=0.5, ge=0.0, lt=1.0)
+    noise: float = Field(default=0.05, ge=0.0, le=0.5)
+    eps: float = Field(default=1e-3, gt=0, description="message change that counts as converged")
+    patience: int = Field(
+        default=5, ge=1, description="stop max-plus once no choice changed for this many iterations"
+    )
+    sidesteps: bool = True
+    waits: bool = True
+    acceleration: bool = True
+    time_limit_s: float = Field(default=10.0, gt=0, description="coupled/prioritized baselines")
+
+
+class RuntimeConfig(_Strict):
+    cycle: Literal["lockstep", "realtime"] = "lockstep"
+    period_ms: float = Field(default=1000.0, gt=0)
+    phase_timeout_ms: float = Field(default=2000.0, gt=0)
+
+
+class LimitsConfig(_Strict):
+    max_cycles: int | None = Field(
+        default=None, ge=1, description="default: 10 x |V| + 10 x robots"
+    )
+    stall_cycles: int = Field(default=60, ge=1)
+
+
+class Config(_Strict):
+    mission: Literal["navigate", "area-patrol", "fence-patrol"] = "navigate"
+    seed: int = 1
+    roadmap: RoadmapConfig = Field(default_factory=lambda: RoadmapConfig(generator="dense-grid"))
+    sensors: SensorsConfig = Field(default_factory=SensorsConfig)
+    robots: RobotsConfig = Field(default_factory=RobotsConfig)
+    planner: PlannerConfig = Field(default_factory=PlannerConfig)
+    runtime: RuntimeConfig = Field(default_factory=RuntimeConfig)
+    limits: LimitsConfig = Field(default_factory=LimitsConfig)
+    faults: list[dict[str, Any]] = Field(default_factory=list)
+    area_patrol: dict[str, Any] | None = None
+    fence_patrol: dict[str, Any] | None = None
+
+
+def _set_path(data: dict[str, Any], dotted: str, raw: str) -> None:
+    keys = dotted.split(".")
+    cur = data
+    for k in keys[:-1]:
+        nxt = cur.get(k)
+        if nxt is None:
+            nxt = {}
+            cur[k] = nxt
+        if not isinstance(nxt, dict):
+            raise InputError(f"--set {dotted}: '{k}' is not a section")
+        cur = nxt
+    cur[keys[-1]] = yaml.safe_load(raw) if raw != "" else None
+
+
+def _describe(err: ValidationError, source: str) -> str:
+    first = err.errors()[0]
+    loc = ".".join(str(x) for x in first["loc"]) or "(top level)"
+    msg = first["msg"]
+    if first["type"] == "extra_forbidden":
+        msg = "unknown key"
+    return f"{source}: field '{loc}': {msg}"
+
+
+def load_config(
+    path: str | Path | None = None,
+    overrides: list[str] | None = None,
+    seed: int | None = None,
+    defaults: dict[str, Any] | None = None,
+) -> Config:
+    """Read, override (``key.path=value``) and validate a config; errors name the field."""
+    source = str(path) if path is not None else "default config"
+    data: dict[str, Any] = dict(defaults or {})
+    if path is not None:
+        p = Path(path)
+        try:
+            text = p.read_text()
+        except OSError as err:
+            raise InputError(f"{p}: cannot read config: {err.strerror}") from err
+        try:
+            loaded = yaml.safe_load(text)
+        except yaml.YAMLError as err:
+            raise InputError(f"{p}: not valid YAML: {str(err).splitlines()[0]}") from err
+        if loaded is None:
+            loaded = {}
+        if not isinstance(loaded, dict):
+            raise InputError(f"{p}: a config must be a mapping of sections")
+        data.update(loaded)
+    for item in overrides or []:
+        if "=" not in item:
+            raise InputError(f"--set {item}: expected key.path=value")
+        key, raw = item.split("=", 1)
+        try:
+            _set_path(data, key.strip(), raw)
+        except yaml.YAMLError as err:
+            raise InputError(f"--set {item}: value is not valid YAML") from err
+    if seed is not None:
+        data["seed"] = seed
+    try:
+        cfg = Config.model_validate(data)
+    except ValidationError as err:
+        raise InputError(_describe(err, source)) from err
+    return cfg
+
+
+def dump_config(cfg: Config) -> str:
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)

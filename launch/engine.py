@@ -1,0 +1,152 @@
+"""The planning cycle of a whole sensor network in one process (``netguide simulate``).
+
+:class:`InProcessNetwork` runs every node's :class:`~netguide.nodes.planner.NodePlanner`
+phase by phase and hands each node exactly the messages its neighbours addressed to it, as the
+runtime does over Zenoh when nothing is lost or late. It counts messages and their msgpack
+sizes per phase, so the figures compare with a real deployment's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar
+
+import msgpack
+
+from netguide.nodes.network import SensorNetwork
+from netguide.nodes.planner import NodePlanner, PlannerParams
+from netguide.nodes.protocol import PHASES, Action, Report
+from netguide.nodes.roadmap import Roadmap
+
+T = TypeVar("T")
+
+
+_ATOMS = (int, float, str, bool, type(None))
+
+
+def to_plain(obj: Any) -> Any:
+    """A msgpack-able image of a protocol value (dataclasses as lists of their fields)."""
+    if isinstance(obj, _ATOMS):
+        return obj
+    if isinstance(obj, tuple | list) and obj and isinstance(obj[0], int | float):
+        return obj
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return [to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)]
+    if isinstance(obj, enum.Enum):
+        return obj.value
+    if isinstance(obj, dict):
+        return [[to_plain(k), to_plain(v)] for k, v in obj.items()]
+    if isinstance(obj, list | tuple):
+        return [to_plain(x) for x in obj]
+    return obj
+
+
+@dataclasses.dataclass
+class CycleRecord:
+    """What one planning cycle cost: wall time per phase (ms, summed over nodes in one
+    process), messages and bytes per phase, max-plus iterations and convergence."""
+
+    planning_ms: float = 0.0
+    phase_ms: dict[str, float] = dataclasses.field(
+        default_factory=lambda: dict.fromkeys(PHASES, 0.0)
+    )
+    messages: dict[str, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(PHASES, 0))
+    bytes: dict[str, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(PHASES, 0))
+    iterations: int = 0
+    converged: bool = True
+    settled: bool = True
+    enforcements: int = 0
+    accelerations: int = 0
+    candidates: int = 0
+    edges: int = 0
+    deadline_misses: int = 0
+
+
+class InProcessNetwork:
+    def __init__(
+        self,
+        roadmap: Roadmap,
+        network: SensorNetwork,
+        params: PlannerParams,
+        count_bytes: bool = True,
+    ) -> None:
+        self.roadmap = roadmap
+        self.network = network
+        self.params = params
+        self.count_bytes = count_bytes
+        self.nodes = [NodePlanner(n, roadmap, network, params) for n in range(network.m)]
+
+    def _exchange(
+        self,
+        rec: CycleRecord,
+        phase: str,
+        fn: Callable[[NodePlanner, Mapping[int, Any]], Mapping[int, Any]],
+        inbox: Mapping[int, Mapping[int, Any]],
+        only: Sequence[int] | None = None,
+    ) -> dict[int, dict[int, Any]]:
+        """Run ``fn`` on every node with its inbox; return the next inboxes (dst -> src -> msg)."""
+        nxt: dict[int, dict[int, Any]] = {n: {} for n in range(len(self.nodes))}
+        t0 = time.perf_counter()
+        for node in self.nodes if only is None else [self.nodes[k] for k in only]:
+            out = fn(node, inbox.get(node.node, {}))
+            for dst, msg in out.items():
+                nxt[dst][node.node] = msg
+                rec.messages[phase] += 1
+                if self.count_bytes:
+                    rec.bytes[phase] += len(msgpack.packb(to_plain(msg)))
+        rec.phase_ms[phase] += 1000.0 * (time.perf_counter() - t0)
+        return nxt
+
+    def plan(self, cycle: int, reports: Sequence[Report]) -> tuple[dict[int, Action], CycleRecord]:
+        rec = CycleRecord()
+        t_start = time.perf_counter()
+        by_node: dict[int, list[Report]] = {n: [] for n in range(len(self.nodes))}
+        owner = self.network.owner
+        for r in reports:
+            home = r.vertex if r.vertex is not None else r.start
+            by_node[int(owner[home])].append(r)
+            rec.messages["report"] += 1
+            if self.count_bytes:
+                rec.bytes["report"] += len(msgpack.packb(to_plain(r)))
+        t0 = time.perf_counter()
+        inbox: dict[int, dict[int, Any]] = {n: {} for n in range(len(self.nodes))}
+        for node in self.nodes:
+            for dst, msg in node.start_cycle(cycle, by_node[node.node]).items():
+                inbox[dst][node.node] = msg
+                rec.messages["info"] += 1
+                if self.count_bytes:
+                    rec.bytes["info"] += len(msgpack.packb(to_plain(msg)))
+        rec.phase_ms["info"] += 1000.0 * (time.perf_counter() - t0)
+        inbox = self._exchange(rec, "candidates", lambda n, m: n.on_info(m), inbox)
+        inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_candidates(m), inbox)
+        for _ in range(self.params.max_iterations + 2):
+            active = [k for k, node in enumerate(self.nodes) if not node.maxplus_done]
+            if not active:
+                break
+            inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_maxplus(m), inbox, active)
+        inbox = self._exchange(rec, "select", lambda n, m: n.select(), {})
+        inbox = self._exchange(rec, "check", lambda n, m: n.on_selections(m), inbox)
+        inbox = self._exchange(rec, "accel", lambda n, m: n.on_verdicts(m), inbox)
+        actions: dict[int, Action] = {}
+        t0 = time.perf_counter()
+        for node in self.nodes:
+            acts = node.on_grants(inbox.get(node.node, {}))
+            actions.update(acts)
+            rec.messages["action"] += len(acts)
+            if self.count_bytes:
+                rec.bytes["action"] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
+        rec.phase_ms["action"] += 1000.0 * (time.perf_counter() - t0)
+        for node in self.nodes:
+            st = node.stats
+            rec.iterations = max(rec.iterations, st.iterations)
+            rec.converged = rec.converged and st.converged
+            rec.settled = rec.settled and st.settled
+            rec.enforcements += st.enforcements
+            rec.accelerations += st.accelerations
+            rec.candidates += st.candidates
+            rec.edges += st.edges
+        rec.planning_ms = 1000.0 * (time.perf_counter() - t_start)
+        return actions, rec

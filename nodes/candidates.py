@@ -1,0 +1,156 @@
+"""Candidate paths of one agent (network-guided planning, navigate.md step 3, and the
+stop-safety rule of step 8).
+
+For an agent at ``s`` with goal ``g``, owned by node ``n``:
+
+* for every leaf ``l`` of ``LNG(n)``, the shortest path from ``s`` to ``g`` that passes ``l``;
+* the shortest path to ``g`` when ``g`` lies inside ``LNG(n)``;
+* the zero path: stay at ``s``.
+
+*Stop-safety rule.* No candidate may start with a move into a vertex another agent occupies
+now. Rather than dropping a shortest path whose first vertex is occupied, we take the shortest
+path through the same leaf among those whose first vertex is free (``1 + d(u, l) + d(l, g)``
+minimised over the free successors ``u``): still a shortest path under the rule.
+
+*Side steps* (on by default, ``sidesteps``): for every free successor ``u`` also the best path
+that starts with ``u``; it gives each agent a way out of every free direction, which is what
+lets two agents pass each other (the seed's Figure 2(c)).
+
+*Waiting* (``waits``, on by default when ``horizon >= 2``): for every successor ``u`` that another
+agent occupies now, and for the successor on the agent's shortest path, the path that waits one
+cycle and then enters ``u``. It starts by staying, so the stop-safety rule holds; it lets the
+payoffs say "let me through, I will follow", which the zero path (payoff 0) cannot.
+
+*Merging.* Only the first ``horizon`` moves enter the pairwise payoffs, so candidates with the
+same ``horizon``-prefix differ only in length; the shortest dominates (equal pairwise payoffs,
+higher unary payoff) and the others are dropped. The max-plus argmax is unchanged by this, the
+message vectors get much shorter.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from netguide.nodes.roadmap import UNREACHABLE, Roadmap
+
+
+@dataclass(frozen=True)
+class RawCandidate:
+    prefix: tuple[int, ...]
+    length: int
+
+
+def walk(roadmap: Roadmap, start: int, dist: npt.NDArray[np.int32], steps: int) -> list[int]:
+    """Up to ``steps`` vertices after ``start`` going down the distance table ``dist`` (lowest
+    id among equals); stops early at the table's target."""
+    out: list[int] = []
+    cur = start
+    for _ in range(steps):
+        dc = dist[cur]
+        if dc == 0:
+            break
+        cur = next(v for v in roadmap.succ[cur] if dist[v] == dc - 1)
+        out.append(cur)
+    return out
+
+
+def _prefix(
+    roadmap: Roadmap,
+    s: int,
+    u: int,
+    via: int,
+    dist_via: npt.NDArray[np.int32],
+    dist_goal: npt.NDArray[np.int32],
+    horizon: int,
+) -> tuple[int, ...]:
+    """``[s, u, ...]`` going to ``via`` then to the goal, padded to ``horizon + 1`` vertices by
+    waiting at the last one."""
+    seq = [s, u]
+    if len(seq) < horizon + 1:
+        seq += walk(roadmap, u, dist_via, horizon + 1 - len(seq))
+    if len(seq) < horizon + 1:
+        seq += walk(roadmap, seq[-1], dist_goal, horizon + 1 - len(seq))
+    while len(seq) < horizon + 1:
+        seq.append(seq[-1])
+    return tuple(seq[: horizon + 1])
+
+
+def candidate_paths(
+    roadmap: Roadmap,
+    s: int,
+    goal: int,
+    leaves: Sequence[int],
+    leaf_dists: npt.NDArray[np.int32],
+    goal_in_lng: bool,
+    occupied: Collection[int],
+    horizon: int,
+    sidesteps: bool = True,
+    waits: bool = True,
+) -> list[RawCandidate]:
+    """The merged candidate set of an agent at ``s``; the zero path comes first.
+
+    ``leaf_dists[k]`` is the distance table to ``leaves[k]`` (``leaf_dists.shape == (len(leaves),
+    |V|)``); ``occupied`` the vertices other agents occupy now.
+    """
+    dg = roadmap.dist_to(goal)
+    zero = RawCandidate(prefix=(s,) * (horizon + 1), length=0)
+    succ = list(roadmap.succ[s])
+    if not succ:
+        return [zero]
+    fu = np.asarray(succ, dtype=np.int64)
+    # cost[t, k] = 1 + d(u_k -> target_t) + d(target_t -> goal)
+    rows: list[npt.NDArray[np.int64]] = []
+    targets: list[int] = []
+    tdists: list[npt.NDArray[np.int32]] = []
+    if len(leaves):
+        la = np.asarray(leaves, dtype=np.int64)
+        rows.append(1 + leaf_dists[:, fu].astype(np.int64) + dg[la].astype(np.int64)[:, None])
+        targets.extend(int(v) for v in leaves)
+        tdists.extend(leaf_dists[k] for k in range(len(leaves)))
+    if goal_in_lng:
+        rows.append(1 + dg[fu].astype(np.int64)[None, :])
+        targets.append(goal)
+        tdists.append(dg)
+    best: dict[tuple[int, ...], int] = {}
+    if rows:
+        cost = np.vstack(rows)
+        cost[cost >= UNREACHABLE] = UNREACHABLE
+        is_free = np.asarray([u not in occupied for u in succ], dtype=bool)
+        free_cost = np.where(is_free[None, :], cost, UNREACHABLE)
+        picks: set[tuple[int, int]] = set()
+        for t in range(cost.shape[0]):
+            k = int(np.argmin(free_cost[t]))
+            if free_cost[t, k] < UNREACHABLE:
+                picks.add((t, k))
+        if sidesteps:
+            for kk in np.flatnonzero(is_free):
+                k = int(kk)
+                t = int(np.argmin(cost[:, k]))
+                if cost[t, k] < UNREACHABLE:
+                    picks.add((t, k))
+        for t, k in sorted(picks):
+            length = int(cost[t, k])
+            pre = _prefix(roadmap, s, succ[k], targets[t], tdists[t], dg, horizon)
+            if pre not in best or length < best[pre]:
+                best[pre] = length
+        if waits and horizon >= 2:
+            col_best = cost.min(axis=0)
+            wanted = {int(k) for k in np.flatnonzero(~is_free)}
+            wanted.add(int(np.argmin(col_best)))
+            for k in sorted(wanted):
+                if col_best[k] >= UNREACHABLE:
+                    continue
+                t = int(np.argmin(cost[:, k]))
+                tail = _prefix(roadmap, s, succ[k], targets[t], tdists[t], dg, horizon - 1)
+                pre = (s, *tail)
+                length = 1 + int(col_best[k])
+                if pre not in best or length < best[pre]:
+                    best[pre] = length
+    out = [zero]
+    for pre, length in sorted(best.items(), key=lambda kv: (kv[1], kv[0])):
+        out.append(RawCandidate(prefix=pre, length=length))
+    return out

@@ -1,0 +1,136 @@
+"""The sensor network: layouts, nearest-node partition, neighbours, local neighbourhood graphs
+(network-guided planning, navigate.md "Problem").
+
+Every vertex belongs to the Euclidean-nearest node (ties: lower node id); two nodes are
+neighbours when an edge of the roadmap joins their subgraphs; ``LNG(n)`` is the union of ``n``'s
+subgraph and its neighbours'. A *leaf* of ``LNG(n)`` is one of its vertices with an edge leaving
+the LNG. Everything here is computed offline, before a run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from netguide.nodes.roadmap import Roadmap
+
+NodeId = int
+
+
+def lattice_shape(count: int) -> tuple[int, int]:
+    """Rows and columns of the most nearly square lattice with ``count`` nodes."""
+    if count < 1:
+        raise ValueError(f"sensors.count must be at least 1, got {count}")
+    best = (1, count)
+    for rows in range(1, int(math.isqrt(count)) + 1):
+        if count % rows == 0:
+            best = (rows, count // rows)
+    return best
+
+
+def lattice_layout(roadmap: Roadmap, count: int) -> npt.NDArray[np.float64]:
+    """An equally spaced lattice of ``count`` nodes over the roadmap's bounding box: each node at
+    the centre of its cell of a ``rows x cols`` division (the wider side gets more columns)."""
+    rows, cols = lattice_shape(count)
+    lo = roadmap.xy.min(axis=0)
+    hi = roadmap.xy.max(axis=0)
+    span = hi - lo
+    if span[1] > span[0]:
+        rows, cols = cols, rows
+    out = np.empty((count, 2), dtype=np.float64)
+    k = 0
+    for r in range(rows):
+        for c in range(cols):
+            out[k, 0] = lo[0] + (c + 0.5) * span[0] / cols
+            out[k, 1] = lo[1] + (r + 0.5) * span[1] / rows
+            k += 1
+    return out
+
+
+class DisconnectedNetwork(ValueError):
+    """The neighbour graph of the sensor nodes is not connected."""
+
+
+@dataclass(frozen=True, eq=False)
+class SensorNetwork:
+    """A static sensor network over a roadmap.
+
+    ``owner[v]`` is the node owning vertex ``v``; ``vertices[n]`` node ``n``'s subgraph (sorted);
+    ``neighbours[n]`` the neighbour nodes (sorted); ``lng[n]`` the LNG's vertex set and
+    ``leaves[n]`` its leaves (sorted). Nodes whose subgraph is empty are kept (they own nothing
+    and have no neighbours through edges) only if the neighbour graph stays connected without
+    them; otherwise construction fails.
+    """
+
+    positions: npt.NDArray[np.float64]
+    owner: npt.NDArray[np.int32]
+    vertices: tuple[tuple[int, ...], ...]
+    neighbours: tuple[tuple[int, ...], ...]
+    lng: tuple[frozenset[int], ...]
+    leaves: tuple[tuple[int, ...], ...]
+
+    @property
+    def m(self) -> int:
+        return len(self.vertices)
+
+    @staticmethod
+    def build(roadmap: Roadmap, positions: npt.NDArray[np.float64]) -> SensorNetwork:
+        pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+        m = len(pos)
+        # nearest node, ties by lower id: argmin returns the first minimum
+        d2 = ((roadmap.xy[:, None, :] - pos[None, :, :]) ** 2).sum(axis=2)
+        owner = np.argmin(d2, axis=1).astype(np.int32)
+        verts: list[list[int]] = [[] for _ in range(m)]
+        for v, n in enumerate(owner):
+            verts[int(n)].append(v)
+        nbr: list[set[int]] = [set() for _ in range(m)]
+        for u, vs in enumerate(roadmap.succ):
+            for v in vs:
+                a, b = int(owner[u]), int(owner[v])
+                if a != b:
+                    nbr[a].add(b)
+                    nbr[b].add(a)
+        occupied = [n for n in range(m) if verts[n]]
+        empty = [n for n in range(m) if not verts[n]]
+        if empty:
+            raise DisconnectedNetwork(
+                f"sensor nodes {empty} own no roadmap vertex (too many sensors for this roadmap)"
+            )
+        # connectivity of the neighbour graph
+        seen = {occupied[0]}
+        queue = deque([occupied[0]])
+        while queue:
+            a = queue.popleft()
+            for b in nbr[a]:
+                if b not in seen:
+                    seen.add(b)
+                    queue.append(b)
+        if len(seen) != len(occupied):
+            missing = sorted(set(occupied) - seen)
+            raise DisconnectedNetwork(
+                f"the sensor neighbour graph is not connected: nodes {missing} cannot reach node "
+                f"{occupied[0]}"
+            )
+        lngs: list[frozenset[int]] = []
+        leaves: list[tuple[int, ...]] = []
+        for n in range(m):
+            members = {n, *nbr[n]}
+            lng = frozenset(v for k in members for v in verts[k])
+            lngs.append(lng)
+            lv = sorted(v for v in lng if any(w not in lng for w in roadmap.succ[v]))
+            leaves.append(tuple(lv))
+        return SensorNetwork(
+            positions=pos,
+            owner=owner,
+            vertices=tuple(tuple(v) for v in verts),
+            neighbours=tuple(tuple(sorted(s)) for s in nbr),
+            lng=tuple(lngs),
+            leaves=tuple(leaves),
+        )
+
+    def are_neighbours(self, a: int, b: int) -> bool:
+        return b in self.neighbours[a]

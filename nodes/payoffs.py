@@ -1,0 +1,75 @@
+"""Unary and pairwise payoffs (network-guided planning, navigate.md step 5).
+
+Unary: ``f_i(pi) = C - len(pi)`` with ``C`` an upper bound on candidate lengths; the zero path
+gets ``0`` (or ``C`` when the agent already stands on its goal and stays there: it is the goal
+path of length 0). A first move back to the previous vertex multiplies the payoff by
+``backtrack_factor``. A seeded noise in ``[0, noise)``, drawn by the owning node from
+``(seed, cycle, robot)``, is added to every unary payoff and shipped with the candidates, so
+every node uses the same numbers.
+
+Pairwise: ``0`` when two paths are compatible over the next ``horizon`` moves (no vertex and no
+swap conflict; a shorter path waits at its end), ``-M`` otherwise, ``M`` large and finite.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from netguide.nodes.candidates import RawCandidate
+from netguide.nodes.protocol import Candidate
+
+#: the pairwise payoff of two colliding paths is ``-BIG_M`` (finite, never ``-inf``)
+BIG_M = 1.0e6
+
+
+def payoff_bound(n_vertices: int) -> float:
+    """``C``: no candidate is longer than two shortest paths, each shorter than ``|V|``."""
+    return float(2 * n_vertices)
+
+
+def unary_payoffs(
+    raw: Sequence[RawCandidate],
+    *,
+    prev: int | None,
+    at_goal_stays: bool,
+    bound: float,
+    backtrack_factor: float,
+    noise: float,
+    seed: int,
+    cycle: int,
+    robot: int,
+) -> list[Candidate]:
+    rng = np.random.default_rng([seed & 0xFFFFFFFF, cycle, robot])
+    jitter = rng.uniform(0.0, noise, size=len(raw)) if noise > 0 else np.zeros(len(raw))
+    out: list[Candidate] = []
+    for c, e in zip(raw, jitter, strict=True):
+        if c.length == 0:
+            base = bound if at_goal_stays else 0.0
+        else:
+            base = bound - c.length
+            if prev is not None and c.prefix[1] == prev:
+                base *= backtrack_factor
+        out.append(Candidate(prefix=c.prefix, length=c.length, payoff=float(base + e)))
+    return out
+
+
+def prefixes(cands: Sequence[Candidate]) -> npt.NDArray[np.int64]:
+    return np.asarray([c.prefix for c in cands], dtype=np.int64)
+
+
+def conflicts(a: npt.NDArray[np.int64], b: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
+    """``out[p, q]``: path ``a[p]`` and path ``b[q]`` (rows of positions, index 0 = now) collide
+    within the horizon, by a vertex conflict at some step ``>= 1`` or a swap on some move."""
+    pa = a[:, None, :]
+    pb = b[None, :, :]
+    vertex = (pa[..., 1:] == pb[..., 1:]).any(axis=2)
+    swap = ((pa[..., 1:] == pb[..., :-1]) & (pa[..., :-1] == pb[..., 1:])).any(axis=2)
+    return np.asarray(vertex | swap)
+
+
+def pairwise(a: npt.NDArray[np.int64], b: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
+    """The pairwise payoff matrix ``f_ij`` (``0`` or ``-BIG_M``)."""
+    return np.where(conflicts(a, b), -BIG_M, 0.0)

@@ -1,0 +1,465 @@
+"""One sensor node's share of a planning cycle (network-guided planning, navigate.md "One
+planning cycle", steps 1-9).
+
+:class:`NodePlanner` is the functional core of a node: each phase method takes what the node
+received in that phase and returns what it sends, keyed by destination node. It does no I/O
+and reads no clock, so ``netguide simulate`` (which hands the messages over in one process),
+``netguide run`` (which moves them over Zenoh under phase deadlines) and the tests execute the
+very same code. A phase whose messages did not all arrive is called with what did arrive.
+
+Phase order per cycle::
+
+    start_cycle(reports)          -> info to neighbours
+    on_info(infos)                -> candidate sets to neighbours
+    on_candidates(candidates)     -> max-plus batch (iteration 1) to neighbours
+    on_maxplus(batches)           -> next batch, until ``maxplus_done``   (repeated)
+    select()                      -> selections to neighbours
+    on_selections(selections)     -> verdicts to neighbours   (the collision check)
+    on_verdicts(verdicts)         -> acceleration grants to neighbours
+    on_grants(grants)             -> actions for own robots
+
+*The collision check.* By the stop-safety rule no first move enters an occupied vertex, so
+the only conflicts left are two agents entering the same free vertex ``v``. Every agent that
+can enter ``v`` stands next to it, hence is owned by ``v``'s owner or one of its neighbours:
+the owner of ``v`` sees every claim and decides by one deterministic rule (highest priority
+wins: longer remaining distance to the goal, then lower id); it tells its neighbours. Two
+agents owned by nodes two hops apart, which share no coordination edge, are thus still
+arbitrated correctly. Entry: the head of an entry queue enters when its vertex is free and
+claimed by nobody.
+
+*Acceleration.* An agent that stays because the vertex ``w`` on its shortest path is occupied
+may move into ``w`` now if the agent on ``w`` is leaving it (a granted, non-accelerated move, or
+an exit) and not towards the follower's vertex (no swap). The owner of ``w`` (who owns the
+leaving agent and sees every follower) grants ``w`` to the follower of highest priority. No
+chaining: the leaving agent's move is never itself an acceleration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from netguide.nodes.candidates import candidate_paths
+from netguide.nodes.maxplus import LocalMaxPlus
+from netguide.nodes.network import SensorNetwork
+from netguide.nodes.payoffs import pairwise, payoff_bound, prefixes, unary_payoffs
+from netguide.nodes.protocol import (
+    Action,
+    Candidate,
+    CandidateSet,
+    MaxPlusBatch,
+    NodeCycleStats,
+    Report,
+    Selection,
+    Status,
+)
+from netguide.nodes.roadmap import Roadmap
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """The knobs of navigate.md; see ``launch.config.PlannerConfig`` for their meaning."""
+
+    horizon: int = 3
+    max_iterations: int = 100
+    damping: float = 0.5
+    backtrack_factor: float = 0.5
+    noise: float = 0.05
+    eps: float = 1e-3
+    patience: int = 5
+    sidesteps: bool = True
+    waits: bool = True
+    acceleration: bool = True
+    on_arrival: str = "exit"
+    seed: int = 0
+
+
+@dataclass
+class _Known:
+    report: Report
+    owner: int
+
+
+@dataclass
+class _CycleState:
+    cycle: int = 0
+    own: list[Report] = field(default_factory=list)
+    queued: list[Report] = field(default_factory=list)
+    known: dict[int, _Known] = field(default_factory=dict)
+    occupied: dict[int, int] = field(default_factory=dict)  # vertex -> robot
+    cands: dict[int, tuple[Candidate, ...]] = field(default_factory=dict)
+    mp: LocalMaxPlus | None = None
+    active_nbrs: set[int] = field(default_factory=set)
+    received_delta: float = 0.0
+    done: bool = False
+    selections: dict[int, Selection] = field(default_factory=dict)
+    granted: dict[int, bool] = field(default_factory=dict)  # own robot -> its move stands
+    entering: dict[int, int] = field(default_factory=dict)  # robot -> entry vertex
+    accel: dict[int, int] = field(default_factory=dict)  # own robot -> vertex it follows into
+    stats: NodeCycleStats = field(default_factory=NodeCycleStats)
+
+
+class NodePlanner:
+    """The planning logic of sensor node ``node``."""
+
+    def __init__(
+        self, node: int, roadmap: Roadmap, network: SensorNetwork, params: PlannerParams
+    ) -> None:
+        self.node = node
+        self.roadmap = roadmap
+        self.network = network
+        self.params = params
+        self.own_vertices = frozenset(network.vertices[node])
+        self.neighbours = network.neighbours[node]
+        self.leaves = network.leaves[node]
+        roadmap.precompute_dist_to(self.leaves)
+        self.leaf_dists = (
+            np.vstack([roadmap.dist_to(v) for v in self.leaves])
+            if self.leaves
+            else np.zeros((0, roadmap.n), dtype=np.int32)
+        )
+        self.bound = payoff_bound(roadmap.n)
+        self.s = _CycleState()
+
+    # -- helpers -----------------------------------------------------------------------------
+
+    def owner(self, v: int) -> int:
+        return int(self.network.owner[v])
+
+    def _exiting(self, r: Report) -> bool:
+        return self.params.on_arrival == "exit" and r.vertex == r.goal
+
+    def priority(self, r: Report) -> tuple[int, int]:
+        """Higher wins: longer remaining distance to the goal, then lower id."""
+        assert_vertex = r.vertex if r.vertex is not None else r.start
+        return (int(self.roadmap.dist_to(r.goal)[assert_vertex]), -r.robot)
+
+    @property
+    def maxplus_done(self) -> bool:
+        return self.s.done
+
+    @property
+    def stats(self) -> NodeCycleStats:
+        return self.s.stats
+
+    # -- phase 1/2: reports and info ---------------------------------------------------------
+
+    def start_cycle(self, cycle: int, reports: Sequence[Report]) -> dict[int, tuple[Report, ...]]:
+        """Take the reports of the robots that answered this node's ping."""
+        s = _CycleState(cycle=cycle)
+        for r in sorted(reports, key=lambda r: r.robot):
+            if r.status is Status.ACTIVE and r.vertex is not None:
+                if r.vertex in self.own_vertices:
+                    s.own.append(r)
+            elif r.status is Status.QUEUED and r.start in self.own_vertices:
+                s.queued.append(r)
+        for r in s.own:
+            s.known[r.robot] = _Known(r, self.node)
+        self.s = s
+        own = tuple(s.own)
+        return {n: own for n in self.neighbours}
+
+    def on_info(self, infos: Mapping[int, Sequence[Report]]) -> dict[int, tuple[CandidateSet, ...]]:
+        s = self.s
+        for src, reps in sorted(infos.items()):
+            if src not in self.neighbours:
+                continue
+            for r in reps:
+                if r.vertex is None or self.owner(r.vertex) != src:
+                    continue
+                s.known.setdefault(r.robot, _Known(r, src))
+        for k in s.known.values():
+            assert_v = k.report.vertex
+            if assert_v is not None:
+                s.occupied[assert_v] = k.report.robot
+        lng = self.network.lng[self.node]
+        p = self.params
+        out: list[CandidateSet] = []
+        for r in s.own:
+            if self._exiting(r):
+                continue
+            v = r.vertex
+            if v is None:
+                continue
+            occ = {u for u in s.occupied if u != v}
+            raw = candidate_paths(
+                self.roadmap,
+                v,
+                r.goal,
+                self.leaves,
+                self.leaf_dists,
+                r.goal in lng,
+                occ,
+                p.horizon,
+                p.sidesteps,
+                p.waits,
+            )
+            cands = unary_payoffs(
+                raw,
+                prev=r.prev,
+                at_goal_stays=(v == r.goal),
+                bound=self.bound,
+                backtrack_factor=p.backtrack_factor,
+                noise=p.noise,
+                seed=p.seed,
+                cycle=s.cycle,
+                robot=r.robot,
+            )
+            s.cands[r.robot] = tuple(cands)
+            out.append(CandidateSet(r.robot, tuple(cands)))
+            s.stats.candidates += len(cands)
+        sets = tuple(out)
+        return {n: sets for n in self.neighbours}
+
+    # -- phase 3/4: candidates and max-plus --------------------------------------------------
+
+    def on_candidates(self, sets: Mapping[int, Sequence[CandidateSet]]) -> dict[int, MaxPlusBatch]:
+        s = self.s
+        for src, lst in sorted(sets.items()):
+            if src not in self.neighbours:
+                continue
+            for cs in lst:
+                k = s.known.get(cs.robot)
+                if k is not None and k.owner == src:
+                    s.cands[cs.robot] = cs.candidates
+        own_ids = [r.robot for r in s.own if r.robot in s.cands]
+        pre = {rid: prefixes(c) for rid, c in s.cands.items()}
+        unary = {rid: np.asarray([c.payoff for c in s.cands[rid]]) for rid in own_ids}
+        factors = {}
+        for i in own_ids:
+            for j in sorted(s.cands):
+                if j == i:
+                    continue
+                f = pairwise(pre[i], pre[j])
+                if f.any():
+                    factors[(i, j)] = f
+        sizes = {rid: len(c) for rid, c in s.cands.items()}
+        s.mp = LocalMaxPlus(unary, factors, sizes, self.params.damping, floor=2.0 * self.bound)
+        s.stats.edges = len(factors)
+        s.active_nbrs = set(self.neighbours)
+        return self._iterate()
+
+    def _batches(self, done: bool) -> dict[int, MaxPlusBatch]:
+        s = self.s
+        assert_mp = s.mp
+        if assert_mp is None:
+            return {}
+        out: dict[int, MaxPlusBatch] = {}
+        for n in sorted(s.active_nbrs):
+            receivers = frozenset(rid for rid, k in s.known.items() if k.owner == n)
+            msgs = assert_mp.outgoing_to(receivers)
+            out[n] = MaxPlusBatch(
+                iteration=assert_mp.iterations if not done else assert_mp.iterations + 1,
+                messages=msgs,
+                delta=0.0 if done else assert_mp.delta,
+                done=done,
+                settled=done or assert_mp.stable >= self.params.patience,
+            )
+        return out
+
+    def _iterate(self) -> dict[int, MaxPlusBatch]:
+        s = self.s
+        mp = s.mp
+        if mp is None:
+            return {}
+        if not mp.keys:
+            # nothing to coordinate: done at once, but tell the neighbours
+            s.done = True
+            s.stats.iterations = 0
+            return self._batches(done=True)
+        mp.step()
+        s.stats.iterations = mp.iterations
+        return self._batches(done=False)
+
+    def on_maxplus(self, batches: Mapping[int, MaxPlusBatch]) -> dict[int, MaxPlusBatch]:
+        """Take the neighbours' batches of the last iteration; compute and return the next
+        batches, or the final (``done``) batches when this node stops iterating: converged
+        here and at every active neighbour, or at ``max_iterations``. A neighbour whose batch
+        is missing (deadline) keeps its last messages."""
+        s = self.s
+        mp = s.mp
+        if mp is None or s.done:
+            return {}
+        worst = 0.0
+        all_settled = True
+        for src, b in sorted(batches.items()):
+            if src not in s.active_nbrs:
+                continue
+            mp.receive(b.messages)
+            worst = max(worst, b.delta)
+            all_settled = all_settled and b.settled
+            if b.done:
+                s.active_nbrs.discard(src)
+        missing = any(src not in batches for src in s.active_nbrs)
+        eps = self.params.eps
+        converged = (not missing) and mp.delta < eps and worst < eps
+        settled = (not missing) and all_settled and mp.stable >= self.params.patience
+        if converged or settled or mp.iterations >= self.params.max_iterations:
+            s.done = True
+            s.stats.converged = converged
+            s.stats.settled = settled or converged
+            out = self._batches(done=True)
+            return out
+        mp.step()
+        s.stats.iterations = mp.iterations
+        return self._batches(done=False)
+
+    def stop_maxplus(self) -> dict[int, MaxPlusBatch]:
+        """The anytime cut-off: stop iterating now (deadline) and say so to the neighbours."""
+        s = self.s
+        if s.done:
+            return {}
+        s.done = True
+        s.stats.converged = False
+        return self._batches(done=True)
+
+    # -- phase 5-7: selection, check, acceleration -------------------------------------------
+
+    def select(self) -> dict[int, tuple[Selection, ...]]:
+        s = self.s
+        choice = s.mp.choice() if s.mp is not None else {}
+        sels: list[Selection] = []
+        for r in s.own:
+            v = r.vertex
+            if v is None:
+                continue
+            target: int | None = None
+            if self._exiting(r):
+                target = None
+            elif r.robot in choice:
+                c = s.cands[r.robot][choice[r.robot]]
+                target = c.first if c.first != v else None
+            follow: int | None = None
+            if target is None and self.params.acceleration and not self._exiting(r):
+                dg = self.roadmap.dist_to(r.goal)
+                if dg[v] > 0:
+                    w = min(self.roadmap.succ[v], key=lambda u: (int(dg[u]), u))
+                    if w in s.occupied and dg[w] < dg[v]:
+                        follow = w
+            sels.append(Selection(r.robot, v, target, follow, self.priority(r)))
+        for sel in sels:
+            s.selections[sel.robot] = sel
+        out = tuple(sels)
+        return {n: out for n in self.neighbours}
+
+    def on_selections(
+        self, selections: Mapping[int, Sequence[Selection]]
+    ) -> dict[int, dict[int, bool]]:
+        """Arbitrate the claims on this node's vertices; returns each neighbour's verdicts."""
+        s = self.s
+        for src, lst in sorted(selections.items()):
+            if src not in self.neighbours:
+                continue
+            for sel in lst:
+                k = s.known.get(sel.robot)
+                if k is not None and k.owner == src:
+                    s.selections[sel.robot] = sel
+        claims: dict[int, list[Selection]] = {}
+        for sel in s.selections.values():
+            if sel.target is not None and sel.target in self.own_vertices:
+                claims.setdefault(sel.target, []).append(sel)
+        verdicts: dict[int, bool] = {}
+        for _v, lst in sorted(claims.items()):
+            lst.sort(key=lambda x: x.priority, reverse=True)
+            verdicts[lst[0].robot] = True
+            for loser in lst[1:]:
+                verdicts[loser.robot] = False
+                s.stats.enforcements += 1
+        # entries: the head of each queue, if its vertex is free and unclaimed
+        heads: dict[int, Report] = {}
+        for q in s.queued:
+            h = heads.get(q.start)
+            if h is None or (q.queued_since, q.robot) < (h.queued_since, h.robot):
+                heads[q.start] = q
+        for v, q in sorted(heads.items()):
+            if v not in s.occupied and v not in claims:
+                s.entering[q.robot] = v
+        for rid, ok in verdicts.items():
+            if s.known[rid].owner == self.node:
+                s.granted[rid] = ok
+        out: dict[int, dict[int, bool]] = {}
+        for n in self.neighbours:
+            out[n] = {rid: ok for rid, ok in verdicts.items() if s.known[rid].owner == n}
+        return out
+
+    def on_verdicts(self, verdicts: Mapping[int, Mapping[int, bool]]) -> dict[int, tuple[int, ...]]:
+        """Take the verdicts on our robots' moves; grant accelerations into our vertices."""
+        s = self.s
+        for src, vd in sorted(verdicts.items()):
+            if src not in self.neighbours:
+                continue
+            for rid, ok in vd.items():
+                if rid in s.selections and s.known[rid].owner == self.node:
+                    sel = s.selections[rid]
+                    if sel.target is not None and self.owner(sel.target) == src:
+                        s.granted[rid] = ok
+        grants: list[tuple[int, int]] = []
+        if self.params.acceleration:
+            followers: dict[int, list[Selection]] = {}
+            for sel in s.selections.values():
+                if (
+                    sel.target is None
+                    and sel.follow is not None
+                    and sel.follow in self.own_vertices
+                ):
+                    followers.setdefault(sel.follow, []).append(sel)
+            for w, lst in sorted(followers.items()):
+                holder = s.occupied.get(w)
+                if holder is None or s.known[holder].owner != self.node:
+                    continue
+                hsel = s.selections.get(holder)
+                rep = s.known[holder].report
+                if self._exiting(rep):
+                    leaving_to: int | None = -1
+                elif hsel is not None and hsel.target is not None and s.granted.get(holder):
+                    leaving_to = hsel.target
+                else:
+                    leaving_to = None
+                if leaving_to is None:
+                    continue
+                able = [f for f in lst if f.vertex != leaving_to]
+                if not able:
+                    continue
+                able.sort(key=lambda x: x.priority, reverse=True)
+                grants.append((able[0].robot, w))
+        out: dict[int, tuple[int, ...]] = {}
+        for rid, w in grants:
+            if s.known[rid].owner == self.node:
+                s.accel[rid] = w
+                s.stats.accelerations += 1
+        for n in self.neighbours:
+            out[n] = tuple(rid for rid, _w in grants if s.known[rid].owner == n)
+        return out
+
+    def on_grants(self, grants: Mapping[int, Sequence[int]]) -> dict[int, Action]:
+        """Every own robot's action for the next cycle (and the entries of queued robots)."""
+        s = self.s
+        for src, lst in sorted(grants.items()):
+            if src not in self.neighbours:
+                continue
+            for rid in lst:
+                sel = s.selections.get(rid)
+                if (
+                    sel is not None
+                    and sel.follow is not None
+                    and self.owner(sel.follow) == src
+                    and s.known[rid].owner == self.node
+                ):
+                    s.accel[rid] = sel.follow
+                    s.stats.accelerations += 1
+        actions: dict[int, Action] = {}
+        for r in s.own:
+            sel = s.selections.get(r.robot)
+            if sel is None:
+                continue
+            if sel.target is not None and s.granted.get(r.robot, False):
+                actions[r.robot] = Action(r.robot, sel.target, "move")
+            elif r.robot in s.accel:
+                actions[r.robot] = Action(r.robot, s.accel[r.robot], "accel")
+            else:
+                actions[r.robot] = Action(r.robot, None, "stay")
+        for rid, v in sorted(s.entering.items()):
+            actions[rid] = Action(rid, v, "enter")
+        return actions

@@ -1,0 +1,121 @@
+"""The values nodes and robots exchange in one planning cycle (navigate.md "One planning cycle").
+
+These are the planner's domain types: plain frozen dataclasses, free of any transport. The
+runtime maps them to and from its wire schemas (``netguide.runtime.messages``); ``simulate``
+hands them over directly. The phases of a cycle, in order, are :data:`PHASES`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+Vertex = int
+RobotId = int
+
+#: the phases of one planning cycle, in order; messages and bytes are counted per phase
+PHASES: tuple[str, ...] = (
+    "report",  # robots answer the ping of their owning node
+    "info",  # nodes forward their robots' reports to neighbours
+    "candidates",  # candidate paths and unary payoffs to neighbours
+    "maxplus",  # max-plus messages, batched per neighbour and iteration
+    "select",  # chosen first moves to neighbours
+    "check",  # verdicts of the vertex owners on contested moves
+    "accel",  # acceleration grants of the vertex owners
+    "action",  # each robot's action for the next cycle
+)
+
+
+class Status(StrEnum):
+    QUEUED = "queued"  # waiting in the entry queue of its start vertex
+    ACTIVE = "active"  # on the roadmap
+    DONE = "done"  # left the roadmap at its goal
+
+
+@dataclass(frozen=True)
+class Report:
+    """A robot's answer to its node's ping: ``id, vertex, previous vertex, goal``.
+
+    ``prev`` is the vertex the robot came from on its last move (kept while it waits), so a
+    first move back to it is a backtrack. A queued robot reports to the node owning its entry
+    vertex with ``vertex=None``; ``queued_since`` orders the entry queue (FIFO, then id).
+    """
+
+    robot: RobotId
+    vertex: Vertex | None
+    prev: Vertex | None
+    goal: Vertex
+    start: Vertex
+    status: Status = Status.ACTIVE
+    queued_since: int = 0
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One candidate path: its first ``horizon + 1`` positions (index 0 = now), its full length
+    in moves (``0`` for the zero path) and its unary payoff (noise included)."""
+
+    prefix: tuple[Vertex, ...]
+    length: int
+    payoff: float
+
+    @property
+    def first(self) -> Vertex:
+        return self.prefix[1] if len(self.prefix) > 1 else self.prefix[0]
+
+
+@dataclass(frozen=True)
+class CandidateSet:
+    robot: RobotId
+    candidates: tuple[Candidate, ...]
+
+
+@dataclass(frozen=True)
+class MaxPlusBatch:
+    """All max-plus messages one node sends one neighbour in one iteration.
+
+    ``messages[(i, j)]`` is ``mu_ij`` over the candidates of robot ``j`` (a robot of the
+    receiver), sent by the owner of ``i``. ``delta`` is the largest change of any message the
+    sender computed this iteration; ``settled`` that the sender's own agents kept their argmax
+    choices for ``patience`` iterations; ``done`` says the sender has stopped iterating (its last
+    messages stand)."""
+
+    iteration: int
+    messages: dict[tuple[RobotId, RobotId], tuple[float, ...]]
+    delta: float
+    done: bool
+    settled: bool = False
+
+
+@dataclass(frozen=True)
+class Selection:
+    """A robot's chosen first move (``target=None``: stay) and, when it stays because the vertex
+    it wants is occupied, that vertex (``follow``), for acceleration."""
+
+    robot: RobotId
+    vertex: Vertex
+    target: Vertex | None
+    follow: Vertex | None
+    priority: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Action:
+    """What a robot does next cycle: move to ``target`` (or enter at it), or stay (``None``)."""
+
+    robot: RobotId
+    target: Vertex | None
+    kind: str = "move"  # move | stay | enter | accel
+
+
+@dataclass
+class NodeCycleStats:
+    """What one node measured in one cycle (filled by the planner and its shell)."""
+
+    iterations: int = 0
+    converged: bool = True
+    settled: bool = True
+    enforcements: int = 0
+    accelerations: int = 0
+    candidates: int = 0
+    edges: int = 0

@@ -1,0 +1,165 @@
+"""Roadmaps: the graph the robots move on (network-guided planning, navigate.md "Problem").
+
+A roadmap has vertices ``0 .. n-1`` with plane positions ``(x, y)`` and edges that each take one
+cycle to traverse; edges may be directed (one-way streets). Shortest-path distances come from
+breadth-first search on the reversed graph (every edge costs one cycle), computed in C by
+``scipy.sparse.csgraph`` and cached per target: a per-goal distance table is exact and cheaper
+than A* once several agents share a goal or a node asks for the same leaf every cycle.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import TypeAlias
+
+import numpy as np
+import numpy.typing as npt
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
+
+Vertex: TypeAlias = int
+
+#: distance used for "unreachable" in integer distance tables
+UNREACHABLE = np.iinfo(np.int32).max // 4
+
+
+@dataclass(frozen=True, eq=False)
+class Roadmap:
+    """An immutable roadmap with adjacency lists in both directions.
+
+    ``succ[v]`` are the vertices reachable from ``v`` in one move, ``pred[v]`` the vertices from
+    which ``v`` is reachable in one move; both sorted, so every tie broken "by lower id" is
+    reproducible. For an undirected roadmap ``succ == pred``.
+    """
+
+    xy: npt.NDArray[np.float64]
+    succ: tuple[tuple[int, ...], ...]
+    pred: tuple[tuple[int, ...], ...]
+    directed: bool
+    name: str = "roadmap"
+    _dist: dict[int, npt.NDArray[np.int32]] = field(default_factory=dict, repr=False)
+
+    @staticmethod
+    def from_edges(
+        xy: Sequence[tuple[float, float]] | npt.NDArray[np.float64],
+        edges: Iterable[tuple[int, int]],
+        *,
+        directed: bool,
+        name: str = "roadmap",
+    ) -> Roadmap:
+        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        n = len(pts)
+        succ: list[set[int]] = [set() for _ in range(n)]
+        pred: list[set[int]] = [set() for _ in range(n)]
+        for u, v in edges:
+            if not (0 <= u < n and 0 <= v < n):
+                raise ValueError(f"edge ({u}, {v}) names a vertex outside 0..{n - 1}")
+            if u == v:
+                continue
+            succ[u].add(v)
+            pred[v].add(u)
+            if not directed:
+                succ[v].add(u)
+                pred[u].add(v)
+        return Roadmap(
+            xy=pts,
+            succ=tuple(tuple(sorted(s)) for s in succ),
+            pred=tuple(tuple(sorted(p)) for p in pred),
+            directed=directed,
+            name=name,
+        )
+
+    @property
+    def n(self) -> int:
+        return len(self.succ)
+
+    def edges(self) -> list[tuple[int, int]]:
+        """Every edge once: directed edges as given, undirected ones with ``u < v``."""
+        out: list[tuple[int, int]] = []
+        for u, vs in enumerate(self.succ):
+            for v in vs:
+                if self.directed or u < v:
+                    out.append((u, v))
+        return out
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.edges())
+
+    def has_edge(self, u: int, v: int) -> bool:
+        return v in self.succ[u]
+
+    def _matrix(self, reverse: bool) -> csr_matrix:
+        rows: list[int] = []
+        cols: list[int] = []
+        for u, vs in enumerate(self.succ):
+            for v in vs:
+                if reverse:
+                    rows.append(v)
+                    cols.append(u)
+                else:
+                    rows.append(u)
+                    cols.append(v)
+        data = np.ones(len(rows), dtype=np.float64)
+        return csr_matrix((data, (rows, cols)), shape=(self.n, self.n))
+
+    def dist_to(self, target: int) -> npt.NDArray[np.int32]:
+        """``d[x]`` = the number of moves from ``x`` to ``target`` (``UNREACHABLE`` if none)."""
+        d = self._dist.get(target)
+        if d is None:
+            self.precompute_dist_to([target])
+            d = self._dist[target]
+        return d
+
+    def precompute_dist_to(self, targets: Iterable[int]) -> None:
+        """Fill the distance cache for many targets in one call into the C breadth-first search."""
+        todo = sorted({int(t) for t in targets} - set(self._dist))
+        if not todo:
+            return
+        rev = self._matrix(reverse=True)
+        raw = shortest_path(rev, directed=True, unweighted=True, indices=todo)
+        raw = np.atleast_2d(raw)
+        for t, row in zip(todo, raw, strict=True):
+            out = np.where(np.isfinite(row), row, UNREACHABLE).astype(np.int32)
+            out.setflags(write=False)
+            self._dist[t] = out
+
+    def dist(self, source: int, target: int) -> int:
+        return int(self.dist_to(target)[source])
+
+    def shortest_path(self, source: int, target: int) -> list[int]:
+        """A shortest path ``[source, ..., target]``: at each step the successor one move closer,
+        the lowest id among equals. Raises ``ValueError`` if ``target`` is unreachable."""
+        d = self.dist_to(target)
+        if d[source] >= UNREACHABLE:
+            raise ValueError(f"vertex {target} is unreachable from vertex {source}")
+        path = [source]
+        cur = source
+        while cur != target:
+            cur = next(v for v in self.succ[cur] if d[v] == d[cur] - 1)
+            path.append(cur)
+        return path
+
+    def is_strongly_connected(self) -> bool:
+        if self.n == 0:
+            return False
+        if not self.directed:
+            d = self.dist_to(0)
+            return bool(np.all(d < UNREACHABLE))
+        fwd = shortest_path(self._matrix(reverse=False), unweighted=True, indices=[0])
+        back = self.dist_to(0)
+        return bool(np.all(np.isfinite(fwd)) and np.all(back < UNREACHABLE))
+
+    def to_node_link(self) -> dict[str, object]:
+        """networkx node-link form of interfaces.md (``directed``, ``nodes``, ``edges``)."""
+        return {
+            "directed": self.directed,
+            "multigraph": False,
+            "graph": {"name": self.name},
+            "nodes": [
+                {"id": v, "x": float(self.xy[v, 0]), "y": float(self.xy[v, 1])}
+                for v in range(self.n)
+            ],
+            "edges": [{"source": u, "target": v} for u, v in self.edges()],
+        }

@@ -1,0 +1,75 @@
+"""A robot's own state and how it executes actions (network-guided planning, navigate.md steps
+1 and 9, and "Entry, exit and deadlocks").
+
+A robot waits in the FIFO queue of its entry vertex until its node lets it enter; it answers
+every ping with a :class:`~netguide.nodes.protocol.Report`; it executes the action it receives,
+and stays where it is without one. On reaching its goal it leaves the roadmap one cycle later
+(``on_arrival: exit``) or stays there as an obstacle (``on_arrival: stay``). A move to a vertex
+that is not a successor of the current one is refused (the robot stays), so a corrupted action
+cannot make it jump.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from netguide.nodes.protocol import Action, Report, Status
+
+
+@dataclass
+class RobotState:
+    robot: int
+    start: int
+    goal: int
+    on_arrival: str = "exit"
+    status: Status = Status.QUEUED
+    vertex: int | None = None
+    prev: int | None = None
+    queued_since: int = 0
+    refused: int = 0
+
+    def place(self) -> None:
+        """Put the robot on its start vertex (the MAPF convention: present from cycle 0)."""
+        self.status = Status.ACTIVE
+        self.vertex = self.start
+
+    def report(self) -> Report:
+        return Report(
+            robot=self.robot,
+            vertex=self.vertex,
+            prev=self.prev,
+            goal=self.goal,
+            start=self.start,
+            status=self.status,
+            queued_since=self.queued_since,
+        )
+
+    @property
+    def home_vertex(self) -> int:
+        """The vertex whose owner this robot answers: where it is, or its entry."""
+        return self.vertex if self.vertex is not None else self.start
+
+    def apply(self, action: Action | None, succ: Sequence[Sequence[int]]) -> None:
+        """Execute one cycle's action (``None``: no action arrived, stay)."""
+        if self.status is Status.DONE:
+            return
+        if self.status is Status.ACTIVE and self.vertex == self.goal and self.on_arrival == "exit":
+            self.status = Status.DONE
+            self.vertex = None
+            return
+        if action is None or action.target is None:
+            return
+        if self.status is Status.QUEUED:
+            if action.kind == "enter" and action.target == self.start:
+                self.status = Status.ACTIVE
+                self.vertex = self.start
+            else:
+                self.refused += 1
+            return
+        cur = self.vertex
+        if cur is None or action.target not in succ[cur] or action.kind == "enter":
+            self.refused += 1
+            return
+        self.prev = cur
+        self.vertex = action.target
