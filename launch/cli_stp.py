@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal, cast
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -29,7 +29,6 @@ from netguide.patrol.stp.blocks import BlockGraph, Component, build_block_graph
 from netguide.patrol.stp.cycle import Cycle
 from netguide.patrol.stp.errors import STPError
 from netguide.patrol.stp.events import Event
-from netguide.patrol.stp.exact import ExactResult, exact_cycle
 from netguide.patrol.stp.finegraph import FineGraph
 from netguide.patrol.stp.grid import (
     Cell,
@@ -44,6 +43,9 @@ from netguide.patrol.stp.initialization import initialize
 from netguide.patrol.stp.simulate import RobotLoss, SimulationResult, simulate_patrol
 from netguide.patrol.stp.stc import generate_cycle
 from netguide.patrol.stp.validate import validate_trajectories
+
+if TYPE_CHECKING:
+    from netguide.patrol.stp.exact import ExactResult
 
 DEFAULT_CONFIG = "stp-simulate.yaml"
 
@@ -126,6 +128,8 @@ def make_plan(
     result = None
     cycle = stc.cycle
     if exact:
+        from netguide.patrol.stp.exact import exact_cycle  # OR-Tools loads slowly; only here
+
         result = exact_cycle(blocks, costs, stc.cycle, time_limit=time_limit, workers=workers)
         cycle = result.cycle
     return Plan(grid, costs, blocks, cycle, stc.cycle.length, result, time.perf_counter() - start)

@@ -152,3 +152,39 @@ def test_simulate_bad_config_exits_2(tmp_path, capsys):
     cfg.write_text(f"map: {MAP}\nevents:\n  - {{at: [9, 9], time: 1, handle: 1, deadline: 5}}\n")
     assert main(["stp", "simulate", str(cfg), "--out", str(tmp_path / "x")]) == 2
     assert "events" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_plan_matches_brute_force_on_random_6x6(tmp_path, capsys, seed):
+    from test_stp_exact import brute_force_min
+    from test_stp_stc import spanning_trees, walk_cost
+
+    from netguide.patrol.stp.blocks import build_block_graph
+    from netguide.patrol.stp.cycle import World
+    from netguide.patrol.stp.grid import CostLayers, grid_from_array
+    from netguide.patrol.stp.stc import stc_cycle
+
+    rng = np.random.default_rng(seed)
+    holes = ((int(rng.integers(0, 3)), int(rng.integers(0, 3))),) if seed else ()
+    free = np.ones((6, 6), bool)
+    for bx, by in holes:
+        free[2 * by : 2 * by + 2, 2 * bx : 2 * bx + 2] = False
+    rows = ["".join("." if v else "@" for v in row) for row in free]
+    (tmp_path / "g.map").write_text(
+        "type octile\nheight 6\nwidth 6\nmap\n" + "\n".join(rows) + "\n"
+    )
+    layers = {
+        k: rng.integers(1, 6, (6, 6)).astype(float) for k in ("north", "south", "east", "west")
+    }
+    np.savez(tmp_path / "c.npz", **layers)
+    costs = CostLayers(layers["north"], layers["south"], layers["east"], layers["west"])
+    graph = build_block_graph(grid_from_array(free))
+    best_stc = min(
+        walk_cost(list(stc_cycle(graph, tree, costs, w).cells), costs)
+        for tree in spanning_trees(graph.blocks, graph.edges)
+        for w in World
+    )
+    base = ["--map", str(tmp_path / "g.map"), "--costs", str(tmp_path / "c.npz")]
+    assert run_json(capsys, *base)["length"] == pytest.approx(best_stc)
+    exact = run_json(capsys, *base, "--exact", "--time-limit", "20")
+    assert exact["length"] == pytest.approx(brute_force_min((6, 6), holes, costs))
