@@ -16,13 +16,16 @@ from collections.abc import Sequence
 
 from netguide.launch.errors import InputError, RunFailed
 
-#: command modules, each with ``register(subparsers)``; imported lazily so ``--help`` is fast
-COMMAND_MODULES = (
-    "netguide.launch.cli_run",
-    "netguide.launch.cli_stp",
-    "netguide.launch.cli_fop",
-    "netguide.launch.cli_bench",
-)
+#: command -> (module with ``register(subparsers)``, one-line help). Only the module of the
+#: command being run is imported, so start-up stays fast; the others get a stub parser for
+#: ``netguide --help``.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("netguide.launch.cli_run", "launch a deployment as real OS processes over Zenoh"),
+    "simulate": ("netguide.launch.cli_run", "run a mission in one process, deterministically"),
+    "stp": ("netguide.launch.cli_stp", "area patrol: spanning-tree patrol cycles and simulation"),
+    "fop": ("netguide.launch.cli_fop", "fence patrol: FOP predictions and the overlap optimiser"),
+    "bench": ("netguide.launch.cli_bench", "benchmark and profiling suites"),
+}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -32,7 +35,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"netguide: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     parser = _Parser(
         prog="netguide",
         description="A sensor network that guides a fleet of robots: network-guided path "
@@ -40,19 +43,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as err:
-            if err.name == name:
-                continue
-            raise
-        module.register(sub)
+    words = [a for a in (argv if argv is not None else sys.argv[1:]) if not a.startswith("-")]
+    chosen = COMMANDS[words[0]][0] if words and words[0] in COMMANDS else None
+    if chosen is not None:
+        importlib.import_module(chosen).register(sub)
+    for name, (module, text) in COMMANDS.items():
+        if module != chosen:
+            sub.add_parser(name, help=text, add_help=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.WARNING - 10 * min(args.verbose, 2),

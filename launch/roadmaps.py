@@ -144,10 +144,11 @@ def sparse_random(seed: int, n: int = 217, n_edges: int = 442) -> Roadmap:
 
 
 def sparse_urban(seed: int, rows: int = 6, cols: int = 7) -> Roadmap:
-    """One-way streets: east-west street ``r`` runs east when ``r`` is even; north-south street
-    ``c`` runs south when ``c`` is even; each block side has one vertex in its middle. The
-    outer ring alternates too, so the grid is strongly connected for ``rows, cols >= 2`` with
-    an even/odd mix. ``seed`` flips the whole pattern (mirror image) on odd seeds."""
+    """One-way streets: east-west street ``r`` runs east when ``r`` is even, west when odd;
+    north-south street ``c`` runs north when ``c`` is even, south when odd; each block side has
+    one vertex in its middle. The last street of each kind runs against the first, so the outer
+    ring is one directed cycle and every inner street meets it in both directions: the grid is
+    strongly connected. ``seed`` reverses every street (the mirror image) on odd seeds."""
     flip = seed % 2 == 1
     pos: dict[tuple[int, int], int] = {}
     xy: list[tuple[float, float]] = []
@@ -161,13 +162,13 @@ def sparse_urban(seed: int, rows: int = 6, cols: int = 7) -> Roadmap:
     edges: list[tuple[int, int]] = []
     for r in range(rows):
         y = 2 * r
-        east = (r % 2 == 0) != flip
+        east = (r % 2 == 0 if r < rows - 1 else False) != flip
         for c in range(cols - 1):
             a, m, b = vid(2 * c, y), vid(2 * c + 1, y), vid(2 * c + 2, y)
             edges += [(a, m), (m, b)] if east else [(b, m), (m, a)]
     for c in range(cols):
         x = 2 * c
-        south = (c % 2 == 0) != flip
+        south = (c % 2 == 1 if c < cols - 1 else True) != flip
         for r in range(rows - 1):
             a, m, b = vid(x, 2 * r), vid(x, 2 * r + 1), vid(x, 2 * r + 2)
             edges += [(a, m), (m, b)] if south else [(b, m), (m, a)]

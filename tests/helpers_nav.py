@@ -1,0 +1,46 @@
+"""Small navigation problems shared by the planner tests."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from netguide.launch.config import Config, load_config
+from netguide.launch.scenarios import Problem, build_problem
+from netguide.launch.simulate import NavResult, build_network, simulate_navigation
+from netguide.launch.validate import validate_plan
+from netguide.nodes.network import SensorNetwork
+from netguide.nodes.roadmap import Roadmap
+
+
+def config(**sections: Any) -> Config:
+    base: dict[str, Any] = {
+        "roadmap": {"generator": "grid", "width": 8, "height": 8, "obstacles": 0.1},
+        "sensors": {"count": 4},
+        "robots": {"count": 10, "scenario": "random", "on_arrival": "stay"},
+        "planner": {"max_iterations": 40},
+        "limits": {"max_cycles": 200, "stall_cycles": 40},
+    }
+    for k, v in sections.items():
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            base[k] = {**base[k], **v}
+        else:
+            base[k] = v
+    return load_config(None, defaults=base)
+
+
+def run(cfg: Config) -> tuple[Problem, SensorNetwork, NavResult]:
+    problem = build_problem(cfg)
+    net = build_network(cfg, problem)
+    return problem, net, simulate_navigation(cfg, problem, net, count_bytes=False)
+
+
+def check(problem: Problem, res: NavResult) -> None:
+    rm: Roadmap = problem.roadmap
+    chk = validate_plan(
+        rm.edges(),
+        rm.directed,
+        res.frames,
+        starts=dict(enumerate(problem.starts)),
+        goals=dict(enumerate(problem.goals)) if problem.on_arrival == "exit" else None,
+    )
+    assert chk.ok, chk.describe()

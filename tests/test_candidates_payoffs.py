@@ -1,0 +1,132 @@
+"""Candidate paths obey the stop-safety rule; payoffs are as navigate.md defines them."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from netguide.launch.roadmaps import dense_grid, plain_grid
+from netguide.nodes.candidates import candidate_paths
+from netguide.nodes.network import SensorNetwork, lattice_layout
+from netguide.nodes.payoffs import BIG_M, conflicts, pairwise, unary_payoffs
+
+RM = dense_grid(5)
+NET = SensorNetwork.build(RM, lattice_layout(RM, 16))
+RM.precompute_dist_to(v for lv in NET.leaves for v in lv)
+
+
+def _cands(s, g, occupied, horizon, node=None):
+    node = int(NET.owner[s]) if node is None else node
+    leaves = NET.leaves[node]
+    ld = np.vstack([RM.dist_to(v) for v in leaves])
+    return candidate_paths(RM, s, g, leaves, ld, g in NET.lng[node], occupied, horizon)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    s=st.integers(0, RM.n - 1),
+    g=st.integers(0, RM.n - 1),
+    occ=st.lists(st.integers(0, RM.n - 1), max_size=40),
+    horizon=st.integers(1, 4),
+)
+def test_every_candidate_obeys_the_stop_safety_rule(s, g, occ, horizon):
+    occupied = set(occ) - {s}
+    cands = _cands(s, g, occupied, horizon)
+    assert cands[0].prefix == (s,) * (horizon + 1) and cands[0].length == 0
+    prefixes = [c.prefix for c in cands]
+    assert len(prefixes) == len(set(prefixes))
+    for c in cands:
+        assert len(c.prefix) == horizon + 1 and c.prefix[0] == s
+        assert c.prefix[1] == s or c.prefix[1] not in occupied
+        for a, b in zip(c.prefix, c.prefix[1:], strict=False):
+            assert a == b or RM.has_edge(a, b)
+        if c.length:
+            assert c.length >= RM.dist(s, g)
+
+
+def test_goal_path_is_a_shortest_path_when_nothing_blocks():
+    s, g = 0, RM.n - 1
+    cands = _cands(s, g, set(), 3)
+    assert min(c.length for c in cands if c.length) == RM.dist(s, g)
+
+
+def test_unary_payoffs_backtrack_and_noise():
+    cands = _cands(0, RM.n - 1, set(), 2)
+    bound = 2.0 * RM.n
+    plain = unary_payoffs(
+        cands,
+        prev=None,
+        at_goal_stays=False,
+        bound=bound,
+        backtrack_factor=0.5,
+        noise=0.0,
+        seed=1,
+        cycle=0,
+        robot=0,
+    )
+    assert plain[0].payoff == 0.0
+    for c in plain[1:]:
+        assert c.payoff == bound - c.length
+    back = cands[1].prefix[1]
+    pen = unary_payoffs(
+        cands,
+        prev=back,
+        at_goal_stays=False,
+        bound=bound,
+        backtrack_factor=0.5,
+        noise=0.0,
+        seed=1,
+        cycle=0,
+        robot=0,
+    )
+    for a, b in zip(plain, pen, strict=True):
+        assert b.payoff == (a.payoff * 0.5 if a.length and a.prefix[1] == back else a.payoff)
+    n1 = unary_payoffs(
+        cands,
+        prev=None,
+        at_goal_stays=False,
+        bound=bound,
+        backtrack_factor=0.5,
+        noise=0.05,
+        seed=1,
+        cycle=3,
+        robot=7,
+    )
+    n2 = unary_payoffs(
+        cands,
+        prev=None,
+        at_goal_stays=False,
+        bound=bound,
+        backtrack_factor=0.5,
+        noise=0.05,
+        seed=1,
+        cycle=3,
+        robot=7,
+    )
+    assert [c.payoff for c in n1] == [c.payoff for c in n2]
+    assert all(0 <= c.payoff - p.payoff < 0.05 for c, p in zip(n1, plain, strict=True))
+
+
+def test_pairwise_vertex_swap_and_waiting_at_the_end():
+    a = np.asarray([[0, 1, 2], [0, 0, 0]])
+    b = np.asarray([[1, 0, 0], [2, 1, 1], [3, 3, 3]])
+    c = conflicts(a, b)
+    # a0 goes 0->1->2, b0 goes 1->0: swap on the first move
+    assert c[0, 0]
+    # a0 reaches 2 at step 2 while b1 is on 1 then 1: a0 on 1 at step 1 == b1 at step 1
+    assert c[0, 1]
+    assert not c[0, 2] and not c[1, 2]
+    # a1 waits at 0; b0 enters 0 at step 1
+    assert c[1, 0]
+    f = pairwise(a, b)
+    assert set(np.unique(f)) <= {0.0, -BIG_M} and np.isfinite(f).all()
+
+
+def test_small_grid_has_candidates_everywhere():
+    rm = plain_grid(1, 6, 6, 0.0, 4)
+    net = SensorNetwork.build(rm, lattice_layout(rm, 4))
+    for s in range(rm.n):
+        node = int(net.owner[s])
+        leaves = net.leaves[node]
+        ld = np.vstack([rm.dist_to(v) for v in leaves])
+        cands = candidate_paths(rm, s, (s + 7) % rm.n, leaves, ld, True, set(), 2)
+        assert len(cands) >= 2
