@@ -14,6 +14,7 @@ is private to the two processes). Requests and replies::
      "log": path | None, "env": {str: str} | None}   -> {"id": n, "ok": True, "pid": int}
     {"op": "signal", "id": n, "pid": int, "sig": int} -> {"id": n, "ok": bool}
     {"op": "signal_all", "id": n, "sig": int}         -> {"id": n, "ok": True, "count": int}
+    {"op": "share", "id": n, "key": str, "value": obj} -> {"id": n, "ok": True}
     {"op": "exit"}                                    (SIGKILL what is left, reap, exit)
 
 A failed request answers ``{"id": n, "ok": False, "error": str}``. Unprompted events::
@@ -27,6 +28,11 @@ SIGKILLed orchestrator takes the fork server with it and the fork server its chi
 socket closes (the orchestrator is gone or done), the remaining children are SIGKILLed and
 reaped. Signals are sent here, by the process that reaps, so a pid is never signalled after it
 could have been reused.
+
+``share`` stores ``value`` in this process under ``key``; every child forked afterwards
+inherits it (copy-on-write pages, no pickling per child) and reads it with :func:`shared`.
+The orchestrator shares the read-only world of a deployment (roadmap, sensor network,
+problem) once, before forking the nodes and robots.
 
 A child runs ``target(cfg)`` where ``target`` is a module-level function named
 ``"module:function"``; it exits 0 when the function returns, with ``SystemExit``'s code, 130 on
@@ -77,6 +83,9 @@ DEFAULT_PRELOAD = (
     "netguide.runtime.deadlines",
 )
 PR_SET_PDEATHSIG = 1
+#: values shared with every child forked after they were set (the ``share`` request)
+_SHARED: dict[str, Any] = {}
+__spec_name__ = "netguide.launch.forkserver"
 _HEADER = struct.Struct("!I")
 MAX_FRAME = 64 * 1024 * 1024
 
@@ -116,6 +125,11 @@ def recv_frame(sock: socket.socket) -> Any | None:
     if body is None:
         return None
     return pickle.loads(body)
+
+
+def shared(key: str) -> Any | None:
+    """The value shared under ``key`` before this process was forked (``None`` if none)."""
+    return _SHARED.get(key)
 
 
 # -- process plumbing ------------------------------------------------------------------------
@@ -282,6 +296,11 @@ class _Server:
                 reply = self.signal_pid(int(req["pid"]), int(req["sig"]))
             elif op == "signal_all":
                 reply = self.signal_all(int(req["sig"]))
+            elif op == "share":
+                # this file runs as __main__; children import it under its package name
+                store: dict[str, Any] = importlib.import_module(__spec_name__)._SHARED
+                store[str(req["key"])] = req.get("value")
+                reply = {"ok": True}
             else:
                 reply = {"ok": False, "error": f"unknown op {op!r}"}
         except Exception as err:  # report a bad request back instead of dying

@@ -274,6 +274,11 @@ class Supervisor:
             self._on_exit(pid, early)
         return pid
 
+    def share(self, key: str, value: Any) -> None:
+        """Hand ``value`` to the fork server once; every child spawned afterwards inherits it
+        and reads it with :func:`netguide.launch.forkserver.shared` (``key``)."""
+        self._call({"op": "share", "key": key, "value": value}, timeout=60.0)
+
     def watch_exits(self, sink: queue.Queue[Any]) -> None:
         """Also put every :class:`ExitEvent` into ``sink``."""
         with self._lock:

@@ -439,6 +439,9 @@ class FaultyTransport(Transport):
     ) -> queue.Queue[Delivery]:
         return self.inner.subscribe(key_expr, sink)
 
+    def unsubscribe(self, key_expr: str, sink: queue.Queue[Delivery]) -> bool:
+        return self.inner.unsubscribe(key_expr, sink)
+
     def declare_token(self, key: str) -> Token:
         return self.inner.declare_token(key)
 

@@ -96,10 +96,11 @@ def register(cls: M) -> M:
 
 class RobotReport(_Model):
     """``{robot: int, vertex: int|None, prev: int|None, goal: int, status: str,
-    start: int|None, queued_since: int}``.
+    start: int|None, queued_since: int, waited: int}``.
 
     ``vertex`` is ``None`` while the robot is not on the roadmap (queued or done);
-    ``queued_since`` orders an entry queue (the cycle the robot started waiting).
+    ``queued_since`` orders an entry queue (the cycle the robot started waiting); ``waited``
+    counts the cycles since the robot last moved.
     """
 
     robot: RobotId
@@ -109,6 +110,7 @@ class RobotReport(_Model):
     status: Status
     start: Vertex | None = None
     queued_since: Count = 0
+    waited: Count = 0
 
 
 class CandidateSet(_Model):
@@ -170,7 +172,7 @@ class Ping(Envelope):
 @register
 class Report(Envelope):
     """Robot -> owning node: the fields of :class:`RobotReport` (``robot, vertex, prev, goal,
-    status, start, queued_since``)."""
+    status, start, queued_since, waited``)."""
 
     kind: Literal["report"] = "report"
     robot: RobotId
@@ -180,6 +182,7 @@ class Report(Envelope):
     status: Status
     start: Vertex | None = None
     queued_since: Count = 0
+    waited: Count = 0
 
     def as_entry(self) -> RobotReport:
         return RobotReport.model_validate(self.model_dump(include=set(RobotReport.model_fields)))
@@ -244,8 +247,11 @@ class Metrics(Envelope):
     """Every process -> orchestrator, per cycle.
 
     ``phase_ms: {phase: float}``, ``iterations: int`` (max-plus), ``converged: bool``,
-    ``messages: {phase: int}``, ``bytes: {phase: int}`` (sent), ``deadline_misses: {phase:
-    int}``, ``dropped: {cause: int}``.
+    ``settled: bool``, ``messages: {phase: int}``, ``bytes: {phase: int}`` (sent; a node counts
+    the robots' reports it received under ``report``), ``deadline_misses: {phase: int}``,
+    ``dropped: {cause: int}`` (this cycle), ``counts: {name: int}`` (planner figures:
+    ``enforcements``, ``accelerations``, ``candidates``, ``edges``), ``busy_ms: float`` (wall
+    time of the process's cycle).
     """
 
     kind: Literal["metrics"] = "metrics"
@@ -254,10 +260,13 @@ class Metrics(Envelope):
     )
     iterations: Count = 0
     converged: bool = True
+    settled: bool = True
     messages: dict[Chunk, Count] = Field(default_factory=dict)
     bytes: dict[Chunk, Count] = Field(default_factory=dict)
     deadline_misses: dict[Chunk, Count] = Field(default_factory=dict)
     dropped: dict[Chunk, Count] = Field(default_factory=dict)
+    counts: dict[Chunk, Count] = Field(default_factory=dict)
+    busy_ms: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
 
 
 @register
@@ -278,26 +287,50 @@ class Candidates(Envelope):
 
 @register
 class MaxPlus(Envelope):
-    """Node -> neighbour node, per iteration: ``iteration: int``, ``edges: [MaxPlusEdge, ...]``
-    (every message from a sender's robot to a receiver's robot, batched), ``delta: float``
-    (the largest change the sender saw this iteration), ``done: bool`` (the sender stopped
-    iterating; its last messages stand)."""
+    """Node -> neighbour node, per iteration: ``iteration: int`` (the planner's batch
+    iteration), ``round: int`` (the shell's exchange round of the cycle: 1 for the batch sent
+    after the candidates, then one more per exchange), ``edges: [MaxPlusEdge, ...]`` (every
+    message from a sender's robot to a receiver's robot, batched), ``delta: float`` (the
+    largest change the sender saw this iteration), ``done: bool`` (the sender stopped
+    iterating; its last messages stand), ``settled: bool`` (the sender's own choices have been
+    stable for the planner's patience)."""
 
     kind: Literal["maxplus"] = "maxplus"
     iteration: Count
     edges: list[MaxPlusEdge]
     delta: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
     done: bool = False
+    settled: bool = False
+    round: Count = 0
 
 
 @register
 class Selection(Envelope):
-    """Node -> neighbour nodes: ``choices: {robot: candidate index}`` and, optionally,
-    ``moves: [SelectedMove, ...]`` (the chosen first moves)."""
+    """Node -> neighbour nodes: ``moves: [SelectedMove, ...]`` (the chosen first moves of the
+    sender's robots) and, optionally, ``choices: {robot: candidate index}``."""
 
     kind: Literal["selection"] = "selection"
-    choices: dict[RobotId, Count]
+    choices: dict[RobotId, Count] = Field(default_factory=dict)
     moves: list[SelectedMove] = Field(default_factory=list)
+
+
+@register
+class Verdicts(Envelope):
+    """Node -> neighbour node (phase ``check``): ``verdicts: {robot: bool}``, the vertex
+    owner's decision on each claim of the receiver's robots on the sender's vertices (``True``:
+    the move stands; ``False``: the robot stops)."""
+
+    kind: Literal["verdicts"] = "verdicts"
+    verdicts: dict[RobotId, bool]
+
+
+@register
+class Grants(Envelope):
+    """Node -> neighbour node (phase ``accel``): ``robots: [int, ...]``, the receiver's robots
+    allowed to follow into a vertex of the sender now (acceleration)."""
+
+    kind: Literal["grants"] = "grants"
+    robots: list[RobotId]
 
 
 @register
@@ -311,7 +344,9 @@ class Finals(Envelope):
 @register
 class State(Envelope):
     """Robot -> monitor (ground truth, never read by the planner): ``robot, vertex, prev,
-    goal, status`` at the end of ``cycle`` (``vertex=None``: queued or done)."""
+    goal, status`` at the end of ``cycle`` (``vertex=None``: queued or done), and ``refused``:
+    how many actions the robot refused so far (moves that were not a legal edge). Phase
+    ``init`` is the state before the first cycle."""
 
     kind: Literal["state"] = "state"
     robot: RobotId
@@ -319,6 +354,7 @@ class State(Envelope):
     prev: Vertex | None
     goal: Vertex
     status: Status
+    refused: Count = 0
 
 
 # -- codec -----------------------------------------------------------------------------------

@@ -153,6 +153,10 @@ class Transport(ABC):
         unbounded queue if ``None``), which is returned. Several subscriptions may share one
         sink."""
 
+    def unsubscribe(self, key_expr: str, sink: queue.Queue[Delivery]) -> bool:
+        """Undeclare the subscription of ``key_expr`` into ``sink``; False if there was none."""
+        raise NotImplementedError(f"{type(self).__name__} cannot unsubscribe")
+
     @abstractmethod
     def declare_token(self, key: str) -> Token:
         """Declare a liveliness token on ``key`` (undeclared on ``close``)."""
@@ -303,6 +307,16 @@ class InMemoryBus:
         with self._lock:
             self._subs.append((expr, owner, sink))
 
+    def _unsubscribe(
+        self, expr: str, owner: InMemoryTransport, sink: queue.Queue[Delivery]
+    ) -> bool:
+        with self._lock:
+            for k, (e, t, s) in enumerate(self._subs):
+                if e == expr and t is owner and s is sink:
+                    del self._subs[k]
+                    return True
+        return False
+
     def _declare_token(self, key: str, owner: InMemoryTransport) -> _MemToken:
         _check_expr(key)
         token = _MemToken(self, key, owner)
@@ -384,6 +398,10 @@ class InMemoryTransport(Transport):
         self.bus._subscribe(key_expr, self, q)
         return q
 
+    def unsubscribe(self, key_expr: str, sink: queue.Queue[Delivery]) -> bool:
+        self._live()
+        return self.bus._unsubscribe(key_expr, self, sink)
+
     def declare_token(self, key: str) -> Token:
         self._live()
         return self.bus._declare_token(key, self)
@@ -435,6 +453,7 @@ class ZenohTransport(Transport):
         self._lock = threading.Lock()
         self._publishers: dict[str, Any] = {}
         self._entities: list[Any] = []
+        self._subs: dict[tuple[str, int], list[Any]] = {}
         self._closed = False
 
     @classmethod
@@ -514,8 +533,23 @@ class ZenohTransport(Transport):
         q: queue.Queue[Delivery] = queue.Queue() if sink is None else sink
         with self._lock:
             self._live()
-            self._entities.append(self.session.declare_subscriber(key_expr, self._callback(q)))
+            sub = self.session.declare_subscriber(key_expr, self._callback(q))
+            self._entities.append(sub)
+            self._subs.setdefault((key_expr, id(q)), []).append(sub)
         return q
+
+    def unsubscribe(self, key_expr: str, sink: queue.Queue[Delivery]) -> bool:
+        with self._lock:
+            self._live()
+            subs = self._subs.get((key_expr, id(sink)))
+            if not subs:
+                return False
+            sub = subs.pop()
+            if not subs:
+                del self._subs[(key_expr, id(sink))]
+            self._entities.remove(sub)
+        sub.undeclare()
+        return True
 
     def declare_token(self, key: str) -> Token:
         with self._lock:
@@ -553,6 +587,7 @@ class ZenohTransport(Transport):
             entities = list(self._publishers.values()) + self._entities
             self._publishers.clear()
             self._entities.clear()
+            self._subs.clear()
         for e in reversed(entities):
             try:
                 e.undeclare()

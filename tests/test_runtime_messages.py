@@ -49,12 +49,17 @@ SAMPLES: list[m.Envelope] = [
         iteration=4,
         edges=[m.MaxPlusEdge(from_robot=1, to_robot=9, values=[0.0, -1e6, -3.5])],
         delta=0.25,
+        settled=True,
+        round=4,
     ),
     m.Selection(
         **ENV,
         choices={1: 0, 9: 2},
         moves=[m.SelectedMove(robot=1, vertex=2, target=3, follow=None, priority=[4, 1])],
     ),
+    m.Selection(**ENV, moves=[m.SelectedMove(robot=2, vertex=5, target=None, follow=6)]),
+    m.Verdicts(**ENV, verdicts={1: True, 9: False}),
+    m.Grants(**ENV, robots=[3, 4]),
     m.Finals(**ENV, moves={1: 3, 9: None}),
     m.State(**ENV, robot=4, vertex=None, prev=10, goal=20, status="done"),
 ]

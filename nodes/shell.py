@@ -1,0 +1,493 @@
+"""The sensor node's process shell (runtime.md "Cycles and deadlines"; navigate.md "One
+planning cycle").
+
+:class:`NodeShell` moves messages and enforces deadlines around the pure
+:class:`~netguide.nodes.planner.NodePlanner`; it hands the planner, phase by phase, exactly
+what :class:`~netguide.launch.engine.InProcessNetwork` hands it in ``netguide simulate`` when
+nothing is lost or late, so both produce the same plans. One cycle::
+
+    ping its robots  -> reports        (robots expected: see below; deadline)
+    start_cycle      -> info           to every neighbour, then wait for theirs
+    on_info          -> candidates     "
+    on_candidates    -> max-plus round 1, then on_maxplus per round until maxplus_done
+    select           -> selections     "
+    on_selections    -> verdicts       (phase ``check``)
+    on_verdicts      -> grants         (phase ``accel``)
+    on_grants        -> actions        to the robots (a robot that reported and gets no
+                                        planner action, e.g. queued, is told to stay)
+    metrics and a heartbeat to the orchestrator
+
+Keys: a node subscribes only to its own inbox ``ng/<run>/n/<me>/from/*/*`` (screened: a
+message from a non-neighbour, or whose envelope lies about its sender, is dropped and counted,
+never seen by the planner), its reports ``ng/<run>/n/<me>/report/*`` and ``ng/<run>/ctl/**``;
+it publishes on its neighbours' inboxes, its ping, its robots' action keys and its metrics key.
+
+*Deadlines.* Each phase waits at most ``runtime.phase_timeout_ms`` for what it expects, then
+goes on with what arrived (counted as a deadline miss). Max-plus also stops at the cycle's
+optimisation deadline, ``planner.budget_ms`` after the cycle started: the anytime cut-off
+(``stop_maxplus``). Max-plus batches carry the exchange round; in round ``q`` a node waits for
+the round ``q - 1`` batch of every neighbour that has not said ``done`` (a late batch of an
+earlier round is ignored, a ``done`` one taken).
+
+*Which robots report.* A node pings; the robots on its vertices (and those queued at its
+entries) answer. To know when all have answered without waiting out a deadline, the node
+predicts them from its own last cycle, which it fully knows: its own robots that stay or move
+within its region, the neighbours' robots it allowed onto its vertices (its verdicts and
+acceleration grants), the robots it let enter, and the ones still queued; at the first cycle,
+the robots the deployment put there. A robot it did not expect is accepted too; one that does
+not answer costs the report deadline.
+
+*Cycles.* ``lockstep``: a cycle starts on the orchestrator's ``ctl/tick``. ``realtime``: cycle
+``c`` starts at ``epoch + c * period`` on the node's own clock and every deadline is capped
+by the cycle's end.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import queue
+import time
+from collections import Counter
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from netguide.nodes.planner import NodePlanner
+from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
+from netguide.runtime import convert
+from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
+from netguide.runtime.faults import LINK_KINDS, FaultyTransport, parse_faults
+from netguide.runtime.keys import Keys, proc_name
+from netguide.runtime.messages import (
+    Heartbeat,
+    MaxPlus,
+    MessageFactory,
+    Metrics,
+    Ping,
+    Start,
+    Stop,
+    Tick,
+)
+from netguide.runtime.messages import Report as WireReport
+from netguide.runtime.screen import ScreenedQueue, inbox_check, report_check
+from netguide.runtime.session import SessionSpec
+from netguide.runtime.transport import Delivery, Transport, ZenohTransport
+from netguide.runtime.world import World, load_world
+
+log = logging.getLogger(__name__)
+
+#: the node-to-node phases (the inbox key's last chunk)
+NODE_PHASES = ("info", "candidates", "maxplus", "select", "check", "accel")
+
+
+@dataclass
+class Timing:
+    """Deadlines of one node (seconds)."""
+
+    phase_timeout: float = 2.0
+    budget: float = 1.5
+    ready_timeout: float = 60.0
+
+
+@dataclass
+class _Cycle:
+    """What one cycle measured."""
+
+    phase_ms: dict[str, float] = field(default_factory=dict)
+    misses: Counter[str] = field(default_factory=Counter)
+    drops: Counter[str] = field(default_factory=Counter)
+    reports: int = 0
+    report_bytes: int = 0
+    cut: bool = False
+
+
+class NodeShell:
+    """One sensor node: its planner, its transport, its deadlines."""
+
+    def __init__(
+        self,
+        node: int,
+        world: World,
+        transport: Transport,
+        run: str,
+        timing: Timing,
+        initial: Iterable[int] | None,
+        clock: Clock | None = None,
+    ) -> None:
+        self.node = node
+        self.name = proc_name("node", node)
+        self.world = world
+        self.t = transport
+        self.run = run
+        self.keys = Keys(run)
+        self.timing = timing
+        self.clock: Clock = clock if clock is not None else MonotonicClock()
+        self.make = MessageFactory(run, self.name)
+        net = world.network
+        self.planner = NodePlanner(node, world.problem.roadmap, net, world.params)
+        self.neighbours: tuple[int, ...] = tuple(int(n) for n in net.neighbours[node])
+        self.own = frozenset(int(v) for v in net.vertices[node])
+        #: robots expected to report next cycle (None: unknown, wait for the deadline)
+        self.expect: set[int] | None = None if initial is None else {int(r) for r in initial}
+        self.inbox = ScreenedQueue(inbox_check(node, self.neighbours))
+        self.reports = ScreenedQueue(report_check(node))
+        self.box = Mailbox(self.inbox, self.clock)
+        self._later_reports: list[Delivery] = []
+        self.report_drops: Counter[str] = Counter()
+        self._dropped_before: dict[str, int] = {}
+        self.ctl: Any = None
+
+    # -- set-up ----------------------------------------------------------------------------
+
+    def open(self) -> None:
+        """Subscriptions first, then publishers, then (once the neighbours' inboxes match)
+        the liveliness token."""
+        k, t = self.keys, self.t
+        t.subscribe(k.inbox_expr(self.node), self.inbox)
+        t.subscribe(k.report_expr(self.node), self.reports)
+        self.ctl = t.subscribe(k.ctl_expr())
+        t.declare_publisher(k.ping(self.node))
+        t.declare_publisher(k.metrics(self.name))
+        end = time.monotonic() + self.timing.ready_timeout
+        for n in self.neighbours:
+            for ph in NODE_PHASES:
+                key = k.inbox(n, self.node, ph)
+                if not t.wait_matching(key, max(0.0, end - time.monotonic())):
+                    raise RuntimeError(f"{self.name}: neighbour node/{n} never subscribed")
+        t.declare_token(k.alive("node", self.node))
+
+    # -- sending ---------------------------------------------------------------------------
+
+    def _send(self, phase: str, out: Mapping[int, Any], cycle: int, round_: int = 0) -> None:
+        for dst in sorted(out):
+            if dst not in self.neighbours:  # the planner only addresses neighbours
+                continue
+            if phase == "maxplus":
+                msg: Any = convert.maxplus_wire(out[dst], self.make, cycle, round_)
+            else:
+                msg = convert.phase_wire(phase, out[dst], self.make, cycle)
+            self.t.publish(self.keys.inbox(dst, self.node, phase), msg)
+
+    # -- receiving -------------------------------------------------------------------------
+
+    def _deadline(self, end: float | None, cap: float | None = None) -> Deadline:
+        at = self.clock.now() + self.timing.phase_timeout
+        for c in (end, cap):
+            if c is not None:
+                at = min(at, c)
+        return Deadline(self.clock, at)
+
+    def _collect(self, cyc: _Cycle, cycle: int, phase: str, end: float | None) -> dict[int, Any]:
+        names = [proc_name("node", n) for n in self.neighbours]
+        got = self.box.collect(cycle, phase, names, self._deadline(end))
+        if got.missed:
+            cyc.misses[phase] += 1
+        return self._values(cyc, phase, got.messages)
+
+    def _values(self, cyc: _Cycle, phase: str, msgs: Mapping[str, Any]) -> dict[int, Any]:
+        out: dict[int, Any] = {}
+        for src, msg in msgs.items():
+            try:
+                out[int(src.split("/")[1])] = convert.phase_value(phase, msg)
+            except ValueError:
+                cyc.drops["phase_kind"] += 1
+        return out
+
+    def _collect_reports(self, cyc: _Cycle, cycle: int, end: float | None) -> list[Report]:
+        """The reports of ``cycle``: one per robot, each about a robot on (or queued at) one
+        of this node's vertices; until every expected robot answered or the deadline."""
+        got: dict[int, Report] = {}
+        dl = self._deadline(end)
+        pending, self._later_reports = self._later_reports, []
+
+        def take(d: Delivery) -> None:
+            m = d.msg
+            if not isinstance(m, WireReport):
+                self.report_drops["kind"] += 1
+                return
+            if m.cycle < cycle:
+                self.report_drops["stale"] += 1
+                return
+            if m.cycle > cycle:
+                self._later_reports.append(d)
+                return
+            try:
+                r = convert.report_value(m)
+            except ValueError:
+                self.report_drops["schema"] += 1
+                return
+            home = r.vertex if r.vertex is not None else r.start
+            mine = (r.status is Status.QUEUED and r.start in self.own) or (
+                r.status is Status.ACTIVE and r.vertex is not None and r.vertex in self.own
+            )
+            if not mine or home not in self.own:
+                self.report_drops["not_ours"] += 1
+                return
+            if r.robot in got:
+                self.report_drops["duplicate"] += 1
+                return
+            got[r.robot] = r
+            cyc.reports += 1
+            cyc.report_bytes += d.size
+
+        for d in pending:
+            take(d)
+
+        def complete() -> bool:
+            return self.expect is not None and self.expect <= got.keys()
+
+        while not complete():
+            try:
+                take(self.reports.get_nowait())
+                continue
+            except queue.Empty:
+                pass
+            left = dl.remaining()
+            if left <= 0:
+                cyc.misses["report"] += 1
+                break
+            try:
+                take(self.clock.get(self.reports, left))
+            except queue.Empty:  # the loop re-checks the deadline
+                continue
+        return [got[r] for r in sorted(got)]
+
+    # -- one cycle -------------------------------------------------------------------------
+
+    def cycle(self, cycle: int, t0: float, end: float | None = None) -> None:
+        """Plan cycle ``cycle`` (started at ``t0`` on the clock; ``end``: realtime cut)."""
+        clock, p, k = self.clock, self.planner, self.keys
+        cyc = _Cycle()
+        sent0 = self.t.stats.snapshot()
+        opt_at = t0 + self.timing.budget
+        if end is not None:
+            opt_at = min(opt_at, end)
+        mark = clock.now()
+
+        def lap(phase: str) -> None:
+            nonlocal mark
+            now = clock.now()
+            cyc.phase_ms[phase] = cyc.phase_ms.get(phase, 0.0) + 1000.0 * (now - mark)
+            mark = now
+
+        self.t.publish(k.ping(self.node), self.make(Ping, cycle=cycle, phase="ping"))
+        reports = self._collect_reports(cyc, cycle, end)
+        lap("report")
+        self._send("info", p.start_cycle(cycle, reports), cycle)
+        lap("info")
+        infos = self._collect(cyc, cycle, "info", end)
+        self._send("candidates", p.on_info(infos), cycle)
+        lap("candidates")
+        sets = self._collect(cyc, cycle, "candidates", end)
+        self._maxplus(cyc, cycle, p.on_candidates(sets), opt_at, end)
+        lap("maxplus")
+        self._send("select", p.select(), cycle)
+        lap("select")
+        sels = self._collect(cyc, cycle, "select", end)
+        verdicts = p.on_selections(sels)
+        self._send("check", verdicts, cycle)
+        lap("check")
+        vds = self._collect(cyc, cycle, "check", end)
+        grants = p.on_verdicts(vds)
+        self._send("accel", grants, cycle)
+        lap("accel")
+        gts = self._collect(cyc, cycle, "accel", end)
+        actions = p.on_grants(gts)
+        self._act(cycle, reports, actions)
+        lap("action")
+        self.expect = self._next_expected(reports, verdicts, grants, actions)
+        self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
+
+    def _maxplus(
+        self,
+        cyc: _Cycle,
+        cycle: int,
+        first: Mapping[int, MaxPlusBatch],
+        opt_at: float,
+        end: float | None,
+    ) -> None:
+        p = self.planner
+        rnd = 1
+        self._send("maxplus", first, cycle, rnd)
+        active = set(self.neighbours)
+        while not p.maxplus_done:
+            if self.clock.now() >= opt_at:
+                rnd += 1
+                self._send("maxplus", p.stop_maxplus(), cycle, rnd)
+                cyc.cut = True
+                break
+            want = rnd
+
+            def this_round(m: Any, want: int = want) -> bool:
+                return isinstance(m, MaxPlus) and (m.round == want or (m.done and m.round < want))
+
+            names = [proc_name("node", n) for n in sorted(active)]
+            got = self.box.collect(
+                cycle, "maxplus", names, self._deadline(end, opt_at), where=this_round
+            )
+            if got.missed and self.clock.now() >= opt_at:
+                continue  # the cut-off: stop_maxplus at the top of the loop
+            if got.missed:
+                cyc.misses["maxplus"] += 1
+            batches: dict[int, MaxPlusBatch] = {}
+            for src, b in self._values(cyc, "maxplus", got.messages).items():
+                batches[src] = b
+                if b.done:
+                    active.discard(src)
+            out = p.on_maxplus(batches)
+            rnd += 1
+            self._send("maxplus", out, cycle, rnd)
+
+    def _act(self, cycle: int, reports: list[Report], actions: Mapping[int, Action]) -> None:
+        """Send every robot its action; a robot that reported and got none stays."""
+        todo = dict(actions)
+        for r in reports:
+            if r.robot not in todo and r.status is Status.QUEUED:
+                todo[r.robot] = Action(r.robot, None, "stay")
+        for rid in sorted(todo):
+            msg = convert.action_wire(todo[rid], self.make, cycle)
+            self.t.publish(self.keys.action(rid), msg)
+
+    def _next_expected(
+        self,
+        reports: list[Report],
+        verdicts: Mapping[int, Mapping[int, bool]],
+        grants: Mapping[int, Iterable[int]],
+        actions: Mapping[int, Action],
+    ) -> set[int]:
+        own = self.own
+        leaves_at_goal = self.world.params.on_arrival == "exit"
+        nxt: set[int] = set()
+        for r in reports:
+            if r.status is Status.QUEUED:
+                nxt.add(r.robot)  # still queued, or entering onto its (our) entry vertex
+                continue
+            if leaves_at_goal and r.vertex == r.goal:
+                continue
+            a = actions.get(r.robot)
+            target = a.target if a is not None else None
+            if target is None or target in own:
+                nxt.add(r.robot)
+        for vd in verdicts.values():
+            nxt.update(rid for rid, ok in vd.items() if ok)
+        for g in grants.values():
+            nxt.update(g)
+        return nxt
+
+    def _dropped(self, cyc: _Cycle) -> dict[str, int]:
+        total: Counter[str] = Counter()
+        total.update(self.t.stats.snapshot()["dropped"])
+        total.update(self.inbox.rejected_snapshot())
+        total.update(self.reports.rejected_snapshot())
+        total.update({f"mailbox_{c}": n for c, n in self.box.dropped.items()})
+        total.update({f"report_{c}": n for c, n in self.report_drops.items()})
+        total.update(cyc.drops)
+        out = {c: n - self._dropped_before.get(c, 0) for c, n in total.items()}
+        self._dropped_before = dict(total)
+        return {c: n for c, n in out.items() if n}
+
+    def _publish_metrics(
+        self, cycle: int, cyc: _Cycle, sent0: dict[str, dict[str, int]], busy_s: float
+    ) -> None:
+        now = self.t.stats.snapshot()
+        msgs = {
+            ph: now["sent"].get(ph, 0) - sent0["sent"].get(ph, 0)
+            for ph in set(now["sent"]) | {"ping"}
+        }
+        byts = {
+            ph: now["sent_bytes"].get(ph, 0) - sent0["sent_bytes"].get(ph, 0)
+            for ph in set(now["sent_bytes"])
+        }
+        msgs = {ph: n for ph, n in msgs.items() if ph in PHASES or ph == "ping"}
+        byts = {ph: n for ph, n in byts.items() if ph in PHASES or ph == "ping"}
+        msgs["report"] = cyc.reports
+        byts["report"] = cyc.report_bytes
+        st = self.planner.stats
+        metrics = self.make(
+            Metrics,
+            cycle=cycle,
+            phase="metrics",
+            phase_ms={ph: max(0.0, v) for ph, v in cyc.phase_ms.items()},
+            iterations=int(st.iterations),
+            converged=bool(st.converged),
+            settled=bool(st.settled),
+            messages=msgs,
+            bytes=byts,
+            deadline_misses=dict(cyc.misses),
+            dropped=self._dropped(cyc),
+            counts={
+                "enforcements": int(st.enforcements),
+                "accelerations": int(st.accelerations),
+                "candidates": int(st.candidates),
+                "edges": int(st.edges),
+            },
+            busy_ms=max(0.0, 1000.0 * busy_s),
+        )
+        key = self.keys.metrics(self.name)
+        self.t.publish(key, metrics)
+        self.t.publish(
+            key, self.make(Heartbeat, cycle=cycle, phase="heartbeat", busy_ms=metrics.busy_ms)
+        )
+
+    # -- main loops ------------------------------------------------------------------------
+
+    def serve(self) -> None:
+        """Run cycles until ``ctl/stop``: on each tick (lockstep), or on the clock after
+        ``ctl/start`` names an epoch and a period (realtime)."""
+        while True:
+            msg = self.ctl.get().msg
+            if isinstance(msg, Stop):
+                return
+            if isinstance(msg, Tick):
+                self.cycle(msg.cycle, self.clock.now())
+            elif isinstance(msg, Start) and msg.epoch is not None and msg.period_ms:
+                self._realtime(msg.epoch, msg.period_ms / 1000.0, msg.cycle)
+                return
+
+    def _realtime(self, epoch_wall: float, period: float, first: int) -> None:
+        epoch = epoch_wall - time.time() + self.clock.now()
+        c = first
+        while True:
+            start = epoch + c * period
+            while True:
+                left = start - self.clock.now()
+                if left <= 0:
+                    break
+                try:
+                    msg = self.clock.get(self.ctl, left).msg
+                except queue.Empty:  # the cycle starts
+                    break
+                if isinstance(msg, Stop):
+                    return
+            late = self.clock.now() - start
+            if late >= period:  # overran whole periods: skip to the current cycle
+                c += int(math.floor(late / period))
+                self.expect = None
+                continue
+            self.cycle(c, start, end=start + 0.9 * period)
+            c += 1
+
+
+def main(cfg: dict[str, Any]) -> None:
+    """The node process: ``cfg`` = ``{"spec", "run", "id", "world" | "config", "timing":
+    {"phase_timeout_ms", "budget_ms"}, "initial": [robot ids] | None, "faults", "seed"}``."""
+    world = load_world(cfg)
+    node = int(cfg["id"])
+    run = str(cfg["run"])
+    spec = SessionSpec.from_dict(cfg["spec"])
+    tm = cfg.get("timing", {})
+    timing = Timing(
+        phase_timeout=float(tm.get("phase_timeout_ms", 2000.0)) / 1000.0,
+        budget=float(tm.get("budget_ms", 1500.0)) / 1000.0,
+    )
+    transport: Transport = ZenohTransport.open(spec, proc_name("node", node), run)
+    faults = parse_faults(cfg.get("faults") or [])
+    if any(f.kind in LINK_KINDS for f in faults):
+        transport = FaultyTransport(transport, faults, int(cfg.get("seed", 0)))
+    try:
+        shell = NodeShell(node, world, transport, run, timing, cfg.get("initial"))
+        shell.open()
+        shell.serve()
+    finally:
+        transport.close()

@@ -1,0 +1,248 @@
+"""The robot's process shell (navigate.md steps 1 and 9; runtime.md "Keys").
+
+One process per robot. It holds the robot's own :class:`~netguide.robots.state.RobotState`
+and:
+
+- answers the ping of the node owning its *home vertex* (where it stands, or its entry while
+  queued) with a report (``id, vertex, previous vertex, goal``, status, entry). The owner table
+  is static (the sensor network), so the robot listens to the pings of that node and of its
+  neighbours only: after one move its new owner is one of them, already listened to;
+- executes the action of that cycle (:meth:`RobotState.apply`: an illegal move is refused and
+  counted), and stays put without one;
+- publishes its own state on ``ng/<run>/r/<robot>/state`` (telemetry for the monitor, never
+  read by the planner) and acknowledges the cycle to the orchestrator (``Ack`` on its metrics
+  key).
+
+``lockstep``: a cycle ends when the action arrives; a ping of a later cycle while an action
+is still missing ends the earlier cycle without one. ``realtime`` (after ``ctl/start``): cycle
+``c`` ends at ``epoch + (c + 1) * period`` whatever arrived.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import time
+from typing import Any
+
+from netguide.nodes.protocol import Status
+from netguide.robots.state import RobotState
+from netguide.runtime import convert
+from netguide.runtime.faults import LINK_KINDS, FaultyTransport, parse_faults
+from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
+from netguide.runtime.messages import Ack, Action, MessageFactory, Ping, Start, State, Stop
+from netguide.runtime.session import SessionSpec
+from netguide.runtime.transport import Delivery, Transport, ZenohTransport
+from netguide.runtime.world import World, load_world
+
+log = logging.getLogger(__name__)
+
+
+class RobotShell:
+    def __init__(
+        self,
+        robot: int,
+        world: World,
+        transport: Transport,
+        run: str,
+        state: RobotState,
+        ready_timeout: float = 60.0,
+    ) -> None:
+        self.robot = robot
+        self.name = proc_name("robot", robot)
+        self.world = world
+        self.t = transport
+        self.keys = Keys(run)
+        self.make = MessageFactory(run, self.name)
+        self.state = state
+        self.succ = world.problem.roadmap.succ
+        self.owner = world.network.owner
+        self.neighbours = world.network.neighbours
+        self.ready_timeout = ready_timeout
+        self.q: queue.Queue[Delivery] = queue.Queue()
+        self._pings: set[int] = set()
+        #: the cycle being executed (its report sent), and the last one finished
+        self.current = -1
+        self.finished = -1
+        self.reported_to: int | None = None
+        self.pending: dict[int, Action] = {}
+        self.dropped: dict[str, int] = {}
+
+    def _drop(self, cause: str) -> None:
+        self.dropped[cause] = self.dropped.get(cause, 0) + 1
+
+    def home_owner(self) -> int:
+        return int(self.owner[self.state.home_vertex])
+
+    def _listen(self) -> None:
+        """Listen to the pings of the home vertex's owner and its neighbours."""
+        if self.state.status is Status.DONE:
+            want: set[int] = set()
+        else:
+            o = self.home_owner()
+            want = {o, *(int(n) for n in self.neighbours[o])}
+        for n in sorted(want - self._pings):
+            self.t.subscribe(self.keys.ping(n), self.q)
+            self.t.declare_publisher(self.keys.report(n, self.robot))
+        for n in sorted(self._pings - want):
+            self.t.unsubscribe(self.keys.ping(n), self.q)
+        self._pings = want
+
+    def open(self) -> None:
+        k, t = self.keys, self.t
+        t.subscribe(k.action(self.robot), self.q)
+        t.subscribe(k.ctl("stop"), self.q)
+        t.subscribe(k.ctl("start"), self.q)
+        self._listen()
+        t.declare_publisher(k.state(self.robot))
+        t.declare_publisher(k.metrics(self.name))
+        if self.state.status is not Status.DONE:
+            key = k.report(self.home_owner(), self.robot)
+            if not t.wait_matching(key, self.ready_timeout):
+                raise RuntimeError(f"{self.name}: node/{self.home_owner()} never subscribed")
+        t.declare_token(k.alive("robot", self.robot))
+        self._publish_state(0, "init")
+
+    def _publish_state(self, cycle: int, phase: str) -> None:
+        s = self.state
+        self.t.publish(
+            self.keys.state(self.robot),
+            self.make(
+                State,
+                cycle=cycle,
+                phase=phase,
+                robot=self.robot,
+                vertex=s.vertex,
+                prev=s.prev,
+                goal=s.goal,
+                status=s.status.value,
+                refused=s.refused,
+            ),
+        )
+
+    def finish(self, cycle: int, action: Action | None) -> None:
+        """End ``cycle``: execute ``action`` (or stay), publish the state, acknowledge."""
+        if cycle <= self.finished:
+            return
+        self.state.apply(convert.action_value(action) if action is not None else None, self.succ)
+        self.finished = cycle
+        self.pending.pop(cycle, None)
+        self._publish_state(cycle, "state")
+        self.t.publish(
+            self.keys.metrics(self.name),
+            self.make(Ack, cycle=cycle, phase="ack", robot=self.robot, vertex=self.state.vertex),
+        )
+        self._listen()
+
+    def on_ping(self, d: Delivery, msg: Ping, realtime: bool) -> None:
+        try:
+            k = parse_key(d.key)
+        except KeySchemeError:
+            self._drop("misrouted")
+            return
+        if self.state.status is Status.DONE or k.node is None:
+            return
+        if msg.src != proc_name("node", k.node):
+            self._drop("spoofed")
+            return
+        c = msg.cycle
+        if c <= self.finished or c == self.current:
+            return
+        if not realtime and self.current > self.finished:
+            self.finish(self.current, None)  # the action of the last cycle never came
+        if realtime:
+            for late in range(self.finished + 1, c):
+                self.finish(late, self.pending.get(late))
+        if self.state.status is Status.DONE:
+            return
+        if int(k.node) != self.home_owner():
+            return  # a neighbour of the owner pinging its own robots
+        self.current = c
+        self.reported_to = int(k.node)
+        report = convert.report_wire(self.state.report(), self.make, c)
+        self.t.publish(self.keys.report(self.reported_to, self.robot), report)
+
+    def on_action(self, msg: Action, realtime: bool) -> None:
+        if msg.robot != self.robot or self.reported_to is None:
+            self._drop("foreign")
+            return
+        if msg.src != proc_name("node", self.reported_to) or msg.cycle != self.current:
+            self._drop("stale")
+            return
+        if realtime:
+            self.pending[msg.cycle] = msg
+        else:
+            self.finish(msg.cycle, msg)
+
+    def serve(self) -> None:
+        """Lockstep until ``ctl/start`` switches to realtime; leave on ``ctl/stop``."""
+        while True:
+            d = self.q.get()
+            msg = d.msg
+            if isinstance(msg, Stop):
+                return
+            if isinstance(msg, Ping):
+                self.on_ping(d, msg, realtime=False)
+            elif isinstance(msg, Action):
+                self.on_action(msg, realtime=False)
+            elif isinstance(msg, Start) and msg.epoch is not None and msg.period_ms:
+                self._realtime(msg.epoch, msg.period_ms / 1000.0, msg.cycle)
+                return
+
+    def _realtime(self, epoch_wall: float, period: float, first: int) -> None:
+        epoch = epoch_wall - time.time() + time.monotonic()
+        self.finished = max(self.finished, first - 1)
+        while True:
+            c = self.finished + 1
+            boundary = epoch + (c + 1) * period
+            left = boundary - time.monotonic()
+            if left <= 0:
+                self.finish(c, self.pending.get(c))
+                continue
+            try:
+                d = self.q.get(timeout=left)
+            except queue.Empty:
+                continue
+            msg = d.msg
+            if isinstance(msg, Stop):
+                return
+            if isinstance(msg, Ping):
+                self.on_ping(d, msg, realtime=True)
+            elif isinstance(msg, Action):
+                self.on_action(msg, realtime=True)
+
+
+def initial_state(cfg: dict[str, Any], world: World) -> RobotState:
+    robot = int(cfg["id"])
+    p = world.problem
+    st = RobotState(
+        robot=robot, start=p.starts[robot], goal=p.goals[robot], on_arrival=p.on_arrival
+    )
+    if cfg.get("placed"):
+        st.place()
+    resume = cfg.get("resume")
+    if isinstance(resume, dict):  # a restarted robot: where the monitor last saw it
+        st.status = Status(resume["status"])
+        st.vertex = resume["vertex"]
+        st.prev = resume["prev"]
+        st.waited = int(resume.get("waited", 0))
+    return st
+
+
+def main(cfg: dict[str, Any]) -> None:
+    """The robot process: ``cfg`` = ``{"spec", "run", "id", "placed": bool, "world" |
+    "config", "faults", "seed", "resume": state | None}``."""
+    world = load_world(cfg)
+    robot = int(cfg["id"])
+    run = str(cfg["run"])
+    spec = SessionSpec.from_dict(cfg["spec"])
+    transport: Transport = ZenohTransport.open(spec, proc_name("robot", robot), run)
+    faults = parse_faults(cfg.get("faults") or [])
+    if any(f.kind in LINK_KINDS for f in faults):
+        transport = FaultyTransport(transport, faults, int(cfg.get("seed", 0)))
+    try:
+        shell = RobotShell(robot, world, transport, run, initial_state(cfg, world))
+        shell.open()
+        shell.serve()
+    finally:
+        transport.close()
