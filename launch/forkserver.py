@@ -46,6 +46,7 @@ import argparse
 import contextlib
 import ctypes
 import errno
+import gc
 import importlib
 import logging
 import os
@@ -250,6 +251,9 @@ class _Server:
         sys.stdout.flush()
         sys.stderr.flush()
         me = os.getpid()
+        # move everything imported so far out of the collector's reach, so a child's garbage
+        # collections do not touch (and copy) the pages it shares with this process
+        gc.freeze()
         pid = os.fork()
         if pid == 0:
             _child_main(

@@ -41,6 +41,7 @@ import secrets
 import sys
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -156,6 +157,9 @@ class Deployment:
         self.memory: dict[str, float] = {}
         self.processes = 0
         self.pings = 0
+        self.dropped: Counter[str] = Counter()
+        #: called once every process is ready, before the first cycle (tests inject here)
+        self.on_ready: Callable[[Deployment], None] | None = None
         self.sup: Supervisor | None = None
         self.orch: Any = None
         self.spec: dict[str, Any] = {}
@@ -342,7 +346,17 @@ class Deployment:
                 self.failure = f"no initial state from robots {missing[:10]}"
                 raise _Failed(self.failure)
         self.monitor.open()
-        return time.perf_counter() - t_begin
+        took = time.perf_counter() - t_begin
+        log.info(
+            "deployment %s ready: %d nodes, %d robots in %.2f s",
+            self.run_id,
+            len(self.nodes),
+            len(self.robots),
+            took,
+        )
+        if self.on_ready is not None:
+            self.on_ready(self)
+        return took
 
     def _cycles(self, records: list[CycleRecord]) -> tuple[bool, float]:
         """Run cycles until done; returns (stuck, wall seconds of the loop)."""
@@ -397,7 +411,9 @@ class Deployment:
                 if not self._pump(end):
                     break
             got = ib.metrics.pop(cycle, {})
-            self.pings += sum(m.messages.get("ping", 0) for m in got.values())
+            for m in got.values():
+                self.pings += m.messages.get("ping", 0)
+                self.dropped.update(m.dropped)
             if realtime:
                 planning_ms = max((m.busy_ms for m in got.values()), default=0.0)
             else:
@@ -518,6 +534,7 @@ class Deployment:
             "late_states": mon.late,
             "process_exits": ib.exits,
             "faults": dict(self.applied),
+            "dropped": dict(self.dropped),
         }
         extra["pings"] = self.pings
         extra.update(self.memory)

@@ -135,15 +135,17 @@ def candidates_value(msg: m.Candidates) -> tuple[p.CandidateSet, ...]:
 # -- max-plus --------------------------------------------------------------------------------
 
 
-def maxplus_wire(b: p.MaxPlusBatch, make: m.MessageFactory, cycle: int, round_: int) -> m.MaxPlus:
-    return make(
+def maxplus_wire(b: p.MaxPlusBatch, make: m.MessageFactory, cycle: int, round_: int) -> m.Prepared:
+    """Encoded at once, without a model (the hottest message; the values are the planner's
+    own Python floats): the receiver's decode validates it as a :class:`messages.MaxPlus`."""
+    return make.prepared(
         m.MaxPlus,
         cycle=cycle,
         phase="maxplus",
         iteration=int(b.iteration),
         round=int(round_),
         edges=[
-            m.MaxPlusEdge(from_robot=int(i), to_robot=int(j), values=[float(x) for x in vals])
+            {"from_robot": int(i), "to_robot": int(j), "values": [float(x) for x in vals]}
             for (i, j), vals in b.messages.items()
         ],
         delta=float(b.delta),

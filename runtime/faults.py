@@ -50,7 +50,7 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError,
 
 from netguide.runtime.deadlines import Clock, MonotonicClock
 from netguide.runtime.keys import KeySchemeError, link_of
-from netguide.runtime.messages import Envelope, encode
+from netguide.runtime.messages import Envelope, Prepared, encode
 from netguide.runtime.transport import Delivery, LivelinessEvent, Token, Transport
 
 log = logging.getLogger(__name__)
@@ -304,7 +304,7 @@ class FaultyTransport(Transport):
             self._thread.start()
 
     # -- sending -----------------------------------------------------------------------------
-    def publish(self, key: str, msg: Envelope) -> int:
+    def publish(self, key: str, msg: Envelope | Prepared) -> int:
         payload = encode(msg)
         if len(payload) > self.max_bytes:
             raise ValueError(

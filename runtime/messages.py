@@ -22,6 +22,7 @@ decorate it with :func:`register`.
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 from typing import Annotated, Any, ClassVar, Literal, TypeAlias, TypeVar
 
 import msgpack
@@ -360,8 +361,10 @@ class State(Envelope):
 # -- codec -----------------------------------------------------------------------------------
 
 
-def encode(msg: Envelope) -> bytes:
+def encode(msg: Envelope | Prepared) -> bytes:
     """The msgpack bytes of ``msg`` (a map of its fields, ``kind`` included)."""
+    if isinstance(msg, Prepared):
+        return msg.payload
     data: bytes = msgpack.packb(msg.model_dump(mode="python"), use_bin_type=True)
     return data
 
@@ -405,3 +408,38 @@ class MessageFactory:
 
     def __call__(self, cls: type[E], /, **fields: Any) -> E:
         return cls(run=self.run, src=self.src, seq=next(self._seq), **fields)
+
+    def prepared(
+        self, cls: type[Envelope], /, *, cycle: int, phase: str, **fields: Any
+    ) -> Prepared:
+        """A message of kind ``cls`` encoded at once from plain values (no model built): the
+        hot path for messages made of values this process computed itself. ``fields`` must be
+        what the model's fields hold in ``model_dump()`` form (nested models as dicts). The
+        receiver validates as always, so a bad value costs the message, never a crash."""
+        seq = next(self._seq)
+        body = {
+            "kind": cls.KIND,
+            "v": SCHEMA_VERSION,
+            "run": self.run,
+            "cycle": cycle,
+            "phase": phase,
+            "src": self.src,
+            "seq": seq,
+            **fields,
+        }
+        payload: bytes = msgpack.packb(body, use_bin_type=True)
+        return Prepared(cls.KIND, self.run, cycle, phase, self.src, seq, payload)
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """An already encoded message (:meth:`MessageFactory.prepared`) with its envelope
+    fields; :func:`encode` returns its payload as is."""
+
+    kind: str
+    run: str
+    cycle: int
+    phase: str
+    src: str
+    seq: int
+    payload: bytes

@@ -34,7 +34,14 @@ from dataclasses import dataclass, field
 from functools import cache, lru_cache
 from typing import Any, NamedTuple, Protocol
 
-from netguide.runtime.messages import MAX_MESSAGE_BYTES, DecodeError, Envelope, decode, encode
+from netguide.runtime.messages import (
+    MAX_MESSAGE_BYTES,
+    DecodeError,
+    Envelope,
+    Prepared,
+    decode,
+    encode,
+)
 from netguide.runtime.session import Router, SessionSpec, free_port, zenoh_config
 
 __all__ = [
@@ -175,7 +182,7 @@ class Transport(ABC):
         """Undeclare everything and close the session (idempotent)."""
 
     # -- shared ------------------------------------------------------------------------------
-    def publish(self, key: str, msg: Envelope) -> int:
+    def publish(self, key: str, msg: Envelope | Prepared) -> int:
         """Encode and send ``msg`` on ``key``; return its size in bytes."""
         payload = encode(msg)
         if len(payload) > self.max_bytes:

@@ -19,6 +19,30 @@ def process_state(pid: int) -> str | None:
     return stat.rsplit(")", 1)[1].split()[0]
 
 
+def children_of(pid: int) -> set[int]:
+    """Every live descendant of ``pid`` (from ``/proc/<p>/stat``'s parent field)."""
+    parent: dict[int, int] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if fields[0] not in ("Z", "X"):
+            parent[int(entry)] = int(fields[1])
+    out: set[int] = set()
+    todo = [pid]
+    while todo:
+        p = todo.pop()
+        for c, pp in parent.items():
+            if pp == p and c not in out:
+                out.add(c)
+                todo.append(c)
+    return out
+
+
 def running(pids: Iterable[int]) -> set[int]:
     """The pids that still run (a zombie has exited and does not count)."""
     return {p for p in pids if process_state(p) not in (None, "Z", "X")}
