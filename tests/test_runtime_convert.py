@@ -1,0 +1,152 @@
+"""Converters between the planner's values and the wire: exact round trips through the codec
+(floats bit for bit), every field of the domain types carried, and the screened inbox."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from netguide.nodes import protocol as p
+from netguide.runtime import convert
+from netguide.runtime import messages as m
+from netguide.runtime.keys import Keys
+from netguide.runtime.screen import ScreenedQueue, inbox_check, report_check
+from netguide.runtime.transport import InMemoryBus
+
+pytestmark = pytest.mark.timeout(60)
+
+MAKE = m.MessageFactory("r1", "node/2")
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+
+def wire(msg: m.Envelope | m.Prepared) -> m.Envelope:
+    return m.decode(m.encode(msg))
+
+
+def test_every_report_field_travels() -> None:
+    r = p.Report(
+        robot=4,
+        vertex=None,
+        prev=7,
+        goal=9,
+        start=3,
+        status=p.Status.QUEUED,
+        queued_since=2,
+        waited=5,
+    )
+    back = convert.report_value(wire(convert.report_wire(r, MAKE, 1)))  # type: ignore[arg-type]
+    assert back == r
+    info = convert.info_value(wire(convert.info_wire([r, r], MAKE, 1)))  # type: ignore[arg-type]
+    assert info == (r, r)
+    # a field added to the domain type must be added to the wire too
+    assert {f.name for f in dataclasses.fields(p.Report)} <= set(m.RobotReport.model_fields)
+
+
+@given(
+    st.lists(
+        st.tuples(st.lists(st.integers(0, 500), min_size=1, max_size=4), finite),
+        min_size=1,
+        max_size=6,
+    )
+)
+@settings(max_examples=50, deadline=None)
+def test_candidates_round_trip_exactly(items: list[tuple[list[int], float]]) -> None:
+    cs = p.CandidateSet(
+        robot=3,
+        candidates=tuple(p.Candidate(tuple(path), len(path) - 1, f) for path, f in items),
+    )
+    back = convert.candidates_value(wire(convert.candidates_wire([cs], MAKE, 2)))  # type: ignore[arg-type]
+    assert back == (cs,)
+
+
+@given(
+    st.dictionaries(
+        st.tuples(st.integers(0, 50), st.integers(0, 50)),
+        st.lists(finite, min_size=1, max_size=12).map(tuple),
+        max_size=8,
+    ),
+    st.floats(min_value=0, allow_nan=False, allow_infinity=False),
+    st.booleans(),
+    st.booleans(),
+)
+@settings(max_examples=80, deadline=None)
+def test_maxplus_batches_round_trip_bit_for_bit(
+    msgs: dict[tuple[int, int], tuple[float, ...]], delta: float, done: bool, settled: bool
+) -> None:
+    b = p.MaxPlusBatch(iteration=7, messages=msgs, delta=delta, done=done, settled=settled)
+    prepared = convert.maxplus_wire(b, MAKE, 4, 7)
+    msg = wire(prepared)
+    assert isinstance(msg, m.MaxPlus) and msg.round == 7 and msg.cycle == 4
+    back = convert.maxplus_value(msg)
+    assert back == b
+    for k, vals in msgs.items():  # bit for bit, signed zeros included
+        assert [x.hex() for x in back.messages[k]] == [x.hex() for x in vals]
+
+
+def test_prepared_maxplus_is_what_the_model_would_encode() -> None:
+    b = p.MaxPlusBatch(iteration=2, messages={(1, 9): (0.0, -1e6, 0.25)}, delta=0.5, done=False)
+    prepared = convert.maxplus_wire(b, m.MessageFactory("r1", "node/2"), 3, 2)
+    model = m.MaxPlus(
+        run="r1",
+        cycle=3,
+        phase="maxplus",
+        src="node/2",
+        seq=0,
+        iteration=2,
+        round=2,
+        edges=[m.MaxPlusEdge(from_robot=1, to_robot=9, values=[0.0, -1e6, 0.25])],
+        delta=0.5,
+    )
+    assert m.decode(prepared.payload) == model
+
+
+def test_selection_verdicts_grants_actions_round_trip() -> None:
+    sels = (
+        p.Selection(robot=1, vertex=4, target=5, follow=None, priority=(12, -1)),
+        p.Selection(robot=2, vertex=6, target=None, follow=7, priority=(3, -2)),
+    )
+    assert convert.selection_value(wire(convert.selection_wire(sels, MAKE, 0))) == sels  # type: ignore[arg-type]
+    vd = {1: True, 2: False}
+    assert convert.phase_value("check", wire(convert.phase_wire("check", vd, MAKE, 0))) == vd
+    g = (4, 8)
+    assert convert.phase_value("accel", wire(convert.phase_wire("accel", g, MAKE, 0))) == g
+    for a in (p.Action(3, 5, "move"), p.Action(3, None, "stay"), p.Action(3, 2, "enter")):
+        assert convert.action_value(wire(convert.action_wire(a, MAKE, 1))) == a  # type: ignore[arg-type]
+
+
+def test_a_message_of_the_wrong_kind_for_its_phase_is_refused() -> None:
+    msg = wire(convert.phase_wire("accel", (1,), MAKE, 0))
+    with pytest.raises(ValueError):
+        convert.phase_value("check", msg)
+
+
+def test_the_inbox_screen_drops_and_counts_strangers_and_liars() -> None:
+    bus = InMemoryBus()
+    keys = Keys("r1")
+    me = bus.transport("node/1", "r1")
+    inbox = ScreenedQueue(inbox_check(1, [2, 3]))
+    me.subscribe(keys.inbox_expr(1), inbox)
+    reports = ScreenedQueue(report_check(1))
+    me.subscribe(keys.report_expr(1), reports)
+    other = bus.transport("x/0", "r1")
+    for src in (2, 5):  # a neighbour, then a stranger
+        make = m.MessageFactory("r1", f"node/{src}")
+        other.publish(
+            keys.inbox(1, src, "accel"), make(m.Grants, cycle=0, phase="accel", robots=[])
+        )
+    liar = m.MessageFactory("r1", "node/5")
+    other.publish(keys.inbox(1, 3, "accel"), liar(m.Grants, cycle=0, phase="accel", robots=[]))
+    wrong_phase = m.MessageFactory("r1", "node/3")
+    other.publish(
+        keys.inbox(1, 3, "check"), wrong_phase(m.Grants, cycle=0, phase="accel", robots=[])
+    )
+    rep = m.MessageFactory("r1", "robot/8")
+    fields = {"vertex": 1, "prev": None, "goal": 2, "status": "active", "start": 1}
+    other.publish(keys.report(1, 8), rep(m.Report, cycle=0, phase="report", robot=8, **fields))
+    other.publish(keys.report(1, 9), rep(m.Report, cycle=0, phase="report", robot=9, **fields))
+    assert inbox.qsize() == 1 and inbox.get_nowait().msg.src == "node/2"
+    assert inbox.rejected_snapshot() == {"non_neighbour": 1, "spoofed": 2}
+    assert reports.qsize() == 1 and reports.rejected_snapshot() == {"spoofed": 1}
