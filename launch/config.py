@@ -67,6 +67,17 @@ class PlannerConfig(_Strict):
     )
     sidesteps: bool = True
     waits: bool = True
+    stay_payoff: Literal["zero", "wait"] = Field(
+        default="zero",
+        description="unary payoff of the zero path: 0 (the seed) or that of waiting one cycle "
+        "and then taking the shortest path",
+    )
+    park_radius: int = Field(
+        default=2, ge=0, le=8, description="park candidates up to this many moves away (0: off)"
+    )
+    park_after: int = Field(
+        default=0, ge=0, description="offer park candidates once a robot waited this many cycles"
+    )
     acceleration: bool = True
     time_limit_s: float = Field(default=10.0, gt=0, description="coupled/prioritized baselines")
 

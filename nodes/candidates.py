@@ -16,10 +16,18 @@ minimised over the free successors ``u``): still a shortest path under the rule.
 that starts with ``u``; it gives each agent a way out of every free direction, which is what
 lets two agents pass each other (the seed's Figure 2(c)).
 
-*Waiting* (``waits``, on by default when ``horizon >= 2``): for every successor ``u`` that another
-agent occupies now, and for the successor on the agent's shortest path, the path that waits one
-cycle and then enters ``u``. It starts by staying, so the stop-safety rule holds; it lets the
+*Waiting* (``waits``, on by default when ``horizon >= 2``; the node offers it only to an agent
+that moved in the last cycle, so that two agents cannot put a conflict off for ever by waiting
+in turn): for every successor ``u`` that another agent occupies now, and for the successor on
+the agent's shortest path, the path that waits one cycle and then enters ``u``. It starts by staying, so the stop-safety rule holds; it lets the
 payoffs say "let me through, I will follow", which the zero path (payoff 0) cannot.
+
+*Parking* (``park_radius``): for every vertex ``w`` at most ``park_radius`` moves away (first move
+free) that brings the agent no closer to its goal (``d(w, g) >= d(s, g)``: a refuge, not
+progress), the path that goes to ``w`` and waits there until the horizon ends, then takes the
+shortest path (length ``horizon + d(w, g)``). It
+lets an agent step aside into a pocket and stay there while another passes (the seed's
+Figure 2(c)), which paths that turn straight back cannot express within the horizon.
 
 *Merging.* Only the first ``horizon`` moves enter the pairwise payoffs, so candidates with the
 same ``horizon``-prefix differ only in length; the shortest dominates (equal pairwise payoffs,
@@ -90,6 +98,7 @@ def candidate_paths(
     horizon: int,
     sidesteps: bool = True,
     waits: bool = True,
+    park_radius: int = 0,
 ) -> list[RawCandidate]:
     """The merged candidate set of an agent at ``s``; the zero path comes first.
 
@@ -150,7 +159,43 @@ def candidate_paths(
                 length = 1 + int(col_best[k])
                 if pre not in best or length < best[pre]:
                     best[pre] = length
+    if park_radius > 0:
+        _add_parks(roadmap, s, dg, occupied, min(park_radius, horizon), horizon, best)
     out = [zero]
     for pre, length in sorted(best.items(), key=lambda kv: (kv[1], kv[0])):
         out.append(RawCandidate(prefix=pre, length=length))
     return out
+
+
+def _add_parks(
+    roadmap: Roadmap,
+    s: int,
+    dg: npt.NDArray[np.int32],
+    occupied: Collection[int],
+    radius: int,
+    horizon: int,
+    best: dict[tuple[int, ...], int],
+) -> None:
+    """Park candidates: breadth-first from ``s`` (first move into a free vertex only), lowest
+    ids first, so each ``w`` gets one reproducible shortest way there."""
+    parent: dict[int, int] = {s: s}
+    frontier = [s]
+    for depth in range(1, radius + 1):
+        nxt: list[int] = []
+        for x in frontier:
+            for w in roadmap.succ[x]:
+                if w in parent or (depth == 1 and w in occupied):
+                    continue
+                parent[w] = x
+                nxt.append(w)
+                if dg[w] >= UNREACHABLE or dg[w] < dg[s]:
+                    continue
+                way = [w]
+                while way[-1] != s:
+                    way.append(parent[way[-1]])
+                way.reverse()
+                pre = tuple(way + [w] * (horizon + 1 - len(way)))
+                length = horizon + int(dg[w])
+                if pre not in best or length < best[pre]:
+                    best[pre] = length
+        frontier = nxt

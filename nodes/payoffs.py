@@ -1,9 +1,11 @@
 """Unary and pairwise payoffs (network-guided planning, navigate.md step 5).
 
 Unary: ``f_i(pi) = C - len(pi)`` with ``C`` an upper bound on candidate lengths; the zero path
-gets ``0`` (or ``C`` when the agent already stands on its goal and stays there: it is the goal
-path of length 0). A first move back to the previous vertex multiplies the payoff by
-``backtrack_factor``. A seeded noise in ``[0, noise)``, drawn by the owning node from
+gets ``0`` (the seed; ``stay_payoff: zero``), or, with ``stay_payoff: wait``, the payoff of
+waiting one cycle and then taking the shortest path, ``C - (d(s, g) + 1)``; it is ``C`` when
+the agent already stands on its goal and stays there (the goal path of length 0). A path
+whose first move (after any waiting) goes back to the previous vertex has its payoff
+multiplied by ``backtrack_factor``. A seeded noise in ``[0, noise)``, drawn by the owning node from
 ``(seed, cycle, robot)``, is added to every unary payoff and shipped with the candidates, so
 every node uses the same numbers.
 
@@ -35,6 +37,7 @@ def unary_payoffs(
     *,
     prev: int | None,
     at_goal_stays: bool,
+    stay_value: float = 0.0,
     bound: float,
     backtrack_factor: float,
     noise: float,
@@ -47,10 +50,11 @@ def unary_payoffs(
     out: list[Candidate] = []
     for c, e in zip(raw, jitter, strict=True):
         if c.length == 0:
-            base = bound if at_goal_stays else 0.0
+            base = bound if at_goal_stays else stay_value
         else:
             base = bound - c.length
-            if prev is not None and c.prefix[1] == prev:
+            first_move = next((v for v in c.prefix[1:] if v != c.prefix[0]), None)
+            if prev is not None and first_move == prev:
                 base *= backtrack_factor
         out.append(Candidate(prefix=c.prefix, length=c.length, payoff=float(base + e)))
     return out

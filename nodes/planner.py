@@ -71,6 +71,9 @@ class PlannerParams:
     patience: int = 5
     sidesteps: bool = True
     waits: bool = True
+    stay_payoff: str = "zero"
+    park_radius: int = 2
+    park_after: int = 0
     acceleration: bool = True
     on_arrival: str = "exit"
     seed: int = 0
@@ -194,12 +197,18 @@ class NodePlanner:
                 occ,
                 p.horizon,
                 p.sidesteps,
-                p.waits,
+                p.waits and r.waited == 0,
+                p.park_radius if r.waited >= p.park_after else 0,
             )
             cands = unary_payoffs(
                 raw,
                 prev=r.prev,
                 at_goal_stays=(v == r.goal),
+                stay_value=(
+                    self.bound - float(self.roadmap.dist_to(r.goal)[v] + 1)
+                    if p.stay_payoff == "wait"
+                    else 0.0
+                ),
                 bound=self.bound,
                 backtrack_factor=p.backtrack_factor,
                 noise=p.noise,

@@ -48,6 +48,7 @@ class Report:
     start: Vertex
     status: Status = Status.ACTIVE
     queued_since: int = 0
+    waited: int = 0  # cycles since the robot last moved (0: it moved last cycle)
 
 
 @dataclass(frozen=True)

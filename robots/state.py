@@ -28,6 +28,7 @@ class RobotState:
     prev: int | None = None
     queued_since: int = 0
     refused: int = 0
+    waited: int = 0
 
     def place(self) -> None:
         """Put the robot on its start vertex (the MAPF convention: present from cycle 0)."""
@@ -43,6 +44,7 @@ class RobotState:
             start=self.start,
             status=self.status,
             queued_since=self.queued_since,
+            waited=self.waited,
         )
 
     @property
@@ -59,6 +61,8 @@ class RobotState:
             self.vertex = None
             return
         if action is None or action.target is None:
+            if self.status is Status.ACTIVE:
+                self.waited += 1
             return
         if self.status is Status.QUEUED:
             if action.kind == "enter" and action.target == self.start:
@@ -70,6 +74,8 @@ class RobotState:
         cur = self.vertex
         if cur is None or action.target not in succ[cur] or action.kind == "enter":
             self.refused += 1
+            self.waited += 1
             return
         self.prev = cur
         self.vertex = action.target
+        self.waited = 0

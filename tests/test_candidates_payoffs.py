@@ -79,7 +79,8 @@ def test_unary_payoffs_backtrack_and_noise():
         robot=0,
     )
     for a, b in zip(plain, pen, strict=True):
-        assert b.payoff == (a.payoff * 0.5 if a.length and a.prefix[1] == back else a.payoff)
+        first_move = next((v for v in a.prefix[1:] if v != a.prefix[0]), None)
+        assert b.payoff == (a.payoff * 0.5 if a.length and first_move == back else a.payoff)
     n1 = unary_payoffs(
         cands,
         prev=None,

@@ -1,0 +1,145 @@
+"""The network-guided planner end to end in one process, checked by the independent oracle."""
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from netguide.nodes.network import SensorNetwork, lattice_layout
+from netguide.nodes.planner import NodePlanner, PlannerParams
+from netguide.nodes.protocol import Report, Selection
+from tests.helpers_nav import check, config, run
+
+
+@pytest.mark.parametrize("on_arrival", ["stay", "exit"])
+@pytest.mark.parametrize("horizon", [1, 2, 3])
+def test_random_instances_are_collision_free(on_arrival, horizon):
+    cfg = config(robots={"on_arrival": on_arrival}, planner={"horizon": horizon})
+    problem, _net, res = run(cfg)
+    check(problem, res)
+
+
+def test_queued_boundary_protocol_finishes():
+    cfg = config(
+        roadmap={"generator": "dense-grid"},
+        sensors={"count": 9},
+        robots={"count": 30, "scenario": "boundary", "on_arrival": "exit"},
+        limits={"max_cycles": 400},
+    )
+    problem, _net, res = run(cfg)
+    check(problem, res)
+    assert problem.queue
+    assert not res.stuck
+    assert all(v is None for v in res.frames[-1].values())
+
+
+def test_sparse_urban_one_way_streets():
+    cfg = config(
+        roadmap={"generator": "sparse-urban"},
+        sensors={"count": 9},
+        robots={"count": 12, "scenario": "boundary", "on_arrival": "exit"},
+        limits={"max_cycles": 400},
+    )
+    problem, _net, res = run(cfg)
+    check(problem, res)
+
+
+def test_same_seed_same_trace_and_different_seed_differs():
+    cfg = config(robots={"count": 12})
+    a = run(cfg)[2].frames
+    b = run(cfg)[2].frames
+    assert a == b
+    c = run(config(robots={"count": 12}, seed=2))[2].frames
+    assert c != a
+
+
+def test_without_acceleration_and_penalty_still_safe():
+    cfg = config(
+        planner={"acceleration": False, "backtrack_factor": 1.0, "waits": False, "sidesteps": False}
+    )
+    problem, _net, res = run(cfg)
+    check(problem, res)
+
+
+def test_two_agents_that_must_let_each_other_pass():
+    """The seed's Figure 2(c): prioritised planning fails here in either order (see
+    tests/test_baselines.py); the network-guided planner lets one robot step into the pocket."""
+    from netguide.launch.scenarios import Problem
+    from netguide.launch.simulate import simulate_navigation
+    from tests.fixtures_fig2c import fig2c
+
+    rm, starts, goals = fig2c(2)
+    problem = Problem(roadmap=rm, starts=starts, goals=goals, queue=False, on_arrival="stay")
+    for sensors in (1, 2, 3):
+        cfg = config(sensors={"count": sensors}, robots={"count": 2})
+        net = SensorNetwork.build(rm, lattice_layout(rm, sensors))
+        res = simulate_navigation(cfg, problem, net, count_bytes=False)
+        check(problem, res)
+        assert not res.stuck
+        assert res.frames[-1] == {0: goals[0], 1: goals[1]}
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000))
+def test_enforcement_never_creates_a_conflict(seed):
+    """Random selections (any claims on free vertices, random follow wishes) go through the
+    check and acceleration phases of every node; the resulting moves never collide."""
+    rng = np.random.default_rng(seed)
+    from netguide.launch.roadmaps import plain_grid
+
+    rm = plain_grid(seed, 6, 6, 0.1, 4)
+    net = SensorNetwork.build(rm, lattice_layout(rm, 4))
+    params = PlannerParams(horizon=1)
+    nodes = [NodePlanner(n, rm, net, params) for n in range(net.m)]
+    k = int(rng.integers(2, min(14, rm.n)))
+    verts = rng.permutation(rm.n)[:k]
+    reports = [
+        Report(robot=i, vertex=int(v), prev=None, goal=int(rng.integers(rm.n)), start=int(v))
+        for i, v in enumerate(verts)
+    ]
+    occupied = {int(v) for v in verts}
+    by_node = {n: [r for r in reports if int(net.owner[r.vertex]) == n] for n in range(net.m)}
+    inbox = {n: {} for n in range(net.m)}
+    for nd in nodes:
+        for dst, msg in nd.start_cycle(0, by_node[nd.node]).items():
+            inbox[dst][nd.node] = msg
+    for nd in nodes:
+        nd.on_info(inbox[nd.node])
+    # random selections, bypassing max-plus
+    sels = {}
+    for r in reports:
+        free = [u for u in rm.succ[r.vertex] if u not in occupied]
+        busy = [u for u in rm.succ[r.vertex] if u in occupied]
+        target = int(rng.choice(free)) if free and rng.random() < 0.7 else None
+        follow = int(rng.choice(busy)) if target is None and busy and rng.random() < 0.8 else None
+        sels[r.robot] = Selection(
+            r.robot, r.vertex, target, follow, (int(rng.integers(5)), -r.robot)
+        )
+    stage = {n: {} for n in range(net.m)}
+    for nd in nodes:
+        own = tuple(sels[r.robot] for r in by_node[nd.node])
+        for s in own:
+            nd.s.selections[s.robot] = s
+        for dst in nd.neighbours:
+            stage[dst][nd.node] = own
+    phase = {n: {} for n in range(net.m)}
+    for nd in nodes:
+        for dst, msg in nd.on_selections(stage[nd.node]).items():
+            phase[dst][nd.node] = msg
+    grants = {n: {} for n in range(net.m)}
+    for nd in nodes:
+        for dst, msg in nd.on_verdicts(phase[nd.node]).items():
+            grants[dst][nd.node] = msg
+    actions = {}
+    for nd in nodes:
+        actions.update(nd.on_grants(grants[nd.node]))
+    after = {
+        r.robot: (actions[r.robot].target if actions[r.robot].target is not None else r.vertex)
+        for r in reports
+    }
+    assert len(set(after.values())) == len(after)
+    before = {r.robot: r.vertex for r in reports}
+    for a, b in itertools.combinations(before, 2):
+        assert not (after[a] == before[b] and after[b] == before[a] and after[a] != before[a])
