@@ -92,6 +92,10 @@ class Options:
     planner: dict[str, Any] = field(default_factory=dict)
     data: Path | None = None
     instances: int = 25
+    envs: tuple[str, ...] = ()
+    sensors: tuple[int, ...] = ()
+    robots: tuple[int, ...] = ()
+    penalty: tuple[bool, ...] = ()
 
 
 def shared_data(explicit: Path | None) -> Path | None:
@@ -117,8 +121,14 @@ def _merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def paper_jobs(opt: Options, envs: Iterable[str], sensors: Iterable[int], robots: Iterable[int],
-               penalties: Iterable[bool] = (True, False), suite: str = "paper") -> list[Job]:
+def paper_jobs(
+    opt: Options,
+    envs: Iterable[str],
+    sensors: Iterable[int],
+    robots: Iterable[int],
+    penalties: Iterable[bool] = (True, False),
+    suite: str = "paper",
+) -> list[Job]:
     out = []
     for env, m, n, pen in itertools.product(envs, sensors, robots, penalties):
         for seed in range(1, opt.seeds + 1):
@@ -136,8 +146,9 @@ def paper_jobs(opt: Options, envs: Iterable[str], sensors: Iterable[int], robots
     return out
 
 
-def mapf_jobs(opt: Options, counts: Sequence[int] = (50, 100, 200), scens: int = 5,
-              analog: bool = True) -> list[Job]:
+def mapf_jobs(
+    opt: Options, counts: Sequence[int] = (50, 100, 200), scens: int = 5, analog: bool = True
+) -> list[Job]:
     data = shared_data(opt.data)
     if data is None:
         from netguide.launch.errors import InputError
@@ -155,7 +166,9 @@ def mapf_jobs(opt: Options, counts: Sequence[int] = (50, 100, 200), scens: int =
             "planner": dict(opt.planner),
             "limits": {"stall_cycles": 30, "max_cycles": 400},
         }
-        out.append(Job("mapf", "random-32-32-10", {"map": "random-32-32-10", "scen": k, "robots": n}, cfg))
+        out.append(
+            Job("mapf", "random-32-32-10", {"map": "random-32-32-10", "scen": k, "robots": n}, cfg)
+        )
     if analog:
         pa = data / "paper-analog"
         for setting, n in ANALOG_AGENTS.items():
@@ -167,7 +180,12 @@ def mapf_jobs(opt: Options, counts: Sequence[int] = (50, 100, 200), scens: int =
                     "seed": k + 1,
                     "roadmap": {"file": str(pa / f"{setting}.roadmap.json")},
                     "sensors": {"count": 25},
-                    "robots": {"count": n, "agents": str(agents), "on_arrival": "stay", "entry": "present"},
+                    "robots": {
+                        "count": n,
+                        "agents": str(agents),
+                        "on_arrival": "stay",
+                        "entry": "present",
+                    },
                     "planner": dict(opt.planner),
                     "limits": {"stall_cycles": 30, "max_cycles": 600},
                 }
@@ -191,18 +209,31 @@ def run_job(job: Job) -> dict[str, Any]:
         res = simulate_navigation(cfg, problem, net, count_bytes=False)
         col, _ = monitor_collisions(problem, res.frames)
         s, _figs = summarize(
-            mission="navigate", frames=res.frames, starts=problem.starts, goals=problem.goals,
-            roadmap=problem.roadmap, sensors=net.m, records=res.records, collisions=col,
-            stuck=res.stuck, wall_s=res.wall_s, processes=1,
+            mission="navigate",
+            frames=res.frames,
+            starts=problem.starts,
+            goals=problem.goals,
+            roadmap=problem.roadmap,
+            sensors=net.m,
+            records=res.records,
+            collisions=col,
+            stuck=res.stuck,
+            wall_s=res.wall_s,
+            processes=1,
         )
     except Exception as err:  # a bench row records the failure and the suite goes on
         log.exception("bench job failed: %s", job.label)
         row.update({"error": f"{type(err).__name__}: {err}", "solved": False})
         return row
-    lbs = [int(problem.roadmap.dist_to(g)[s0]) for s0, g in zip(problem.starts, problem.goals, strict=True)]
+    lbs = [
+        int(problem.roadmap.dist_to(g)[s0])
+        for s0, g in zip(problem.starts, problem.goals, strict=True)
+    ]
     row.update(
         {
-            "solved": (not s["stuck"]) and s["collisions"] == 0 and s["arrived"] == len(problem.starts),
+            "solved": (not s["stuck"])
+            and s["collisions"] == 0
+            and s["arrived"] == len(problem.starts),
             "stuck": s["stuck"],
             "arrived": s["arrived"],
             "cycles": s["cycles"],
@@ -324,7 +355,9 @@ def mapf_table(rows: Sequence[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def write_outputs(out: Path, suite: str, rows: list[dict[str, Any]], opt: Options, wall: float) -> None:
+def write_outputs(
+    out: Path, suite: str, rows: list[dict[str, Any]], opt: Options, wall: float
+) -> None:
     out.mkdir(parents=True, exist_ok=True)
     keys: list[str] = []
     for r in rows:
@@ -340,41 +373,68 @@ def write_outputs(out: Path, suite: str, rows: list[dict[str, Any]], opt: Option
         f"{len(rows)} runs, {opt.seeds} seeds per cell (paper) / instances as listed (mapf), "
         f"{opt.jobs} jobs in parallel, {wall:.0f} s wall. Planner overrides: "
         f"{json.dumps(opt.planner) if opt.planner else 'none'}. Planning times are per cycle, "
-        "all nodes in one process (`simulate`)" + (" and shared cores" if opt.jobs > 1 else "") + "."
+        "all nodes in one process (`simulate`)"
+        + (" and shared cores" if opt.jobs > 1 else "")
+        + "."
     )
     paper = [r for r in rows if r["suite"] in ("paper", "scale", "quick") and "env" in r]
     mapf = [r for r in rows if "map" in r]
     errors = [r for r in rows if r.get("error")]
     if paper:
-        md += ["", "## The seed's protocol (entry queues, exit at the goal)", "", *paper_table(paper)]
+        md += [
+            "",
+            "## The seed's protocol (entry queues, exit at the goal)",
+            "",
+            *paper_table(paper),
+        ]
         md += [
             "",
             "Deadlock episode: a maximal run of cycles in which no robot moves although one on the "
             "roadmap is not at its goal. The seed counts deadlocks per 50 runs.",
         ]
     if mapf:
-        md += ["", "## MAPF protocol (all agents present at cycle 0, stay at the goal)", "", *mapf_table(mapf)]
+        md += [
+            "",
+            "## MAPF protocol (all agents present at cycle 0, stay at the goal)",
+            "",
+            *mapf_table(mapf),
+        ]
         md += [
             "",
             "soc/lb and mean cost ratio over solved instances only, as in ANCHORS.md; anchors measured "
             "on a 2-core machine like this one.",
         ]
     if errors:
-        md += ["", "## Errors", ""] + [f"- {r['label'] if 'label' in r else r}: {r['error']}" for r in errors]
+        md += ["", "## Errors", ""] + [f"- {r['group']}: {r['error']}" for r in errors]
     (out / "bench.md").write_text("\n".join(md) + "\n")
 
 
 def navigate(suite: str, out: Path, opt: Options, progress: bool = True) -> list[dict[str, Any]]:
     if suite == "paper":
-        jobs = paper_jobs(opt, PAPER_ENVS, (16, 25, 36, 49, 64), (25, 50, 75, 100))
+        jobs = paper_jobs(
+            opt,
+            opt.envs or tuple(PAPER_ENVS),
+            opt.sensors or (16, 25, 36, 49, 64),
+            opt.robots or (25, 50, 75, 100),
+            opt.penalty or (True, False),
+        )
     elif suite == "scale":
         jobs = paper_jobs(opt, ["dense-grid"], (25,), (100, 150, 200, 250), (True,), suite="scale")
     elif suite == "mapf":
         jobs = mapf_jobs(opt)
     elif suite == "quick":
-        q = Options(seeds=min(opt.seeds, 2), jobs=opt.jobs, planner=opt.planner, data=opt.data, instances=1)
+        q = Options(
+            seeds=min(opt.seeds, 2), jobs=opt.jobs, planner=opt.planner, data=opt.data, instances=1
+        )
         jobs = paper_jobs(q, ["dense-grid"], (25,), (25, 50), (True,), suite="quick")
-        jobs += paper_jobs(Options(seeds=1, planner=opt.planner), ["sparse-urban"], (16,), (25,), (True,), suite="quick")
+        jobs += paper_jobs(
+            Options(seeds=1, planner=opt.planner),
+            ["sparse-urban"],
+            (16,),
+            (25,),
+            (True,),
+            suite="quick",
+        )
         try:
             jobs += mapf_jobs(q, counts=(50,), scens=1, analog=False)
         except Exception:  # no shared data: the quick suite still runs the generated parts
