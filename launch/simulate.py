@@ -42,6 +42,7 @@ def planner_params(cfg: Config) -> PlannerParams:
         stay_payoff=p.stay_payoff,
         park_radius=p.park_radius,
         park_after=p.park_after,
+        entry_clearance=p.entry_clearance,
         acceleration=p.acceleration,
         on_arrival=cfg.robots.on_arrival,
         seed=cfg.seed,

@@ -97,8 +97,10 @@ class SensorNetwork:
         occupied = [n for n in range(m) if verts[n]]
         empty = [n for n in range(m) if not verts[n]]
         if empty:
+            shown = ", ".join(str(n) for n in empty[:5]) + (", ..." if len(empty) > 5 else "")
             raise DisconnectedNetwork(
-                f"sensor nodes {empty} own no roadmap vertex (too many sensors for this roadmap)"
+                f"{len(empty)} sensor nodes ({shown}) own no roadmap vertex (too many sensors "
+                "for this roadmap)"
             )
         # connectivity of the neighbour graph
         seen = {occupied[0]}

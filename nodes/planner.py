@@ -74,6 +74,7 @@ class PlannerParams:
     stay_payoff: str = "zero"
     park_radius: int = 2
     park_after: int = 0
+    entry_clearance: bool = False
     acceleration: bool = True
     on_arrival: str = "exit"
     seed: int = 0
@@ -383,8 +384,13 @@ class NodePlanner:
             if h is None or (q.queued_since, q.robot) < (h.queued_since, h.robot):
                 heads[q.start] = q
         for v, q in sorted(heads.items()):
-            if v not in s.occupied and v not in claims:
-                s.entering[q.robot] = v
+            if v in s.occupied or v in claims:
+                continue
+            if self.params.entry_clearance and any(
+                u in s.occupied for u in (*self.roadmap.succ[v], *self.roadmap.pred[v])
+            ):
+                continue
+            s.entering[q.robot] = v
         for rid, ok in verdicts.items():
             if s.known[rid].owner == self.node:
                 s.granted[rid] = ok
