@@ -78,9 +78,12 @@ class PlannerConfig(_Strict):
     park_after: int = Field(
         default=0, ge=0, description="offer park candidates once a robot waited this many cycles"
     )
-    entry_clearance: bool = Field(
-        default=False,
-        description="let a queued robot enter only when no robot stands next to its entry vertex",
+    entry_clearance: int = Field(
+        default=0,
+        ge=0,
+        le=4,
+        description="let a queued robot enter only when no robot stands within this many moves "
+        "of its entry vertex (0: when the vertex itself is free, the seed's rule)",
     )
     acceleration: bool = True
     time_limit_s: float = Field(default=10.0, gt=0, description="coupled/prioritized baselines")

@@ -74,7 +74,7 @@ class PlannerParams:
     stay_payoff: str = "zero"
     park_radius: int = 2
     park_after: int = 0
-    entry_clearance: bool = False
+    entry_clearance: int = 0
     acceleration: bool = True
     on_arrival: str = "exit"
     seed: int = 0
@@ -128,6 +128,23 @@ class NodePlanner:
         self.s = _CycleState()
 
     # -- helpers -----------------------------------------------------------------------------
+
+    def _entry_ring(self, v: int, radius: int) -> set[int]:
+        """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
+        the only ones whose occupancy the node knows."""
+        lng = self.network.lng[self.node]
+        ring = {v}
+        frontier = [v]
+        for _ in range(radius):
+            nxt = []
+            for x in frontier:
+                for u in (*self.roadmap.succ[x], *self.roadmap.pred[x]):
+                    if u not in ring and u in lng:
+                        ring.add(u)
+                        nxt.append(u)
+            frontier = nxt
+        ring.discard(v)
+        return ring
 
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
@@ -387,7 +404,7 @@ class NodePlanner:
             if v in s.occupied or v in claims:
                 continue
             if self.params.entry_clearance and any(
-                u in s.occupied for u in (*self.roadmap.succ[v], *self.roadmap.pred[v])
+                u in s.occupied for u in self._entry_ring(v, self.params.entry_clearance)
             ):
                 continue
             s.entering[q.robot] = v
