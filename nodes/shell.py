@@ -435,11 +435,24 @@ class NodeShell:
     def serve(self) -> None:
         """Run cycles until ``ctl/stop``: on each tick (lockstep), or on the clock after
         ``ctl/start`` names an epoch and a period (realtime)."""
+        last = -1
         while True:
             msg = self.ctl.get().msg
+            while isinstance(msg, Tick):  # behind (paused, slow): only the newest tick counts
+                try:
+                    nxt = self.ctl.get_nowait().msg
+                except queue.Empty:
+                    break
+                if isinstance(nxt, Stop | Start) or (
+                    isinstance(nxt, Tick) and nxt.cycle > msg.cycle
+                ):
+                    msg = nxt
             if isinstance(msg, Stop):
                 return
-            if isinstance(msg, Tick):
+            if isinstance(msg, Tick) and msg.cycle > last:
+                if msg.cycle != last + 1:
+                    self.expect = None  # skipped cycles: the prediction is void
+                last = msg.cycle
                 self.cycle(msg.cycle, self.clock.now())
             elif isinstance(msg, Start) and msg.epoch is not None and msg.period_ms:
                 self._realtime(msg.epoch, msg.period_ms / 1000.0, msg.cycle)
