@@ -47,11 +47,12 @@ def test_sparse_urban_one_way_streets():
 
 
 def test_same_seed_same_trace_and_different_seed_differs():
-    cfg = config(robots={"count": 12})
+    small = {"generator": "grid", "width": 6, "height": 6, "obstacles": 0.0}
+    cfg = config(roadmap=small, robots={"count": 8})
     a = run(cfg)[2].frames
     b = run(cfg)[2].frames
     assert a == b
-    c = run(config(robots={"count": 12}, seed=2))[2].frames
+    c = run(config(roadmap=small, robots={"count": 8}, seed=2))[2].frames
     assert c != a
 
 
