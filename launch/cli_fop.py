@@ -382,6 +382,10 @@ class _Noise(BaseModel):
     turn: float = 0.1
 
 
+#: the motion-noise block of a config (relative standard deviations); public for other configs
+NoiseConfig = _Noise
+
+
 class ExperimentConfig(BaseModel):
     """The experiment config (``launch/defaults/fop-seed.yaml``)."""
 
