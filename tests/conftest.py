@@ -7,6 +7,13 @@ import select
 from collections.abc import Iterable, Iterator
 
 import pytest
+from hypothesis import settings
+
+# Under CI, property tests draw the same examples every run (a failure there is reproducible
+# from the log); locally they explore new examples each run.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 def process_state(pid: int) -> str | None:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from netguide.patrol.fence import closed_form as cf
@@ -58,6 +58,9 @@ def test_closed_form_is_exact_for_zero_and_linear_d_every_r_up_to_8_and_every_o(
     frac=st.floats(0.001, 0.999),
 )
 def test_closed_form_matches_simulation_for_linear_d_property(r, data, length, v, t, a, frac):
+    # the closed form describes points inside a segment; on a border between two segments
+    # both neighbouring robots turn there and the simulation sees the visits of both
+    assume(abs(frac * r - round(frac * r)) > 1e-6)
     o = data.draw(st.integers(1, r))
     p = patrol(r, o, length=length, v=v, t=t, delay=LinearDelay(a))
     at = np.array([frac * length])
