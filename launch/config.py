@@ -85,6 +85,17 @@ class PlannerConfig(_Strict):
         description="let a queued robot enter only when no robot stands within this many moves "
         "of its entry vertex (0: when the vertex itself is free, the seed's rule)",
     )
+    entry_yield: bool = Field(
+        default=False,
+        description="keep a queued robot out while a robot next to its entry vertex has that "
+        "vertex on its shortest path (entries yield to traffic on the roadmap)",
+    )
+    stay_cost: float = Field(
+        default=1.0,
+        ge=0.0,
+        description="with stay_payoff wait: the zero path is worth the shortest path plus this "
+        "many moves",
+    )
     acceleration: bool = True
     time_limit_s: float = Field(default=10.0, gt=0, description="coupled/prioritized baselines")
 

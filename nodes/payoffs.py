@@ -2,7 +2,7 @@
 
 Unary: ``f_i(pi) = C - len(pi)`` with ``C`` an upper bound on candidate lengths; the zero path
 gets ``0`` (the seed; ``stay_payoff: zero``), or, with ``stay_payoff: wait``, the payoff of
-waiting one cycle and then taking the shortest path, ``C - (d(s, g) + 1)``; it is ``C`` when
+waiting and then taking the shortest path, ``C - (d(s, g) + stay_cost)``; it is ``C`` when
 the agent already stands on its goal and stays there (the goal path of length 0). A path
 whose first move (after any waiting) goes back to the previous vertex has its payoff
 multiplied by ``backtrack_factor``. A seeded noise in ``[0, noise)``, drawn by the owning node from

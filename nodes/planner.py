@@ -72,9 +72,11 @@ class PlannerParams:
     sidesteps: bool = True
     waits: bool = True
     stay_payoff: str = "zero"
+    stay_cost: float = 1.0
     park_radius: int = 2
     park_after: int = 0
     entry_clearance: int = 0
+    entry_yield: bool = False
     acceleration: bool = True
     on_arrival: str = "exit"
     seed: int = 0
@@ -128,6 +130,19 @@ class NodePlanner:
         self.s = _CycleState()
 
     # -- helpers -----------------------------------------------------------------------------
+
+    def _wanted(self, v: int) -> bool:
+        """Whether a robot next to ``v`` has ``v`` on a shortest path to its goal (an entering
+        robot yields to such traffic, as a car merging yields to the road)."""
+        for u in self.roadmap.pred[v]:
+            rid = self.s.occupied.get(u)
+            if rid is None:
+                continue
+            rep = self.s.known[rid].report
+            dg = self.roadmap.dist_to(rep.goal)
+            if dg[v] < dg[u]:
+                return True
+        return False
 
     def _entry_ring(self, v: int, radius: int) -> set[int]:
         """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
@@ -223,7 +238,7 @@ class NodePlanner:
                 prev=r.prev,
                 at_goal_stays=(v == r.goal),
                 stay_value=(
-                    self.bound - float(self.roadmap.dist_to(r.goal)[v] + 1)
+                    self.bound - float(self.roadmap.dist_to(r.goal)[v]) - p.stay_cost
                     if p.stay_payoff == "wait"
                     else 0.0
                 ),
@@ -406,6 +421,8 @@ class NodePlanner:
             if self.params.entry_clearance and any(
                 u in s.occupied for u in self._entry_ring(v, self.params.entry_clearance)
             ):
+                continue
+            if self.params.entry_yield and self._wanted(v):
                 continue
             s.entering[q.robot] = v
         for rid, ok in verdicts.items():
