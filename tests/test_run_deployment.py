@@ -153,3 +153,30 @@ def test_two_deployments_at_once_do_not_mix(tmp_path: Path) -> None:
         assert not s.get("failed") and s["missing_states"] == 0 and s["deadline_misses"] == 0
     ids = {_summary(tmp_path / n / "run")["runtime"]["run_id"] for n in variants}
     assert len(ids) == 2
+
+
+@pytest.mark.timeout(120)
+def test_realtime_mode_moves_the_robots_at_the_period(tmp_path: Path) -> None:
+    """``runtime.cycle: realtime``: cycles start on the clock and robots move whether or not
+    planning finished; the run stays collision-free, robots make progress, and the monitor's
+    trace is a legal plan (arrival is not asserted: it depends on how fast the machine is)."""
+    from netguide.launch.rundir import read_trace
+    from netguide.launch.validate import validate_plan
+
+    data = {
+        **RANDOM_STAY,
+        "runtime": {"cycle": "realtime", "period_ms": 400, "phase_timeout_ms": 300},
+    }
+    cfg = _cfg(data)
+    summary = run_deployment(cfg, None, tmp_path / "rt")
+    assert summary["collisions"] == 0
+    header, frames = read_trace(tmp_path / "rt" / "trace.jsonl")
+    assert any(f != frames[0] for f in frames[1:])
+    problem = build_problem(cfg)
+    chk = validate_plan(
+        problem.roadmap.edges(),
+        problem.roadmap.directed,
+        frames,
+        starts=dict(enumerate(problem.starts)),
+    )
+    assert chk.ok, chk.describe()
