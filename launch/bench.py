@@ -156,6 +156,7 @@ def mapf_jobs(
         raise InputError("bench --suite mapf: cannot find shared/data (give --data DIR)")
     out = []
     mp_dir = data / "movingai"
+    counts = counts or opt.robots or (50, 100, 200)
     for n, k in itertools.product(counts, range(1, scens + 1)):
         scen = mp_dir / "scen" / f"random-32-32-10-random-{k}.scen"
         cfg = {
@@ -164,7 +165,7 @@ def mapf_jobs(
             "sensors": {"count": 36},
             "robots": {"count": n, "scen": str(scen), "on_arrival": "stay", "entry": "present"},
             "planner": dict(opt.planner),
-            "limits": {"stall_cycles": 30, "max_cycles": 400},
+            "limits": {"stall_cycles": 20, "max_cycles": 300},
         }
         out.append(
             Job("mapf", "random-32-32-10", {"map": "random-32-32-10", "scen": k, "robots": n}, cfg)
@@ -187,7 +188,7 @@ def mapf_jobs(
                         "entry": "present",
                     },
                     "planner": dict(opt.planner),
-                    "limits": {"stall_cycles": 30, "max_cycles": 600},
+                    "limits": {"stall_cycles": 20, "max_cycles": 200},
                 }
                 out.append(Job("mapf", setting, {"map": setting, "instance": k, "robots": n}, cfg))
     return out
@@ -260,8 +261,13 @@ def _init_worker() -> None:
         os.environ.setdefault(var, "1")
 
 
-def run_jobs(jobs: Sequence[Job], n_jobs: int, progress: bool) -> list[dict[str, Any]]:
+def run_jobs(
+    jobs: Sequence[Job], n_jobs: int, progress: bool, log_path: Path | None = None
+) -> list[dict[str, Any]]:
+    """Run every job; each finished row is also appended to ``log_path`` (JSON lines) at once,
+    so an interrupted suite keeps what it measured."""
     rows: list[dict[str, Any]] = []
+    sink = open(log_path, "a") if log_path is not None else None  # noqa: SIM115
     t0 = time.monotonic()
     if n_jobs <= 1:
         it: Iterable[dict[str, Any]] = map(run_job, jobs)
@@ -272,10 +278,15 @@ def run_jobs(jobs: Sequence[Job], n_jobs: int, progress: bool) -> list[dict[str,
     try:
         for k, row in enumerate(it, 1):
             rows.append(row)
+            if sink is not None:
+                sink.write(json.dumps(row, default=str) + "\n")
+                sink.flush()
             if progress:
                 sys.stderr.write(f"\rbench: {k}/{len(jobs)} runs, {time.monotonic() - t0:6.0f} s ")
                 sys.stderr.flush()
     finally:
+        if sink is not None:
+            sink.close()
         if pool is not None:
             pool.terminate()
             pool.join()
@@ -444,6 +455,7 @@ def navigate(suite: str, out: Path, opt: Options, progress: bool = True) -> list
 
         raise InputError(f"bench navigate --suite: unknown suite '{suite}'")
     t0 = time.monotonic()
-    rows = run_jobs(jobs, opt.jobs, progress)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = run_jobs(jobs, opt.jobs, progress, out / "bench-rows.jsonl")
     write_outputs(out, suite, rows, opt, time.monotonic() - t0)
     return rows
