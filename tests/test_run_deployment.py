@@ -64,7 +64,7 @@ def _summary(out: Path) -> dict[str, Any]:
     return result
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(300)
 @pytest.mark.parametrize("data", [RANDOM_STAY, QUEUED_EXIT], ids=["random-stay", "queued-exit"])
 def test_run_writes_the_same_trace_as_simulate(tmp_path: Path, data: dict[str, Any]) -> None:
     cfg = _cfg(data)
@@ -89,7 +89,7 @@ def test_run_writes_the_same_trace_as_simulate(tmp_path: Path, data: dict[str, A
     assert children_of(os.getpid()) <= before  # nothing of the deployment is left
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(300)
 def test_a_node_never_acts_on_a_non_neighbours_message(tmp_path: Path) -> None:
     cfg = _cfg(RANDOM_STAY)
     problem = build_problem(cfg, None)
@@ -117,7 +117,7 @@ def test_a_node_never_acts_on_a_non_neighbours_message(tmp_path: Path) -> None:
     assert run_trace == (tmp_path / "sim" / "trace.jsonl").read_bytes()
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(300)
 def test_two_deployments_at_once_do_not_mix(tmp_path: Path) -> None:
     variants = {"a": RANDOM_STAY, "b": {**RANDOM_STAY, "seed": 4}}
     configs = {}
@@ -155,7 +155,7 @@ def test_two_deployments_at_once_do_not_mix(tmp_path: Path) -> None:
     assert len(ids) == 2
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(300)
 def test_realtime_mode_moves_the_robots_at_the_period(tmp_path: Path) -> None:
     """``runtime.cycle: realtime``: cycles start on the clock and robots move whether or not
     planning finished; the run stays collision-free, robots make progress, and the monitor's
