@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from netguide.launch.cli_fop import ExperimentConfig, NoiseConfig, build_experiment
+from netguide.launch.cli_fop import ExperimentConfig, NoiseConfig, _clean, build_experiment
 from netguide.launch.config import Config, dump_config
 from netguide.launch.errors import InputError
 from netguide.launch.rundir import RunDir
@@ -166,17 +166,6 @@ def _idleness(series: list[PointSeries]) -> tuple[float, float]:
     if not per_point:
         return math.nan, math.nan
     return sum(per_point) / len(per_point), max(pooled)
-
-
-def _clean(data: Any) -> Any:
-    """JSON has no infinities or NaN: they become ``null``."""
-    if isinstance(data, float):
-        return data if math.isfinite(data) else None
-    if isinstance(data, dict):
-        return {k: _clean(v) for k, v in data.items()}
-    if isinstance(data, list | tuple):
-        return [_clean(v) for v in data]
-    return data
 
 
 def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
