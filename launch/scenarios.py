@@ -81,10 +81,10 @@ def build_roadmap(
     elif rc.generator == "grid":
         rm = plain_grid(cfg.seed, rc.width, rc.height, rc.obstacles, rc.connectivity)
     else:
-        assert_file = rc.file
-        if assert_file is None:
+        file_name = rc.file
+        if file_name is None:
             raise InputError("config: field 'roadmap': give a generator or a file")
-        p = resolve(assert_file, base)
+        p = resolve(file_name, base)
         if not p.exists():
             raise InputError(f"roadmap.file: {p}: no such file")
         if p.suffix.lower() == ".map":

@@ -169,8 +169,8 @@ class NodePlanner:
 
     def priority(self, r: Report) -> tuple[int, int]:
         """Higher wins: longer remaining distance to the goal, then lower id."""
-        assert_vertex = r.vertex if r.vertex is not None else r.start
-        return (int(self.roadmap.dist_to(r.goal)[assert_vertex]), -r.robot)
+        home = r.vertex if r.vertex is not None else r.start
+        return (int(self.roadmap.dist_to(r.goal)[home]), -r.robot)
 
     @property
     def maxplus_done(self) -> bool:
@@ -207,9 +207,9 @@ class NodePlanner:
                     continue
                 s.known.setdefault(r.robot, _Known(r, src))
         for k in s.known.values():
-            assert_v = k.report.vertex
-            if assert_v is not None:
-                s.occupied[assert_v] = k.report.robot
+            here = k.report.vertex
+            if here is not None:
+                s.occupied[here] = k.report.robot
         lng = self.network.lng[self.node]
         p = self.params
         out: list[CandidateSet] = []
@@ -285,19 +285,19 @@ class NodePlanner:
 
     def _batches(self, done: bool) -> dict[int, MaxPlusBatch]:
         s = self.s
-        assert_mp = s.mp
-        if assert_mp is None:
+        mp = s.mp
+        if mp is None:
             return {}
         out: dict[int, MaxPlusBatch] = {}
         for n in sorted(s.active_nbrs):
             receivers = frozenset(rid for rid, k in s.known.items() if k.owner == n)
-            msgs = assert_mp.outgoing_to(receivers)
+            msgs = mp.outgoing_to(receivers)
             out[n] = MaxPlusBatch(
-                iteration=assert_mp.iterations if not done else assert_mp.iterations + 1,
+                iteration=mp.iterations if not done else mp.iterations + 1,
                 messages=msgs,
-                delta=0.0 if done else assert_mp.delta,
+                delta=0.0 if done else mp.delta,
                 done=done,
-                settled=done or assert_mp.stable >= self.params.patience,
+                settled=done or mp.stable >= self.params.patience,
             )
         return out
 

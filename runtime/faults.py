@@ -50,7 +50,7 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError,
 
 from netguide.runtime.deadlines import Clock, MonotonicClock
 from netguide.runtime.keys import KeySchemeError, link_of
-from netguide.runtime.messages import Envelope, Prepared, encode
+from netguide.runtime.messages import Envelope, Prepared
 from netguide.runtime.transport import Delivery, LivelinessEvent, Token, Transport
 
 log = logging.getLogger(__name__)
@@ -305,12 +305,7 @@ class FaultyTransport(Transport):
 
     # -- sending -----------------------------------------------------------------------------
     def publish(self, key: str, msg: Envelope | Prepared) -> int:
-        payload = encode(msg)
-        if len(payload) > self.max_bytes:
-            raise ValueError(
-                f"{self.name}: {msg.kind} message of {len(payload)} bytes on {key} exceeds "
-                f"the {self.max_bytes}-byte limit"
-            )
+        payload = self.encode_checked(key, msg)
         self.stats.count_sent(msg.phase, len(payload))
         try:
             dst = link_of(key)

@@ -182,14 +182,19 @@ class Transport(ABC):
         """Undeclare everything and close the session (idempotent)."""
 
     # -- shared ------------------------------------------------------------------------------
-    def publish(self, key: str, msg: Envelope | Prepared) -> int:
-        """Encode and send ``msg`` on ``key``; return its size in bytes."""
+    def encode_checked(self, key: str, msg: Envelope | Prepared) -> bytes:
+        """``msg`` encoded, refused (``ValueError``) when larger than ``max_bytes``."""
         payload = encode(msg)
         if len(payload) > self.max_bytes:
             raise ValueError(
                 f"{self.name}: {msg.kind} message of {len(payload)} bytes on {key} exceeds "
                 f"the {self.max_bytes}-byte limit"
             )
+        return payload
+
+    def publish(self, key: str, msg: Envelope | Prepared) -> int:
+        """Encode and send ``msg`` on ``key``; return its size in bytes."""
+        payload = self.encode_checked(key, msg)
         self._send(key, payload)
         self.stats.count_sent(msg.phase, len(payload))
         return len(payload)
