@@ -550,15 +550,38 @@ class Deployment:
         return summary
 
 
+#: the multi-process deployment of each patrol mission (a module with ``run_mission``)
+PATROL_DEPLOYMENTS = {
+    "area-patrol": "netguide.launch.stp_deploy",
+    "fence-patrol": "netguide.launch.fop_deploy",
+}
+
+
+def _run_patrol(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
+    import importlib
+
+    name = PATROL_DEPLOYMENTS.get(cfg.mission)
+    try:
+        module = importlib.import_module(name) if name else None
+    except ModuleNotFoundError as err:
+        if err.name != name:
+            raise
+        module = None
+    if module is None:
+        raise InputError(
+            f"mission: netguide run cannot deploy '{cfg.mission}' yet; run it with "
+            "netguide simulate"
+        )
+    summary: dict[str, Any] = module.run_mission(cfg, base, out)
+    return summary
+
+
 def run_deployment(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     """Launch ``cfg`` as a multi-process deployment and write the run directory ``out``;
     return the summary. Raise :class:`RunFailed` when a process crashed (the run directory and
     its ``summary.json``, with ``failure``, are written first)."""
     if cfg.mission != "navigate":
-        raise InputError(
-            f"mission: netguide run deploys 'navigate' only; run '{cfg.mission}' with "
-            "netguide simulate"
-        )
+        return _run_patrol(cfg, base, out)
     if cfg.planner.kind != "maxplus":
         raise InputError(
             f"planner.kind: '{cfg.planner.kind}' is a one-process baseline; use netguide simulate"

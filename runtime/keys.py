@@ -11,6 +11,7 @@ key                                       writer                 reader
 ``ng/<run>/n/<node>/report/<robot>``      robot                  that node
 ``ng/<run>/r/<robot>/action``             owning node            that robot
 ``ng/<run>/r/<robot>/state``              robot (telemetry)      monitor only
+``ng/<run>/r/<dst>/from/<src>/<phase>``   robot ``src``          robot ``dst`` (patrol teams)
 ``ng/<run>/ctl/<verb>``                   orchestrator           all
 ``ng/<run>/metrics/<proc>``               every process          orchestrator
 ``@ng/<run>/alive/<role>/<id>``           liveliness token       orchestrator, neighbours
@@ -38,7 +39,9 @@ ALIVE_ROOT = "@ng"
 _CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 Ident: TypeAlias = int | str
-KeyKind = Literal["inbox", "ping", "report", "action", "state", "ctl", "metrics", "alive"]
+KeyKind = Literal[
+    "inbox", "ping", "report", "action", "state", "peer", "ctl", "metrics", "alive"
+]
 
 
 class KeySchemeError(ValueError):
@@ -115,6 +118,17 @@ class Keys:
     def state(self, robot: Ident) -> str:
         return f"{self.prefix}/r/{chunk(robot, 'robot')}/state"
 
+    def peer(self, dst: Ident, src: Ident, phase: str) -> str:
+        """``ng/<run>/r/<dst>/from/<src>/<phase>``: what robot ``src`` sends robot ``dst``
+        (the patrol missions' team protocols; navigation robots only talk to nodes)."""
+        return (
+            f"{self.prefix}/r/{chunk(dst, 'dst')}/from/{chunk(src, 'src')}/{chunk(phase, 'phase')}"
+        )
+
+    def peer_expr(self, dst: Ident) -> str:
+        """Everything robots send robot ``dst``."""
+        return f"{self.prefix}/r/{chunk(dst, 'dst')}/from/*/*"
+
     def state_expr(self) -> str:
         """Every robot's telemetry (the monitor's subscription)."""
         return f"{self.prefix}/r/*/state"
@@ -150,10 +164,11 @@ class Keys:
 class ParsedKey:
     """A concrete key taken apart. Unused fields are ``None``.
 
-    ``node`` is the addressed node (inbox ``dst``, ping, report), ``peer`` the sending node of
-    an inbox key, ``robot`` the robot of a report/action/state key, ``name`` the ``phase`` of an
-    inbox key, the ``verb`` of a ctl key, the process of a metrics key (``role/id``) or the
-    ``role/id`` of a liveliness key.
+    ``node`` is the addressed node (inbox ``dst``, ping, report); ``peer`` the sending node of
+    an inbox key or the sending robot of a peer key; ``robot`` the robot of a
+    report/action/state key or the addressed robot of a peer key; ``name`` the ``phase`` of an
+    inbox or peer key, the ``verb`` of a ctl key, the process of a metrics key (``role/id``) or
+    the ``role/id`` of a liveliness key.
     """
 
     kind: KeyKind
@@ -189,6 +204,8 @@ def parse_key(key: str) -> ParsedKey:
             return ParsedKey("ping", run, node=node)
         if len(rest) == 3 and rest[1] == "report":
             return ParsedKey("report", run, node=node, robot=rest[2])
+    elif area == "r" and len(rest) == 4 and rest[1] == "from":
+        return ParsedKey("peer", run, robot=rest[0], peer=rest[2], name=rest[3])
     elif area == "r" and len(rest) == 2 and rest[1] in ("action", "state"):
         kind: KeyKind = "action" if rest[1] == "action" else "state"
         return ParsedKey(kind, run, robot=rest[0])
@@ -204,14 +221,14 @@ def parse_key(key: str) -> ParsedKey:
 def link_of(key: str) -> str:
     """The destination process of a key, for per-link faults.
 
-    ``node/<dst>`` for inbox and report keys, ``robot/<id>`` for action keys,
+    ``node/<dst>`` for inbox and report keys, ``robot/<id>`` for action and peer keys,
     ``monitor/*`` for state, ``orchestrator/*`` for metrics, and ``*`` for the broadcasts
     (ping, ctl) whose receivers the sender does not know.
     """
     p = parse_key(key)
     if p.kind in ("inbox", "report"):
         return f"node/{p.node}"
-    if p.kind == "action":
+    if p.kind in ("action", "peer"):
         return f"robot/{p.robot}"
     if p.kind == "state":
         return "monitor/*"

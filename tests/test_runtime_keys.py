@@ -145,3 +145,12 @@ def test_unsupported_expressions_are_refused() -> None:
         key_expr_intersects("a/b*", "a/bc")
     with pytest.raises(ValueError):
         key_expr_intersects("a//b", "a/b")
+
+
+def test_peer_keys_between_robots() -> None:
+    key = K.peer(4, 2, "ready")
+    assert key == "ng/run-7/r/4/from/2/ready"
+    p = parse_key(key)
+    assert (p.kind, p.robot, p.peer, p.name) == ("peer", "4", "2", "ready")
+    assert link_of(key) == "robot/4"
+    assert parse_key(K.state(4)).kind == "state"
