@@ -273,6 +273,9 @@ class SimConfig(_Model):
     events: list[EventCfg] = []
     generate_events: GeneratedEvents = GeneratedEvents()
     losses: list[LossCfg] = []
+    #: ``netguide run`` only: patrol time per lockstep cycle (nodes send each robot its moves
+    #: of the last ``tick``); ignored in one process
+    tick: float = Field(default=1.0, gt=0)
 
 
 def _load_config(path: str | None) -> tuple[SimConfig, Path]:
@@ -322,10 +325,18 @@ def generated_events(cycle: Cycle, k: int, n: int, seed: int, every: float | Non
     return out
 
 
-def run_simulation(
-    cfg: SimConfig, base: Path, cfg_name: str
-) -> tuple[SimulationResult, Plan, float]:
-    start = time.perf_counter()
+@dataclass(frozen=True)
+class Setup:
+    """What a patrol run starts from: the plan, the robots' cells, the disturbances."""
+
+    plan: Plan
+    positions: list[Cell]
+    events: list[Event]
+    losses: list[RobotLoss]
+
+
+def prepare(cfg: SimConfig, base: Path, cfg_name: str) -> Setup:
+    """Load the area, plan the cycle, place the robots and list the disturbances of ``cfg``."""
     if cfg.map is not None:
         map_path = str((base / cfg.map) if not Path(cfg.map).is_absolute() else cfg.map)
         costs_path = None
@@ -374,9 +385,25 @@ def run_simulation(
     for x in losses:
         if x.robot >= k:
             raise InputError(f"{cfg_name}: field 'losses': no robot {x.robot} (k = {k})")
+    return Setup(plan, positions, events, losses)
+
+
+def run_simulation(
+    cfg: SimConfig, base: Path, cfg_name: str
+) -> tuple[SimulationResult, Plan, float]:
+    start = time.perf_counter()
+    setup = prepare(cfg, base, cfg_name)
+    plan = setup.plan
     try:
         result = simulate_patrol(
-            grid, costs, plan.cycle, positions, events, losses, bw=cfg.bw, laps=cfg.laps
+            plan.grid,
+            plan.costs,
+            plan.cycle,
+            setup.positions,
+            setup.events,
+            setup.losses,
+            bw=cfg.bw,
+            laps=cfg.laps,
         )
     except STPError as err:
         raise InputError(f"{cfg_name}: {err}") from err

@@ -123,6 +123,10 @@ def _aggregate(metrics: dict[str, Metrics], planning_ms: float) -> CycleRecord:
 class Deployment:
     """One ``netguide run`` (see the module docstring)."""
 
+    #: what the fork server runs for a node and for a robot (``module:function``)
+    node_target = NODE_TARGET
+    robot_target = ROBOT_TARGET
+
     def __init__(
         self,
         cfg: Config,
@@ -199,7 +203,7 @@ class Deployment:
         if assert_sup is None:
             raise RuntimeError("no supervisor")
         role, ident = name.split("/")
-        target = NODE_TARGET if role == "node" else ROBOT_TARGET
+        target = self.node_target if role == "node" else self.robot_target
         assert_sup.spawn(name, target, cfg, log_path=self.logs / f"{role}-{ident}.log")
 
     # -- the queue -------------------------------------------------------------------------

@@ -233,6 +233,19 @@ def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any
     sim = area_config(cfg, base or Path.cwd())
     result, plan, wall = run_simulation(sim, base or Path.cwd(), SECTION)
     summary = summary_of(result, plan, wall)
+    return write_area_run(out, cfg, sim, result, plan, summary, start)
+
+
+def write_area_run(
+    out: Path,
+    cfg: Config,
+    sim: SimConfig,
+    result: SimulationResult,
+    plan: Plan,
+    summary: dict[str, Any],
+    start: float,
+) -> dict[str, Any]:
+    """Write the run directory of an area patrol (see the module docstring); the summary."""
     rd = RunDir(out)
     rd.write_text("config.yaml", dump_config(resolved_config(cfg, sim, len(result.paths))))
     roadmap, ids = roadmap_of(plan)

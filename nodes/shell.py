@@ -44,12 +44,13 @@ by the cycle's end.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import queue
 import time
 from collections import Counter
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -482,9 +483,9 @@ class NodeShell:
             c += 1
 
 
-def main(cfg: dict[str, Any]) -> None:
-    """The node process: ``cfg`` = ``{"spec", "run", "id", "world" | "config", "timing":
-    {"phase_timeout_ms", "budget_ms"}, "initial": [robot ids] | None, "faults", "seed"}``."""
+@contextlib.contextmanager
+def opened(cfg: dict[str, Any]) -> Iterator[tuple[NodeShell, Transport]]:
+    """The node of ``cfg`` with its session open (closed on the way out)."""
     world = load_world(cfg)
     node = int(cfg["id"])
     run = str(cfg["run"])
@@ -501,6 +502,13 @@ def main(cfg: dict[str, Any]) -> None:
     try:
         shell = NodeShell(node, world, transport, run, timing, cfg.get("initial"))
         shell.open()
-        shell.serve()
+        yield shell, transport
     finally:
         transport.close()
+
+
+def main(cfg: dict[str, Any]) -> None:
+    """The node process: ``cfg`` = ``{"spec", "run", "id", "world" | "config", "timing":
+    {"phase_timeout_ms", "budget_ms"}, "initial": [robot ids] | None, "faults", "seed"}``."""
+    with opened(cfg) as (shell, _):
+        shell.serve()

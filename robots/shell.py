@@ -20,9 +20,11 @@ is still missing ends the earlier cycle without one. ``realtime`` (after ``ctl/s
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import queue
 import time
+from collections.abc import Iterator
 from typing import Any
 
 from netguide.nodes.protocol import Status
@@ -229,9 +231,9 @@ def initial_state(cfg: dict[str, Any], world: World) -> RobotState:
     return st
 
 
-def main(cfg: dict[str, Any]) -> None:
-    """The robot process: ``cfg`` = ``{"spec", "run", "id", "placed": bool, "world" |
-    "config", "faults", "seed", "resume": state | None}``."""
+@contextlib.contextmanager
+def opened(cfg: dict[str, Any]) -> Iterator[tuple[RobotShell, Transport]]:
+    """The robot of ``cfg`` with its session open (closed on the way out)."""
     world = load_world(cfg)
     robot = int(cfg["id"])
     run = str(cfg["run"])
@@ -243,6 +245,13 @@ def main(cfg: dict[str, Any]) -> None:
     try:
         shell = RobotShell(robot, world, transport, run, initial_state(cfg, world))
         shell.open()
-        shell.serve()
+        yield shell, transport
     finally:
         transport.close()
+
+
+def main(cfg: dict[str, Any]) -> None:
+    """The robot process: ``cfg`` = ``{"spec", "run", "id", "placed": bool, "world" |
+    "config", "faults", "seed", "resume": state | None}``."""
+    with opened(cfg) as (shell, _):
+        shell.serve()

@@ -39,9 +39,7 @@ ALIVE_ROOT = "@ng"
 _CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 Ident: TypeAlias = int | str
-KeyKind = Literal[
-    "inbox", "ping", "report", "action", "state", "peer", "ctl", "metrics", "alive"
-]
+KeyKind = Literal["inbox", "ping", "report", "action", "state", "peer", "ctl", "metrics", "alive"]
 
 
 class KeySchemeError(ValueError):

@@ -575,7 +575,8 @@ def simulate_patrol(
     goals = [init.start_of(r).cell for r in range(len(robots))]
     transit = (planner or PrioritizedSIPP()).plan(graph, list(robots), goals)
     schedule = Schedule(grid, costs, cycle, init, transit)
-    for i, what in enumerate([*events, *losses]):
+    disturbances: list[Disturbance] = [*events, *losses]
+    for i, what in enumerate(disturbances):
         schedule.offer(what, i)
     schedule.advance(INF)
     return schedule.finish(laps)
