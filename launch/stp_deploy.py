@@ -326,6 +326,9 @@ class AreaDeployment(Deployment):
         figures = {
             "overall": frequency_figures(visits, covered, t0, end),
             "before": frequency_figures(visits, covered, t0, first),
+            "during": frequency_figures(
+                visits, covered, first, min(replica.busy_until + cycle.length, end)
+            ),
             "after": frequency_figures(
                 visits, covered, min(replica.busy_until + cycle.length, end), end
             ),

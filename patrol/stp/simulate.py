@@ -504,6 +504,12 @@ class Schedule:
         figures = {
             "overall": frequency_figures(visits, covered, t0, end),
             "before": frequency_figures(visits, covered, t0, min(first_disturbance, end)),
+            "during": frequency_figures(
+                visits,
+                covered,
+                min(first_disturbance, end),
+                min(busy_until + cycle.length, end),
+            ),
             "after": frequency_figures(visits, covered, min(busy_until + cycle.length, end), end),
         }
         intervals = cell_intervals(visits, t0, end)
