@@ -64,7 +64,7 @@ from netguide.runtime.area_messages import (
     PatrolState,
     PatrolTick,
 )
-from netguide.runtime.faults import FaultSpec, parse_faults
+from netguide.runtime.faults import FaultSpec, KillFault, parse_faults
 from netguide.runtime.messages import Stop
 from netguide.runtime.session import Router
 from netguide.runtime.transport import Delivery
@@ -124,6 +124,8 @@ class AreaDeployment(Deployment):
         self.ready: list[float] = []
         self.replica: Schedule | None = None
         self.ticks = 0
+        #: (patrol cycle, robot): kill faults of the config
+        self.kill_at: list[tuple[int, int]] = []
 
     # -- messages --------------------------------------------------------------------------
 
@@ -199,6 +201,8 @@ class AreaDeployment(Deployment):
         for n in range(limit):
             while kills and kills[0][0] <= now + EPS:
                 self._kill(kills.pop(0)[1], now)
+            for _, r in [x for x in self.kill_at if x[0] == n]:
+                self._kill(r, now)
             replica.advance(now)
             for r in range(k):
                 if replica.working(r):
@@ -441,6 +445,22 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
             f"planner.kind: '{cfg.planner.kind}' is a one-process baseline; use netguide simulate"
         )
     where = base or Path.cwd()
+    try:
+        faults = parse_faults(cfg.faults)
+    except ValueError as err:
+        raise InputError(str(err)) from err
+    kills: list[tuple[int, int]] = []  # (patrol cycle, robot)
+    for f in faults:
+        if not isinstance(f, KillFault) or not f.target.startswith("robot/"):
+            raise InputError(
+                f"field 'faults': mission area-patrol under netguide run takes kill faults on "
+                f"robots only (got a {f.kind} fault)"
+            )
+        ident = f.target.split("/", 1)[1]
+        if not ident.isdigit():
+            raise InputError(f"field 'faults': {f.target} is not a robot")
+        kills.append((f.cycle, int(ident)))
+    cfg = cfg.model_copy(update={"faults": []})
     sim = area_config(cfg, where)
     setup = prepare(sim, where, SECTION)
     plan = setup.plan
@@ -481,8 +501,9 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         cells,
         ids,
     )
-    try:
-        faults = parse_faults(cfg.faults)
-    except ValueError as err:
-        raise InputError(str(err)) from err
-    return AreaDeployment(cfg, nav_cfg, base, sim, setup, area, problem, network, faults, out).run()
+    for _, r in kills:
+        if r >= k:
+            raise InputError(f"field 'faults': no robot/{r} (k = {k})")
+    deployment = AreaDeployment(cfg, nav_cfg, base, sim, setup, area, problem, network, [], out)
+    deployment.kill_at = sorted(kills)
+    return deployment.run()

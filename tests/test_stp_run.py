@@ -92,16 +92,28 @@ def test_the_patrol_as_processes_is_the_simulated_patrol(tmp_path: Path) -> None
     assert not children_of(os.getpid())
 
 
+KILL_FAULT: dict[str, Any] = {
+    **LOSS,
+    "area_patrol": {k: v for k, v in LOSS["area_patrol"].items() if k != "losses"},
+    "faults": [{"kind": "kill", "target": "robot/1", "cycle": 60}],
+}
+
+
 @pytest.mark.timeout(300)
+@pytest.mark.parametrize(
+    ("data", "robot"), [(LOSS, 0), (KILL_FAULT, 1)], ids=["losses", "kill-fault"]
+)
 def test_a_killed_robot_is_detected_by_its_node_and_the_survivors_respace(
-    tmp_path: Path,
+    tmp_path: Path, data: dict[str, Any], robot: int
 ) -> None:
-    cfg = load_config(None, [], None, defaults=LOSS)
+    cfg = load_config(None, [], None, defaults=data)
     run = run_deployment(cfg, None, tmp_path / "run")
     rt = run["runtime"]
-    assert list(rt["killed"]) == ["0"]
+    assert list(rt["killed"]) == [str(robot)]
     losses = [d for d in rt["detections"] if d["what"] == "loss"]
-    assert len(losses) == 1 and losses[0]["robot"] == 0 and losses[0]["node"].startswith("node/")
+    assert len(losses) == 1 and losses[0]["robot"] == robot
+    assert losses[0]["node"].startswith("node/")
+    assert rt["disturbances_known_by_nodes"] == 4
     (loss,) = run["losses"]
     assert loss["survivors"] == 2 and loss["within_bound"]
     assert run["collisions"] == 0
@@ -114,8 +126,19 @@ def test_a_killed_robot_is_detected_by_its_node_and_the_survivors_respace(
     assert not children_of(os.getpid())
 
 
-def test_a_bad_area_patrol_config_is_one_line(tmp_path: Path) -> None:
-    bad = {**EVENTS, "area_patrol": {**EVENTS["area_patrol"], "tick": 0}}
+@pytest.mark.parametrize(
+    ("over", "named"),
+    [
+        ({"area_patrol": {**EVENTS["area_patrol"], "tick": 0}}, "tick"),
+        ({"faults": [{"kind": "drop", "links": "*", "probability": 0.1}]}, "faults"),
+        ({"faults": [{"kind": "kill", "target": "robot/7", "cycle": 3}]}, "robot/7"),
+    ],
+    ids=["tick", "link-fault", "no-such-robot"],
+)
+def test_a_bad_area_patrol_config_is_one_line(
+    tmp_path: Path, over: dict[str, Any], named: str
+) -> None:
+    bad = {**EVENTS, **over}
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(bad))
     p = subprocess.run(
@@ -126,4 +149,5 @@ def test_a_bad_area_patrol_config_is_one_line(tmp_path: Path) -> None:
     )
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and "tick" in lines[0]
+    assert len(lines) == 1 and named in lines[0]
+    assert not (tmp_path / "summary.json").exists()
