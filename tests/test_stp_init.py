@@ -119,3 +119,30 @@ def test_too_many_robots_and_shared_starts_are_errors():
         initialize(graph, cycle, grid.free_cells()[:9])
     with pytest.raises(InfeasibleError, match="same cell"):
         initialize(graph, cycle, [(0, 0), (0, 0)])
+
+
+def test_min_sum_assignment_matches_scipy_on_random_matrices() -> None:
+    import numpy as np
+    from scipy.optimize import linear_sum_assignment
+
+    from netguide.patrol.stp.bottleneck import min_sum_assignment
+    from netguide.patrol.stp.errors import InfeasibleError
+
+    rng = np.random.default_rng(7)
+    for trial in range(400):
+        n = int(rng.integers(1, 10))
+        cost = rng.integers(0, 6, size=(n, n)).astype(float)
+        if trial % 3 == 0:
+            cost[rng.random((n, n)) < 0.35] = np.inf
+        try:
+            rows, cols = linear_sum_assignment(cost)
+            best: float | None = float(cost[rows, cols].sum())
+        except ValueError:
+            best = None
+        if best is None:
+            with pytest.raises(InfeasibleError):
+                min_sum_assignment(cost)
+            continue
+        got = min_sum_assignment(cost)
+        assert sorted(got.tolist()) == list(range(n))
+        assert float(cost[np.arange(n), got].sum()) == pytest.approx(best)
