@@ -71,7 +71,7 @@ from netguide.runtime.messages import (
     Tick,
 )
 from netguide.runtime.messages import Report as WireReport
-from netguide.runtime.screen import ScreenedQueue, inbox_check, report_check
+from netguide.runtime.screen import ScreenedQueue, Whereabouts, inbox_check, report_check
 from netguide.runtime.session import SessionSpec
 from netguide.runtime.transport import Delivery, Transport, ZenohTransport
 from netguide.runtime.world import World, load_world
@@ -136,6 +136,7 @@ class NodeShell:
         self.box = Mailbox(self.inbox, self.clock)
         self._later_reports: list[Delivery] = []
         self.report_drops: Counter[str] = Counter()
+        self.whereabouts = Whereabouts(world.problem.roadmap.succ)
         self._dropped_before: dict[str, int] = {}
         self.ctl: Any = None
 
@@ -228,6 +229,10 @@ class NodeShell:
             if r.robot in got:
                 self.report_drops["duplicate"] += 1
                 return
+            if not self.whereabouts.plausible(r.robot, cycle, r.vertex):
+                self.report_drops["teleport"] += 1
+                return
+            self.whereabouts.saw(r.robot, cycle, r.vertex)
             got[r.robot] = r
             cyc.reports += 1
             cyc.report_bytes += d.size

@@ -14,7 +14,7 @@ from __future__ import annotations
 import queue
 import threading
 from collections import Counter
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Sequence
 
 from netguide.runtime.keys import KeySchemeError, parse_key, proc_name
 from netguide.runtime.messages import Report
@@ -90,3 +90,28 @@ def report_check(node: int | str) -> Check:
         return None
 
     return check
+
+
+class Whereabouts:
+    """Where each robot last reported to this node, to reject reports that teleport
+    (runtime.md, "Security": a vertex not adjacent to the last one is rejected and counted).
+
+    A robot that reported to this node in cycle ``c − 1`` from vertex ``u`` must report from
+    ``u`` or a successor of ``u`` in cycle ``c``. A robot new to this node (it came from a
+    neighbour's area, or entered) has no history here and passes; ownership is checked
+    separately.
+    """
+
+    def __init__(self, succ: Sequence[Collection[int]]) -> None:
+        self.succ = succ
+        self.last: dict[int, tuple[int, int | None]] = {}
+
+    def plausible(self, robot: int, cycle: int, vertex: int | None) -> bool:
+        seen = self.last.get(robot)
+        if vertex is None or seen is None or seen[0] != cycle - 1 or seen[1] is None:
+            return True
+        u = seen[1]
+        return vertex == u or vertex in self.succ[u]
+
+    def saw(self, robot: int, cycle: int, vertex: int | None) -> None:
+        self.last[robot] = (cycle, vertex)

@@ -150,3 +150,16 @@ def test_the_inbox_screen_drops_and_counts_strangers_and_liars() -> None:
     assert inbox.qsize() == 1 and inbox.get_nowait().msg.src == "node/2"
     assert inbox.rejected_snapshot() == {"non_neighbour": 1, "spoofed": 2}
     assert reports.qsize() == 1 and reports.rejected_snapshot() == {"spoofed": 1}
+
+
+def test_a_report_that_teleports_is_implausible() -> None:
+    from netguide.runtime.screen import Whereabouts
+
+    succ = [(1,), (0, 2), (1, 3), (2,)]  # a path 0 - 1 - 2 - 3
+    w = Whereabouts(succ)
+    assert w.plausible(7, 0, 3)  # new here: nothing to compare with
+    w.saw(7, 0, 1)
+    assert w.plausible(7, 1, 1) and w.plausible(7, 1, 2) and w.plausible(7, 1, 0)
+    assert not w.plausible(7, 1, 3)  # two edges away in one cycle
+    assert w.plausible(7, 2, 3)  # no report in cycle 1: no history to hold it to
+    assert w.plausible(7, 1, None)  # left the roadmap
