@@ -166,6 +166,8 @@ def test_realtime_mode_moves_the_robots_at_the_period(tmp_path: Path) -> None:
     data = {
         **RANDOM_STAY,
         "runtime": {"cycle": "realtime", "period_ms": 400, "phase_timeout_ms": 300},
+        # bounded in wall time however loaded the machine is (80 periods of 0.4 s)
+        "limits": {"max_cycles": 80},
     }
     cfg = _cfg(data)
     summary = run_deployment(cfg, None, tmp_path / "rt")
