@@ -24,6 +24,7 @@ The ``fence_patrol:`` section (strict; the top-level ``seed`` seeds the noise, a
       cycles: 3               # measured cycles (one more is simulated before them)
       noise: {speed: 0.03, delay: 0.2, turn: 0.1}   # optional; default: no noise
       samples_per_segment: 24 # points per segment for the fence-wide figures
+      barrier: {retry_ms: 50, timeout_ms: 5000}   # netguide run only (the team's barrier)
 
 Files: ``config.yaml`` (resolved), ``visits.csv``, ``metrics.csv`` (one row per FOP cycle:
 its start and duration), ``summary.json`` (measured fence-wide figures of
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -64,6 +66,15 @@ from netguide.patrol.fence.validate import continuity_problems, overlap_problems
 SECTION = "fence_patrol"
 
 
+class BarrierConfig(BaseModel):
+    """``fence_patrol.barrier``: how the robots' barrier waits under ``netguide run`` (wall
+    milliseconds): re-send every ``retry_ms``, drop a silent member after ``timeout_ms``."""
+
+    model_config = ConfigDict(extra="forbid")
+    retry_ms: float = Field(default=50.0, ge=1.0, le=10_000.0)
+    timeout_ms: float = Field(default=5000.0, ge=10.0, le=600_000.0)
+
+
 class FencePatrolConfig(BaseModel):
     """The ``fence_patrol`` section (see the module docstring)."""
 
@@ -78,11 +89,19 @@ class FencePatrolConfig(BaseModel):
     cycles: int = Field(default=3, ge=1)
     noise: NoiseConfig | None = None
     samples_per_segment: int = Field(default=24, ge=1)
+    barrier: BarrierConfig | None = None
 
 
-def fence_config(cfg: Config, base: Path | None) -> tuple[FencePatrolConfig, fexp.Experiment]:
-    """The validated section (defaults filled in) and the experiment of one run it describes."""
-    check_top_level(cfg, SECTION)
+def fence_config(
+    cfg: Config, base: Path | None, *, deployed: bool = False
+) -> tuple[FencePatrolConfig, fexp.Experiment]:
+    """The validated section (defaults filled in) and the experiment of one run it describes.
+
+    ``deployed``: for ``netguide run``, where ``faults`` apply (``simulate`` refuses them)."""
+    if deployed:
+        check_top_level(cfg.model_copy(update={"faults": []}), SECTION)
+    else:
+        check_top_level(cfg, SECTION)
     sec = validate_section(FencePatrolConfig, dict(cfg.fence_patrol or {}), SECTION)
     top = top_level_robots(cfg)
     if sec.robots is not None and top is not None and sec.robots != top:
@@ -121,13 +140,28 @@ def fence_config(cfg: Config, base: Path | None) -> tuple[FencePatrolConfig, fex
     return sec, build_experiment(spec, SECTION, base, None)
 
 
+def draw_noise(exp: fexp.Experiment, overlap: int, moves: int | None = None) -> fexp.DrawnNoise:
+    """The motion noise of run 0 (as :func:`fexp.run_overlap` draws it), ``moves`` legs and
+    turns per robot. Beyond the ``2 * (cycles + 1)`` the simulation uses, the table goes on
+    with further draws from the same generator, so its first columns never change."""
+    patrol = exp.patrol.with_overlap(overlap)
+    rng = np.random.default_rng([exp.seed, overlap, 0])
+    used = 2 * (exp.cycles + 1)
+    noise = fexp.DrawnNoise.draw(rng, patrol.robots, used, patrol.motion.turn, exp.noise)
+    if moves is None or moves <= used:
+        return noise
+    more = fexp.DrawnNoise.draw(rng, patrol.robots, moves - used, patrol.motion.turn, exp.noise)
+    return fexp.DrawnNoise(
+        np.concatenate([noise.speeds, more.speeds], axis=1),
+        np.concatenate([noise.delays, more.delays], axis=1),
+        np.concatenate([noise.turns, more.turns], axis=1),
+    )
+
+
 def run_trajectory(exp: fexp.Experiment, overlap: int) -> Trajectory:
     """The run that :func:`fexp.run_overlap` scores as run 0: same patrol, same noise draw."""
     patrol = exp.patrol.with_overlap(overlap)
-    rng = np.random.default_rng([exp.seed, overlap, 0])
-    moves = 2 * (exp.cycles + 1)
-    noise = fexp.DrawnNoise.draw(rng, patrol.robots, moves, patrol.motion.turn, exp.noise)
-    return simulate(patrol, cycles=exp.cycles + 1, perturbation=noise)
+    return simulate(patrol, cycles=exp.cycles + 1, perturbation=draw_noise(exp, overlap))
 
 
 def measured_series(trajectory: Trajectory, points: np.ndarray) -> list[PointSeries]:
@@ -139,8 +173,11 @@ def measured_series(trajectory: Trajectory, points: np.ndarray) -> list[PointSer
     return [PointSeries(float(x), tuple(iv)) for x, iv in zip(points, per_point, strict=True)]
 
 
-def visits_rows(trajectory: Trajectory, points: list[float]) -> list[dict[str, Any]]:
-    """Every visit of every robot to the sample points, in time order."""
+def visits_rows(
+    trajectory: Trajectory, points: list[float], leave: Mapping[int, float] | None = None
+) -> list[dict[str, Any]]:
+    """Every visit of every robot to the sample points, in time order; none of a robot in
+    ``leave`` after it left the line."""
     at = np.asarray(points, dtype=np.float64)
     rows: list[tuple[float, int, float]] = []
     for robot in range(1, trajectory.patrol.robots + 1):
@@ -149,8 +186,9 @@ def visits_rows(trajectory: Trajectory, points: list[float]) -> list[dict[str, A
             legs=tuple(g for g in trajectory.legs if g.robot == robot),
             stays=tuple(s for s in trajectory.stays if s.robot == robot),
         )
+        until = leave.get(robot, math.inf) if leave else math.inf
         for x, times in zip(points, visit_times(own, at), strict=True):
-            rows.extend((float(t), robot, x) for t in times)
+            rows.extend((float(t), robot, x) for t in times if t <= until)
     rows.sort()
     return [
         {"time": round(t, 6), "robot": robot, "cell_or_point": f"{x:g}"} for t, robot, x in rows
@@ -166,6 +204,22 @@ def _idleness(series: list[PointSeries]) -> tuple[float, float]:
     if not per_point:
         return math.nan, math.nan
     return sum(per_point) / len(per_point), max(pooled)
+
+
+def resolved_config(cfg: Config, sec: FencePatrolConfig, base: Path | None) -> Config:
+    """``cfg`` with the section's defaults filled in and a delay table's path made absolute
+    (``config.yaml`` of the run directory repeats the run)."""
+    section = sec.model_dump(mode="json", exclude={"barrier"} if sec.barrier is None else None)
+    if isinstance(sec.delay, str) and sec.delay.startswith("table:") and base is not None:
+        table = Path(sec.delay[len("table:") :])
+        if not table.is_absolute():
+            section["delay"] = f"table:{(base / table).resolve()}"
+    return cfg.model_copy(
+        update={
+            "fence_patrol": section,
+            "robots": cfg.robots.model_copy(update={"count": sec.robots}),
+        }
+    )
 
 
 def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
@@ -245,18 +299,7 @@ def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any
         "processes": 1,
     }
     rd = RunDir(out)
-    section = sec.model_dump(mode="json")
-    if isinstance(sec.delay, str) and sec.delay.startswith("table:") and base is not None:
-        table = Path(sec.delay[len("table:") :])
-        if not table.is_absolute():
-            section["delay"] = f"table:{(base / table).resolve()}"
-    resolved = cfg.model_copy(
-        update={
-            "fence_patrol": section,
-            "robots": cfg.robots.model_copy(update={"count": patrol.robots}),
-        }
-    )
-    rd.write_text("config.yaml", dump_config(resolved))
+    rd.write_text("config.yaml", dump_config(resolved_config(cfg, sec, base)))
     rd.write_csv("visits.csv", visits_rows(trajectory, points))
     rd.write_csv(
         "metrics.csv",

@@ -9,11 +9,17 @@ robot's position as a function of time (inverting each leg's travel time by bise
 checks, at every departure and arrival and at points in between, that the robots keep their
 left-to-right order strictly. The one allowed contact is at rest at the fence's right end,
 where FOP collects the robots that ran out of fence.
+
+A robot is on the line from the start of its first recorded piece to the end of its last (the
+whole run, for a simulated one); a robot that dies or leaves during a run (``netguide run``)
+can be taken off earlier with ``leave``. Only the robots on the line are compared, each with
+the next one to its right that is on the line too.
 """
 
 from __future__ import annotations
 
 import bisect
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -51,6 +57,11 @@ class _Track:
         pieces.sort(key=lambda p: (p[0], p[1]))
         self.pieces = pieces
         self.starts = [p[0] for p in pieces]
+        self.first = pieces[0][0] if pieces else np.inf
+        self.last = max((p[1] for p in pieces), default=-np.inf)
+
+    def on_line(self, time: float) -> bool:
+        return self.first <= time <= self.last
 
     def at(self, time: float) -> float:
         k = max(bisect.bisect_right(self.starts, time) - 1, 0)
@@ -90,9 +101,12 @@ def continuity_problems(trajectory: Trajectory) -> list[str]:
     return problems
 
 
-def overlap_problems(trajectory: Trajectory) -> list[str]:
+def overlap_problems(
+    trajectory: Trajectory, leave: Mapping[Robot, float] | None = None
+) -> list[str]:
     """Neighbouring robots must keep a strict left-to-right order, except at rest together at
-    the fence's right end."""
+    the fence's right end. ``leave``: robots taken off the line at that time (see the module
+    docstring)."""
     patrol = trajectory.patrol
     tol = POSITION_TOLERANCE * patrol.fence.length
     end = patrol.fence.length
@@ -104,20 +118,27 @@ def overlap_problems(trajectory: Trajectory) -> list[str]:
         )
         for robot in range(1, patrol.robots + 1)
     }
+    if leave:
+        for robot, time in leave.items():
+            if robot in tracks:
+                tracks[robot].last = min(tracks[robot].last, time)
     times: set[float] = {0.0, trajectory.releases[-1]}
     for leg in trajectory.legs:
         times.update(np.linspace(leg.depart, leg.arrive, SAMPLES_PER_LEG + 2).tolist())
     problems: list[str] = []
     for time in sorted(times):
-        where = [tracks[robot].at(time) for robot in range(1, patrol.robots + 1)]
-        for k in range(len(where) - 1):
-            left, right = where[k], where[k + 1]
+        where = [
+            (robot, tracks[robot].at(time))
+            for robot in range(1, patrol.robots + 1)
+            if tracks[robot].on_line(time)
+        ]
+        for (a, left), (b, right) in zip(where, where[1:], strict=False):
             if right - left > tol:
                 continue
             if abs(left - end) <= tol and abs(right - end) <= tol:
                 continue  # collected at the fence's end
             problems.append(
-                f"robots {k + 1} and {k + 2} overlap at {time:.6g} s ({left:.6g} m, {right:.6g} m)"
+                f"robots {a} and {b} overlap at {time:.6g} s ({left:.6g} m, {right:.6g} m)"
             )
     return problems
 
