@@ -433,6 +433,12 @@ class FenceDeployment:
         left = [
             r for r, lg in self.record.logs.items() if lg.state == "left" and r not in self.killed
         ]
+        ends = {}
+        for r in self.team.team:
+            lg = self.record.logs.get(r)
+            ends[f"robot/{r}"] = (
+                "killed" if r in self.killed else lg.state if lg is not None else "no record"
+            )
         return {
             "processes": len(self.names) + 2,
             "startup_s": startup_s,
@@ -451,6 +457,7 @@ class FenceDeployment:
             "membership_changes": changes,
             "killed": {f"robot/{r}": c for r, c in sorted(self.killed.items())},
             "left": [f"robot/{r}" for r in sorted(left)],
+            "ends": ends,
             "dropped": dict(dropped),
             "faults": dict(faults),
             "conflicting_decisions": max(run.conflicts, conflicts),
