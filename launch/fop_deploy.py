@@ -433,11 +433,11 @@ class FenceDeployment:
         left = [
             r for r, lg in self.record.logs.items() if lg.state == "left" and r not in self.killed
         ]
-        ends = {}
+        ends: dict[str, str] = {}
         for r in self.team.team:
-            lg = self.record.logs.get(r)
+            record = self.record.logs.get(r)
             ends[f"robot/{r}"] = (
-                "killed" if r in self.killed else lg.state if lg is not None else "no record"
+                "killed" if r in self.killed else record.state if record else "no record"
             )
         return {
             "processes": len(self.names) + 2,
