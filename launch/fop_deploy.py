@@ -252,10 +252,9 @@ class FenceDeployment:
             elif isinstance(msg, FopLog):
                 self.record.take_log(msg)
                 self.progress = time.perf_counter()
-                if msg.state == "finished":
-                    last = [p.decision for p in msg.pieces if p.decision is not None]
-                    if last and last[-1].step == "finish":
-                        self.finished[msg.robot] = Decision.from_wire(last[-1])
+                end = self.record.final_decision(msg.robot) if msg.state == "finished" else None
+                if end is not None:
+                    self.finished[msg.robot] = end
         elif isinstance(item, LivelinessEvent):
             try:
                 name = parse_key(item.key).name or ""

@@ -120,6 +120,7 @@ class TeamRecord:
 
     pieces: dict[Robot, dict[int, PieceWire]] = field(default_factory=dict)
     logs: dict[Robot, FopLog] = field(default_factory=dict)
+    totals: dict[Robot, int] = field(default_factory=dict)
     tracks: int = 0
 
     def take_track(self, msg: FopTrack) -> None:
@@ -130,9 +131,25 @@ class TeamRecord:
 
     def take_log(self, msg: FopLog) -> None:
         self.logs[msg.robot] = msg
+        self.totals[msg.robot] = msg.total
         mine = self.pieces.setdefault(msg.robot, {})
         for p in msg.pieces:
             mine[p.index] = p
+
+    def complete(self, robot: Robot) -> bool:
+        """Every piece of the robot's record is in (it sent its log)."""
+        total = self.totals.get(robot)
+        return total is not None and len(self.pieces.get(robot, {})) >= total
+
+    def final_decision(self, robot: Robot) -> Decision | None:
+        """The robot's last decision acted on, if its record is complete and ends the run."""
+        if not self.complete(robot):
+            return None
+        mine = self.pieces[robot]
+        last = next(
+            (mine[i].decision for i in sorted(mine, reverse=True) if mine[i].decision), None
+        )
+        return Decision.from_wire(last) if last is not None and last.step == "finish" else None
 
     def decisions(self) -> tuple[list[Decision], int]:
         """One decision per barrier, and how many barriers had a robot listed in it act on

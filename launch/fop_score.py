@@ -41,13 +41,14 @@ from netguide.patrol.fence.simulate import (
     LegMotion,
     Perturbation,
     Trajectory,
-    cycle_intervals,
     simulate,
     steady_series,
+    visit_times,
 )
 
-#: independent noise draws behind ``band``
+#: independent noise draws behind ``band``, and the most cycles each runs
 NOISE_DRAWS = 32
+BAND_CYCLES = 20
 #: ``within_noise``: the largest difference (s) from the replayed model
 EXACT = 1e-6
 
@@ -88,20 +89,26 @@ def noise_band(
     patrol: Patrol, points: np.ndarray, cycles: int, noise: fexp.Noise, seed: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Mean and standard deviation, over independent noise draws, of each point's mean
-    interval in ``cycles`` measured cycles (after one warm-up cycle)."""
+    interval in ``cycles`` measured cycles (after one warm-up cycle). Beyond
+    :data:`BAND_CYCLES` cycles the draws run that many and the deviation is scaled by
+    ``sqrt(BAND_CYCLES / cycles)`` (every cycle restarts from the base segments)."""
+    run_cycles = min(cycles, BAND_CYCLES)
     means = np.zeros((NOISE_DRAWS, len(points)))
     for j in range(NOISE_DRAWS):
         rng = np.random.default_rng([seed, patrol.robots, patrol.overlap, 7919, j])
         drawn = fexp.DrawnNoise.draw(
-            rng, patrol.robots, 2 * (cycles + 1), patrol.motion.turn, noise
+            rng, patrol.robots, 2 * (run_cycles + 1), patrol.motion.turn, noise
         )
-        run = simulate(patrol, cycles=cycles + 1, perturbation=drawn)
+        run = simulate(patrol, cycles=run_cycles + 1, perturbation=drawn)
+        seen = visit_times(run, points)
         per: list[list[float]] = [[] for _ in points]
-        for c in range(1, cycles + 1):
-            for k, iv in enumerate(cycle_intervals(run, points, c)):
+        for c in range(1, run_cycles + 1):
+            got = intervals_in(seen, run.releases[c], run.releases[c + 1])
+            for k, iv in enumerate(got):
                 per[k].extend(iv)
         means[j] = [np.mean(v) if v else math.nan for v in per]
-    return means.mean(axis=0), means.std(axis=0, ddof=1)
+    scale = math.sqrt(run_cycles / cycles)
+    return means.mean(axis=0), scale * means.std(axis=0, ddof=1)
 
 
 def _predicted(patrol: Patrol, points: np.ndarray) -> dict[str, list[tuple[float, ...]]]:
@@ -151,7 +158,9 @@ def score_epoch(
     band = noise_band(pe, asked, len(measured), noise, seed) if noise is not None else None
     again = replay(run, epoch, patrol, drawn)
     first = epoch.cycles[0].cycle
-    replayed = [cycle_intervals(again, asked, c - first) for c in measured]
+    seen = visit_times(again, asked)
+    rel = again.releases
+    replayed = [intervals_in(seen, rel[c - first], rel[c - first + 1]) for c in measured]
     rows = []
     for k, at in enumerate(asked):
         obs = np.asarray(observed[k])

@@ -71,6 +71,8 @@ from netguide.runtime.fence_messages import (
 from netguide.runtime.messages import Envelope, MessageFactory
 
 Target: TypeAlias = Robot | Literal["monitor", "orchestrator"]
+#: how often a robot at its end sends its record again (it may be lost)
+LOG_EVERY_S = 1.0
 
 
 class Stage(Enum):
@@ -253,7 +255,8 @@ class FopRobot:
                 self.retries["clear"] += 1
         elif stage is Stage.READY:
             self._retry_barrier(now, waited)
-        elif stage in (Stage.FINISHED, Stage.LEFT):
+        elif stage in (Stage.FINISHED, Stage.LEFT) and waited >= LOG_EVERY_S:
+            self.rounds = 0
             self.log_due = True
             self.retries["log"] += 1
 

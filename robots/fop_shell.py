@@ -22,7 +22,13 @@ from typing import Any
 from netguide.robots.fop_robot import FopRobot, Stage, Target
 from netguide.robots.fop_team import TEAM_KEY, FenceTeam
 from netguide.runtime.faults import LINK_KINDS, FaultyTransport, parse_faults
-from netguide.runtime.fence_messages import PEER_PHASES, FopLog, PeerMessage, TeamStats
+from netguide.runtime.fence_messages import (
+    LOG_SLICE,
+    PEER_PHASES,
+    FopLog,
+    PeerMessage,
+    TeamStats,
+)
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
 from netguide.runtime.messages import Envelope, MessageFactory, Stop, Tick
 from netguide.runtime.session import SessionSpec
@@ -96,16 +102,19 @@ class FopShell:
             latencies_ms=rb.latencies_ms,
             conflicts=rb.conflicts,
         )
-        msg = self.make(
-            FopLog,
-            cycle=rb.last.cycle,
-            phase="log",
-            robot=self.me,
-            state=state,
-            pieces=rb.pieces,
-            stats=stats,
-        )
-        self.t.publish(self.keys.metrics(self.name), msg)
+        total = len(rb.pieces)
+        for first in range(0, max(total, 1), LOG_SLICE):
+            msg = self.make(
+                FopLog,
+                cycle=rb.last.cycle,
+                phase="log",
+                robot=self.me,
+                state=state,
+                total=total,
+                pieces=rb.pieces[first : first + LOG_SLICE],
+                stats=stats,
+            )
+            self.t.publish(self.keys.metrics(self.name), msg)
 
     # -- receiving ---------------------------------------------------------------------------
     def _peer(self, d: Delivery, now: float) -> None:

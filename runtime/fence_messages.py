@@ -52,6 +52,8 @@ Barrier = Annotated[int, Field(ge=-1)]
 StepKind = Literal["forward", "back", "reposition", "finish"]
 #: the most pieces one ``fop_track`` message carries
 TRACK_WINDOW = 8
+#: the most pieces one ``fop_log`` message carries (well under the message size limit)
+LOG_SLICE = 2000
 _MAX_ROBOTS = 4096
 Dead = Annotated[list[RobotId], Field(default_factory=list, max_length=_MAX_ROBOTS)]
 
@@ -194,13 +196,15 @@ class FopGate(Envelope):
 
 @register
 class FopLog(Envelope):
-    """``state``: ``finished`` (after the last barrier), ``left`` (a decision went on without
-    it) or ``stopped`` (told to stop before the end)."""
+    """A robot's record at its end, in slices of at most :data:`LOG_SLICE` pieces: ``total``
+    pieces in all. ``state``: ``finished`` (after the last barrier), ``left`` (the team went
+    on without it) or ``stopped`` (told to stop before the end)."""
 
     kind: Literal["fop_log"] = "fop_log"
     robot: RobotId
     state: Literal["finished", "left", "stopped"]
-    pieces: list[PieceWire] = Field(max_length=1_000_000)
+    total: Count
+    pieces: list[PieceWire] = Field(max_length=LOG_SLICE)
     stats: TeamStats = Field(default_factory=TeamStats)
 
 

@@ -113,7 +113,13 @@ class Net:
             rb.log_due = False
             state = "finished" if rb.stage is Stage.FINISHED else "left"
             log = rb.make(
-                FopLog, cycle=0, phase="log", robot=i, state=state, pieces=list(rb.pieces)
+                FopLog,
+                cycle=0,
+                phase="log",
+                robot=i,
+                state=state,
+                total=len(rb.pieces),
+                pieces=list(rb.pieces),
             )
             self.record.take_log(log)
             if state == "finished":
