@@ -359,3 +359,29 @@ def test_a_frozen_robot_whose_lease_expires(victim: int) -> None:
         net.step()
     net.freeze(victim, seconds=3.0, lease=2.0)
     check(net.run(), team, tuple(i for i in team.team if i != victim))
+
+
+def test_malformed_team_messages_are_refused() -> None:
+    from pydantic import ValidationError
+
+    from netguide.runtime.fence_messages import DecisionWire, PieceWire, StayWire
+
+    good = {
+        "barrier": 0,
+        "release": 1.0,
+        "members": [1, 2],
+        "positions": [0.0, 2.7],
+        "layout": [1, 2],
+        "step": "back",
+        "cycle": 0,
+        "end_cycle": 3,
+    }
+    DecisionWire(**good)
+    for bad in ({"members": [2, 1]}, {"positions": [0.0]}, {"layout": [1, 1]}, {"step": "x"}):
+        with pytest.raises(ValidationError):
+            DecisionWire(**{**good, **bad})
+    stay = StayWire(robot=1, position=0.0, since=None, until=1.0)
+    with pytest.raises(ValidationError):
+        PieceWire(index=0)
+    with pytest.raises(ValidationError):
+        PieceWire(index=0, stay=stay, decision=DecisionWire(**good))

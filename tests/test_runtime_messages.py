@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from netguide.runtime import fence_messages as fm
 from netguide.runtime import messages as m
 
 pytestmark = pytest.mark.timeout(60)
@@ -62,6 +63,51 @@ SAMPLES: list[m.Envelope] = [
     m.Grants(**ENV, robots=[3, 4]),
     m.Finals(**ENV, moves={1: 3, 9: None}),
     m.State(**ENV, robot=4, vertex=None, prev=10, goal=20, status="done"),
+]
+
+# the fence team's kinds (runtime/fence_messages.py)
+_GO = fm.DecisionWire(
+    barrier=3,
+    release=120.5,
+    members=[1, 3],
+    positions=[0.0, 5.4],
+    layout=[1, 2, 3],
+    step="back",
+    cycle=1,
+    end_cycle=4,
+)
+_LEG = fm.LegWire(
+    robot=3,
+    cycle=1,
+    forward=False,
+    start=5.4,
+    end=3.6,
+    depart=120.5,
+    arrive=141.0,
+    speed=0.98,
+    delay=1.1,
+)
+_STAY = fm.StayWire(robot=3, position=5.4, since=None, until=120.5)
+SAMPLES += [
+    fm.FopReady(**ENV, barrier=4, time=99.5, position=3.6, last=_GO, dead=[2]),
+    fm.FopGo(**ENV, decision=_GO),
+    fm.FopClearRequest(**ENV, step=3, last=_GO),
+    fm.FopClear(**ENV, step=3, time=130.25, last=_GO, dead=[2]),
+    fm.FopClearAck(**ENV, step=3, via=None),
+    fm.FopTrack(
+        **ENV,
+        robot=3,
+        pieces=[fm.PieceWire(index=7, leg=_LEG), fm.PieceWire(index=8, decision=_GO)],
+    ),
+    fm.FopGate(**ENV, robot=3, decision=_GO),
+    fm.FopLog(
+        **ENV,
+        robot=3,
+        state="left",
+        total=1,
+        pieces=[fm.PieceWire(index=0, stay=_STAY)],
+        stats=fm.TeamStats(sent={"ready": 4}, retries={"ready": 1}, latencies_ms=[5.5]),
+    ),
 ]
 
 
