@@ -252,3 +252,25 @@ def test_a_stopped_orchestrator_leaves_no_robot_behind(tmp_path: Path, sig: int)
         assert wait_gone(pids, 30) == set()
     finally:
         cli.kill()
+
+
+@pytest.mark.timeout(120)
+def test_a_robot_that_crashes_fails_the_run_and_says_why(tmp_path: Path) -> None:
+    cli = _Cli(tmp_path)
+    try:
+        pids = cli.ready()
+        server = {p for p in pids if _parent(p) == cli.proc.pid}
+        victim = min(pids - server)
+        os.kill(victim, signal.SIGKILL)  # not a fault the orchestrator applied
+        assert cli.finish() == 1
+        s = json.loads((tmp_path / "run" / "summary.json").read_text())
+        assert s["failed"] is True
+        assert f"pid {victim}" in s["failure"] and "exited with -9" in s["failure"]
+        assert wait_gone(pids, 30) == set()
+    finally:
+        cli.kill()
+
+
+def _parent(pid: int) -> int:
+    with open(f"/proc/{pid}/stat") as f:
+        return int(f.read().rsplit(")", 1)[1].split()[1])
