@@ -136,11 +136,14 @@ def test_enforcement_never_creates_a_conflict(seed):
     actions = {}
     for nd in nodes:
         actions.update(nd.on_grants(grants[nd.node]))
+    # a robot standing on its goal leaves the roadmap this cycle (on_arrival: exit), so a
+    # follower may move into its vertex
     after = {
         r.robot: (actions[r.robot].target if actions[r.robot].target is not None else r.vertex)
         for r in reports
+        if not (params.on_arrival == "exit" and r.vertex == r.goal)
     }
     assert len(set(after.values())) == len(after)
-    before = {r.robot: r.vertex for r in reports}
+    before = {r.robot: r.vertex for r in reports if r.robot in after}
     for a, b in itertools.combinations(before, 2):
         assert not (after[a] == before[b] and after[b] == before[a] and after[a] != before[a])
