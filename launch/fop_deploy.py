@@ -55,6 +55,7 @@ from netguide.launch.fop_mission import (
 )
 from netguide.launch.fop_monitor import Assembled, Pacer, TeamRecord, epochs_of
 from netguide.launch.fop_score import score_epoch
+from netguide.launch.orchestrator import control_session, stop_children, tidy_logs
 from netguide.launch.rundir import RunDir
 from netguide.launch.supervisor import ChildExited, ExitEvent, NotReady, Supervisor
 from netguide.patrol.fence import experiment as fexp
@@ -70,8 +71,7 @@ from netguide.runtime.faults import (
 )
 from netguide.runtime.fence_messages import FopGate, FopLog, FopTrack
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key
-from netguide.runtime.messages import MessageFactory, Stop, Tick
-from netguide.runtime.session import Router
+from netguide.runtime.messages import MessageFactory, Tick
 from netguide.runtime.transport import Delivery, LivelinessEvent
 
 log = logging.getLogger(__name__)
@@ -353,60 +353,33 @@ class FenceDeployment:
                 )
         return time.perf_counter() - t0
 
-    def _stop(self) -> None:
-        sup = self.sup
-        if sup is None or self.orch is None:
-            return
-        self.orch.publish(self.keys.ctl("stop"), self.make(Stop, cycle=0, phase="ctl"))
-        end = time.monotonic() + STOP_TIMEOUT_S
-        for name in list(sup.running()):
-            if sup.wait_exit(name, max(0.0, end - time.monotonic())) is None:
-                break
-
     # -- running ---------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
         t_begin = time.perf_counter()
         self.logs.mkdir(parents=True, exist_ok=True)
         startup_s = patrol_s = 0.0
-        with Router() as router:
-            self.spec = router.client_spec().to_dict()
-            self.orch = router.transport("orchestrator/0", self.run_id)
-            try:
-                k = self.keys
-                self.orch.subscribe_liveliness(k.alive_expr("robot"), self.ready_q)
-                self.orch.subscribe_liveliness(k.alive_expr("robot"), self.q, history=False)
-                self.orch.subscribe(k.state_expr(), self.q)
-                self.orch.subscribe(k.metrics_expr(), self.q)
-                for verb in ("tick", "stop"):
-                    self.orch.declare_publisher(k.ctl(verb))
-                with Supervisor(preload=PRELOAD) as sup:
-                    self.sup = sup
-                    sup.watch_exits(self.ready_q)
-                    sup.watch_exits(self.q)
-                    sup.share(TEAM_KEY, self.team)
-                    try:
-                        startup_s = self._start(t_begin)
-                        patrol_s = self._patrol()
-                    except _Failed:
-                        pass
-                    self._stop()
-                    self._drain()
-                self.sup = None
+        verbs = ("tick", "stop")
+        with control_session(
+            self.run_id, self.keys, self.q, self.ready_q, verbs, "robot"
+        ) as session:
+            self.spec, self.orch = session
+            with Supervisor(preload=PRELOAD) as sup:
+                self.sup = sup
+                sup.watch_exits(self.ready_q)
+                sup.watch_exits(self.q)
+                sup.share(TEAM_KEY, self.team)
+                try:
+                    startup_s = self._start(t_begin)
+                    patrol_s = self._patrol()
+                except _Failed:
+                    pass
+                stop_children(self.orch, self.keys, self.make, sup)
                 self._drain()
-                self.dropped.update(self.orch.stats.snapshot()["dropped"])
-            finally:
-                self.orch.close()
-        self._tidy_logs()
+            self.sup = None
+            self._drain()
+            self.dropped.update(self.orch.stats.snapshot()["dropped"])
+        tidy_logs(self.logs)
         return self._write(startup_s, patrol_s, time.perf_counter() - t_begin)
-
-    def _tidy_logs(self) -> None:
-        if not self.logs.is_dir():
-            return
-        for f in self.logs.iterdir():
-            if f.is_file() and f.stat().st_size == 0:
-                f.unlink()
-        if not any(self.logs.iterdir()):
-            self.logs.rmdir()
 
     # -- the run directory -----------------------------------------------------------------
     def _runtime(self, run: Assembled, startup_s: float, patrol_s: float) -> dict[str, Any]:

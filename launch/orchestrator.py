@@ -34,6 +34,7 @@ this one included, sampled at the end of cycle 2 and before stopping (the larger
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import queue
@@ -41,7 +42,7 @@ import secrets
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -118,6 +119,58 @@ def _aggregate(metrics: dict[str, Metrics], planning_ms: float) -> CycleRecord:
         rec.edges += m.counts.get("edges", 0)
         rec.deadline_misses += sum(m.deadline_misses.values())
     return rec
+
+
+@contextlib.contextmanager
+def control_session(
+    run_id: str,
+    keys: Keys,
+    q: queue.Queue[Any],
+    ready_q: queue.Queue[Any],
+    verbs: Sequence[str],
+    alive_role: str | None = None,
+) -> Iterator[tuple[dict[str, Any], Any]]:
+    """The deployment's router on 127.0.0.1 and the orchestrator's session on it: liveliness
+    tokens (of ``alive_role``, or every role) to ``ready_q`` (with history) and ``q``, robot
+    states and metrics to ``q``, a publisher for each ``ctl/<verb>``. Yields the clients'
+    session spec and the orchestrator's transport; both are closed on the way out."""
+    with Router() as router:
+        spec = router.client_spec().to_dict()
+        orch = router.transport("orchestrator/0", run_id)
+        try:
+            orch.subscribe_liveliness(keys.alive_expr(alive_role), ready_q)
+            orch.subscribe_liveliness(keys.alive_expr(alive_role), q, history=False)
+            orch.subscribe(keys.state_expr(), q)
+            orch.subscribe(keys.metrics_expr(), q)
+            for verb in verbs:
+                orch.declare_publisher(keys.ctl(verb))
+            yield spec, orch
+        finally:
+            orch.close()
+
+
+def stop_children(
+    orch: Any, keys: Keys, make: MessageFactory, sup: Supervisor, verbs: Sequence[str] = ("stop",)
+) -> None:
+    """Publish ``Stop`` on each ``ctl/<verb>`` and wait (up to ``STOP_TIMEOUT_S`` in all) for
+    the children to exit; the supervisor's shutdown deals with any that do not."""
+    for verb in verbs:
+        orch.publish(keys.ctl(verb), make(Stop, cycle=0, phase="ctl"))
+    end = time.monotonic() + STOP_TIMEOUT_S
+    for name in list(sup.running()):
+        if sup.wait_exit(name, max(0.0, end - time.monotonic())) is None:
+            break
+
+
+def tidy_logs(logs: Path) -> None:
+    """Remove the empty child logs, and the folder if nothing is left in it."""
+    if not logs.is_dir():
+        return
+    for f in logs.iterdir():
+        if f.is_file() and f.stat().st_size == 0:
+            f.unlink()
+    if not any(logs.iterdir()):
+        logs.rmdir()
 
 
 class Deployment:
@@ -442,14 +495,8 @@ class Deployment:
         return stuck, time.perf_counter() - t_loop
 
     def _stop(self) -> None:
-        sup = self.sup
-        if sup is None or self.orch is None:
-            return
-        self.orch.publish(self.keys.ctl("stop"), self.make(Stop, cycle=0, phase="ctl"))
-        end = time.monotonic() + STOP_TIMEOUT_S
-        for name in list(sup.running()):
-            if sup.wait_exit(name, max(0.0, end - time.monotonic())) is None:
-                break
+        if self.sup is not None and self.orch is not None:
+            stop_children(self.orch, self.keys, self.make, self.sup)
 
     def run(self) -> dict[str, Any]:
         t_begin = time.perf_counter()
@@ -459,46 +506,27 @@ class Deployment:
         startup_s = 0.0
         loop_s = 0.0
         params = planner_params(self.cfg)
-        with Router() as router:
-            self.spec = router.client_spec().to_dict()
-            self.orch = router.transport("orchestrator/0", self.run_id)
-            try:
-                k = self.keys
-                self.orch.subscribe_liveliness(k.alive_expr(), self.ready_q)
-                self.orch.subscribe_liveliness(k.alive_expr(), self.q, history=False)
-                self.orch.subscribe(k.state_expr(), self.q)
-                self.orch.subscribe(k.metrics_expr(), self.q)
-                for verb in ("tick", "start", "stop"):
-                    self.orch.declare_publisher(k.ctl(verb))
-                with Supervisor(preload=PRELOAD) as sup:
-                    self.sup = sup
-                    sup.watch_exits(self.ready_q)
-                    sup.watch_exits(self.q)
-                    sup.share(WORLD_KEY, World(self.problem, self.network, params))
-                    try:
-                        startup_s = self._start(t_begin)
-                        stuck, loop_s = self._cycles(records)
-                        self._sample_memory()
-                    except _Failed:
-                        pass
-                    finally:
-                        if terminal_progress(1) is not None:
-                            sys.stderr.write("\n")
-                    self._stop()
-                self.sup = None
-            finally:
-                self.orch.close()
-        self._tidy_logs()
+        verbs = ("tick", "start", "stop")
+        with control_session(self.run_id, self.keys, self.q, self.ready_q, verbs) as session:
+            self.spec, self.orch = session
+            with Supervisor(preload=PRELOAD) as sup:
+                self.sup = sup
+                sup.watch_exits(self.ready_q)
+                sup.watch_exits(self.q)
+                sup.share(WORLD_KEY, World(self.problem, self.network, params))
+                try:
+                    startup_s = self._start(t_begin)
+                    stuck, loop_s = self._cycles(records)
+                    self._sample_memory()
+                except _Failed:
+                    pass
+                finally:
+                    if terminal_progress(1) is not None:
+                        sys.stderr.write("\n")
+                self._stop()
+            self.sup = None
+        tidy_logs(self.logs)
         return self._write(records, stuck, startup_s, loop_s, time.perf_counter() - t_begin)
-
-    def _tidy_logs(self) -> None:
-        if not self.logs.is_dir():
-            return
-        for f in self.logs.iterdir():
-            if f.is_file() and f.stat().st_size == 0:
-                f.unlink()
-        if not any(self.logs.iterdir()):
-            self.logs.rmdir()
 
     def _write(
         self,

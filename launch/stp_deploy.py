@@ -43,7 +43,14 @@ from netguide.launch.config import Config
 from netguide.launch.engine import CycleRecord
 from netguide.launch.errors import InputError, RunFailed
 from netguide.launch.navigate_run import write_navigation
-from netguide.launch.orchestrator import PRELOAD, Deployment, _Failed
+from netguide.launch.orchestrator import (
+    PRELOAD,
+    Deployment,
+    _Failed,
+    control_session,
+    stop_children,
+    tidy_logs,
+)
 from netguide.launch.scenarios import Problem
 from netguide.launch.simulate import NavResult, build_network, planner_params
 from netguide.launch.stp_mission import SECTION, area_config, roadmap_of, write_area_run
@@ -66,7 +73,6 @@ from netguide.runtime.area_messages import (
 )
 from netguide.runtime.faults import FaultSpec, KillFault, parse_faults
 from netguide.runtime.messages import Stop
-from netguide.runtime.session import Router
 from netguide.runtime.transport import Delivery
 from netguide.runtime.world import WORLD_KEY, World
 
@@ -255,55 +261,35 @@ class AreaDeployment(Deployment):
         stuck = False
         startup_s = transit_s = patrol_s = 0.0
         params = planner_params(self.cfg)
-        with Router() as router:
-            self.spec = router.client_spec().to_dict()
-            self.orch = router.transport("orchestrator/0", self.run_id)
-            try:
-                k = self.keys
-                self.orch.subscribe_liveliness(k.alive_expr(), self.ready_q)
-                self.orch.subscribe_liveliness(k.alive_expr(), self.q, history=False)
-                self.orch.subscribe(k.state_expr(), self.q)
-                self.orch.subscribe(k.metrics_expr(), self.q)
-                for verb in ("tick", "start", "stop", "patrol", "end"):
-                    self.orch.declare_publisher(k.ctl(verb))
-                preload = (*PRELOAD, "netguide.nodes.stp_shell", "netguide.robots.stp_shell")
-                with Supervisor(preload=preload) as sup:
-                    self.sup = sup
-                    sup.watch_exits(self.ready_q)
-                    sup.watch_exits(self.q)
-                    sup.share(WORLD_KEY, World(self.problem, self.network, params))
-                    sup.share(AREA_KEY, self.area)
-                    try:
-                        startup_s = self._start(t_begin)
-                        stuck, transit_s = self._cycles(records)
+        verbs = ("tick", "start", "stop", "patrol", "end")
+        with control_session(self.run_id, self.keys, self.q, self.ready_q, verbs) as session:
+            self.spec, self.orch = session
+            preload = (*PRELOAD, "netguide.nodes.stp_shell", "netguide.robots.stp_shell")
+            with Supervisor(preload=preload) as sup:
+                self.sup = sup
+                sup.watch_exits(self.ready_q)
+                sup.watch_exits(self.q)
+                sup.share(WORLD_KEY, World(self.problem, self.network, params))
+                sup.share(AREA_KEY, self.area)
+                try:
+                    startup_s = self._start(t_begin)
+                    stuck, transit_s = self._cycles(records)
+                    self._sample_memory()
+                    if stuck:
+                        self.failure = "the transit to the start points got stuck"
+                    else:
+                        t1 = time.perf_counter()
+                        self._patrol()
+                        patrol_s = time.perf_counter() - t1
                         self._sample_memory()
-                        if stuck:
-                            self.failure = "the transit to the start points got stuck"
-                        else:
-                            t1 = time.perf_counter()
-                            self._patrol()
-                            patrol_s = time.perf_counter() - t1
-                            self._sample_memory()
-                    except _Failed:
-                        pass
-                    self._end()
-                self.sup = None
-            finally:
-                self.orch.close()
-        self._tidy_logs()
+                except _Failed:
+                    pass
+                # the navigation halves stop on ctl/stop, the patrol halves on ctl/end
+                stop_children(self.orch, self.keys, self.make, sup, ("stop", "end"))
+            self.sup = None
+        tidy_logs(self.logs)
         wall = time.perf_counter() - t_begin
         return self._write_all(records, stuck, startup_s, transit_s, patrol_s, wall)
-
-    def _end(self) -> None:
-        sup = self.sup
-        if sup is None or self.orch is None:
-            return
-        for verb in ("stop", "end"):
-            self.orch.publish(self.keys.ctl(verb), self.make(Stop, cycle=0, phase="ctl"))
-        end = time.monotonic() + 15.0
-        for name in list(sup.running()):
-            if sup.wait_exit(name, max(0.0, end - time.monotonic())) is None:
-                break
 
     # -- the run directory -----------------------------------------------------------------
 

@@ -58,7 +58,7 @@ from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
 from netguide.runtime import convert
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
-from netguide.runtime.faults import LINK_KINDS, FaultyTransport, parse_faults
+from netguide.runtime.faults import child_transport
 from netguide.runtime.keys import Keys, proc_name
 from netguide.runtime.messages import (
     Heartbeat,
@@ -72,8 +72,7 @@ from netguide.runtime.messages import (
 )
 from netguide.runtime.messages import Report as WireReport
 from netguide.runtime.screen import ScreenedQueue, Whereabouts, inbox_check, report_check
-from netguide.runtime.session import SessionSpec
-from netguide.runtime.transport import Delivery, Transport, ZenohTransport
+from netguide.runtime.transport import Delivery, Transport
 from netguide.runtime.world import World, load_world
 
 log = logging.getLogger(__name__)
@@ -494,16 +493,12 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[NodeShell, Transport]]:
     world = load_world(cfg)
     node = int(cfg["id"])
     run = str(cfg["run"])
-    spec = SessionSpec.from_dict(cfg["spec"])
     tm = cfg.get("timing", {})
     timing = Timing(
         phase_timeout=float(tm.get("phase_timeout_ms", 2000.0)) / 1000.0,
         budget=float(tm.get("budget_ms", 1500.0)) / 1000.0,
     )
-    transport: Transport = ZenohTransport.open(spec, proc_name("node", node), run)
-    faults = parse_faults(cfg.get("faults") or [])
-    if any(f.kind in LINK_KINDS for f in faults):
-        transport = FaultyTransport(transport, faults, int(cfg.get("seed", 0)))
+    transport = child_transport(cfg, proc_name("node", node))
     try:
         shell = NodeShell(node, world, transport, run, timing, cfg.get("initial"))
         shell.open()

@@ -49,7 +49,7 @@ from netguide.runtime.area_messages import (
     PatrolStart,
     PatrolTick,
 )
-from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
+from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name, token_of
 from netguide.runtime.messages import MessageFactory, Stop
 from netguide.runtime.transport import Delivery, LivelinessEvent, Transport
 from netguide.runtime.world import World
@@ -199,13 +199,9 @@ class PatrolNode:
         return int(k.peer)
 
     def _liveliness(self, ev: LivelinessEvent) -> None:
-        try:
-            name = parse_key(ev.key).name
-        except KeySchemeError:
+        r = token_of(ev.key, "robot")
+        if r is None:
             return
-        if name is None or not name.startswith("robot/"):
-            return
-        r = int(name.split("/")[1])
         if ev.alive:
             self.alive.add(r)
             self.ever_alive.add(r)
@@ -256,10 +252,7 @@ class PatrolNode:
             key = (self.node, d.order)
             self.floods[key] = _Flood(None, set(self.neighbours))
             for nb in self.neighbours:
-                self.t.publish(
-                    k.inbox(nb, self.node, "flood"),
-                    self.make(Flood, cycle=cycle, phase="flood", origin=self.node, disturbance=d),
-                )
+                self._send_flood(nb, cycle, self.node, d)
             if not self.neighbours:
                 self._finish(key)
         self.prev = now
@@ -358,18 +351,15 @@ class PatrolNode:
         waiting = set(self.neighbours) - {nb}
         self.floods[key] = _Flood(nb, waiting)
         for other in sorted(waiting):
-            self.t.publish(
-                self.keys.inbox(other, self.node, "flood"),
-                self.make(
-                    Flood,
-                    cycle=msg.cycle,
-                    phase="flood",
-                    origin=msg.origin,
-                    disturbance=msg.disturbance,
-                ),
-            )
+            self._send_flood(other, msg.cycle, msg.origin, msg.disturbance)
         if not waiting:
             self._finish(key)
+
+    def _send_flood(self, dst: int, cycle: int, origin: int, d: Disturbance) -> None:
+        self.t.publish(
+            self.keys.inbox(dst, self.node, "flood"),
+            self.make(Flood, cycle=cycle, phase="flood", origin=origin, disturbance=d),
+        )
 
     def _heard(self, key: tuple[int, int], nb: int) -> None:
         f = self.floods.get(key)

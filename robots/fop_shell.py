@@ -21,7 +21,7 @@ from typing import Any
 
 from netguide.robots.fop_robot import FopRobot, Stage, Target
 from netguide.robots.fop_team import TEAM_KEY, FenceTeam
-from netguide.runtime.faults import LINK_KINDS, FaultyTransport, parse_faults
+from netguide.runtime.faults import child_transport
 from netguide.runtime.fence_messages import (
     LOG_SLICE,
     PEER_PHASES,
@@ -29,10 +29,9 @@ from netguide.runtime.fence_messages import (
     PeerMessage,
     TeamStats,
 )
-from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
+from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name, token_of
 from netguide.runtime.messages import Envelope, MessageFactory, Stop, Tick
-from netguide.runtime.session import SessionSpec
-from netguide.runtime.transport import Delivery, LivelinessEvent, Transport, ZenohTransport
+from netguide.runtime.transport import Delivery, LivelinessEvent, Transport
 
 log = logging.getLogger(__name__)
 
@@ -141,15 +140,9 @@ class FopShell:
         self.robot.on_peer(src, peer, now)
 
     def _alive(self, ev: LivelinessEvent, now: float) -> None:
-        try:
-            name = parse_key(ev.key).name
-        except KeySchemeError:
-            return
-        if name is None or not name.startswith("robot/"):
-            return
-        ident = name.split("/", 1)[1]
-        if ident.isdigit():
-            self.robot.on_alive(int(ident), ev.alive, now)
+        robot = token_of(ev.key, "robot")
+        if robot is not None:
+            self.robot.on_alive(robot, ev.alive, now)
 
     def serve(self) -> None:
         """Run until ``ctl/stop`` or until the robot left the fence."""
@@ -207,11 +200,7 @@ def main(cfg: dict[str, Any]) -> None:
     team = load_team(cfg)
     me = int(cfg["id"])
     run = str(cfg["run"])
-    spec = SessionSpec.from_dict(cfg["spec"])
-    transport: Transport = ZenohTransport.open(spec, proc_name("robot", me), run)
-    faults = parse_faults(cfg.get("faults") or [])
-    if any(f.kind in LINK_KINDS for f in faults):
-        transport = FaultyTransport(transport, faults, int(cfg.get("seed", 0)))
+    transport = child_transport(cfg, proc_name("robot", me))
     try:
         shell = FopShell(me, team, transport, run)
         shell.open()

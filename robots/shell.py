@@ -30,11 +30,10 @@ from typing import Any
 from netguide.nodes.protocol import Status
 from netguide.robots.state import RobotState
 from netguide.runtime import convert
-from netguide.runtime.faults import LINK_KINDS, FaultyTransport, parse_faults
+from netguide.runtime.faults import child_transport
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
 from netguide.runtime.messages import Ack, Action, MessageFactory, Ping, Start, State, Stop
-from netguide.runtime.session import SessionSpec
-from netguide.runtime.transport import Delivery, Transport, ZenohTransport
+from netguide.runtime.transport import Delivery, Transport
 from netguide.runtime.world import World, load_world
 
 log = logging.getLogger(__name__)
@@ -237,11 +236,7 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[RobotShell, Transport]]:
     world = load_world(cfg)
     robot = int(cfg["id"])
     run = str(cfg["run"])
-    spec = SessionSpec.from_dict(cfg["spec"])
-    transport: Transport = ZenohTransport.open(spec, proc_name("robot", robot), run)
-    faults = parse_faults(cfg.get("faults") or [])
-    if any(f.kind in LINK_KINDS for f in faults):
-        transport = FaultyTransport(transport, faults, int(cfg.get("seed", 0)))
+    transport = child_transport(cfg, proc_name("robot", robot))
     try:
         shell = RobotShell(robot, world, transport, run, initial_state(cfg, world))
         shell.open()

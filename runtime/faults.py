@@ -460,3 +460,19 @@ class FaultyTransport(Transport):
         if self._thread is not None:
             self._thread.join(timeout=5)
         self.inner.close()
+
+
+def child_transport(cfg: dict[str, Any], name: str) -> Transport:
+    """The session of a deployment's child process ``name`` (``<role>/<id>``) from its
+    ``cfg`` (``spec``, ``run``, ``faults``, ``seed``): a :class:`ZenohTransport` client of the
+    deployment's router, wrapped in a :class:`FaultyTransport` when the config has link
+    faults."""
+    from netguide.runtime.session import SessionSpec
+    from netguide.runtime.transport import ZenohTransport
+
+    spec = SessionSpec.from_dict(cfg["spec"])
+    transport: Transport = ZenohTransport.open(spec, name, str(cfg["run"]))
+    faults = parse_faults(cfg.get("faults") or [])
+    if any(f.kind in LINK_KINDS for f in faults):
+        transport = FaultyTransport(transport, faults, int(cfg.get("seed", 0)))
+    return transport

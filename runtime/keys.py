@@ -216,6 +216,19 @@ def parse_key(key: str) -> ParsedKey:
     raise KeySchemeError(f"key {key!r} does not follow the ng/<run>/... scheme")
 
 
+def token_of(key: str, role: str) -> int | None:
+    """The numeric id of the ``role`` process whose liveliness token ``key`` is, or None (not
+    a token key of the scheme, another role, or an id that is not a number)."""
+    try:
+        name = parse_key(key).name
+    except KeySchemeError:
+        return None
+    if name is None or not name.startswith(f"{role}/"):
+        return None
+    ident = name.split("/", 1)[1]
+    return int(ident) if ident.isdigit() else None
+
+
 def link_of(key: str) -> str:
     """The destination process of a key, for per-link faults.
 

@@ -154,3 +154,12 @@ def test_peer_keys_between_robots() -> None:
     assert (p.kind, p.robot, p.peer, p.name) == ("peer", "4", "2", "ready")
     assert link_of(key) == "robot/4"
     assert parse_key(K.state(4)).kind == "state"
+
+
+def test_token_of_names_the_process_of_a_liveliness_key() -> None:
+    from netguide.runtime.keys import token_of
+
+    assert token_of(K.alive("robot", 4), "robot") == 4
+    assert token_of(K.alive("node", 4), "robot") is None
+    assert token_of(K.alive("robot", "x"), "robot") is None
+    assert token_of("not/a/key", "robot") is None
