@@ -210,9 +210,6 @@ class AreaDeployment(Deployment):
             for _, r in [x for x in self.kill_at if x[0] == n]:
                 self._kill(r, now)
             replica.advance(now)
-            for r in range(k):
-                if replica.working(r):
-                    replica.cell_at(r, now)
             began = time.perf_counter()
             orch.publish(keys.ctl("patrol"), self.make(PatrolTick, cycle=n, phase="ctl", time=now))
             want = {r for r in range(k) if replica.working(r) and r not in self.killed}
@@ -308,7 +305,7 @@ class AreaDeployment(Deployment):
             arr = [(self.ready[r], area.init.start_of(r).cell)]
             arr += [(t, area.cells[v]) for t, v in self.measured.get(r, []) if t > self.ready[r]]
             paths.append(tuple(arr))
-            ends.append(self.killed.get(r, end) if r in self.killed else model.ends[r])
+            ends.append(self.killed[r] if r in self.killed else model.ends[r])
             visits.extend(Visit(t, r, c) for t, c in arr)
         visits.sort(key=lambda v: (v.time, v.robot))
         covered = list(cycle.cells)
@@ -415,10 +412,8 @@ class AreaDeployment(Deployment):
             result,
             self.setup.plan,
             summary,
-            time.perf_counter(),
+            time.perf_counter() - wall,  # wall_s: the whole run, writing included
         )
-        summary["wall_s"] = wall
-        (self.root / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         if self.failure is not None:
             raise RunFailed(f"{self.failure} (run directory {self.root})")
         return summary
