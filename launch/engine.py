@@ -24,23 +24,37 @@ from netguide.nodes.roadmap import Roadmap
 T = TypeVar("T")
 
 
-_ATOMS = (int, float, str, bool, type(None))
+_ATOMS = (int, float, str, bool, bytes, type(None))
+#: dataclass type -> its field names (``dataclasses.fields`` is slow to call per value)
+_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
+def _field_names(cls: type) -> tuple[str, ...] | None:
+    names = _FIELDS.get(cls)
+    if names is None:
+        if not dataclasses.is_dataclass(cls):
+            return None
+        names = tuple(f.name for f in dataclasses.fields(cls))
+        _FIELDS[cls] = names
+    return names
 
 
 def to_plain(obj: Any) -> Any:
-    """A msgpack-able image of a protocol value (dataclasses as lists of their fields)."""
+    """A msgpack-able image of a protocol value (dataclasses as lists of their fields; bytes,
+    the packed max-plus batches, as msgpack bin)."""
     if isinstance(obj, _ATOMS):
         return obj
-    if isinstance(obj, tuple | list) and obj and isinstance(obj[0], int | float):
-        return obj
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return [to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)]
+    if isinstance(obj, tuple | list):
+        if obj and isinstance(obj[0], int | float):
+            return obj
+        return [to_plain(x) for x in obj]
+    names = None if isinstance(obj, type) else _field_names(type(obj))
+    if names is not None:
+        return [to_plain(getattr(obj, n)) for n in names]
     if isinstance(obj, enum.Enum):
         return obj.value
     if isinstance(obj, dict):
         return [[to_plain(k), to_plain(v)] for k, v in obj.items()]
-    if isinstance(obj, list | tuple):
-        return [to_plain(x) for x in obj]
     return obj
 
 

@@ -14,15 +14,19 @@ apart on loopy graphs.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 import numpy as np
 import numpy.typing as npt
+
+from netguide.nodes.protocol import PAIR_BYTES, PAIR_DTYPE, VALUE_DTYPE
 
 #: stands for "not a candidate" in padded arrays (never wins a max)
 _PAD = -1.0e30
 
 Key = tuple[int, int]
+
+_NO_INDEX: npt.NDArray[np.intp] = np.zeros(0, dtype=np.intp)
 
 
 class LocalMaxPlus:
@@ -69,42 +73,121 @@ class LocalMaxPlus:
         #: message values below ``-floor`` all mean "forbidden"; changes there are not counted
         #: towards convergence
         self.floor = float(floor)
-        self._rows: dict[frozenset[int], list[tuple[Key, int, int]]] = {}
+        #: receivers -> (packed pairs, flat indices of their values in ``outgoing``)
+        self._rows: dict[frozenset[int], tuple[bytes, npt.NDArray[np.intp]]] = {}
+        #: a sender's packed pairs -> where its values go (see :meth:`_scatter_plan`)
+        self._scatter: dict[
+            bytes, tuple[npt.NDArray[np.intp], npt.NDArray[np.intp] | None, int]
+        ] = {}
         #: iterations in a row in which no own agent changed its argmax choice
         self.stable = 0
-        self._last_choice: dict[int, int] | None = None
+        self._last_choice: npt.NDArray[np.intp] | None = None
+        # constant over the iterations: which incoming values count (the receiving agent has
+        # that candidate), the internal edges, each agent's edges in order, and a scratch
+        # buffer for the (edge, row, column) sums
+        self._live = self.unary[self.src] > _PAD / 2
+        mask = self.internal >= 0
+        self._int_dst = np.flatnonzero(mask)
+        self._int_src = self.internal[mask]
+        per_agent: list[list[int]] = [[] for _ in self.own]
+        for n, s in enumerate(self.src.tolist()):
+            per_agent[s].append(n)
+        self._depth = max((len(x) for x in per_agent), default=0)
+        self._slots = np.full((a, self._depth), e, dtype=np.intp)  # e: the -0.0 row
+        for s, ns in enumerate(per_agent):
+            self._slots[s, : len(ns)] = ns
+        self._neg_zero = np.full((1, k), -0.0)
+        self._buf = np.empty((e, k, k))
 
     # -- messages --------------------------------------------------------------------------
 
-    def receive(self, messages: Mapping[Key, Sequence[float]]) -> None:
-        """Store incoming ``mu_ji`` (key ``(j, i)``, over the candidates of own agent ``i``)."""
-        for (j, i), vec in messages.items():
-            n = self.row.get((i, j))
-            if n is None:
-                continue
-            v = np.asarray(vec, dtype=np.float64)
-            self.incoming[n, : len(v)] = v
+    def receive(self, pairs: bytes, values: bytes) -> None:
+        """Store incoming messages ``mu_ji`` over the candidates of own agents ``i``, packed as
+        in :class:`~netguide.nodes.protocol.MaxPlusBatch`: ``(j, i, width)`` triplets and
+        their values. Messages for edges this node does not hold, or wider than its candidate
+        sets, are ignored; so is a batch whose values do not match its widths."""
+        plan = self._scatter.get(pairs)
+        if plan is None:
+            plan = self._scatter_plan(pairs)
+            if len(self._scatter) >= 64:  # one entry per sender and cycle is the rule
+                self._scatter.clear()
+            self._scatter[pairs] = plan
+        dst, src, total = plan
+        if total < 0 or len(values) != total * VALUE_DTYPE.itemsize:
+            return
+        vals = np.frombuffer(values, dtype=VALUE_DTYPE)
+        self.incoming.put(dst, vals if src is None else vals[src])
 
-    def outgoing_to(self, receivers: frozenset[int]) -> dict[Key, tuple[float, ...]]:
-        """The current messages ``mu_ij`` for agents ``j`` in ``receivers``, by key ``(i, j)``."""
-        rows = self._rows.get(receivers)
-        if rows is None:
-            rows = [
-                (key, n, int(self.valid_out[n].sum()))
-                for n, key in enumerate(self.keys)
-                if key[1] in receivers
-            ]
-            self._rows[receivers] = rows
-        out = self.outgoing
-        return {key: tuple(out[n, :w].tolist()) for key, n, w in rows}
+    def _scatter_plan(
+        self, pairs: bytes
+    ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp] | None, int]:
+        """Where the values of a batch with these ``pairs`` go in :attr:`incoming` (flat
+        indices), which of them (``None``: all, in order) and how many values it carries
+        (``-1``: malformed)."""
+        if len(pairs) % PAIR_BYTES:
+            return _NO_INDEX, None, -1
+        k = self.width
+        at = 0
+        spans: dict[int, tuple[int, int]] = {}  # row -> (offset, width); a repeat replaces
+        for j, i, w in np.frombuffer(pairs, dtype=PAIR_DTYPE).reshape(-1, 3).tolist():
+            if w < 0:
+                return _NO_INDEX, None, -1
+            n = self.row.get((i, j))
+            if n is not None and w <= k:
+                spans[n] = (at, w)
+            at += w
+        if not spans:
+            return _NO_INDEX, _NO_INDEX, at
+        dst = np.concatenate([n * k + np.arange(w) for n, (_, w) in spans.items()])
+        src = np.concatenate([o + np.arange(w) for o, w in spans.values()])
+        if len(src) == at and (src == np.arange(at)).all():
+            return dst, None, at
+        return dst, src, at
+
+    def outgoing_to(self, receivers: frozenset[int]) -> tuple[bytes, bytes]:
+        """The current messages ``mu_ij`` for agents ``j`` in ``receivers``, packed as in
+        :class:`~netguide.nodes.protocol.MaxPlusBatch`: ``(pairs, values)``, in key order.
+        ``pairs`` is the same bytes object every call for the same receivers."""
+        plan = self._rows.get(receivers)
+        if plan is None:
+            sel = [n for n, key in enumerate(self.keys) if key[1] in receivers]
+            widths = self.valid_out[sel].sum(axis=1).tolist() if sel else []
+            trip = np.asarray(
+                [(*self.keys[n], w) for n, w in zip(sel, widths, strict=True)], dtype=PAIR_DTYPE
+            ).reshape(-1, 3)
+            k = self.width
+            idx = (
+                np.concatenate([n * k + np.arange(w) for n, w in zip(sel, widths, strict=True)])
+                if sel
+                else _NO_INDEX
+            )
+            plan = (trip.tobytes(), idx)
+            self._rows[receivers] = plan
+        pairs, idx = plan
+        return pairs, self.outgoing.take(idx).astype(VALUE_DTYPE, copy=False).tobytes()
+
+    # -- iteration -------------------------------------------------------------------------
+
+    def _incoming_live(self) -> npt.NDArray[np.float64]:
+        """Incoming messages, zero where the receiving agent has no such candidate."""
+        return np.where(self._live, self.incoming, 0.0)
+
+    def _beliefs(self, inc: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """``f_i + sum_k mu_ki``, each agent's messages added one after the other in edge
+        order (as ``np.add.at`` does); a missing slot adds ``-0.0``, which leaves every
+        float, signed zeros included, as it is."""
+        b = self.unary.copy()
+        if self._depth:
+            g = np.concatenate([inc, self._neg_zero])[self._slots]
+            for d in range(self._depth):
+                b += g[:, d]
+        return b
 
     def beliefs(self) -> npt.NDArray[np.float64]:
         """``g_i = f_i + sum_k mu_ki`` for every own agent (rows in :attr:`own` order)."""
-        b = self.unary.copy()
-        if len(self.keys):
-            inc = np.where(self.unary[self.src] > _PAD / 2, self.incoming, 0.0)
-            np.add.at(b, self.src, inc)
-        return b
+        if not self.keys:
+            return self.unary.copy()
+        return self._beliefs(self._incoming_live())
 
     def step(self) -> float:
         """One synchronous iteration; returns the largest change of any outgoing message."""
@@ -113,9 +196,10 @@ class LocalMaxPlus:
             self.delta = 0.0
             return 0.0
         self._sync_internal()
-        b = self.beliefs()
-        vec = b[self.src] - np.where(self.unary[self.src] > _PAD / 2, self.incoming, 0.0)
-        new = (vec[:, :, None] + self.factor).max(axis=1)
+        inc = self._incoming_live()
+        b = self._beliefs(inc)
+        vec = b[self.src] - inc
+        new = np.add(vec[:, :, None], self.factor, out=self._buf).max(axis=1)
         new = np.where(self.valid_out, new, _PAD)
         new -= new.max(axis=1, keepdims=True)
         new = np.where(self.valid_out, new, 0.0)
@@ -124,22 +208,25 @@ class LocalMaxPlus:
         delta = float(np.abs(np.maximum(upd, lo) - np.maximum(self.outgoing, lo)).max())
         self.outgoing = upd
         self.delta = delta
-        choice = self.choice()
-        self.stable = self.stable + 1 if choice == self._last_choice else 0
+        choice = self._argmax()
+        last = self._last_choice
+        self.stable = self.stable + 1 if last is not None and np.array_equal(choice, last) else 0
         self._last_choice = choice
         return delta
 
     def _sync_internal(self) -> None:
         """Internal messages: what our own agents sent each other in the last iteration."""
-        mask = self.internal >= 0
-        if mask.any():
-            self.incoming[mask] = self.outgoing[self.internal[mask]]
+        if len(self._int_dst):
+            self.incoming[self._int_dst] = self.outgoing[self._int_src]
+
+    def _argmax(self) -> npt.NDArray[np.intp]:
+        """``argmax_pi g_i(pi)`` for every own agent, in :attr:`own` order."""
+        self._sync_internal()
+        return np.argmax(self.beliefs(), axis=1)
 
     def choice(self) -> dict[int, int]:
         """``argmax_pi g_i(pi)`` for every own agent (lowest index among equals)."""
-        self._sync_internal()
-        b = self.beliefs()
-        return {r: int(np.argmax(b[self.index[r]])) for r in self.own}
+        return dict(zip(self.own, self._argmax().tolist(), strict=True))
 
 
 def solve(

@@ -291,10 +291,11 @@ class NodePlanner:
         out: dict[int, MaxPlusBatch] = {}
         for n in sorted(s.active_nbrs):
             receivers = frozenset(rid for rid, k in s.known.items() if k.owner == n)
-            msgs = mp.outgoing_to(receivers)
+            pairs, values = mp.outgoing_to(receivers)
             out[n] = MaxPlusBatch(
                 iteration=mp.iterations if not done else mp.iterations + 1,
-                messages=msgs,
+                pairs=pairs,
+                values=values,
                 delta=0.0 if done else mp.delta,
                 done=done,
                 settled=done or mp.stable >= self.params.patience,
@@ -329,7 +330,7 @@ class NodePlanner:
         for src, b in sorted(batches.items()):
             if src not in s.active_nbrs:
                 continue
-            mp.receive(b.messages)
+            mp.receive(b.pairs, b.values)
             worst = max(worst, b.delta)
             all_settled = all_settled and b.settled
             if b.done:

@@ -7,8 +7,12 @@ hands them over directly. The phases of a cycle, in order, are :data:`PHASES`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
+
+import numpy as np
+import numpy.typing as npt
 
 Vertex = int
 RobotId = int
@@ -71,21 +75,73 @@ class CandidateSet:
     candidates: tuple[Candidate, ...]
 
 
+#: the packed form of a max-plus batch: ``(from_robot, to_robot, width)`` int32 triplets and
+#: the messages' values, float64, both little-endian
+PAIR_DTYPE = np.dtype("<i4")
+VALUE_DTYPE = np.dtype("<f8")
+PAIR_BYTES = 3 * PAIR_DTYPE.itemsize
+
+
 @dataclass(frozen=True)
 class MaxPlusBatch:
-    """All max-plus messages one node sends one neighbour in one iteration.
+    """All max-plus messages one node sends one neighbour in one iteration, packed.
 
-    ``messages[(i, j)]`` is ``mu_ij`` over the candidates of robot ``j`` (a robot of the
-    receiver), sent by the owner of ``i``. ``delta`` is the largest change of any message the
-    sender computed this iteration; ``settled`` that the sender's own agents kept their argmax
-    choices for ``patience`` iterations; ``done`` says the sender has stopped iterating (its last
-    messages stand)."""
+    ``pairs`` holds one ``(i, j, width)`` triplet per message (:data:`PAIR_DTYPE`): ``mu_ij``
+    over the ``width`` candidates of robot ``j`` (a robot of the receiver), sent by the owner
+    of ``i``. ``values`` are the messages' values one after the other, in the order of
+    ``pairs`` (:data:`VALUE_DTYPE`): exactly the floats the sender computed. Within a cycle a
+    sender's ``pairs`` are the same bytes every iteration. ``delta`` is the largest change of
+    any message the sender computed this iteration; ``settled`` that the sender's own agents
+    kept their argmax choices for ``patience`` iterations; ``done`` says the sender has
+    stopped iterating (its last messages stand).
+
+    :meth:`pack` and :meth:`messages` convert from and to ``{(i, j): (value, ...)}``."""
 
     iteration: int
-    messages: dict[tuple[RobotId, RobotId], tuple[float, ...]]
+    pairs: bytes
+    values: bytes
     delta: float
     done: bool
     settled: bool = False
+
+    @classmethod
+    def pack(
+        cls,
+        iteration: int,
+        messages: Mapping[tuple[RobotId, RobotId], Sequence[float]],
+        delta: float,
+        done: bool,
+        settled: bool = False,
+    ) -> MaxPlusBatch:
+        """The batch of ``messages`` (``{(i, j): values}``, in their order)."""
+        trip = [(i, j, len(v)) for (i, j), v in messages.items()]
+        flat = [float(x) for v in messages.values() for x in v]
+        return cls(
+            iteration=iteration,
+            pairs=np.asarray(trip, dtype=PAIR_DTYPE).reshape(-1, 3).tobytes(),
+            values=np.asarray(flat, dtype=VALUE_DTYPE).tobytes(),
+            delta=delta,
+            done=done,
+            settled=settled,
+        )
+
+    def triplets(self) -> npt.NDArray[np.int32]:
+        """``pairs`` as an ``(n, 3)`` array of ``(i, j, width)``."""
+        return np.frombuffer(self.pairs, dtype=PAIR_DTYPE).reshape(-1, 3)
+
+    def messages(self) -> dict[tuple[RobotId, RobotId], tuple[float, ...]]:
+        """``{(i, j): (value, ...)}``; raises ``ValueError`` if the lengths do not match."""
+        vals = np.frombuffer(self.values, dtype=VALUE_DTYPE).tolist()
+        out: dict[tuple[RobotId, RobotId], tuple[float, ...]] = {}
+        at = 0
+        for i, j, w in self.triplets().tolist():
+            if w < 0 or at + w > len(vals):
+                raise ValueError("max-plus batch: widths do not match the values")
+            out[(i, j)] = tuple(vals[at : at + w])
+            at += w
+        if at != len(vals):
+            raise ValueError("max-plus batch: widths do not match the values")
+        return out
 
 
 @dataclass(frozen=True)

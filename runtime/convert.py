@@ -136,18 +136,16 @@ def candidates_value(msg: m.Candidates) -> tuple[p.CandidateSet, ...]:
 
 
 def maxplus_wire(b: p.MaxPlusBatch, make: m.MessageFactory, cycle: int, round_: int) -> m.Prepared:
-    """Encoded at once, without a model (the hottest message; the values are the planner's
-    own Python floats): the receiver's decode validates it as a :class:`messages.MaxPlus`."""
+    """Encoded at once, without a model (the hottest message; its packed fields go out as
+    they are): the receiver's decode validates it as a :class:`messages.MaxPlus`."""
     return make.prepared(
         m.MaxPlus,
         cycle=cycle,
         phase="maxplus",
         iteration=int(b.iteration),
         round=int(round_),
-        edges=[
-            {"from_robot": int(i), "to_robot": int(j), "values": [float(x) for x in vals]}
-            for (i, j), vals in b.messages.items()
-        ],
+        pairs=bytes(b.pairs),
+        values=bytes(b.values),
         delta=float(b.delta),
         done=bool(b.done),
         settled=bool(b.settled),
@@ -157,7 +155,8 @@ def maxplus_wire(b: p.MaxPlusBatch, make: m.MessageFactory, cycle: int, round_: 
 def maxplus_value(msg: m.MaxPlus) -> p.MaxPlusBatch:
     return p.MaxPlusBatch(
         iteration=msg.iteration,
-        messages={(e.from_robot, e.to_robot): tuple(e.values) for e in msg.edges},
+        pairs=msg.pairs,
+        values=msg.values,
         delta=msg.delta,
         done=msg.done,
         settled=msg.settled,

@@ -8,7 +8,8 @@ On the wire every message is one msgpack map whose keys are the model's field na
 ``v`` is :data:`SCHEMA_VERSION`; ``run`` the deployment id; ``phase`` a key chunk naming the
 phase the message belongs to; ``src`` the sending process name ``<role>/<id>``; ``seq`` the
 sender's running message counter (per process, for duplicate detection and ordering).
-Robot and vertex ids are ints; ``None`` travels as msgpack nil. Floats are finite.
+Robot and vertex ids are ints; ``None`` travels as msgpack nil. Floats are finite. Packed
+arrays (the max-plus batches) travel as msgpack bin.
 
 Validation is strict (no coercion: ``"1"`` is not an int) and unknown fields are rejected, so
 anything that decodes is exactly what the schema says. :func:`decode` raises
@@ -26,7 +27,10 @@ from dataclasses import dataclass
 from typing import Annotated, Any, ClassVar, Literal, TypeAlias, TypeVar
 
 import msgpack
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from netguide.nodes.protocol import PAIR_BYTES, PAIR_DTYPE, VALUE_DTYPE
 
 SCHEMA_VERSION = 1
 #: payloads larger than this are dropped unread (``DecodeError(cause="oversized")``)
@@ -137,15 +141,6 @@ class CandidateSet(_Model):
         if any(not p for p in self.paths):
             raise ValueError("a candidate path is empty")
         return self
-
-
-class MaxPlusEdge(_Model):
-    """``{from_robot: int, to_robot: int, values: [float, ...]}``: the message
-    ``mu_{from,to}``, one value per candidate of ``to_robot``."""
-
-    from_robot: RobotId
-    to_robot: RobotId
-    values: list[Finite]
 
 
 class SelectedMove(_Model):
@@ -286,23 +281,51 @@ class Candidates(Envelope):
     sets: list[CandidateSet]
 
 
+#: at most this many messages in one batch, each at most this wide
+MAX_MAXPLUS_PAIRS = 65536
+MAX_MAXPLUS_WIDTH = 65536
+
+
 @register
 class MaxPlus(Envelope):
     """Node -> neighbour node, per iteration: ``iteration: int`` (the planner's batch
     iteration), ``round: int`` (the shell's exchange round of the cycle: 1 for the batch sent
-    after the candidates, then one more per exchange), ``edges: [MaxPlusEdge, ...]`` (every
-    message from a sender's robot to a receiver's robot, batched), ``delta: float`` (the
-    largest change the sender saw this iteration), ``done: bool`` (the sender stopped
-    iterating; its last messages stand), ``settled: bool`` (the sender's own choices have been
-    stable for the planner's patience)."""
+    after the candidates, then one more per exchange), ``pairs: bin`` and ``values: bin``
+    (every message from a sender's robot to a receiver's robot, batched and packed: ``pairs``
+    one ``(from_robot, to_robot, width)`` int32 triplet per message, ``mu_{from,to}`` over the
+    ``width`` candidates of ``to_robot``; ``values`` their float64 values one after the other,
+    both little-endian), ``delta: float`` (the largest change the sender saw this iteration),
+    ``done: bool`` (the sender stopped iterating; its last messages stand), ``settled: bool``
+    (the sender's own choices have been stable for the planner's patience).
+
+    Checked on receipt: whole triplets, ids and widths non-negative and bounded, the widths
+    adding up to the values, every value finite."""
 
     kind: Literal["maxplus"] = "maxplus"
     iteration: Count
-    edges: list[MaxPlusEdge]
+    pairs: bytes = Field(max_length=PAIR_BYTES * MAX_MAXPLUS_PAIRS)
+    values: bytes = Field(max_length=MAX_MESSAGE_BYTES)
     delta: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
     done: bool = False
     settled: bool = False
     round: Count = 0
+
+    @model_validator(mode="after")
+    def _packed(self) -> MaxPlus:
+        if len(self.pairs) % PAIR_BYTES:
+            raise ValueError("pairs is not a whole number of (from, to, width) int32 triplets")
+        trip = np.frombuffer(self.pairs, dtype=PAIR_DTYPE).reshape(-1, 3)
+        if len(trip):
+            if int(trip.min()) < 0:
+                raise ValueError("a robot id or width is negative")
+            if int(trip[:, 2].max()) > MAX_MAXPLUS_WIDTH:
+                raise ValueError(f"a message is wider than {MAX_MAXPLUS_WIDTH}")
+        want = int(trip[:, 2].sum(dtype=np.int64)) * VALUE_DTYPE.itemsize
+        if want != len(self.values):
+            raise ValueError(f"the widths need {want} bytes of values, not {len(self.values)}")
+        if not np.isfinite(np.frombuffer(self.values, dtype=VALUE_DTYPE)).all():
+            raise ValueError("a value is not finite")
+        return self
 
 
 @register

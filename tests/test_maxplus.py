@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from netguide.nodes.maxplus import LocalMaxPlus, solve
 from netguide.nodes.payoffs import BIG_M
+from netguide.nodes.protocol import MaxPlusBatch
 
 
 def _random_tree(rng, n):
@@ -101,8 +102,8 @@ def test_split_across_two_nodes_matches_one_node():
             h.step()
         m0 = halves[0].outgoing_to(frozenset(own[1]))
         m1 = halves[1].outgoing_to(frozenset(own[0]))
-        halves[1].receive(m0)
-        halves[0].receive(m1)
+        halves[1].receive(*m0)
+        halves[0].receive(*m1)
     c = whole.choice()
     got = {**halves[0].choice(), **halves[1].choice()}
     assert got == c
@@ -110,3 +111,57 @@ def test_split_across_two_nodes_matches_one_node():
         for n, (i, j) in enumerate(h.keys):
             wn = whole.row[(i, j)]
             assert np.allclose(h.outgoing[n, : sizes[j]], whole.outgoing[wn, : sizes[j]])
+
+
+def _bits(a):
+    return np.ascontiguousarray(a).view(np.int64)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 100_000), n=st.integers(2, 7))
+def test_beliefs_add_each_agents_messages_in_edge_order(seed, n):
+    """The beliefs are, bit for bit (signed zeros included), the unary payoffs plus every
+    incoming message added one after the other in edge order, as ``np.add.at`` adds them."""
+    rng = np.random.default_rng(seed)
+    pairs = [(i, j) for i in range(n) for j in range(n) if i < j and rng.random() < 0.6]
+    unary, factors = _problem(rng, n, pairs, 5)
+    for u in unary.values():
+        u[rng.random(len(u)) < 0.3] = -0.0
+    sizes = {i: len(u) for i, u in unary.items()}
+    mp = LocalMaxPlus(unary, factors, sizes, damping=0.5)
+    for _ in range(6):
+        mp.step()
+        mp.incoming[rng.random(mp.incoming.shape) < 0.2] = -0.0
+        choice = mp.choice()  # takes in the internal messages first
+        b = mp.unary.copy()
+        if mp.keys:
+            np.add.at(b, mp.src, np.where(mp.unary[mp.src] > -1e29, mp.incoming, 0.0))
+        assert (_bits(mp.beliefs()) == _bits(b)).all()
+        assert choice == {r: int(np.argmax(b[mp.index[r]])) for r in mp.own}
+
+
+def test_receive_scatters_packed_messages_and_ignores_what_does_not_fit():
+    rng = np.random.default_rng(5)
+    unary, factors = _problem(rng, 3, [(0, 1), (0, 2)], 3)
+    own = {k: f for k, f in factors.items() if k[0] == 0}
+    sizes = {i: len(u) for i, u in unary.items()}
+    mp = LocalMaxPlus({0: unary[0]}, own, sizes, damping=0.5)
+    w = sizes[0]
+    good = MaxPlusBatch.pack(1, {(1, 0): np.arange(w) + 0.5, (2, 0): -np.arange(w)}, 0.0, False)
+    mp.receive(good.pairs, good.values)
+    assert mp.incoming[mp.row[(0, 1)], :w].tolist() == (np.arange(w) + 0.5).tolist()
+    assert mp.incoming[mp.row[(0, 2)], :w].tolist() == (-np.arange(w)).tolist()
+    before = mp.incoming.copy()
+    mp.receive(good.pairs, good.values[:-8])  # values short of the widths: ignored
+    mp.receive(good.pairs[:-1], good.values)  # not whole triplets: ignored
+    wide = MaxPlusBatch.pack(1, {(1, 0): np.ones(mp.width + 1), (7, 0): [1.0]}, 0.0, False)
+    mp.receive(wide.pairs, wide.values)  # too wide for robot 0, and no edge (0, 7)
+    assert (mp.incoming == before).all()
+    # one sender's stranger entries do not shift where its other values go
+    mixed = MaxPlusBatch.pack(1, {(7, 0): [9.0], (2, 0): np.full(w, 3.0)}, 0.0, False)
+    mp.receive(mixed.pairs, mixed.values)
+    assert mp.incoming[mp.row[(0, 2)], :w].tolist() == [3.0] * w
+    pairs, values = mp.outgoing_to(frozenset({1, 2}))
+    out = MaxPlusBatch(1, pairs, values, 0.0, False).messages()
+    assert list(out) == [(0, 1), (0, 2)]
+    assert [len(v) for v in out.values()] == [sizes[1], sizes[2]]

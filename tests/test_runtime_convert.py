@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import dataclasses
+import random
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -76,18 +78,20 @@ def test_candidates_round_trip_exactly(items: list[tuple[list[int], float]]) -> 
 def test_maxplus_batches_round_trip_bit_for_bit(
     msgs: dict[tuple[int, int], tuple[float, ...]], delta: float, done: bool, settled: bool
 ) -> None:
-    b = p.MaxPlusBatch(iteration=7, messages=msgs, delta=delta, done=done, settled=settled)
+    b = p.MaxPlusBatch.pack(7, msgs, delta, done, settled)
     prepared = convert.maxplus_wire(b, MAKE, 4, 7)
     msg = wire(prepared)
     assert isinstance(msg, m.MaxPlus) and msg.round == 7 and msg.cycle == 4
     back = convert.maxplus_value(msg)
     assert back == b
+    got = back.messages()
+    assert list(got) == list(msgs)
     for k, vals in msgs.items():  # bit for bit, signed zeros included
-        assert [x.hex() for x in back.messages[k]] == [x.hex() for x in vals]
+        assert [x.hex() for x in got[k]] == [x.hex() for x in vals]
 
 
 def test_prepared_maxplus_is_what_the_model_would_encode() -> None:
-    b = p.MaxPlusBatch(iteration=2, messages={(1, 9): (0.0, -1e6, 0.25)}, delta=0.5, done=False)
+    b = p.MaxPlusBatch.pack(2, {(1, 9): (0.0, -1e6, 0.25)}, delta=0.5, done=False)
     prepared = convert.maxplus_wire(b, m.MessageFactory("r1", "node/2"), 3, 2)
     model = m.MaxPlus(
         run="r1",
@@ -97,7 +101,8 @@ def test_prepared_maxplus_is_what_the_model_would_encode() -> None:
         seq=0,
         iteration=2,
         round=2,
-        edges=[m.MaxPlusEdge(from_robot=1, to_robot=9, values=[0.0, -1e6, 0.25])],
+        pairs=np.asarray([1, 9, 3], dtype="<i4").tobytes(),
+        values=np.asarray([0.0, -1e6, 0.25], dtype="<f8").tobytes(),
         delta=0.5,
     )
     assert m.decode(prepared.payload) == model
@@ -163,3 +168,51 @@ def test_a_report_that_teleports_is_implausible() -> None:
     assert not w.plausible(7, 1, 3)  # two edges away in one cycle
     assert w.plausible(7, 2, 3)  # no report in cycle 1: no history to hold it to
     assert w.plausible(7, 1, None)  # left the roadmap
+
+
+def test_malformed_maxplus_is_dropped_and_counted_on_receipt() -> None:
+    """A max-plus payload whose packed fields do not add up, or carry a non-finite value, never
+    reaches the inbox (nor crashes the receiver): the transport counts it under ``schema``."""
+    bus = InMemoryBus()
+    keys = Keys("r1")
+    me = bus.transport("node/1", "r1")
+    inbox = ScreenedQueue(inbox_check(1, [2]))
+    me.subscribe(keys.inbox_expr(1), inbox)
+    other = bus.transport("node/2", "r1")
+    key = keys.inbox(1, 2, "maxplus")
+    make = m.MessageFactory("r1", "node/2")
+    good = p.MaxPlusBatch.pack(1, {(4, 5): (0.0, -2.5)}, delta=0.1, done=False)
+    bad = [
+        dataclasses.replace(good, pairs=good.pairs[:-4]),  # not whole triplets
+        dataclasses.replace(good, values=good.values[:8]),  # widths want 16 bytes
+        dataclasses.replace(good, values=np.asarray([0.0, np.nan]).tobytes()),
+        dataclasses.replace(good, values=np.asarray([np.inf, 0.0]).tobytes()),
+    ]
+    for b in [*bad, good]:
+        other.publish_bytes(key, convert.maxplus_wire(b, make, 0, 1).payload)
+    assert me.stats.snapshot()["dropped"] == {"schema": len(bad)}
+    assert inbox.qsize() == 1
+    msg = inbox.get_nowait().msg
+    assert isinstance(msg, m.MaxPlus)
+    assert convert.maxplus_value(msg) == good
+
+
+@given(
+    st.lists(
+        st.tuples(st.integers(0, 2**31 - 1), st.integers(0, 2**31 - 1), st.integers(0, 40)),
+        max_size=10,
+        unique_by=lambda t: t[:2],
+    ),
+    st.randoms(use_true_random=False),
+)
+@settings(max_examples=50, deadline=None)
+def test_packed_batch_helpers_invert_each_other(
+    shape: list[tuple[int, int, int]], rnd: random.Random
+) -> None:
+    msgs = {(i, j): tuple(rnd.uniform(-1e6, 1e6) for _ in range(w)) for i, j, w in shape}
+    b = p.MaxPlusBatch.pack(3, msgs, delta=0.0, done=True)
+    assert len(b.pairs) == p.PAIR_BYTES * len(msgs)
+    assert b.triplets().tolist() == [[i, j, len(v)] for (i, j), v in msgs.items()]
+    assert b.messages() == msgs
+    with pytest.raises(ValueError):
+        dataclasses.replace(b, values=b.values + b"\0" * 8).messages()

@@ -83,7 +83,7 @@ def test_mailbox_where_selects_an_iteration() -> None:
     box = Mailbox(q, clock)
     make = MessageFactory("r", "node/1")
     for it in (2, 1):
-        deliver(q, make(MaxPlus, cycle=0, phase="maxplus", iteration=it, edges=[]))
+        deliver(q, make(MaxPlus, cycle=0, phase="maxplus", iteration=it, pairs=b"", values=b""))
 
     def at(i: int):
         return lambda m: isinstance(m, MaxPlus) and m.iteration == i

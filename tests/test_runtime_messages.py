@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 
 import msgpack
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -48,7 +49,8 @@ SAMPLES: list[m.Envelope] = [
     m.MaxPlus(
         **ENV,
         iteration=4,
-        edges=[m.MaxPlusEdge(from_robot=1, to_robot=9, values=[0.0, -1e6, -3.5])],
+        pairs=np.asarray([1, 9, 3], dtype="<i4").tobytes(),
+        values=np.asarray([0.0, -1e6, -3.5], dtype="<f8").tobytes(),
         delta=0.25,
         settled=True,
         round=4,
@@ -159,10 +161,61 @@ def test_report_round_trip_property(msg: m.Report) -> None:
 )
 @settings(max_examples=50, deadline=None)
 def test_maxplus_values_round_trip_exactly(values: list[float]) -> None:
+    packed = np.asarray(values, dtype="<f8").tobytes()
     msg = m.MaxPlus(
-        **ENV, iteration=1, edges=[m.MaxPlusEdge(from_robot=1, to_robot=2, values=values)]
+        **ENV,
+        iteration=1,
+        pairs=np.asarray([1, 2, len(values)], dtype="<i4").tobytes(),
+        values=packed,
     )
-    assert m.decode(m.encode(msg)).edges[0].values == values  # type: ignore[attr-defined]
+    back = m.decode(m.encode(msg))
+    assert isinstance(back, m.MaxPlus) and back.values == packed
+    assert np.frombuffer(back.values, dtype="<f8").tolist() == values
+
+
+def _maxplus_raw(pairs: object, values: object) -> bytes:
+    base = {"kind": "maxplus", "v": 1, **ENV, "iteration": 1, "pairs": pairs, "values": values}
+    return msgpack.packb(base, use_bin_type=True)
+
+
+def _i32(*xs: int) -> bytes:
+    return np.asarray(xs, dtype="<i4").tobytes()
+
+
+def _f64(*xs: float) -> bytes:
+    return np.asarray(xs, dtype="<f8").tobytes()
+
+
+@pytest.mark.parametrize(
+    ("pairs", "values"),
+    [
+        (_i32(1, 2, 2)[:-1], _f64(0.0, 1.0)),  # not whole triplets
+        (_i32(1, 2, 3), _f64(0.0, 1.0)),  # widths want more values
+        (_i32(1, 2, 1), _f64(0.0, 1.0)),  # and fewer
+        (_i32(1, 2, 2), _f64(0.0, 1.0)[:-3]),  # not whole floats
+        (_i32(-1, 2, 2), _f64(0.0, 1.0)),  # negative robot id
+        (_i32(1, 2, -2), b""),  # negative width
+        (_i32(1, 2, 2, 3, 4, -2), b""),  # widths adding up to zero, one negative
+        (_i32(1, 2, 2), _f64(0.0, float("nan"))),
+        (_i32(1, 2, 2), _f64(float("inf"), 1.0)),
+        (_i32(1, 2, 2), _f64(0.0, float("-inf"))),
+        ([1, 2, 2], _f64(0.0, 1.0)),  # not bin
+        (_i32(1, 2, 2), [0.0, 1.0]),
+        (_i32(1, 2, 1 << 30), b""),  # too wide
+        (b"\0" * (12 * (m.MAX_MAXPLUS_PAIRS + 1)), b""),  # too many messages
+    ],
+)
+def test_malformed_maxplus_is_a_schema_error(pairs: object, values: object) -> None:
+    with pytest.raises(m.DecodeError) as err:
+        m.decode(_maxplus_raw(pairs, values))
+    assert err.value.cause == "schema"
+
+
+def test_well_formed_maxplus_decodes() -> None:
+    msg = m.decode(_maxplus_raw(_i32(1, 2, 2, 3, 4, 0, 5, 6, 1), _f64(0.0, -0.0, 2.5)))
+    assert isinstance(msg, m.MaxPlus) and msg.values == _f64(0.0, -0.0, 2.5)
+    empty = m.decode(_maxplus_raw(b"", b""))
+    assert isinstance(empty, m.MaxPlus) and empty.pairs == b""
 
 
 @given(st.binary(max_size=200))
