@@ -58,6 +58,15 @@ def to_plain(obj: Any) -> Any:
     return obj
 
 
+def _packed_size(msg: Any, sizes: dict[int, int]) -> int:
+    """The msgpack size of ``msg``; ``sizes`` (by ``id``) remembers the values of one node's
+    output, which hands the same object to every neighbour (info, candidates, selections)."""
+    n = sizes.get(id(msg))
+    if n is None:
+        n = sizes[id(msg)] = len(msgpack.packb(to_plain(msg)))
+    return n
+
+
 @dataclasses.dataclass
 class CycleRecord:
     """What one planning cycle cost: wall time per phase (ms, summed over nodes in one
@@ -106,11 +115,12 @@ class InProcessNetwork:
         t0 = time.perf_counter()
         for node in self.nodes if only is None else [self.nodes[k] for k in only]:
             out = fn(node, inbox.get(node.node, {}))
+            sizes: dict[int, int] = {}
             for dst, msg in out.items():
                 nxt[dst][node.node] = msg
                 rec.messages[phase] += 1
                 if self.count_bytes:
-                    rec.bytes[phase] += len(msgpack.packb(to_plain(msg)))
+                    rec.bytes[phase] += _packed_size(msg, sizes)
         rec.phase_ms[phase] += 1000.0 * (time.perf_counter() - t0)
         return nxt
 
@@ -128,11 +138,12 @@ class InProcessNetwork:
         t0 = time.perf_counter()
         inbox: dict[int, dict[int, Any]] = {n: {} for n in range(len(self.nodes))}
         for node in self.nodes:
+            sizes: dict[int, int] = {}
             for dst, msg in node.start_cycle(cycle, by_node[node.node]).items():
                 inbox[dst][node.node] = msg
                 rec.messages["info"] += 1
                 if self.count_bytes:
-                    rec.bytes["info"] += len(msgpack.packb(to_plain(msg)))
+                    rec.bytes["info"] += _packed_size(msg, sizes)
         rec.phase_ms["info"] += 1000.0 * (time.perf_counter() - t0)
         inbox = self._exchange(rec, "candidates", lambda n, m: n.on_info(m), inbox)
         inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_candidates(m), inbox)
