@@ -147,8 +147,10 @@ def paper_jobs(
 
 
 def mapf_jobs(
-    opt: Options, counts: Sequence[int] = (50, 100, 200), scens: int = 5, analog: bool = True
+    opt: Options, counts: Sequence[int] | None = None, scens: int = 5, analog: bool = True
 ) -> list[Job]:
+    """random-32-32-10 with ``counts`` agents (default: ``--robots``, else 50, 100, 200) on
+    ``scens`` scenarios, and the paper-analog instances (``--instances`` of each)."""
     data = shared_data(opt.data)
     if data is None:
         from netguide.launch.errors import InputError

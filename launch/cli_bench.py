@@ -30,7 +30,9 @@ def register(sub: Any) -> None:
     nav.add_argument("--suite", default="quick", choices=["paper", "mapf", "scale", "quick"])
     nav.add_argument("--out", type=Path, default=Path("bench-navigate"), help="output directory")
     nav.add_argument("--seeds", type=int, default=10, help="seeds per cell (paper, scale)")
-    nav.add_argument("--instances", type=int, default=25, help="paper-analog instances (mapf)")
+    nav.add_argument(
+        "--instances", type=int, default=25, help="paper-analog instances (mapf; 0: none)"
+    )
     nav.add_argument(
         "--jobs", type=int, default=os.cpu_count() or 1, help="runs in parallel (1 for timing)"
     )
@@ -105,8 +107,10 @@ def _planner(items: list[str]) -> dict[str, Any]:
 def cmd_navigate(args: argparse.Namespace) -> int:
     from netguide.launch.bench import Options, navigate
 
-    if args.seeds < 1 or args.jobs < 1 or args.instances < 1:
-        raise InputError("--seeds, --instances and --jobs must be at least 1")
+    if args.seeds < 1 or args.jobs < 1:
+        raise InputError("--seeds and --jobs must be at least 1")
+    if args.instances < 0:
+        raise InputError("--instances must be at least 0 (0: no paper-analog instances)")
     opt = Options(
         seeds=args.seeds,
         jobs=args.jobs,

@@ -67,6 +67,12 @@ class PlannerConfig(_Strict):
     )
     sidesteps: bool = True
     waits: bool = True
+    ties: bool = Field(
+        default=True,
+        description="also offer, for every first move, the shortest path that breaks distance "
+        "ties the other way (highest vertex id), so equally short paths that avoid each other "
+        "within the horizon are candidates too",
+    )
     stay_payoff: Literal["zero", "wait"] = Field(
         default="zero",
         description="unary payoff of the zero path: 0 (the seed) or that of waiting one cycle "

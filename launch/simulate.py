@@ -39,6 +39,7 @@ def planner_params(cfg: Config) -> PlannerParams:
         patience=p.patience,
         sidesteps=p.sidesteps,
         waits=p.waits,
+        ties=p.ties,
         stay_payoff=p.stay_payoff,
         stay_cost=p.stay_cost,
         park_radius=p.park_radius,

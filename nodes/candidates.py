@@ -29,6 +29,13 @@ shortest path (length ``horizon + d(w, g)``). It
 lets an agent step aside into a pocket and stay there while another passes (the seed's
 Figure 2(c)), which paths that turn straight back cannot express within the horizon.
 
+*Ties* (``ties``): a path is walked down its distance table taking the lowest vertex id among
+equally short next steps, so two agents heading the same way tend to claim the same vertices
+within the horizon although an equally short way round exists (on 8-connected grids, almost
+always). With ``ties`` every path is also offered walked the other way (highest id), at the
+same length: the payoffs then let one of two such agents take the parallel way instead of
+stopping or detouring.
+
 *Merging.* Only the first ``horizon`` moves enter the pairwise payoffs, so candidates with the
 same ``horizon``-prefix differ only in length; the shortest dominates (equal pairwise payoffs,
 higher unary payoff) and the others are dropped. The max-plus argmax is unchanged by this, the
@@ -52,16 +59,19 @@ class RawCandidate:
     length: int
 
 
-def walk(roadmap: Roadmap, start: int, dist: npt.NDArray[np.int32], steps: int) -> list[int]:
+def walk(
+    roadmap: Roadmap, start: int, dist: npt.NDArray[np.int32], steps: int, high: bool = False
+) -> list[int]:
     """Up to ``steps`` vertices after ``start`` going down the distance table ``dist`` (lowest
-    id among equals); stops early at the table's target."""
+    id among equals, or the highest with ``high``); stops early at the table's target."""
     out: list[int] = []
     cur = start
     for _ in range(steps):
         dc = dist[cur]
         if dc == 0:
             break
-        cur = next(v for v in roadmap.succ[cur] if dist[v] == dc - 1)
+        nxt = [v for v in roadmap.succ[cur] if dist[v] == dc - 1]
+        cur = max(nxt) if high else min(nxt)
         out.append(cur)
     return out
 
@@ -74,14 +84,15 @@ def _prefix(
     dist_via: npt.NDArray[np.int32],
     dist_goal: npt.NDArray[np.int32],
     horizon: int,
+    high: bool = False,
 ) -> tuple[int, ...]:
     """``[s, u, ...]`` going to ``via`` then to the goal, padded to ``horizon + 1`` vertices by
     waiting at the last one."""
     seq = [s, u]
     if len(seq) < horizon + 1:
-        seq += walk(roadmap, u, dist_via, horizon + 1 - len(seq))
+        seq += walk(roadmap, u, dist_via, horizon + 1 - len(seq), high)
     if len(seq) < horizon + 1:
-        seq += walk(roadmap, seq[-1], dist_goal, horizon + 1 - len(seq))
+        seq += walk(roadmap, seq[-1], dist_goal, horizon + 1 - len(seq), high)
     while len(seq) < horizon + 1:
         seq.append(seq[-1])
     return tuple(seq[: horizon + 1])
@@ -99,11 +110,14 @@ def candidate_paths(
     sidesteps: bool = True,
     waits: bool = True,
     park_radius: int = 0,
+    ties: bool = False,
+    wait_into: Collection[int] | None = None,
 ) -> list[RawCandidate]:
     """The merged candidate set of an agent at ``s``; the zero path comes first.
 
     ``leaf_dists[k]`` is the distance table to ``leaves[k]`` (``leaf_dists.shape == (len(leaves),
-    |V|)``); ``occupied`` the vertices other agents occupy now.
+    |V|)``); ``occupied`` the vertices other agents occupy now. ``wait_into``, when given,
+    restricts the wait paths to the occupied successors in it.
     """
     dg = roadmap.dist_to(goal)
     zero = RawCandidate(prefix=(s,) * (horizon + 1), length=0)
@@ -143,13 +157,19 @@ def candidate_paths(
                     picks.add((t, k))
         for t, k in sorted(picks):
             length = int(cost[t, k])
-            pre = _prefix(roadmap, s, succ[k], targets[t], tdists[t], dg, horizon)
-            if pre not in best or length < best[pre]:
-                best[pre] = length
+            for high in (False, True) if ties else (False,):
+                pre = _prefix(roadmap, s, succ[k], targets[t], tdists[t], dg, horizon, high)
+                if pre not in best or length < best[pre]:
+                    best[pre] = length
         if waits and horizon >= 2:
             col_best = cost.min(axis=0)
-            wanted = {int(k) for k in np.flatnonzero(~is_free)}
-            wanted.add(int(np.argmin(col_best)))
+            wanted = {
+                int(k)
+                for k in np.flatnonzero(~is_free)
+                if wait_into is None or succ[int(k)] in wait_into
+            }
+            if wait_into is None:
+                wanted.add(int(np.argmin(col_best)))
             for k in sorted(wanted):
                 if col_best[k] >= UNREACHABLE:
                     continue

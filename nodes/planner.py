@@ -71,6 +71,7 @@ class PlannerParams:
     patience: int = 5
     sidesteps: bool = True
     waits: bool = True
+    ties: bool = True
     stay_payoff: str = "zero"
     stay_cost: float = 1.0
     park_radius: int = 2
@@ -143,6 +144,20 @@ class NodePlanner:
             if dg[v] < dg[u]:
                 return True
         return False
+
+    def _parked_next_to(self, v: int) -> set[int]:
+        """The successors of ``v`` where a robot stands parked on its goal (``on_arrival:
+        stay``). A robot held up by one keeps its wait paths into it for as long as it waits:
+        they are how it tells the parked robot to step aside, and a parked robot never waits
+        for it in turn."""
+        if self.params.on_arrival != "stay":
+            return set()
+        out: set[int] = set()
+        for u in self.roadmap.succ[v]:
+            rid = self.s.occupied.get(u)
+            if rid is not None and self.s.known[rid].report.goal == u:
+                out.add(u)
+        return out
 
     def _entry_ring(self, v: int, radius: int) -> set[int]:
         """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
@@ -220,6 +235,7 @@ class NodePlanner:
             if v is None:
                 continue
             occ = {u for u in s.occupied if u != v}
+            parked = self._parked_next_to(v)
             raw = candidate_paths(
                 self.roadmap,
                 v,
@@ -230,8 +246,10 @@ class NodePlanner:
                 occ,
                 p.horizon,
                 p.sidesteps,
-                p.waits and r.waited == 0,
+                p.waits and (r.waited == 0 or bool(parked)),
                 p.park_radius if r.waited >= p.park_after else 0,
+                p.ties,
+                None if r.waited == 0 else parked,
             )
             cands = unary_payoffs(
                 raw,

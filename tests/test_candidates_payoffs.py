@@ -14,11 +14,11 @@ NET = SensorNetwork.build(RM, lattice_layout(RM, 16))
 RM.precompute_dist_to(v for lv in NET.leaves for v in lv)
 
 
-def _cands(s, g, occupied, horizon, node=None):
+def _cands(s, g, occupied, horizon, node=None, ties=False):
     node = int(NET.owner[s]) if node is None else node
     leaves = NET.leaves[node]
     ld = np.vstack([RM.dist_to(v) for v in leaves])
-    return candidate_paths(RM, s, g, leaves, ld, g in NET.lng[node], occupied, horizon)
+    return candidate_paths(RM, s, g, leaves, ld, g in NET.lng[node], occupied, horizon, ties=ties)
 
 
 @settings(max_examples=60, deadline=None)
@@ -27,10 +27,11 @@ def _cands(s, g, occupied, horizon, node=None):
     g=st.integers(0, RM.n - 1),
     occ=st.lists(st.integers(0, RM.n - 1), max_size=40),
     horizon=st.integers(1, 4),
+    ties=st.booleans(),
 )
-def test_every_candidate_obeys_the_stop_safety_rule(s, g, occ, horizon):
+def test_every_candidate_obeys_the_stop_safety_rule(s, g, occ, horizon, ties):
     occupied = set(occ) - {s}
-    cands = _cands(s, g, occupied, horizon)
+    cands = _cands(s, g, occupied, horizon, ties=ties)
     assert cands[0].prefix == (s,) * (horizon + 1) and cands[0].length == 0
     prefixes = [c.prefix for c in cands]
     assert len(prefixes) == len(set(prefixes))
@@ -41,6 +42,41 @@ def test_every_candidate_obeys_the_stop_safety_rule(s, g, occ, horizon):
             assert a == b or RM.has_edge(a, b)
         if c.length:
             assert c.length >= RM.dist(s, g)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    s=st.integers(0, RM.n - 1),
+    g=st.integers(0, RM.n - 1),
+    occ=st.lists(st.integers(0, RM.n - 1), max_size=30),
+)
+def test_ties_only_add_candidates(s, g, occ):
+    occupied = set(occ) - {s}
+    plain = {c.prefix: c.length for c in _cands(s, g, occupied, 3)}
+    tied = {c.prefix: c.length for c in _cands(s, g, occupied, 3, ties=True)}
+    assert set(plain) <= set(tied)
+    assert all(tied[p] <= n for p, n in plain.items())
+
+
+def test_ties_offer_equally_short_paths_the_other_way():
+    rm = plain_grid(1, 6, 6, 0.0, 4)
+    s, g = 0, rm.n - 1
+    dg = rm.dist_to(g)
+
+    def shortest(cands):
+        # candidates of the shortest length whose every move goes one step closer to the goal
+        return {
+            c.prefix
+            for c in cands
+            if c.length == dg[s]
+            and all(dg[b] == dg[a] - 1 for a, b in zip(c.prefix, c.prefix[1:], strict=False))
+        }
+
+    args = (rm, s, g, [], np.zeros((0, rm.n), dtype=np.int32), True, set(), 3)
+    plain = shortest(candidate_paths(*args, sidesteps=False))
+    tied = shortest(candidate_paths(*args, sidesteps=False, ties=True))
+    assert len(plain) == 1
+    assert len(tied) == 2 and plain < tied
 
 
 def test_goal_path_is_a_shortest_path_when_nothing_blocks():

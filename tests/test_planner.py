@@ -147,3 +147,50 @@ def test_enforcement_never_creates_a_conflict(seed):
     before = {r.robot: r.vertex for r in reports if r.robot in after}
     for a, b in itertools.combinations(before, 2):
         assert not (after[a] == before[b] and after[b] == before[a] and after[a] != before[a])
+
+
+def _parked_in_corridor(sensors: int):
+    from netguide.launch.scenarios import Problem
+    from netguide.launch.simulate import simulate_navigation
+    from tests.fixtures_fig2c import fig2c
+
+    # robot 0 is parked on its goal, the middle of the corridor; robot 1 must get past it, so
+    # robot 0 has to step into the pocket and come back
+    rm, _starts, _goals = fig2c(2)
+    problem = Problem(roadmap=rm, starts=(2, 0), goals=(2, 4), queue=False, on_arrival="stay")
+    cfg = config(sensors={"count": sensors}, robots={"count": 2})
+    net = SensorNetwork.build(rm, lattice_layout(rm, sensors))
+    return problem, simulate_navigation(cfg, problem, net, count_bytes=False)
+
+
+@pytest.mark.parametrize("sensors", [1, 2, 3])
+def test_a_robot_parked_on_its_goal_steps_aside(sensors):
+    problem, res = _parked_in_corridor(sensors)
+    check(problem, res)
+    assert not res.stuck
+    assert res.frames[-1] == {0: 2, 1: 4}
+    assert any(f[0] != 2 for f in res.frames)
+
+
+@pytest.mark.parametrize("on_arrival", ["stay", "exit"])
+def test_a_robot_held_up_by_a_parked_one_keeps_its_wait_path(on_arrival):
+    """After waiting, a robot is offered a wait path (stay, then enter) only into the vertex of
+    a robot parked on its goal (stay protocol): that path is how the parked robot learns to step
+    aside; a robot that waits for one merely passing by gets none (no waiting in turn)."""
+    from tests.fixtures_fig2c import fig2c
+
+    rm, _starts, _goals = fig2c(2)
+    net = SensorNetwork.build(rm, lattice_layout(rm, 1))
+    params = PlannerParams(on_arrival=on_arrival)
+    for parked_goal in (2, 5):
+        node = NodePlanner(0, rm, net, params)
+        node.start_cycle(
+            0,
+            [
+                Report(robot=0, vertex=2, prev=None, goal=parked_goal, start=2),
+                Report(robot=1, vertex=1, prev=0, goal=4, start=0, waited=3),
+            ],
+        )
+        node.on_info({})
+        waits_into_2 = [c for c in node.s.cands[1] if c.prefix[:3] == (1, 1, 2)]
+        assert bool(waits_into_2) == (parked_goal == 2 and on_arrival == "stay")
