@@ -7,7 +7,10 @@ JMLR 2006).
 :class:`LocalMaxPlus` holds the part of the graph one node computes: the directed edges
 ``i -> j`` leaving its own agents ``i``, with the incoming messages ``mu_ji`` beside them. All
 messages of one node are updated together (synchronous, "parallel" schedule), vectorised over
-edges with candidate sets padded to one width. Every message is normalised (its maximum
+edges with candidate sets padded to one width. When every factor is non-positive (the rule:
+``0`` or ``-BIG_M``), a column whose best row pays ``0`` takes that row's value and only the
+other columns are maximised over their rows (:func:`nonpositive_max`, bit for bit the dense
+result). Every message is normalised (its maximum
 subtracted) and damped: ``mu <- d * mu_old + (1 - d) * mu_new``; without both, values drift
 apart on loopy graphs.
 """
@@ -58,12 +61,21 @@ class LocalMaxPlus:
         for r, u in unary.items():
             self.unary[self.index[r], : len(u)] = u
         self.src = np.asarray([self.index[i] for i, _ in self.keys], dtype=np.int64)
-        self.factor = np.zeros((e, k, k))
+        factor = np.zeros((e, k, k))
         self.valid_out = np.zeros((e, k), dtype=bool)
         for n, (i, j) in enumerate(self.keys):
             f = factors[(i, j)]
-            self.factor[n, : f.shape[0], : f.shape[1]] = f
+            factor[n, : f.shape[0], : f.shape[1]] = f
             self.valid_out[n, : f.shape[1]] = True
+        self.factor = factor
+        #: every factor is non-positive with no ``-0.0`` (the rule: ``0`` or ``-BIG_M``), so a
+        #: column whose best row pays ``0.0`` needs no maximum (:func:`nonpositive_max`)
+        self.nonpositive = bool(((factor < 0.0) | ((factor == 0.0) & ~np.signbit(factor))).all())
+        #: the factors transposed (column, row), so that a column's rows are adjacent
+        self._factor_t = (
+            np.ascontiguousarray(factor.transpose(0, 2, 1)) if self.nonpositive else factor
+        )
+        self._edges = np.arange(e)
         self.incoming = np.zeros((e, k))
         self.outgoing = np.zeros((e, k))
         # internal edges: the reverse of (i, j) with j own is also one of ours
@@ -93,11 +105,16 @@ class LocalMaxPlus:
         for n, s in enumerate(self.src.tolist()):
             per_agent[s].append(n)
         self._depth = max((len(x) for x in per_agent), default=0)
-        self._slots = np.full((a, self._depth), e, dtype=np.intp)  # e: the -0.0 row
+        # the terms of each agent's belief, gathered from ``_terms`` (rows: the unary payoffs,
+        # the incoming messages, one row of -0.0): its unary payoffs, then its edges' messages
+        # in edge order, then -0.0 up to the largest count
+        self._terms = np.concatenate([self.unary, np.zeros((e, k)), np.full((1, k), -0.0)])
+        self._slots = np.full((a, 1 + self._depth), a + e, dtype=np.intp)
         for s, ns in enumerate(per_agent):
-            self._slots[s, : len(ns)] = ns
-        self._neg_zero = np.full((1, k), -0.0)
-        self._buf = np.empty((e, k, k))
+            self._slots[s, 0] = s
+            self._slots[s, 1 : 1 + len(ns)] = np.asarray(ns, dtype=np.intp) + a
+        #: the dense path's (edge, row, column) sums, allocated when first needed
+        self._buf: npt.NDArray[np.float64] | None = None
 
     # -- messages --------------------------------------------------------------------------
 
@@ -176,12 +193,12 @@ class LocalMaxPlus:
         """``f_i + sum_k mu_ki``, each agent's messages added one after the other in edge
         order (as ``np.add.at`` does); a missing slot adds ``-0.0``, which leaves every
         float, signed zeros included, as it is."""
-        b = self.unary.copy()
-        if self._depth:
-            g = np.concatenate([inc, self._neg_zero])[self._slots]
-            for d in range(self._depth):
-                b += g[:, d]
-        return b
+        if not self._depth:
+            return self.unary.copy()
+        a = len(self.own)
+        self._terms[a : a + len(inc)] = inc
+        # accumulate adds strictly one term after the other (out[d] = out[d - 1] + x[d])
+        return np.add.accumulate(self._terms[self._slots], axis=1)[:, -1]
 
     def beliefs(self) -> npt.NDArray[np.float64]:
         """``g_i = f_i + sum_k mu_ki`` for every own agent (rows in :attr:`own` order)."""
@@ -199,7 +216,7 @@ class LocalMaxPlus:
         inc = self._incoming_live()
         b = self._beliefs(inc)
         vec = b[self.src] - inc
-        new = np.add(vec[:, :, None], self.factor, out=self._buf).max(axis=1)
+        new = self._maximise(vec)
         new = np.where(self.valid_out, new, _PAD)
         new -= new.max(axis=1, keepdims=True)
         new = np.where(self.valid_out, new, 0.0)
@@ -214,6 +231,16 @@ class LocalMaxPlus:
         self._last_choice = choice
         return delta
 
+    def _maximise(self, vec: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """``max_{pi_i} [vec(pi_i) + f_ij(pi_i, pi_j)]`` for every edge and column ``pi_j``."""
+        if self.nonpositive:
+            out = nonpositive_max(vec, self.factor, self._factor_t, self._edges)
+            if out is not None:
+                return out
+        if self._buf is None:
+            self._buf = np.empty(self.factor.shape)
+        return np.add(vec[:, :, None], self.factor, out=self._buf).max(axis=1)
+
     def _sync_internal(self) -> None:
         """Internal messages: what our own agents sent each other in the last iteration."""
         if len(self._int_dst):
@@ -227,6 +254,33 @@ class LocalMaxPlus:
     def choice(self) -> dict[int, int]:
         """``argmax_pi g_i(pi)`` for every own agent (lowest index among equals)."""
         return dict(zip(self.own, self._argmax().tolist(), strict=True))
+
+
+def nonpositive_max(
+    vec: npt.NDArray[np.float64],
+    factor: npt.NDArray[np.float64],
+    factor_t: npt.NDArray[np.float64],
+    edges: npt.NDArray[np.intp],
+) -> npt.NDArray[np.float64] | None:
+    """``out[n, q] = max_p (vec[n, p] + factor[n, p, q])``, bit for bit as the dense sum and
+    maximum compute it, without forming the (edge, row, column) sums, for factors that are
+    non-positive and hold no ``-0.0``; ``None`` if some ``vec[n]`` has no finite maximum.
+
+    With ``factor <= 0`` (and rounding monotone) no sum exceeds its ``vec[n, p]``, so where
+    the row ``t`` holding the maximum ``m`` of ``vec[n]`` pays ``+0.0`` for column ``q`` (the
+    rule: conflicts are rare), the maximum is ``m + 0.0``, and no other sum equal to it is a
+    ``-0.0`` (that needs a ``-0.0`` factor). Only the other columns are summed over all their
+    rows. ``factor_t`` is ``factor`` with rows and columns swapped; ``edges`` is
+    ``arange(len(vec))``."""
+    top = vec.argmax(axis=1)
+    best = vec[edges, top]
+    if not np.isfinite(best).all():
+        return None
+    out = np.repeat(best[:, None] + 0.0, vec.shape[1], axis=1)
+    en, qn = np.nonzero(factor[edges, top])
+    if len(en):
+        out[en, qn] = (vec[en] + factor_t[en, qn]).max(axis=1)
+    return out
 
 
 def solve(

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from netguide.nodes.maxplus import LocalMaxPlus, solve
+from netguide.nodes.maxplus import LocalMaxPlus, nonpositive_max, solve
 from netguide.nodes.payoffs import BIG_M
 from netguide.nodes.protocol import MaxPlusBatch
 
@@ -165,3 +165,79 @@ def test_receive_scatters_packed_messages_and_ignores_what_does_not_fit():
     out = MaxPlusBatch(1, pairs, values, 0.0, False).messages()
     assert list(out) == [(0, 1), (0, 2)]
     assert [len(v) for v in out.values()] == [sizes[1], sizes[2]]
+
+
+def _conflict_problem(rng, n, k):
+    """A complete graph whose factors are 0 or -BIG_M (as the planner builds them), candidate
+    sets of mixed widths, and unary payoffs with ties and signed zeros."""
+    unary = {i: np.round(rng.normal(size=int(rng.integers(1, k + 1))), 1) for i in range(n)}
+    for u in unary.values():
+        u[rng.random(len(u)) < 0.2] = -0.0
+    factors = {}
+    for i in range(n):
+        for j in range(i + 1, n):
+            f = np.where(rng.random((len(unary[i]), len(unary[j]))) < 0.3, -BIG_M, 0.0)
+            factors[(i, j)] = f
+            factors[(j, i)] = f.T.copy()
+    return unary, factors
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 100_000), e=st.integers(1, 6), k=st.integers(1, 7))
+def test_nonpositive_max_equals_the_dense_sum_and_maximum_bit_for_bit(seed, e, k):
+    rng = np.random.default_rng(seed)
+    vec = np.round(rng.normal(size=(e, k)), 1)  # ties
+    vec[rng.random((e, k)) < 0.2] = -0.0
+    vec[rng.random((e, k)) < 0.2] = 0.0
+    vec[rng.random((e, k)) < 0.2] -= BIG_M
+    vec[rng.random((e, k)) < 0.1] = -1.0e30  # padding
+    factor = np.where(rng.random((e, k, k)) < 0.4, -BIG_M, 0.0)
+    factor[rng.random((e, k, k)) < 0.1] = -np.inf
+    factor[rng.random((e, k, k)) < 0.1] = -rng.random()
+    dense = (vec[:, :, None] + factor).max(axis=1)
+    got = nonpositive_max(
+        vec, factor, np.ascontiguousarray(factor.transpose(0, 2, 1)), np.arange(e)
+    )
+    assert got is not None
+    assert (_bits(got) == _bits(dense)).all()
+    vec[0, 0] = np.nan
+    assert nonpositive_max(vec, factor, factor.transpose(0, 2, 1), np.arange(e)) is None
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 100_000), n=st.integers(2, 6))
+def test_conflict_factors_take_the_sparse_path_and_match_the_dense_one(seed, n):
+    """Factors of 0 and -BIG_M skip the (edge, row, column) sums, and every message, belief
+    and choice stays bit for bit what the dense sums give, over candidate sets of mixed
+    widths padded to the widest and incoming messages with signed zeros and penalties."""
+    rng = np.random.default_rng(seed)
+    unary, factors = _conflict_problem(rng, n, 6)
+    sizes = {i: len(u) for i, u in unary.items()}
+    own = {i for i in range(n) if i % 2 == 0}
+    args = ({i: unary[i] for i in own}, {k: f for k, f in factors.items() if k[0] in own})
+    fast = LocalMaxPlus(*args, sizes, damping=0.5)
+    dense = LocalMaxPlus(*args, sizes, damping=0.5)
+    assert fast.nonpositive
+    dense.nonpositive = False
+    for _ in range(8):
+        noise = rng.random(fast.incoming.shape)
+        extra = np.where(noise < 0.3, -BIG_M * rng.integers(0, 3, noise.shape), 0.0)
+        extra[noise > 0.9] = -0.0
+        for mp in (fast, dense):
+            mp.incoming[noise < 0.5] = extra[noise < 0.5]
+            mp.step()
+        assert (_bits(fast.outgoing) == _bits(dense.outgoing)).all()
+        assert (_bits(fast.beliefs()) == _bits(dense.beliefs())).all()
+        assert fast.choice() == dense.choice()
+        assert (fast.delta, fast.stable) == (dense.delta, dense.stable)
+
+
+def test_factors_with_a_positive_or_negative_zero_entry_stay_on_the_dense_path():
+    unary = {0: np.zeros(2), 1: np.zeros(2)}
+    sizes = {0: 2, 1: 2}
+    for bad in (1.0, -0.0, np.nan):
+        f = np.array([[0.0, -BIG_M], [bad, 0.0]])
+        mp = LocalMaxPlus(unary, {(0, 1): f, (1, 0): f.T.copy()}, sizes, damping=0.0)
+        assert not mp.nonpositive
+    f = np.array([[0.0, -BIG_M], [-3.0, 0.0]])
+    assert LocalMaxPlus(unary, {(0, 1): f, (1, 0): f.T.copy()}, sizes, damping=0.0).nonpositive
