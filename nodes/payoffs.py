@@ -15,7 +15,7 @@ swap conflict; a shorter path waits at its end), ``-M`` otherwise, ``M`` large a
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -77,3 +77,49 @@ def conflicts(a: npt.NDArray[np.int64], b: npt.NDArray[np.int64]) -> npt.NDArray
 def pairwise(a: npt.NDArray[np.int64], b: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
     """The pairwise payoff matrix ``f_ij`` (``0`` or ``-BIG_M``)."""
     return np.where(conflicts(a, b), -BIG_M, 0.0)
+
+
+def pairwise_factors(
+    rows: Sequence[int], prefix: Mapping[int, npt.NDArray[np.int64]]
+) -> dict[tuple[int, int], npt.NDArray[np.float64]]:
+    """``f_ij = pairwise(prefix[i], prefix[j])`` for every ``i`` in ``rows`` and every other
+    agent ``j`` of ``prefix`` whose paths collide with one of ``i``'s, in ``(i, sorted j)``
+    order; pairs without a conflict are left out. Each ``i`` is compared with the candidates
+    of all agents at once, one step of the horizon at a time (the same equalities as
+    :func:`conflicts`)."""
+    others = sorted(prefix)
+    widths = {prefix[j].shape[1] if prefix[j].ndim == 2 else -1 for j in others}
+    if len(widths) != 1 or -1 in widths or any(prefix[i].ndim != 2 for i in rows):
+        return _pairwise_each(rows, prefix, others)
+    (h,) = widths
+    every = np.concatenate([prefix[j] for j in others]).T  # (step, candidate)
+    ends = np.cumsum([len(prefix[j]) for j in others]).tolist()
+    starts = [0, *ends[:-1]]
+    out: dict[tuple[int, int], npt.NDArray[np.float64]] = {}
+    for i in rows:
+        a = prefix[i]
+        hit = np.zeros((len(a), every.shape[1]), dtype=bool)
+        for t in range(1, h):
+            at = a[:, t, None]
+            hit |= at == every[t]
+            hit |= (at == every[t - 1]) & (a[:, t - 1, None] == every[t])
+        some = hit.any(axis=0)
+        for j, lo, hi in zip(others, starts, ends, strict=True):
+            if j != i and some[lo:hi].any():
+                out[(i, j)] = np.where(hit[:, lo:hi], -BIG_M, 0.0)
+    return out
+
+
+def _pairwise_each(
+    rows: Sequence[int], prefix: Mapping[int, npt.NDArray[np.int64]], others: Sequence[int]
+) -> dict[tuple[int, int], npt.NDArray[np.float64]]:
+    """:func:`pairwise_factors` one pair at a time (prefixes of different lengths)."""
+    out: dict[tuple[int, int], npt.NDArray[np.float64]] = {}
+    for i in rows:
+        for j in others:
+            if j == i:
+                continue
+            f = pairwise(prefix[i], prefix[j])
+            if f.any():
+                out[(i, j)] = f
+    return out

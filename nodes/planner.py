@@ -44,7 +44,7 @@ import numpy as np
 from netguide.nodes.candidates import candidate_paths
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
-from netguide.nodes.payoffs import pairwise, payoff_bound, prefixes, unary_payoffs
+from netguide.nodes.payoffs import pairwise_factors, payoff_bound, prefixes, unary_payoffs
 from netguide.nodes.protocol import (
     Action,
     Candidate,
@@ -269,14 +269,7 @@ class NodePlanner:
         own_ids = [r.robot for r in s.own if r.robot in s.cands]
         pre = {rid: prefixes(c) for rid, c in s.cands.items()}
         unary = {rid: np.asarray([c.payoff for c in s.cands[rid]]) for rid in own_ids}
-        factors = {}
-        for i in own_ids:
-            for j in sorted(s.cands):
-                if j == i:
-                    continue
-                f = pairwise(pre[i], pre[j])
-                if f.any():
-                    factors[(i, j)] = f
+        factors = pairwise_factors(own_ids, pre)
         sizes = {rid: len(c) for rid, c in s.cands.items()}
         s.mp = LocalMaxPlus(unary, factors, sizes, self.params.damping, floor=2.0 * self.bound)
         s.stats.edges = len(factors)

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from netguide.launch.roadmaps import dense_grid, plain_grid
 from netguide.nodes.candidates import candidate_paths
 from netguide.nodes.network import SensorNetwork, lattice_layout
-from netguide.nodes.payoffs import BIG_M, conflicts, pairwise, unary_payoffs
+from netguide.nodes.payoffs import BIG_M, conflicts, pairwise, pairwise_factors, unary_payoffs
 
 RM = dense_grid(5)
 NET = SensorNetwork.build(RM, lattice_layout(RM, 16))
@@ -120,6 +120,48 @@ def test_pairwise_vertex_swap_and_waiting_at_the_end():
     assert c[1, 0]
     f = pairwise(a, b)
     assert set(np.unique(f)) <= {0.0, -BIG_M} and np.isfinite(f).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 100_000), horizon=st.integers(1, 4))
+def test_pairwise_factors_equal_pairwise_for_each_pair(seed, horizon):
+    """All pairs at once give, for each own agent and each other agent whose paths collide
+    with its paths, exactly ``pairwise``; pairs without a conflict are left out."""
+    rng = np.random.default_rng(seed)
+    prefix = {
+        r: rng.integers(0, 6, size=(int(rng.integers(1, 6)), horizon + 1))
+        for r in rng.choice(40, size=int(rng.integers(1, 7)), replace=False).tolist()
+    }
+    rows = [r for r in prefix if rng.random() < 0.6]
+    expected = {
+        (i, j): pairwise(prefix[i], prefix[j])
+        for i in rows
+        for j in sorted(prefix)
+        if j != i and pairwise(prefix[i], prefix[j]).any()
+    }
+    got = pairwise_factors(rows, prefix)
+    assert list(got) == list(expected)
+    for key, f in expected.items():
+        assert got[key].tobytes() == f.tobytes()
+    # prefixes of different lengths: compared one pair at a time, as before
+    last = max(prefix)
+    short = {r: p[:, :-1] if r == last else p for r, p in prefix.items()}
+    assert _outcome(lambda: pairwise_factors(rows, short)) == _outcome(
+        lambda: {
+            (i, j): pairwise(short[i], short[j]).tobytes()
+            for i in rows
+            for j in sorted(short)
+            if j != i and pairwise(short[i], short[j]).any()
+        }
+    )
+
+
+def _outcome(fn):
+    try:
+        got = fn()
+    except (ValueError, IndexError) as err:
+        return type(err)
+    return {k: v if isinstance(v, bytes) else v.tobytes() for k, v in got.items()}
 
 
 def test_small_grid_has_candidates_everywhere():
