@@ -103,7 +103,7 @@ def pairwise_factors(
             at = a[:, t, None]
             hit |= at == every[t]
             hit |= (at == every[t - 1]) & (a[:, t - 1, None] == every[t])
-        some = hit.any(axis=0)
+        some = np.asarray(hit.any(axis=0))
         for j, lo, hi in zip(others, starts, ends, strict=True):
             if j != i and some[lo:hi].any():
                 out[(i, j)] = np.where(hit[:, lo:hi], -BIG_M, 0.0)
