@@ -71,10 +71,12 @@ class LocalMaxPlus:
         #: every factor is non-positive with no ``-0.0`` (the rule: ``0`` or ``-BIG_M``), so a
         #: column whose best row pays ``0.0`` needs no maximum (:func:`nonpositive_max`)
         self.nonpositive = bool(((factor < 0.0) | ((factor == 0.0) & ~np.signbit(factor))).all())
-        #: the factors transposed (column, row), so that a column's rows are adjacent
+        #: the factors transposed (column, row), so that a column's rows are adjacent, and
+        #: where they are not 0
         self._factor_t = (
             np.ascontiguousarray(factor.transpose(0, 2, 1)) if self.nonpositive else factor
         )
+        self._paying = factor != 0.0 if self.nonpositive else np.zeros((0, k, k), dtype=bool)
         self._edges = np.arange(e)
         self.incoming = np.zeros((e, k))
         self.outgoing = np.zeros((e, k))
@@ -234,7 +236,7 @@ class LocalMaxPlus:
     def _maximise(self, vec: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """``max_{pi_i} [vec(pi_i) + f_ij(pi_i, pi_j)]`` for every edge and column ``pi_j``."""
         if self.nonpositive:
-            out = nonpositive_max(vec, self.factor, self._factor_t, self._edges)
+            out = nonpositive_max(vec, self._paying, self._factor_t, self._edges)
             if out is not None:
                 return out
         if self._buf is None:
@@ -258,7 +260,7 @@ class LocalMaxPlus:
 
 def nonpositive_max(
     vec: npt.NDArray[np.float64],
-    factor: npt.NDArray[np.float64],
+    paying: npt.NDArray[np.bool_],
     factor_t: npt.NDArray[np.float64],
     edges: npt.NDArray[np.intp],
 ) -> npt.NDArray[np.float64] | None:
@@ -270,14 +272,14 @@ def nonpositive_max(
     the row ``t`` holding the maximum ``m`` of ``vec[n]`` pays ``+0.0`` for column ``q`` (the
     rule: conflicts are rare), the maximum is ``m + 0.0``, and no other sum equal to it is a
     ``-0.0`` (that needs a ``-0.0`` factor). Only the other columns are summed over all their
-    rows. ``factor_t`` is ``factor`` with rows and columns swapped; ``edges`` is
-    ``arange(len(vec))``."""
+    rows. ``paying`` is ``factor != 0``, ``factor_t`` is ``factor`` with rows and columns
+    swapped, ``edges`` is ``arange(len(vec))``."""
     top = vec.argmax(axis=1)
     best = vec[edges, top]
     if not np.isfinite(best).all():
         return None
     out = np.repeat(best[:, None] + 0.0, vec.shape[1], axis=1)
-    en, qn = np.nonzero(factor[edges, top])
+    en, qn = np.nonzero(paying[edges, top])
     if len(en):
         out[en, qn] = (vec[en] + factor_t[en, qn]).max(axis=1)
     return out
