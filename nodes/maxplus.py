@@ -10,9 +10,8 @@ messages of one node are updated together (synchronous, "parallel" schedule), ve
 edges with candidate sets padded to one width. When every factor is non-positive (the rule:
 ``0`` or ``-BIG_M``), a column whose best row pays ``0`` takes that row's value and only the
 other columns are maximised over their rows (:func:`nonpositive_max`, bit for bit the dense
-result). Every message is normalised (its maximum
-subtracted) and damped: ``mu <- d * mu_old + (1 - d) * mu_new``; without both, values drift
-apart on loopy graphs.
+result). Every message is normalised (its maximum subtracted) and damped:
+``mu <- d * mu_old + (1 - d) * mu_new``; without both, values drift apart on loopy graphs.
 """
 
 from __future__ import annotations
