@@ -99,6 +99,7 @@ class _CycleState:
     cands: dict[int, tuple[Candidate, ...]] = field(default_factory=dict)
     mp: LocalMaxPlus | None = None
     active_nbrs: set[int] = field(default_factory=set)
+    receivers: dict[int, frozenset[int]] = field(default_factory=dict)  # neighbour -> its robots
     received_delta: float = 0.0
     done: bool = False
     selections: dict[int, Selection] = field(default_factory=dict)
@@ -301,7 +302,10 @@ class NodePlanner:
             return {}
         out: dict[int, MaxPlusBatch] = {}
         for n in sorted(s.active_nbrs):
-            receivers = frozenset(rid for rid, k in s.known.items() if k.owner == n)
+            receivers = s.receivers.get(n)
+            if receivers is None:
+                receivers = frozenset(rid for rid, k in s.known.items() if k.owner == n)
+                s.receivers[n] = receivers
             pairs, values = mp.outgoing_to(receivers)
             out[n] = MaxPlusBatch(
                 iteration=mp.iterations if not done else mp.iterations + 1,
