@@ -19,7 +19,10 @@ lets two agents pass each other (the seed's Figure 2(c)).
 *Waiting* (``waits``, on by default when ``horizon >= 2``; the node offers it only to an agent
 that moved in the last cycle, so that two agents cannot put a conflict off for ever by waiting
 in turn): for every successor ``u`` that another agent occupies now, and for the successor on
-the agent's shortest path, the path that waits one cycle and then enters ``u``. It starts by staying, so the stop-safety rule holds; it lets the
+the agent's shortest path, the path that waits one cycle and then enters ``u``. An agent held up
+by a robot parked on its goal (``on_arrival: stay``) keeps the wait path into that robot's vertex
+for as long as it waits (``wait_into``): it is what tells the parked robot to step aside, and a
+parked robot never waits for it in turn. It starts by staying, so the stop-safety rule holds; it lets the
 payoffs say "let me through, I will follow", which the zero path (payoff 0) cannot.
 
 *Parking* (``park_radius``): for every vertex ``w`` at most ``park_radius`` moves away (first move
