@@ -115,12 +115,15 @@ def candidate_paths(
     park_radius: int = 0,
     ties: bool = False,
     wait_into: Collection[int] | None = None,
+    parked: Collection[int] = (),
 ) -> list[RawCandidate]:
     """The merged candidate set of an agent at ``s``; the zero path comes first.
 
     ``leaf_dists[k]`` is the distance table to ``leaves[k]`` (``leaf_dists.shape == (len(leaves),
     |V|)``); ``occupied`` the vertices other agents occupy now. ``wait_into``, when given,
-    restricts the wait paths to the occupied successors in it.
+    restricts the wait paths to the occupied successors in it. ``parked``: vertices where robots
+    stand parked on their goals (``on_arrival: stay``); when the agent's shortest path runs into
+    one within the horizon, the shortest path around them is a candidate too.
     """
     dg = roadmap.dist_to(goal)
     zero = RawCandidate(prefix=(s,) * (horizon + 1), length=0)
@@ -182,12 +185,56 @@ def candidate_paths(
                 length = 1 + int(col_best[k])
                 if pre not in best or length < best[pre]:
                     best[pre] = length
+    if parked:
+        _add_detour(roadmap, s, goal, dg, parked, occupied, horizon, best)
     if park_radius > 0:
         _add_parks(roadmap, s, dg, occupied, min(park_radius, horizon), horizon, best)
     out = [zero]
     for pre, length in sorted(best.items(), key=lambda kv: (kv[1], kv[0])):
         out.append(RawCandidate(prefix=pre, length=length))
     return out
+
+
+def _add_detour(
+    roadmap: Roadmap,
+    s: int,
+    goal: int,
+    dg: npt.NDArray[np.int32],
+    parked: Collection[int],
+    occupied: Collection[int],
+    horizon: int,
+    best: dict[tuple[int, ...], int],
+) -> None:
+    """The shortest path to ``goal`` that keeps off the ``parked`` vertices, when the agent's
+    shortest path enters one of them within the horizon (first move into a free vertex)."""
+    ahead = walk(roadmap, s, dg, horizon)
+    if not any(v in parked and v != goal for v in ahead):
+        return
+    n = roadmap.n
+    dist = np.full(n, UNREACHABLE, dtype=np.int32)
+    dist[goal] = 0
+    frontier = [goal]
+    depth = 0
+    while frontier:
+        depth += 1
+        nxt: list[int] = []
+        for x in frontier:
+            for w in roadmap.pred[x]:
+                if dist[w] == UNREACHABLE and (w not in parked or w == s):
+                    dist[w] = depth
+                    nxt.append(w)
+        frontier = nxt
+    free = [u for u in roadmap.succ[s] if u not in occupied and dist[u] < UNREACHABLE]
+    if not free:
+        return
+    u = min(free, key=lambda v: (int(dist[v]), v))
+    seq = [s, u, *walk(roadmap, u, dist, horizon - 1)]
+    while len(seq) < horizon + 1:
+        seq.append(seq[-1])
+    pre = tuple(seq[: horizon + 1])
+    length = 1 + int(dist[u])
+    if pre not in best or length < best[pre]:
+        best[pre] = length
 
 
 def _add_parks(

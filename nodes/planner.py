@@ -160,6 +160,16 @@ class NodePlanner:
                 out.add(u)
         return out
 
+    def _parked_vertices(self, robot: int) -> set[int]:
+        """Vertices of the LNG where another robot stands parked on its goal (``stay``)."""
+        if self.params.on_arrival != "stay":
+            return set()
+        return {
+            v
+            for v, rid in self.s.occupied.items()
+            if rid != robot and self.s.known[rid].report.goal == v
+        }
+
     def _entry_ring(self, v: int, radius: int) -> set[int]:
         """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
         the only ones whose occupancy the node knows."""
@@ -251,6 +261,7 @@ class NodePlanner:
                 p.park_radius if r.waited >= p.park_after else 0,
                 p.ties,
                 None if r.waited == 0 else parked,
+                self._parked_vertices(r.robot),
             )
             cands = unary_payoffs(
                 raw,

@@ -209,3 +209,36 @@ def test_small_grid_has_candidates_everywhere():
         ld = np.vstack([rm.dist_to(v) for v in leaves])
         cands = candidate_paths(rm, s, (s + 7) % rm.n, leaves, ld, True, set(), 2)
         assert len(cands) >= 2
+
+
+def test_a_path_around_robots_parked_on_their_goals():
+    import networkx as nx
+
+    rm = plain_grid(1, 5, 5, 0.0, 4)
+    s, g = 0, 4
+    dg = rm.dist_to(g)
+    # the robot parked on the second vertex of the shortest path from s to g
+    way = [s]
+    while way[-1] != g:
+        way.append(min(u for u in rm.succ[way[-1]] if dg[u] == dg[way[-1]] - 1))
+    parked = {way[2]}
+    graph = nx.DiGraph(
+        [(a, b) for a in range(rm.n) for b in rm.succ[a] if a not in parked and b not in parked]
+    )
+    around = nx.shortest_path_length(graph, s, g)
+    assert around > dg[s]
+    args = (rm, s, g, [], np.zeros((0, rm.n), dtype=np.int32), True, parked, 3)
+
+    def detours(cands):
+        return [
+            c
+            for c in cands
+            if c.length == around and c.prefix[1] != s and not parked & set(c.prefix)
+        ]
+
+    assert not detours(candidate_paths(*args, sidesteps=False))
+    found = detours(candidate_paths(*args, sidesteps=False, parked=parked))
+    assert found
+    for c in found:
+        for a, b in zip(c.prefix, c.prefix[1:], strict=False):
+            assert a == b or rm.has_edge(a, b)
