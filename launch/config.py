@@ -73,6 +73,11 @@ class PlannerConfig(_Strict):
         "ties the other way (highest vertex id), so equally short paths that avoid each other "
         "within the horizon are candidates too",
     )
+    detours: bool = Field(
+        default=True,
+        description="on_arrival stay: when a robot's shortest path runs into robots parked on "
+        "their goals within the horizon, also offer the shortest path around them",
+    )
     stay_payoff: Literal["zero", "wait"] = Field(
         default="zero",
         description="unary payoff of the zero path: 0 (the seed) or that of waiting one cycle "

@@ -40,6 +40,7 @@ def planner_params(cfg: Config) -> PlannerParams:
         sidesteps=p.sidesteps,
         waits=p.waits,
         ties=p.ties,
+        detours=p.detours,
         stay_payoff=p.stay_payoff,
         stay_cost=p.stay_cost,
         park_radius=p.park_radius,

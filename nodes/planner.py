@@ -72,6 +72,7 @@ class PlannerParams:
     sidesteps: bool = True
     waits: bool = True
     ties: bool = True
+    detours: bool = True
     stay_payoff: str = "zero"
     stay_cost: float = 1.0
     park_radius: int = 2
@@ -261,7 +262,7 @@ class NodePlanner:
                 p.park_radius if r.waited >= p.park_after else 0,
                 p.ties,
                 None if r.waited == 0 else parked,
-                self._parked_vertices(r.robot),
+                self._parked_vertices(r.robot) if p.detours else (),
             )
             cands = unary_payoffs(
                 raw,
