@@ -74,7 +74,7 @@ class PlannerConfig(_Strict):
         "within the horizon are candidates too",
     )
     detours: bool = Field(
-        default=True,
+        default=False,
         description="on_arrival stay: when a robot's shortest path runs into robots parked on "
         "their goals within the horizon, also offer the shortest path around them",
     )

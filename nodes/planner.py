@@ -72,7 +72,7 @@ class PlannerParams:
     sidesteps: bool = True
     waits: bool = True
     ties: bool = True
-    detours: bool = True
+    detours: bool = False
     stay_payoff: str = "zero"
     stay_cost: float = 1.0
     park_radius: int = 2
