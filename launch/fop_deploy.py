@@ -55,7 +55,13 @@ from netguide.launch.fop_mission import (
 )
 from netguide.launch.fop_monitor import Assembled, Pacer, TeamRecord, epochs_of
 from netguide.launch.fop_score import score_epoch
-from netguide.launch.orchestrator import control_session, stop_children, tidy_logs
+from netguide.launch.orchestrator import (
+    _Failed,
+    control_session,
+    pump,
+    stop_children,
+    tidy_logs,
+)
 from netguide.launch.rundir import RunDir
 from netguide.launch.supervisor import ChildExited, ExitEvent, NotReady, Supervisor
 from netguide.patrol.fence import experiment as fexp
@@ -82,10 +88,6 @@ READY_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 15.0
 #: a run with no new decision, piece or tick for this long is stuck (at least)
 STALL_S = 30.0
-
-
-class _Failed(Exception):
-    """The run cannot go on."""
 
 
 def _percentile(values: list[float], q: float) -> float | None:
@@ -277,15 +279,7 @@ class FenceDeployment:
                 self._fail(f"{item.name} (pid {item.pid}) exited with {item.returncode}")
 
     def _pump(self, until: float) -> bool:
-        left = until - time.perf_counter()
-        if left <= 0:
-            return False
-        try:
-            item = self.q.get(timeout=left)
-        except queue.Empty:
-            return False
-        self._handle(item)
-        return True
+        return pump(self.q, until, self._handle)
 
     def _drain(self) -> None:
         while True:

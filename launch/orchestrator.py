@@ -92,6 +92,20 @@ class _Failed(Exception):
     """The run cannot go on (a crashed child, a process that never became ready)."""
 
 
+def pump(q: queue.Queue[Any], until: float, handle: Callable[[Any], None]) -> bool:
+    """Hand one item of ``q`` to ``handle``, waiting until ``until`` (perf_counter); False
+    when nothing came in time."""
+    left = until - time.perf_counter()
+    if left <= 0:
+        return False
+    try:
+        item = q.get(timeout=left)
+    except queue.Empty:
+        return False
+    handle(item)
+    return True
+
+
 @dataclass
 class _Inbox:
     acks: dict[int, set[int]] = field(default_factory=dict)
@@ -295,16 +309,7 @@ class Deployment:
                 raise _Failed(self.failure)
 
     def _pump(self, until: float) -> bool:
-        """Handle one item, waiting until ``until`` (perf_counter); False on timeout."""
-        left = until - time.perf_counter()
-        if left <= 0:
-            return False
-        try:
-            item = self.q.get(timeout=left)
-        except queue.Empty:
-            return False
-        self._handle(item)
-        return True
+        return pump(self.q, until, self._handle)
 
     # -- faults ----------------------------------------------------------------------------
 
