@@ -73,8 +73,8 @@ def walk(
         dc = dist[cur]
         if dc == 0:
             break
-        nxt = [v for v in roadmap.succ[cur] if dist[v] == dc - 1]
-        cur = max(nxt) if high else min(nxt)
+        down = (v for v in roadmap.succ[cur] if dist[v] == dc - 1)
+        cur = max(down) if high else next(down)
         out.append(cur)
     return out
 

@@ -147,29 +147,15 @@ class NodePlanner:
                 return True
         return False
 
-    def _parked_next_to(self, v: int) -> set[int]:
-        """The successors of ``v`` where a robot stands parked on its goal (``on_arrival:
-        stay``). A robot held up by one keeps its wait paths into it for as long as it waits:
-        they are how it tells the parked robot to step aside, and a parked robot never waits
-        for it in turn."""
-        if self.params.on_arrival != "stay":
-            return set()
-        out: set[int] = set()
-        for u in self.roadmap.succ[v]:
-            rid = self.s.occupied.get(u)
-            if rid is not None and self.s.known[rid].report.goal == u:
-                out.add(u)
-        return out
+    def _parked(self) -> set[int]:
+        """The vertices where a known robot stands parked on its goal (``on_arrival: stay``).
 
-    def _parked_vertices(self, robot: int) -> set[int]:
-        """Vertices of the LNG where another robot stands parked on its goal (``stay``)."""
+        A robot held up by one keeps its wait paths into that vertex for as long as it waits:
+        they are how it tells the parked robot to step aside, and a parked robot never waits for
+        it in turn. With ``detours`` a robot is also offered the shortest path around them."""
         if self.params.on_arrival != "stay":
             return set()
-        return {
-            v
-            for v, rid in self.s.occupied.items()
-            if rid != robot and self.s.known[rid].report.goal == v
-        }
+        return {v for v, rid in self.s.occupied.items() if self.s.known[rid].report.goal == v}
 
     def _entry_ring(self, v: int, radius: int) -> set[int]:
         """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
@@ -240,6 +226,7 @@ class NodePlanner:
         lng = self.network.lng[self.node]
         p = self.params
         out: list[CandidateSet] = []
+        parked_all = self._parked()
         for r in s.own:
             if self._exiting(r):
                 continue
@@ -247,7 +234,7 @@ class NodePlanner:
             if v is None:
                 continue
             occ = {u for u in s.occupied if u != v}
-            parked = self._parked_next_to(v)
+            parked = {u for u in self.roadmap.succ[v] if u in parked_all}
             raw = candidate_paths(
                 self.roadmap,
                 v,
@@ -262,7 +249,7 @@ class NodePlanner:
                 p.park_radius if r.waited >= p.park_after else 0,
                 p.ties,
                 None if r.waited == 0 else parked,
-                self._parked_vertices(r.robot) if p.detours else (),
+                parked_all - {v} if p.detours else (),
             )
             cands = unary_payoffs(
                 raw,
