@@ -24,6 +24,7 @@ import json
 import logging
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 from collections.abc import Iterable, Sequence
@@ -258,9 +259,16 @@ def run_job(job: Job) -> dict[str, Any]:
     return row
 
 
-def _init_worker() -> None:
+def _init_worker(parent: int) -> None:
+    """A pool worker: one thread for numpy, and it dies with the bench (a killed bench must
+    not leave its runs behind)."""
+    from netguide.launch.forkserver import set_parent_death_signal
+
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+    set_parent_death_signal(signal.SIGKILL)
+    if os.getppid() != parent:  # the bench died before the call
+        os._exit(1)
 
 
 def run_jobs(
@@ -275,7 +283,9 @@ def run_jobs(
         it: Iterable[dict[str, Any]] = map(run_job, jobs)
         pool = None
     else:
-        pool = mp.get_context("fork").Pool(n_jobs, initializer=_init_worker)
+        pool = mp.get_context("fork").Pool(
+            n_jobs, initializer=_init_worker, initargs=(os.getpid(),)
+        )
         it = pool.imap(run_job, jobs)
     try:
         for k, row in enumerate(it, 1):

@@ -150,3 +150,40 @@ def test_bench_job_and_tables(tmp_path):
     md = (tmp_path / "bench.md").read_text()
     assert "| dense-grid | 9 | 10 | on |" in md and "## Errors" in md
     assert (tmp_path / "bench.csv").read_text().count("\n") == 3
+
+
+@pytest.mark.timeout(120)
+def test_a_killed_bench_takes_its_workers_along(tmp_path):
+    """SIGTERM to ``netguide bench`` with runs in flight: its pool workers exit too."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from conftest import children_of, running, wait_gone
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "netguide.launch.cli", "bench", "navigate", "--suite", "paper"]
+        + ["--env", "sparse-random", "--sensors", "36", "--robots", "100", "--penalty", "on"]
+        + ["--seeds", "4", "--jobs", "2", "--out", str(tmp_path / "b")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    workers: set[int] = set()
+    try:
+        for _ in range(600):  # until both workers exist (bounded: 60 s)
+            workers = children_of(proc.pid)
+            if len(workers) >= 2 or proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        assert len(workers) >= 2, "the bench did not start its workers"
+        os.kill(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=30)
+        assert wait_gone(workers, 30) == set()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid in running(workers):
+            os.kill(pid, signal.SIGKILL)
