@@ -80,8 +80,8 @@ class PlannerConfig(_Strict):
     )
     stay_payoff: Literal["zero", "wait"] = Field(
         default="zero",
-        description="unary payoff of the zero path: 0 (the seed) or that of waiting one cycle "
-        "and then taking the shortest path",
+        description="unary payoff of the zero path: 0 (the seed) or that of waiting stay_cost "
+        "cycles and then taking the shortest path",
     )
     park_radius: int = Field(
         default=2, ge=0, le=8, description="park candidates up to this many moves away (0: off)"
@@ -106,6 +106,21 @@ class PlannerConfig(_Strict):
         ge=0.0,
         description="with stay_payoff wait: the zero path is worth the shortest path plus this "
         "many moves",
+    )
+    follow_waits: bool = Field(
+        default=False,
+        description="offer a robot that has waited the paths that wait and then follow a robot "
+        "ahead on its shortest path, when that robot moved in the last cycle (else only a "
+        "robot that moved in the last cycle gets wait paths)",
+    )
+    oncoming_cost: float = Field(
+        default=0.0,
+        ge=0.0,
+        description="moves added to a candidate's length for every robot heading the other "
+        "way on its next lookahead vertices (0: off)",
+    )
+    lookahead: int = Field(
+        default=6, ge=1, le=32, description="vertices ahead that oncoming_cost looks at"
     )
     acceleration: bool = True
     time_limit_s: float = Field(default=10.0, gt=0, description="coupled/prioritized baselines")

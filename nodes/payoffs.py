@@ -5,7 +5,8 @@ gets ``0`` (the seed; ``stay_payoff: zero``), or, with ``stay_payoff: wait``, th
 waiting and then taking the shortest path, ``C - (d(s, g) + stay_cost)``; it is ``C`` when
 the agent already stands on its goal and stays there (the goal path of length 0). A path
 whose first move (after any waiting) goes back to the previous vertex has its payoff
-multiplied by ``backtrack_factor``. A seeded noise in ``[0, noise)``, drawn by the owning node from
+multiplied by ``backtrack_factor``. ``extra`` adds to a path's length in the
+payoff (the planner's ``oncoming_cost``). A seeded noise in ``[0, noise)``, drawn by the owning node from
 ``(seed, cycle, robot)``, is added to every unary payoff and shipped with the candidates, so
 every node uses the same numbers.
 
@@ -44,15 +45,17 @@ def unary_payoffs(
     seed: int,
     cycle: int,
     robot: int,
+    extra: Sequence[float] | None = None,
 ) -> list[Candidate]:
     rng = np.random.default_rng([seed & 0xFFFFFFFF, cycle, robot])
     jitter = rng.uniform(0.0, noise, size=len(raw)) if noise > 0 else np.zeros(len(raw))
+    more = extra if extra is not None else [0.0] * len(raw)
     out: list[Candidate] = []
-    for c, e in zip(raw, jitter, strict=True):
+    for c, e, x in zip(raw, jitter, more, strict=True):
         if c.length == 0:
             base = bound if at_goal_stays else stay_value
         else:
-            base = bound - c.length
+            base = bound - c.length - x
             first_move = next((v for v in c.prefix[1:] if v != c.prefix[0]), None)
             if prev is not None and first_move == prev:
                 base *= backtrack_factor

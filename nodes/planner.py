@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from netguide.nodes.candidates import candidate_paths
+from netguide.nodes.candidates import RawCandidate, candidate_paths, walk
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.payoffs import pairwise_factors, payoff_bound, prefixes, unary_payoffs
@@ -75,6 +75,9 @@ class PlannerParams:
     detours: bool = False
     stay_payoff: str = "zero"
     stay_cost: float = 1.0
+    follow_waits: bool = False
+    oncoming_cost: float = 0.0
+    lookahead: int = 6
     park_radius: int = 2
     park_after: int = 0
     entry_clearance: int = 0
@@ -157,6 +160,62 @@ class NodePlanner:
             return set()
         return {v for v, rid in self.s.occupied.items() if self.s.known[rid].report.goal == v}
 
+    def _flowing(self, r: Report) -> set[int]:
+        """The successors of ``r``'s vertex on a shortest path to its goal whose robot moved in
+        the last cycle or leaves the roadmap now (``follow_waits``): a robot that is likely to
+        move on, so that waiting to follow it is worth offering again although ``r`` has
+        waited already. A robot held up by robots that wait themselves gets no such path, so
+        a chain of robots cannot put a conflict off for ever by waiting for each other."""
+        v = r.vertex
+        if v is None:
+            return set()
+        dg = self.roadmap.dist_to(r.goal)
+        out: set[int] = set()
+        for u in self.roadmap.succ[v]:
+            rid = self.s.occupied.get(u)
+            if rid is None or dg[u] >= dg[v]:
+                continue
+            rep = self.s.known[rid].report
+            if rep.waited == 0 or self._exiting(rep):
+                out.add(u)
+        return out
+
+    def _oncoming(self, r: Report, raw: Sequence[RawCandidate]) -> list[float]:
+        """``oncoming_cost`` times the number of oncoming robots on each candidate's way: the
+        vertices of its prefix and then of the shortest path on, ``lookahead`` moves in all
+        (the zero path: none). A robot is oncoming when it heads the other way (its goal lies,
+        as seen from where it stands, against ``r``'s direction of travel). Paths that meet
+        oncoming robots in a narrow roadmap end in one of them backing away; with this cost
+        robots rather follow those heading their way, and opposite flows keep apart."""
+        s = self.s
+        p = self.params
+        v = r.vertex
+        if v is None:
+            return [0.0] * len(raw)
+        xy = self.roadmap.xy
+        heading = xy[r.goal] - xy[v]
+        dg = self.roadmap.dist_to(r.goal)
+        out: list[float] = []
+        for c in raw:
+            if c.length == 0:
+                out.append(0.0)
+                continue
+            way = [*c.prefix[1:], *walk(self.roadmap, c.prefix[-1], dg, p.lookahead - p.horizon)]
+            seen = {v}
+            n = 0
+            for x in way:
+                if x in seen:
+                    continue
+                seen.add(x)
+                rid = s.occupied.get(x)
+                if rid is None:
+                    continue
+                other = s.known[rid].report
+                if float(np.dot(heading, xy[other.goal] - xy[x])) < 0.0:
+                    n += 1
+            out.append(p.oncoming_cost * n)
+        return out
+
     def _entry_ring(self, v: int, radius: int) -> set[int]:
         """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
         the only ones whose occupancy the node knows."""
@@ -173,6 +232,14 @@ class NodePlanner:
             frontier = nxt
         ring.discard(v)
         return ring
+
+    def _stay_value(self, r: Report) -> float:
+        """The unary payoff of the zero path: ``0`` (``stay_payoff: zero``), or that of waiting
+        ``stay_cost`` cycles and then taking the shortest path (``wait``)."""
+        p = self.params
+        if p.stay_payoff == "zero" or r.vertex is None:
+            return 0.0
+        return self.bound - float(self.roadmap.dist_to(r.goal)[r.vertex]) - p.stay_cost
 
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
@@ -234,7 +301,9 @@ class NodePlanner:
             if v is None:
                 continue
             occ = {u for u in s.occupied if u != v}
-            parked = {u for u in self.roadmap.succ[v] if u in parked_all}
+            wait_into = {u for u in self.roadmap.succ[v] if u in parked_all}
+            if p.follow_waits and r.waited > 0:
+                wait_into |= self._flowing(r)
             raw = candidate_paths(
                 self.roadmap,
                 v,
@@ -245,27 +314,24 @@ class NodePlanner:
                 occ,
                 p.horizon,
                 p.sidesteps,
-                p.waits and (r.waited == 0 or bool(parked)),
+                p.waits and (r.waited == 0 or bool(wait_into)),
                 p.park_radius if r.waited >= p.park_after else 0,
                 p.ties,
-                None if r.waited == 0 else parked,
+                None if r.waited == 0 else wait_into,
                 parked_all - {v} if p.detours else (),
             )
             cands = unary_payoffs(
                 raw,
                 prev=r.prev,
                 at_goal_stays=(v == r.goal),
-                stay_value=(
-                    self.bound - float(self.roadmap.dist_to(r.goal)[v]) - p.stay_cost
-                    if p.stay_payoff == "wait"
-                    else 0.0
-                ),
+                stay_value=self._stay_value(r),
                 bound=self.bound,
                 backtrack_factor=p.backtrack_factor,
                 noise=p.noise,
                 seed=p.seed,
                 cycle=s.cycle,
                 robot=r.robot,
+                extra=self._oncoming(r, raw) if p.oncoming_cost > 0 else None,
             )
             s.cands[r.robot] = tuple(cands)
             out.append(CandidateSet(r.robot, tuple(cands)))

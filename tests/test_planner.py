@@ -194,3 +194,53 @@ def test_a_robot_held_up_by_a_parked_one_keeps_its_wait_path(on_arrival):
         node.on_info({})
         waits_into_2 = [c for c in node.s.cands[1] if c.prefix[:3] == (1, 1, 2)]
         assert bool(waits_into_2) == (parked_goal == 2 and on_arrival == "stay")
+
+
+@pytest.mark.parametrize("ahead_waited", [0, 2])
+def test_follow_waits_offer_following_a_robot_that_moves_on(ahead_waited):
+    """With ``follow_waits`` a robot that has waited is still offered the path that waits and
+    then follows the robot ahead on its way, but only while that robot keeps moving (it moved
+    in the last cycle): behind a robot that waits itself it gets none, so no chain of robots
+    puts a conflict off for ever by waiting for each other."""
+    from tests.fixtures_fig2c import fig2c
+
+    rm, _starts, _goals = fig2c(2)
+    net = SensorNetwork.build(rm, lattice_layout(rm, 1))
+    for follow in (False, True):
+        node = NodePlanner(0, rm, net, PlannerParams(follow_waits=follow))
+        node.start_cycle(
+            0,
+            [
+                Report(robot=0, vertex=2, prev=1, goal=4, start=0, waited=ahead_waited),
+                Report(robot=1, vertex=1, prev=0, goal=4, start=0, waited=3),
+            ],
+        )
+        node.on_info({})
+        follows = [c for c in node.s.cands[1] if c.prefix[:3] == (1, 1, 2)]
+        assert bool(follows) == (follow and ahead_waited == 0)
+
+
+def test_oncoming_cost_prices_the_way_through_robots_heading_the_other_way():
+    """Two ways round a block; one runs through a robot heading towards us, the other through
+    one heading our way. With ``oncoming_cost`` only the first costs more (by that many moves
+    per oncoming robot); without it, both are priced by their length alone."""
+    from netguide.nodes.roadmap import Roadmap
+
+    # 0 - 1 - 2 - 3 on the south side, 0 - 4 - 5 - 3 on the north side
+    xy = [(0.0, 0.0), (1.0, -1.0), (2.0, -1.0), (3.0, 0.0), (1.0, 1.0), (2.0, 1.0)]
+    rm = Roadmap.from_edges(xy, [(0, 1), (1, 2), (2, 3), (0, 4), (4, 5), (5, 3)], directed=False)
+    net = SensorNetwork.build(rm, lattice_layout(rm, 1))
+    reports = [
+        Report(robot=0, vertex=0, prev=None, goal=3, start=0),
+        Report(robot=1, vertex=2, prev=3, goal=0, start=3),  # south, heading west: oncoming
+        Report(robot=2, vertex=5, prev=4, goal=3, start=0),  # north, heading east: our way
+    ]
+    pay: dict[float, dict[int, float]] = {}
+    for cost in (0.0, 4.0):
+        node = NodePlanner(0, rm, net, PlannerParams(oncoming_cost=cost, noise=0.0))
+        node.start_cycle(0, reports)
+        node.on_info({})
+        pay[cost] = {c.first: c.payoff for c in node.s.cands[0] if c.length > 0}
+    assert pay[0.0][1] == pay[0.0][4]
+    assert pay[4.0][4] == pay[0.0][4]
+    assert pay[4.0][1] == pay[0.0][1] - 4.0
