@@ -120,7 +120,16 @@ class PlannerConfig(_Strict):
         "way on its next lookahead vertices (0: off)",
     )
     lookahead: int = Field(
-        default=6, ge=1, le=32, description="vertices ahead that oncoming_cost looks at"
+        default=6,
+        ge=1,
+        le=32,
+        description="vertices ahead that oncoming_cost looks at",
+    )
+    keep_right: float = Field(
+        default=0.0,
+        ge=0.0,
+        description="keep right: entering a vertex left of the line from the robot's start to "
+        "its goal costs 1 + keep_right moves in the payoffs (0: off)",
     )
     acceleration: bool = True
     time_limit_s: float = Field(default=10.0, gt=0, description="coupled/prioritized baselines")

@@ -46,6 +46,7 @@ def planner_params(cfg: Config) -> PlannerParams:
         follow_waits=p.follow_waits,
         oncoming_cost=p.oncoming_cost,
         lookahead=p.lookahead,
+        keep_right=p.keep_right,
         park_radius=p.park_radius,
         park_after=p.park_after,
         entry_clearance=p.entry_clearance,

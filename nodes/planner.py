@@ -78,6 +78,7 @@ class PlannerParams:
     follow_waits: bool = False
     oncoming_cost: float = 0.0
     lookahead: int = 6
+    keep_right: float = 0.0
     park_radius: int = 2
     park_after: int = 0
     entry_clearance: int = 0
@@ -180,13 +181,17 @@ class NodePlanner:
                 out.add(u)
         return out
 
-    def _oncoming(self, r: Report, raw: Sequence[RawCandidate]) -> list[float]:
-        """``oncoming_cost`` times the number of oncoming robots on each candidate's way: the
-        vertices of its prefix and then of the shortest path on, ``lookahead`` moves in all
-        (the zero path: none). A robot is oncoming when it heads the other way (its goal lies,
-        as seen from where it stands, against ``r``'s direction of travel). Paths that meet
-        oncoming robots in a narrow roadmap end in one of them backing away; with this cost
-        robots rather follow those heading their way, and opposite flows keep apart."""
+    def _way_costs(self, r: Report, raw: Sequence[RawCandidate]) -> list[float]:
+        """The moves each candidate's payoff adds to its length (the zero path: none).
+
+        * ``oncoming_cost`` for every robot heading the other way (its goal lies, as seen from
+          where it stands, against ``r``'s direction of travel) on the candidate's way: the
+          vertices of its prefix and then of the shortest path on, ``lookahead`` moves in all.
+        * ``keep_right``: a traffic rule. Entering a vertex left of the line from ``r``'s start
+          to its goal costs ``1 + keep_right`` moves: the candidate adds that for the left
+          vertices of its prefix, and from the prefix's end what keeping right costs on to the
+          goal (:meth:`Roadmap.keep_right_excess`). Opposite flows then take different ways,
+          and pass each other without one backing away."""
         s = self.s
         p = self.params
         v = r.vertex
@@ -194,26 +199,42 @@ class NodePlanner:
             return [0.0] * len(raw)
         xy = self.roadmap.xy
         heading = xy[r.goal] - xy[v]
+        excess = (
+            self.roadmap.keep_right_excess(r.start, r.goal, p.keep_right)
+            if p.keep_right > 0
+            else None
+        )
+        line = xy[r.goal] - xy[r.start]
         dg = self.roadmap.dist_to(r.goal)
         out: list[float] = []
         for c in raw:
             if c.length == 0:
                 out.append(0.0)
                 continue
-            way = [*c.prefix[1:], *walk(self.roadmap, c.prefix[-1], dg, p.lookahead - p.horizon)]
-            seen = {v}
-            n = 0
-            for x in way:
-                if x in seen:
-                    continue
-                seen.add(x)
-                rid = s.occupied.get(x)
-                if rid is None:
-                    continue
-                other = s.known[rid].report
-                if float(np.dot(heading, xy[other.goal] - xy[x])) < 0.0:
-                    n += 1
-            out.append(p.oncoming_cost * n)
+            cost = 0.0
+            if excess is not None:
+                for a, b in zip(c.prefix, c.prefix[1:], strict=False):
+                    off = xy[b] - xy[r.start]
+                    if b != a and float(line[0] * off[1] - line[1] * off[0]) > 0.0:
+                        cost += p.keep_right
+                cost += float(excess[c.prefix[-1]])
+            if p.oncoming_cost > 0:
+                way = [
+                    *c.prefix[1:],
+                    *walk(self.roadmap, c.prefix[-1], dg, p.lookahead - p.horizon),
+                ]
+                seen = {v}
+                for x in way:
+                    if x in seen:
+                        continue
+                    seen.add(x)
+                    rid = s.occupied.get(x)
+                    if rid is None:
+                        continue
+                    other = s.known[rid].report
+                    if float(np.dot(heading, xy[other.goal] - xy[x])) < 0.0:
+                        cost += p.oncoming_cost
+            out.append(cost)
         return out
 
     def _entry_ring(self, v: int, radius: int) -> set[int]:
@@ -331,7 +352,7 @@ class NodePlanner:
                 seed=p.seed,
                 cycle=s.cycle,
                 robot=r.robot,
-                extra=self._oncoming(r, raw) if p.oncoming_cost > 0 else None,
+                extra=self._way_costs(r, raw) if p.oncoming_cost or p.keep_right else None,
             )
             s.cands[r.robot] = tuple(cands)
             out.append(CandidateSet(r.robot, tuple(cands)))

@@ -39,6 +39,9 @@ class Roadmap:
     directed: bool
     name: str = "roadmap"
     _dist: dict[int, npt.NDArray[np.int32]] = field(default_factory=dict, repr=False)
+    _lanes: dict[tuple[int, int, float], npt.NDArray[np.float64]] = field(
+        default_factory=dict, repr=False
+    )
 
     @staticmethod
     def from_edges(
@@ -111,6 +114,30 @@ class Roadmap:
             self.precompute_dist_to([target])
             d = self._dist[target]
         return d
+
+    def keep_right_excess(self, start: int, goal: int, weight: float) -> npt.NDArray[np.float64]:
+        """``e[x] = W(x) - d(x, goal)``: what keeping right costs from ``x`` on. ``W`` is the
+        distance to ``goal`` when entering a vertex left of the line from ``start`` to ``goal``
+        costs ``1 + weight`` moves instead of 1 (Dijkstra, cached per ``(start, goal,
+        weight)``); ``0`` where ``goal`` is unreachable. ``W`` decreases along its own shortest
+        paths, so a robot led by it cannot circle."""
+        key = (int(start), int(goal), float(weight))
+        hit = self._lanes.get(key)
+        if hit is not None:
+            return hit
+        line = self.xy[goal] - self.xy[start]
+        off = self.xy - self.xy[start]
+        left = (line[0] * off[:, 1] - line[1] * off[:, 0]) > 0.0
+        enter = 1.0 + weight * left.astype(np.float64)
+        rev = self._matrix(reverse=True)
+        rows = np.repeat(np.arange(self.n), np.diff(rev.indptr))
+        rev = csr_matrix((enter[rows], rev.indices, rev.indptr), shape=rev.shape)
+        w = shortest_path(rev, directed=True, indices=int(goal))
+        d = self.dist_to(goal).astype(np.float64)
+        out = np.where(np.isfinite(w), w - d, 0.0)
+        out.setflags(write=False)
+        self._lanes[key] = out
+        return out
 
     def precompute_dist_to(self, targets: Iterable[int]) -> None:
         """Fill the distance cache for many targets in one call into the C breadth-first search."""

@@ -224,11 +224,7 @@ def test_oncoming_cost_prices_the_way_through_robots_heading_the_other_way():
     """Two ways round a block; one runs through a robot heading towards us, the other through
     one heading our way. With ``oncoming_cost`` only the first costs more (by that many moves
     per oncoming robot); without it, both are priced by their length alone."""
-    from netguide.nodes.roadmap import Roadmap
-
-    # 0 - 1 - 2 - 3 on the south side, 0 - 4 - 5 - 3 on the north side
-    xy = [(0.0, 0.0), (1.0, -1.0), (2.0, -1.0), (3.0, 0.0), (1.0, 1.0), (2.0, 1.0)]
-    rm = Roadmap.from_edges(xy, [(0, 1), (1, 2), (2, 3), (0, 4), (4, 5), (5, 3)], directed=False)
+    rm = _two_ways()
     net = SensorNetwork.build(rm, lattice_layout(rm, 1))
     reports = [
         Report(robot=0, vertex=0, prev=None, goal=3, start=0),
@@ -244,3 +240,41 @@ def test_oncoming_cost_prices_the_way_through_robots_heading_the_other_way():
     assert pay[0.0][1] == pay[0.0][4]
     assert pay[4.0][4] == pay[0.0][4]
     assert pay[4.0][1] == pay[0.0][1] - 4.0
+
+
+def _two_ways():
+    from netguide.nodes.roadmap import Roadmap
+
+    # 0 - 1 - 2 - 3 on the south side, 0 - 4 - 5 - 3 on the north side
+    xy = [(0.0, 0.0), (1.0, -1.0), (2.0, -1.0), (3.0, 0.0), (1.0, 1.0), (2.0, 1.0)]
+    edges = [(0, 1), (1, 2), (2, 3), (0, 4), (4, 5), (5, 3)]
+    return Roadmap.from_edges(xy, edges, directed=False)
+
+
+def test_keep_right_excess_is_the_cost_of_keeping_right_from_each_vertex():
+    rm = _two_ways()
+    # heading east from 0 to 3, the north vertices 4 and 5 lie left: entering one costs 2
+    e = rm.keep_right_excess(0, 3, 1.0)
+    assert list(e) == [0.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+    # heading west from 3 to 0, the south side is the left one
+    w = rm.keep_right_excess(3, 0, 1.0)
+    assert list(w) == [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("start, goal, right_first", [(0, 3, 1), (3, 0, 5)])
+def test_keep_right_prices_the_left_way(start, goal, right_first):
+    """Two equally short ways: with ``keep_right`` the one on the right of the robot's line
+    from start to goal keeps its payoff, the left one pays for its two left vertices."""
+    rm = _two_ways()
+    net = SensorNetwork.build(rm, lattice_layout(rm, 1))
+    pay: dict[float, dict[int, float]] = {}
+    for k in (0.0, 1.5):
+        node = NodePlanner(0, rm, net, PlannerParams(keep_right=k, noise=0.0, ties=False))
+        node.start_cycle(0, [Report(robot=0, vertex=start, prev=None, goal=goal, start=start)])
+        node.on_info({})
+        moving = [c for c in node.s.cands[0] if c.first != start and c.length == 3]
+        pay[k] = {c.first: c.payoff for c in moving}
+    (left_first,) = set(pay[0.0]) - {right_first}
+    assert pay[0.0][right_first] == pay[0.0][left_first]
+    assert pay[1.5][right_first] == pay[0.0][right_first]
+    assert pay[1.5][left_first] == pay[0.0][left_first] - 3.0
