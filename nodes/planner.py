@@ -40,6 +40,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from netguide.nodes.candidates import RawCandidate, candidate_paths, walk
 from netguide.nodes.maxplus import LocalMaxPlus
@@ -190,8 +191,8 @@ class NodePlanner:
         * ``keep_right``: a traffic rule. Entering a vertex left of the line from ``r``'s start
           to its goal costs ``1 + keep_right`` moves: the candidate adds that for the left
           vertices of its prefix, and from the prefix's end what keeping right costs on to the
-          goal (:meth:`Roadmap.keep_right_excess`). Opposite flows then take different ways,
-          and pass each other without one backing away."""
+          goal (:meth:`Roadmap.keep_right_dist` less the plain distance). Opposite flows then
+          take different ways, and pass each other without one backing away."""
         s = self.s
         p = self.params
         v = r.vertex
@@ -199,25 +200,21 @@ class NodePlanner:
             return [0.0] * len(raw)
         xy = self.roadmap.xy
         heading = xy[r.goal] - xy[v]
-        excess = (
-            self.roadmap.keep_right_excess(r.start, r.goal, p.keep_right)
-            if p.keep_right > 0
-            else None
-        )
-        line = xy[r.goal] - xy[r.start]
         dg = self.roadmap.dist_to(r.goal)
+        left, lane = self._lanes(r)
         out: list[float] = []
         for c in raw:
             if c.length == 0:
                 out.append(0.0)
                 continue
             cost = 0.0
-            if excess is not None:
+            if lane is not None and left is not None:
                 for a, b in zip(c.prefix, c.prefix[1:], strict=False):
-                    off = xy[b] - xy[r.start]
-                    if b != a and float(line[0] * off[1] - line[1] * off[0]) > 0.0:
+                    if b != a and left[b]:
                         cost += p.keep_right
-                cost += float(excess[c.prefix[-1]])
+                end = c.prefix[-1]
+                if np.isfinite(lane[end]):
+                    cost += float(lane[end]) - float(dg[end])
             if p.oncoming_cost > 0:
                 way = [
                     *c.prefix[1:],
@@ -236,6 +233,53 @@ class NodePlanner:
                         cost += p.oncoming_cost
             out.append(cost)
         return out
+
+    def _lanes(
+        self, r: Report
+    ) -> tuple[npt.NDArray[np.bool_] | None, npt.NDArray[np.float64] | None]:
+        """``keep_right``: which vertices lie left of ``r``'s line, and the distance table to its
+        goal that charges for them (``None, None`` when off)."""
+        k = self.params.keep_right
+        if k <= 0:
+            return None, None
+        return (
+            self.roadmap.keep_right_left(r.start, r.goal),
+            self.roadmap.keep_right_dist(r.start, r.goal, k),
+        )
+
+    def _with_lane_path(
+        self, r: Report, raw: list[RawCandidate], occupied: set[int]
+    ) -> list[RawCandidate]:
+        """``keep_right``: ``raw`` and the path that goes down the keep-right distance table
+        (first move into a free vertex). The candidates are shortest paths, which may all run
+        left; without this one, a robot would choose among them by a cost they do not
+        minimise, and could circle. With it, a robot alone follows the table to its goal."""
+        left, lane = self._lanes(r)
+        v = r.vertex
+        if left is None or lane is None or v is None or v == r.goal:
+            return raw
+        k = self.params.keep_right
+        succ = self.roadmap.succ
+
+        def step(u: int) -> tuple[float, int]:
+            return (float(lane[u]) + 1.0 + k * float(left[u]), u)
+
+        free = [u for u in succ[v] if u not in occupied and np.isfinite(lane[u])]
+        if not free:
+            return raw
+        seq = [v, min(free, key=step)]
+        while len(seq) < self.params.horizon + 1 and seq[-1] != r.goal:
+            seq.append(min(succ[seq[-1]], key=step))
+        moves = len(seq) - 1
+        seq += [seq[-1]] * (self.params.horizon + 1 - len(seq))
+        pre = tuple(seq)
+        length = moves + int(self.roadmap.dist_to(r.goal)[seq[-1]])
+        rest = [c for c in raw[1:] if c.prefix != pre]
+        if len(rest) < len(raw) - 1:
+            length = min(length, next(c.length for c in raw[1:] if c.prefix == pre))
+        rest.append(RawCandidate(prefix=pre, length=length))
+        rest.sort(key=lambda c: (c.length, c.prefix))
+        return [raw[0], *rest]
 
     def _entry_ring(self, v: int, radius: int) -> set[int]:
         """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
@@ -341,6 +385,8 @@ class NodePlanner:
                 None if r.waited == 0 else wait_into,
                 parked_all - {v} if p.detours else (),
             )
+            if p.keep_right > 0:
+                raw = self._with_lane_path(r, raw, occ)
             cands = unary_payoffs(
                 raw,
                 prev=r.prev,

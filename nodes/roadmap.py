@@ -115,26 +115,26 @@ class Roadmap:
             d = self._dist[target]
         return d
 
-    def keep_right_excess(self, start: int, goal: int, weight: float) -> npt.NDArray[np.float64]:
-        """``e[x] = W(x) - d(x, goal)``: what keeping right costs from ``x`` on. ``W`` is the
-        distance to ``goal`` when entering a vertex left of the line from ``start`` to ``goal``
-        costs ``1 + weight`` moves instead of 1 (Dijkstra, cached per ``(start, goal,
-        weight)``); ``0`` where ``goal`` is unreachable. ``W`` decreases along its own shortest
-        paths, so a robot led by it cannot circle."""
+    def keep_right_left(self, start: int, goal: int) -> npt.NDArray[np.bool_]:
+        """``left[x]``: ``x`` lies left of the line from ``start`` to ``goal``."""
+        line = self.xy[goal] - self.xy[start]
+        off = self.xy - self.xy[start]
+        return np.asarray((line[0] * off[:, 1] - line[1] * off[:, 0]) > 0.0)
+
+    def keep_right_dist(self, start: int, goal: int, weight: float) -> npt.NDArray[np.float64]:
+        """``W[x]``: the distance from ``x`` to ``goal`` when entering a vertex left of the line
+        from ``start`` to ``goal`` costs ``1 + weight`` moves instead of 1 (Dijkstra, cached per
+        ``(start, goal, weight)``; ``inf`` where ``goal`` is unreachable). ``W`` decreases along
+        its own shortest paths, so a robot led by it cannot circle."""
         key = (int(start), int(goal), float(weight))
         hit = self._lanes.get(key)
         if hit is not None:
             return hit
-        line = self.xy[goal] - self.xy[start]
-        off = self.xy - self.xy[start]
-        left = (line[0] * off[:, 1] - line[1] * off[:, 0]) > 0.0
-        enter = 1.0 + weight * left.astype(np.float64)
+        enter = 1.0 + weight * self.keep_right_left(start, goal).astype(np.float64)
         rev = self._matrix(reverse=True)
         rows = np.repeat(np.arange(self.n), np.diff(rev.indptr))
         rev = csr_matrix((enter[rows], rev.indices, rev.indptr), shape=rev.shape)
-        w = shortest_path(rev, directed=True, indices=int(goal))
-        d = self.dist_to(goal).astype(np.float64)
-        out = np.where(np.isfinite(w), w - d, 0.0)
+        out = np.asarray(shortest_path(rev, directed=True, indices=int(goal)), dtype=np.float64)
         out.setflags(write=False)
         self._lanes[key] = out
         return out

@@ -251,14 +251,37 @@ def _two_ways():
     return Roadmap.from_edges(xy, edges, directed=False)
 
 
-def test_keep_right_excess_is_the_cost_of_keeping_right_from_each_vertex():
+def test_keep_right_dist_charges_for_the_vertices_left_of_the_line():
     rm = _two_ways()
     # heading east from 0 to 3, the north vertices 4 and 5 lie left: entering one costs 2
-    e = rm.keep_right_excess(0, 3, 1.0)
-    assert list(e) == [0.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+    assert list(rm.keep_right_left(0, 3)) == [False, False, False, False, True, True]
+    assert list(rm.keep_right_dist(0, 3, 1.0)) == [3.0, 2.0, 1.0, 0.0, 3.0, 1.0]
     # heading west from 3 to 0, the south side is the left one
-    w = rm.keep_right_excess(3, 0, 1.0)
-    assert list(w) == [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    assert list(rm.keep_right_dist(3, 0, 1.0)) == [0.0, 1.0, 3.0, 3.0, 1.0, 2.0]
+    assert list(rm.keep_right_dist(3, 0, 0.0)) == list(rm.dist_to(0).astype(float))
+
+
+def test_keep_right_leads_a_lone_robot_home_without_circling():
+    """A robot alone follows the keep-right table: every move lowers it, so it arrives. (Here,
+    choosing among the shortest-path candidates alone by their keep-right cost, the robot
+    circled 141 - 28 - 42 for ever.)"""
+    from netguide.launch.roadmaps import sparse_random
+    from netguide.launch.scenarios import Problem
+    from netguide.launch.simulate import simulate_navigation
+
+    rm = sparse_random(4)
+    problem = Problem(roadmap=rm, starts=(43,), goals=(2,), queue=False, on_arrival="exit")
+    cfg = config(
+        sensors={"count": 36},
+        robots={"count": 1, "on_arrival": "exit"},
+        planner={"keep_right": 4.0},
+        limits={"max_cycles": 200},
+    )
+    net = SensorNetwork.build(rm, lattice_layout(rm, 36))
+    res = simulate_navigation(cfg, problem, net, count_bytes=False)
+    check(problem, res)
+    assert not res.stuck
+    assert res.frames[-1] == {0: None}
 
 
 @pytest.mark.parametrize("start, goal, right_first", [(0, 3, 1), (3, 0, 5)])
