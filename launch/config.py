@@ -113,18 +113,6 @@ class PlannerConfig(_Strict):
         "ahead on its shortest path, when that robot moved in the last cycle (else only a "
         "robot that moved in the last cycle gets wait paths)",
     )
-    oncoming_cost: float = Field(
-        default=0.0,
-        ge=0.0,
-        description="moves added to a candidate's length for every robot heading the other "
-        "way on its next lookahead vertices (0: off)",
-    )
-    lookahead: int = Field(
-        default=6,
-        ge=1,
-        le=32,
-        description="vertices ahead that oncoming_cost looks at",
-    )
     keep_right: float = Field(
         default=0.0,
         ge=0.0,

@@ -44,8 +44,6 @@ def planner_params(cfg: Config) -> PlannerParams:
         stay_payoff=p.stay_payoff,
         stay_cost=p.stay_cost,
         follow_waits=p.follow_waits,
-        oncoming_cost=p.oncoming_cost,
-        lookahead=p.lookahead,
         keep_right=p.keep_right,
         park_radius=p.park_radius,
         park_after=p.park_after,

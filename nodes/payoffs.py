@@ -5,8 +5,8 @@ gets ``0`` (the seed; ``stay_payoff: zero``), or, with ``stay_payoff: wait``, th
 waiting and then taking the shortest path, ``C - (d(s, g) + stay_cost)``; it is ``C`` when
 the agent already stands on its goal and stays there (the goal path of length 0). A path
 whose first move (after any waiting) goes back to the previous vertex has its payoff
-multiplied by ``backtrack_factor``. ``extra`` adds to a path's length in the
-payoff (the planner's ``oncoming_cost``). A seeded noise in ``[0, noise)``, drawn by the owning node from
+multiplied by ``backtrack_factor``. ``extra`` adds to a path's length in the payoff (the
+planner's ``keep_right``). A seeded noise in ``[0, noise)``, drawn by the owning node from
 ``(seed, cycle, robot)``, is added to every unary payoff and shipped with the candidates, so
 every node uses the same numbers.
 

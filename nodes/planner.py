@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from netguide.nodes.candidates import RawCandidate, candidate_paths, walk
+from netguide.nodes.candidates import RawCandidate, candidate_paths
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.payoffs import pairwise_factors, payoff_bound, prefixes, unary_payoffs
@@ -77,8 +77,6 @@ class PlannerParams:
     stay_payoff: str = "zero"
     stay_cost: float = 1.0
     follow_waits: bool = False
-    oncoming_cost: float = 0.0
-    lookahead: int = 6
     keep_right: float = 0.0
     park_radius: int = 2
     park_after: int = 0
@@ -182,55 +180,29 @@ class NodePlanner:
                 out.add(u)
         return out
 
-    def _way_costs(self, r: Report, raw: Sequence[RawCandidate]) -> list[float]:
-        """The moves each candidate's payoff adds to its length (the zero path: none).
-
-        * ``oncoming_cost`` for every robot heading the other way (its goal lies, as seen from
-          where it stands, against ``r``'s direction of travel) on the candidate's way: the
-          vertices of its prefix and then of the shortest path on, ``lookahead`` moves in all.
-        * ``keep_right``: a traffic rule. Entering a vertex left of the line from ``r``'s start
-          to its goal costs ``1 + keep_right`` moves: the candidate adds that for the left
-          vertices of its prefix, and from the prefix's end what keeping right costs on to the
-          goal (:meth:`Roadmap.keep_right_dist` less the plain distance). Opposite flows then
-          take different ways, and pass each other without one backing away."""
-        s = self.s
-        p = self.params
-        v = r.vertex
-        if v is None:
-            return [0.0] * len(raw)
-        xy = self.roadmap.xy
-        heading = xy[r.goal] - xy[v]
-        dg = self.roadmap.dist_to(r.goal)
+    def _keep_right_costs(self, r: Report, raw: Sequence[RawCandidate]) -> list[float]:
+        """``keep_right``, a traffic rule: entering a vertex left of the line from ``r``'s start
+        to its goal costs ``1 + keep_right`` moves. Each candidate's payoff adds that for the
+        left vertices of its prefix, and from the prefix's end what keeping right costs on to
+        the goal (:meth:`Roadmap.keep_right_dist` less the plain distance); the zero path adds
+        nothing. Opposite flows then take different ways and pass each other without one
+        backing away."""
         left, lane = self._lanes(r)
+        if left is None or lane is None:
+            return [0.0] * len(raw)
+        k = self.params.keep_right
+        dg = self.roadmap.dist_to(r.goal)
         out: list[float] = []
         for c in raw:
             if c.length == 0:
                 out.append(0.0)
                 continue
-            cost = 0.0
-            if lane is not None and left is not None:
-                for a, b in zip(c.prefix, c.prefix[1:], strict=False):
-                    if b != a and left[b]:
-                        cost += p.keep_right
-                end = c.prefix[-1]
-                if np.isfinite(lane[end]):
-                    cost += float(lane[end]) - float(dg[end])
-            if p.oncoming_cost > 0:
-                way = [
-                    *c.prefix[1:],
-                    *walk(self.roadmap, c.prefix[-1], dg, p.lookahead - p.horizon),
-                ]
-                seen = {v}
-                for x in way:
-                    if x in seen:
-                        continue
-                    seen.add(x)
-                    rid = s.occupied.get(x)
-                    if rid is None:
-                        continue
-                    other = s.known[rid].report
-                    if float(np.dot(heading, xy[other.goal] - xy[x])) < 0.0:
-                        cost += p.oncoming_cost
+            cost = k * sum(
+                1 for a, b in zip(c.prefix, c.prefix[1:], strict=False) if b != a and left[b]
+            )
+            end = c.prefix[-1]
+            if np.isfinite(lane[end]):
+                cost += float(lane[end]) - float(dg[end])
             out.append(cost)
         return out
 
@@ -398,7 +370,7 @@ class NodePlanner:
                 seed=p.seed,
                 cycle=s.cycle,
                 robot=r.robot,
-                extra=self._way_costs(r, raw) if p.oncoming_cost or p.keep_right else None,
+                extra=self._keep_right_costs(r, raw) if p.keep_right > 0 else None,
             )
             s.cands[r.robot] = tuple(cands)
             out.append(CandidateSet(r.robot, tuple(cands)))

@@ -220,28 +220,6 @@ def test_follow_waits_offer_following_a_robot_that_moves_on(ahead_waited):
         assert bool(follows) == (follow and ahead_waited == 0)
 
 
-def test_oncoming_cost_prices_the_way_through_robots_heading_the_other_way():
-    """Two ways round a block; one runs through a robot heading towards us, the other through
-    one heading our way. With ``oncoming_cost`` only the first costs more (by that many moves
-    per oncoming robot); without it, both are priced by their length alone."""
-    rm = _two_ways()
-    net = SensorNetwork.build(rm, lattice_layout(rm, 1))
-    reports = [
-        Report(robot=0, vertex=0, prev=None, goal=3, start=0),
-        Report(robot=1, vertex=2, prev=3, goal=0, start=3),  # south, heading west: oncoming
-        Report(robot=2, vertex=5, prev=4, goal=3, start=0),  # north, heading east: our way
-    ]
-    pay: dict[float, dict[int, float]] = {}
-    for cost in (0.0, 4.0):
-        node = NodePlanner(0, rm, net, PlannerParams(oncoming_cost=cost, noise=0.0))
-        node.start_cycle(0, reports)
-        node.on_info({})
-        pay[cost] = {c.first: c.payoff for c in node.s.cands[0] if c.length > 0}
-    assert pay[0.0][1] == pay[0.0][4]
-    assert pay[4.0][4] == pay[0.0][4]
-    assert pay[4.0][1] == pay[0.0][1] - 4.0
-
-
 def _two_ways():
     from netguide.nodes.roadmap import Roadmap
 
