@@ -42,6 +42,9 @@ PAPER_ENVS: dict[str, dict[str, Any]] = {
     "sparse-random": {
         "roadmap": {"generator": "sparse-random"},
         "robots": {"scenario": "west-east"},
+        # two-way traffic on a roadmap of mean degree 4: opposite flows keep apart (on the
+        # dense grid and on the MAPF suite these settings cost more than they gain)
+        "planner": {"keep_right": 1.0, "follow_waits": True},
     },
 }
 
@@ -395,7 +398,12 @@ def write_outputs(
     md.append(
         f"{len(rows)} runs, {opt.seeds} seeds per cell (paper) / instances as listed (mapf), "
         f"{opt.jobs} jobs in parallel, {wall:.0f} s wall. Planner overrides: "
-        f"{json.dumps(opt.planner) if opt.planner else 'none'}. Planning times are per cycle, "
+        f"{json.dumps(opt.planner) if opt.planner else 'none'}. Per-environment planner "
+        "settings (paper suite): "
+        + "; ".join(
+            f"{e}: {json.dumps(c['planner'])}" for e, c in PAPER_ENVS.items() if "planner" in c
+        )
+        + ". Planning times are per cycle, "
         "all nodes in one process (`simulate`)"
         + (" and shared cores" if opt.jobs > 1 else "")
         + "."
