@@ -45,6 +45,13 @@ QUEUED_EXIT: dict[str, Any] = {
     **NO_CUT,
 }
 
+#: the traffic settings of the paper suite's sparse random cells (the keep-right tables are
+#: built in each node process)
+QUEUED_EXIT_TRAFFIC: dict[str, Any] = {
+    **QUEUED_EXIT,
+    "planner": {**NO_CUT["planner"], "keep_right": 1.0, "follow_waits": True},
+}
+
 
 def _cfg(data: dict[str, Any], **over: Any) -> Config:
     merged = {**data, **over}
@@ -65,7 +72,11 @@ def _summary(out: Path) -> dict[str, Any]:
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("data", [RANDOM_STAY, QUEUED_EXIT], ids=["random-stay", "queued-exit"])
+@pytest.mark.parametrize(
+    "data",
+    [RANDOM_STAY, QUEUED_EXIT, QUEUED_EXIT_TRAFFIC],
+    ids=["random-stay", "queued-exit", "queued-exit-keep-right"],
+)
 def test_run_writes_the_same_trace_as_simulate(tmp_path: Path, data: dict[str, Any]) -> None:
     cfg = _cfg(data)
     before = children_of(os.getpid())
