@@ -22,8 +22,11 @@ in turn): for every successor ``u`` that another agent occupies now, and for the
 the agent's shortest path, the path that waits one cycle and then enters ``u``. An agent held up
 by a robot parked on its goal (``on_arrival: stay``) keeps the wait path into that robot's vertex
 for as long as it waits (``wait_into``): it is what tells the parked robot to step aside, and a
-parked robot never waits for it in turn. It starts by staying, so the stop-safety rule holds; it lets the
-payoffs say "let me through, I will follow", which the zero path (payoff 0) cannot.
+parked robot never waits for it in turn. With the planner's ``follow_waits``, ``wait_into`` also
+holds the robots ahead on the agent's way that moved in the last cycle: the agent may keep
+waiting to follow them while they keep moving. A wait path starts by staying, so the
+stop-safety rule holds; it lets the payoffs say "let me through, I will follow", which the zero
+path (payoff 0) cannot.
 
 *Parking* (``park_radius``): for every vertex ``w`` at most ``park_radius`` moves away (first move
 free) that brings the agent no closer to its goal (``d(w, g) >= d(s, g)``: a refuge, not
