@@ -42,6 +42,9 @@ always). With ``ties`` every path is also offered walked the other way (highest 
 same length: the payoffs then let one of two such agents take the parallel way instead of
 stopping or detouring.
 
+*Keep right* (``lane``, the planner's ``keep_right``): the path down the agent's keep-right
+distance table (first move free), so that the agent can follow the cost its payoffs charge.
+
 *Merging.* Only the first ``horizon`` moves enter the pairwise payoffs, so candidates with the
 same ``horizon``-prefix differ only in length; the shortest dominates (equal pairwise payoffs,
 higher unary payoff) and the others are dropped. The max-plus argmax is unchanged by this, the
@@ -63,6 +66,17 @@ from netguide.nodes.roadmap import UNREACHABLE, Roadmap
 class RawCandidate:
     prefix: tuple[int, ...]
     length: int
+
+
+@dataclass(frozen=True)
+class Lane:
+    """An agent's keep-right tables: which vertices lie left of its line from start to goal,
+    the distance to its goal when entering one of them costs ``1 + weight`` moves, and
+    ``weight``."""
+
+    left: npt.NDArray[np.bool_]
+    dist: npt.NDArray[np.float64]
+    weight: float
 
 
 def walk(
@@ -99,9 +113,12 @@ def _prefix(
         seq += walk(roadmap, u, dist_via, horizon + 1 - len(seq), high)
     if len(seq) < horizon + 1:
         seq += walk(roadmap, seq[-1], dist_goal, horizon + 1 - len(seq), high)
-    while len(seq) < horizon + 1:
-        seq.append(seq[-1])
-    return tuple(seq[: horizon + 1])
+    return _padded(seq, horizon)
+
+
+def _padded(seq: list[int], horizon: int) -> tuple[int, ...]:
+    """``seq`` cut or padded (waiting at its last vertex) to ``horizon + 1`` positions."""
+    return tuple((seq + [seq[-1]] * (horizon + 1 - len(seq)))[: horizon + 1])
 
 
 def candidate_paths(
@@ -119,6 +136,7 @@ def candidate_paths(
     ties: bool = False,
     wait_into: Collection[int] | None = None,
     parked: Collection[int] = (),
+    lane: Lane | None = None,
 ) -> list[RawCandidate]:
     """The merged candidate set of an agent at ``s``; the zero path comes first.
 
@@ -126,7 +144,9 @@ def candidate_paths(
     |V|)``); ``occupied`` the vertices other agents occupy now. ``wait_into``, when given,
     restricts the wait paths to the occupied successors in it. ``parked``: vertices where robots
     stand parked on their goals (``on_arrival: stay``); when the agent's shortest path runs into
-    one within the horizon, the shortest path around them is a candidate too.
+    one within the horizon, the shortest path around them is a candidate too. ``lane``: the
+    keep-right tables of the agent (the planner's ``keep_right``); the path down them is a
+    candidate too.
     """
     dg = roadmap.dist_to(goal)
     zero = RawCandidate(prefix=(s,) * (horizon + 1), length=0)
@@ -190,6 +210,8 @@ def candidate_paths(
                     best[pre] = length
     if parked:
         _add_detour(roadmap, s, goal, dg, parked, occupied, horizon, best)
+    if lane is not None and s != goal:
+        _add_lane(roadmap, s, goal, dg, lane, occupied, horizon, best)
     if park_radius > 0:
         _add_parks(roadmap, s, dg, occupied, min(park_radius, horizon), horizon, best)
     out = [zero]
@@ -231,11 +253,38 @@ def _add_detour(
     if not free:
         return
     u = min(free, key=lambda v: (int(dist[v]), v))
-    seq = [s, u, *walk(roadmap, u, dist, horizon - 1)]
-    while len(seq) < horizon + 1:
-        seq.append(seq[-1])
-    pre = tuple(seq[: horizon + 1])
+    pre = _padded([s, u, *walk(roadmap, u, dist, horizon - 1)], horizon)
     length = 1 + int(dist[u])
+    if pre not in best or length < best[pre]:
+        best[pre] = length
+
+
+def _add_lane(
+    roadmap: Roadmap,
+    s: int,
+    goal: int,
+    dg: npt.NDArray[np.int32],
+    lane: Lane,
+    occupied: Collection[int],
+    horizon: int,
+    best: dict[tuple[int, ...], int],
+) -> None:
+    """The path down the keep-right distance table (first move into a free vertex), its length
+    that of the prefix and then the shortest path on. The other candidates are shortest paths,
+    which may all run left; without this one, an agent would choose among them by a cost they
+    do not minimise, and could circle. With it, an agent alone follows the table to its goal."""
+
+    def step(u: int) -> tuple[float, int]:
+        return (float(lane.dist[u]) + 1.0 + lane.weight * float(lane.left[u]), u)
+
+    free = [u for u in roadmap.succ[s] if u not in occupied and np.isfinite(lane.dist[u])]
+    if not free:
+        return
+    seq = [s, min(free, key=step)]
+    while len(seq) < horizon + 1 and seq[-1] != goal:
+        seq.append(min(roadmap.succ[seq[-1]], key=step))
+    length = len(seq) - 1 + int(dg[seq[-1]])
+    pre = _padded(seq, horizon)
     if pre not in best or length < best[pre]:
         best[pre] = length
 
@@ -267,7 +316,7 @@ def _add_parks(
                 while way[-1] != s:
                     way.append(parent[way[-1]])
                 way.reverse()
-                pre = tuple(way + [w] * (horizon + 1 - len(way)))
+                pre = _padded(way, horizon)
                 length = horizon + int(dg[w])
                 if pre not in best or length < best[pre]:
                     best[pre] = length

@@ -40,9 +40,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import numpy.typing as npt
 
-from netguide.nodes.candidates import RawCandidate, candidate_paths
+from netguide.nodes.candidates import Lane, RawCandidate, candidate_paths
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.payoffs import pairwise_factors, payoff_bound, prefixes, unary_payoffs
@@ -180,78 +179,38 @@ class NodePlanner:
                 out.add(u)
         return out
 
-    def _keep_right_costs(self, r: Report, raw: Sequence[RawCandidate]) -> list[float]:
+    def _lane(self, r: Report) -> Lane | None:
+        """``keep_right``: ``r``'s keep-right tables (``None`` when off)."""
+        k = self.params.keep_right
+        if k <= 0 or r.vertex is None:
+            return None
+        return Lane(
+            left=self.roadmap.keep_right_left(r.start, r.goal),
+            dist=self.roadmap.keep_right_dist(r.start, r.goal, k),
+            weight=k,
+        )
+
+    def _keep_right_costs(self, r: Report, raw: Sequence[RawCandidate], lane: Lane) -> list[float]:
         """``keep_right``, a traffic rule: entering a vertex left of the line from ``r``'s start
         to its goal costs ``1 + keep_right`` moves. Each candidate's payoff adds that for the
         left vertices of its prefix, and from the prefix's end what keeping right costs on to
         the goal (:meth:`Roadmap.keep_right_dist` less the plain distance); the zero path adds
         nothing. Opposite flows then take different ways and pass each other without one
         backing away."""
-        left, lane = self._lanes(r)
-        if left is None or lane is None:
-            return [0.0] * len(raw)
-        k = self.params.keep_right
         dg = self.roadmap.dist_to(r.goal)
         out: list[float] = []
         for c in raw:
             if c.length == 0:
                 out.append(0.0)
                 continue
-            cost = k * sum(
-                1 for a, b in zip(c.prefix, c.prefix[1:], strict=False) if b != a and left[b]
+            cost = lane.weight * sum(
+                1 for a, b in zip(c.prefix, c.prefix[1:], strict=False) if b != a and lane.left[b]
             )
             end = c.prefix[-1]
-            if np.isfinite(lane[end]):
-                cost += float(lane[end]) - float(dg[end])
+            if np.isfinite(lane.dist[end]):
+                cost += float(lane.dist[end]) - float(dg[end])
             out.append(cost)
         return out
-
-    def _lanes(
-        self, r: Report
-    ) -> tuple[npt.NDArray[np.bool_] | None, npt.NDArray[np.float64] | None]:
-        """``keep_right``: which vertices lie left of ``r``'s line, and the distance table to its
-        goal that charges for them (``None, None`` when off)."""
-        k = self.params.keep_right
-        if k <= 0:
-            return None, None
-        return (
-            self.roadmap.keep_right_left(r.start, r.goal),
-            self.roadmap.keep_right_dist(r.start, r.goal, k),
-        )
-
-    def _with_lane_path(
-        self, r: Report, raw: list[RawCandidate], occupied: set[int]
-    ) -> list[RawCandidate]:
-        """``keep_right``: ``raw`` and the path that goes down the keep-right distance table
-        (first move into a free vertex). The candidates are shortest paths, which may all run
-        left; without this one, a robot would choose among them by a cost they do not
-        minimise, and could circle. With it, a robot alone follows the table to its goal."""
-        left, lane = self._lanes(r)
-        v = r.vertex
-        if left is None or lane is None or v is None or v == r.goal:
-            return raw
-        k = self.params.keep_right
-        succ = self.roadmap.succ
-
-        def step(u: int) -> tuple[float, int]:
-            return (float(lane[u]) + 1.0 + k * float(left[u]), u)
-
-        free = [u for u in succ[v] if u not in occupied and np.isfinite(lane[u])]
-        if not free:
-            return raw
-        seq = [v, min(free, key=step)]
-        while len(seq) < self.params.horizon + 1 and seq[-1] != r.goal:
-            seq.append(min(succ[seq[-1]], key=step))
-        moves = len(seq) - 1
-        seq += [seq[-1]] * (self.params.horizon + 1 - len(seq))
-        pre = tuple(seq)
-        length = moves + int(self.roadmap.dist_to(r.goal)[seq[-1]])
-        rest = [c for c in raw[1:] if c.prefix != pre]
-        if len(rest) < len(raw) - 1:
-            length = min(length, next(c.length for c in raw[1:] if c.prefix == pre))
-        rest.append(RawCandidate(prefix=pre, length=length))
-        rest.sort(key=lambda c: (c.length, c.prefix))
-        return [raw[0], *rest]
 
     def _entry_ring(self, v: int, radius: int) -> set[int]:
         """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
@@ -338,6 +297,7 @@ class NodePlanner:
             if v is None:
                 continue
             occ = {u for u in s.occupied if u != v}
+            lane = self._lane(r)
             wait_into = {u for u in self.roadmap.succ[v] if u in parked_all}
             if p.follow_waits and r.waited > 0:
                 wait_into |= self._flowing(r)
@@ -356,9 +316,8 @@ class NodePlanner:
                 p.ties,
                 None if r.waited == 0 else wait_into,
                 parked_all - {v} if p.detours else (),
+                lane,
             )
-            if p.keep_right > 0:
-                raw = self._with_lane_path(r, raw, occ)
             cands = unary_payoffs(
                 raw,
                 prev=r.prev,
@@ -370,7 +329,7 @@ class NodePlanner:
                 seed=p.seed,
                 cycle=s.cycle,
                 robot=r.robot,
-                extra=self._keep_right_costs(r, raw) if p.keep_right > 0 else None,
+                extra=self._keep_right_costs(r, raw, lane) if lane is not None else None,
             )
             s.cands[r.robot] = tuple(cands)
             out.append(CandidateSet(r.robot, tuple(cands)))

@@ -42,6 +42,7 @@ class Roadmap:
     _lanes: dict[tuple[int, int, float], npt.NDArray[np.float64]] = field(
         default_factory=dict, repr=False
     )
+    _left: dict[tuple[int, int], npt.NDArray[np.bool_]] = field(default_factory=dict, repr=False)
 
     @staticmethod
     def from_edges(
@@ -116,10 +117,17 @@ class Roadmap:
         return d
 
     def keep_right_left(self, start: int, goal: int) -> npt.NDArray[np.bool_]:
-        """``left[x]``: ``x`` lies left of the line from ``start`` to ``goal``."""
+        """``left[x]``: ``x`` lies left of the line from ``start`` to ``goal`` (cached)."""
+        key = (int(start), int(goal))
+        hit = self._left.get(key)
+        if hit is not None:
+            return hit
         line = self.xy[goal] - self.xy[start]
         off = self.xy - self.xy[start]
-        return np.asarray((line[0] * off[:, 1] - line[1] * off[:, 0]) > 0.0)
+        out = np.asarray((line[0] * off[:, 1] - line[1] * off[:, 0]) > 0.0)
+        out.setflags(write=False)
+        self._left[key] = out
+        return out
 
     def keep_right_dist(self, start: int, goal: int, weight: float) -> npt.NDArray[np.float64]:
         """``W[x]``: the distance from ``x`` to ``goal`` when entering a vertex left of the line
