@@ -24,7 +24,6 @@ import json
 import logging
 import multiprocessing as mp
 import os
-import signal
 import sys
 import time
 from collections.abc import Iterable, Sequence
@@ -265,12 +264,11 @@ def run_job(job: Job) -> dict[str, Any]:
 def _init_worker(parent: int) -> None:
     """A pool worker: one thread for numpy, and it dies with the bench (a killed bench must
     not leave its runs behind)."""
-    from netguide.launch.forkserver import set_parent_death_signal
+    from netguide.launch.forkserver import BLAS_ENV, die_with_parent
 
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-    set_parent_death_signal(signal.SIGKILL)
-    if os.getppid() != parent:  # the bench died before the call
+    for var, value in BLAS_ENV.items():
+        os.environ.setdefault(var, value)
+    if not die_with_parent(parent):
         os._exit(1)
 
 

@@ -144,6 +144,13 @@ def set_parent_death_signal(sig: int = signal.SIGKILL) -> None:
         raise OSError(err, f"prctl(PR_SET_PDEATHSIG): {os.strerror(err)}")
 
 
+def die_with_parent(parent_pid: int) -> bool:
+    """Have this process SIGKILLed when its parent exits; False if the parent ``parent_pid``
+    is gone already (it died before the request took effect)."""
+    set_parent_death_signal(signal.SIGKILL)
+    return os.getppid() == parent_pid
+
+
 def resolve_target(name: str) -> Callable[[Any], Any]:
     """``"pkg.mod:func"`` -> the function (imported here, so forks share it)."""
     module, sep, attr = name.partition(":")
@@ -176,8 +183,7 @@ def _child_main(
         signal.signal(signal.SIGCHLD, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, _sigterm_exit)
-        set_parent_death_signal(signal.SIGKILL)
-        if os.getppid() != server_pid:  # the server died before prctl took effect
+        if not die_with_parent(server_pid):
             os._exit(1)
         for fd in closing:
             with contextlib.suppress(OSError):
@@ -358,8 +364,7 @@ class _Server:
 
 def serve(fd: int, parent_pid: int, preload: Sequence[str], sys_path: Sequence[str]) -> int:
     """The fork server's main loop on the socket ``fd``."""
-    set_parent_death_signal(signal.SIGKILL)
-    if os.getppid() != parent_pid:
+    if not die_with_parent(parent_pid):
         return 1
     for p in reversed(sys_path):
         sys.path.insert(0, p)
