@@ -41,9 +41,16 @@ PAPER_ENVS: dict[str, dict[str, Any]] = {
     "sparse-random": {
         "roadmap": {"generator": "sparse-random"},
         "robots": {"scenario": "west-east"},
-        # two-way traffic on a roadmap of mean degree 4: opposite flows keep apart (on the
-        # dense grid and on the MAPF suite these settings cost more than they gain)
-        "planner": {"keep_right": 1.0, "follow_waits": True},
+        # two-way traffic on a roadmap of mean degree 4: opposite flows keep apart, and a robot
+        # waits a few cycles rather than back away (on the dense grid and on the MAPF suite the
+        # traffic settings cost more than they gain)
+        "planner": {
+            "keep_right": 1.0,
+            "follow_waits": True,
+            "stay_payoff": "wait",
+            "stay_cost": 6.0,
+            "stay_patience": 3,
+        },
     },
 }
 

@@ -107,6 +107,13 @@ class PlannerConfig(_Strict):
         description="with stay_payoff wait: the zero path is worth the shortest path plus this "
         "many moves",
     )
+    stay_patience: int | None = Field(
+        default=None,
+        ge=1,
+        description="with stay_payoff wait: a robot that has waited this many cycles in a row "
+        "values the zero path at 0 again (the seed's value), below any move, so a standoff "
+        "where one robot must back away breaks (null: never)",
+    )
     follow_waits: bool = Field(
         default=False,
         description="offer a robot that has waited the paths that wait and then follow a robot "

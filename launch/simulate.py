@@ -43,6 +43,7 @@ def planner_params(cfg: Config) -> PlannerParams:
         detours=p.detours,
         stay_payoff=p.stay_payoff,
         stay_cost=p.stay_cost,
+        stay_patience=p.stay_patience,
         follow_waits=p.follow_waits,
         keep_right=p.keep_right,
         park_radius=p.park_radius,

@@ -2,9 +2,10 @@
 
 Unary: ``f_i(pi) = C - len(pi)`` with ``C`` an upper bound on candidate lengths; the zero path
 gets ``0`` (the seed; ``stay_payoff: zero``), or, with ``stay_payoff: wait``, the payoff of
-waiting and then taking the shortest path, ``C - (d(s, g) + stay_cost)``; it is ``C`` when
-the agent already stands on its goal and stays there (the goal path of length 0). A path
-whose first move (after any waiting) goes back to the previous vertex has its payoff
+waiting and then taking the shortest path, ``C - (d(s, g) + stay_cost)`` (the planner passes
+it as ``stay_value``; ``0`` again once the robot has waited ``stay_patience`` cycles); it is
+``C`` when the agent already stands on its goal and stays there (the goal path of length 0). A
+path whose first move (after any waiting) goes back to the previous vertex has its payoff
 multiplied by ``backtrack_factor``. ``extra`` adds to a path's length in the payoff (the
 planner's ``keep_right``). A seeded noise in ``[0, noise)``, drawn by the owning node from
 ``(seed, cycle, robot)``, is added to every unary payoff and shipped with the candidates, so

@@ -75,6 +75,7 @@ class PlannerParams:
     detours: bool = False
     stay_payoff: str = "zero"
     stay_cost: float = 1.0
+    stay_patience: int | None = None
     follow_waits: bool = False
     keep_right: float = 0.0
     park_radius: int = 2
@@ -229,13 +230,21 @@ class NodePlanner:
         ring.discard(v)
         return ring
 
-    def _stay_value(self, r: Report) -> float:
+    def _stay_value(self, r: Report, lane: Lane | None) -> float:
         """The unary payoff of the zero path: ``0`` (``stay_payoff: zero``), or that of waiting
-        ``stay_cost`` cycles and then taking the shortest path (``wait``)."""
+        ``stay_cost`` cycles and then taking the shortest path (``wait``; with ``keep_right``,
+        the way down the keep-right table, as the moving candidates are priced). A robot that
+        has waited ``stay_patience`` cycles in a row values it at ``0`` again: below any move,
+        a backtrack included, so a standoff where one robot must back away breaks."""
         p = self.params
-        if p.stay_payoff == "zero" or r.vertex is None:
+        v = r.vertex
+        patient = p.stay_patience is None or r.waited < p.stay_patience
+        if p.stay_payoff == "zero" or v is None or not patient:
             return 0.0
-        return self.bound - float(self.roadmap.dist_to(r.goal)[r.vertex]) - p.stay_cost
+        dist = float(self.roadmap.dist_to(r.goal)[v])
+        if lane is not None and np.isfinite(lane.dist[v]):
+            dist = float(lane.dist[v])
+        return self.bound - dist - p.stay_cost
 
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
@@ -322,7 +331,7 @@ class NodePlanner:
                 raw,
                 prev=r.prev,
                 at_goal_stays=(v == r.goal),
-                stay_value=self._stay_value(r),
+                stay_value=self._stay_value(r, lane),
                 bound=self.bound,
                 backtrack_factor=p.backtrack_factor,
                 noise=p.noise,

@@ -279,3 +279,29 @@ def test_keep_right_prices_the_left_way(start, goal, right_first):
     assert pay[0.0][right_first] == pay[0.0][left_first]
     assert pay[1.5][right_first] == pay[0.0][right_first]
     assert pay[1.5][left_first] == pay[0.0][left_first] - 3.0
+
+
+@pytest.mark.parametrize(
+    "waited, patience, zero_is_seed", [(0, 4, False), (3, 4, False), (4, 4, True), (9, None, False)]
+)
+def test_stay_patience_gives_the_zero_path_back_its_seed_value(waited, patience, zero_is_seed):
+    """With ``stay_payoff: wait`` the zero path is worth waiting and then the shortest path;
+    once the robot has waited ``stay_patience`` cycles it is worth 0 again, below a backtrack,
+    so a robot facing another in a corridor backs away instead of waiting for ever."""
+    rm = _two_ways()
+    net = SensorNetwork.build(rm, lattice_layout(rm, 1))
+    params = PlannerParams(
+        noise=0.0, stay_payoff="wait", stay_cost=3.0, stay_patience=patience, backtrack_factor=0.5
+    )
+    node = NodePlanner(0, rm, net, params)
+    me = Report(robot=0, vertex=1, prev=0, goal=3, start=0, waited=waited)
+    node.start_cycle(0, [me])
+    node.on_info({})
+    zero = next(c for c in node.s.cands[0] if c.length == 0)
+    back = next(c for c in node.s.cands[0] if c.first == 0)
+    if zero_is_seed:
+        assert zero.payoff == 0.0
+        assert back.payoff > zero.payoff
+    else:
+        assert zero.payoff == node.bound - 2 - 3.0
+        assert back.payoff < zero.payoff
