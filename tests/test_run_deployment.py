@@ -49,7 +49,14 @@ QUEUED_EXIT: dict[str, Any] = {
 #: built in each node process)
 QUEUED_EXIT_TRAFFIC: dict[str, Any] = {
     **QUEUED_EXIT,
-    "planner": {**NO_CUT["planner"], "keep_right": 1.0, "follow_waits": True},
+    "planner": {
+        **NO_CUT["planner"],
+        "keep_right": 1.0,
+        "follow_waits": True,
+        "stay_payoff": "wait",
+        "stay_cost": 6.0,
+        "stay_patience": 3,
+    },
 }
 
 
@@ -75,7 +82,7 @@ def _summary(out: Path) -> dict[str, Any]:
 @pytest.mark.parametrize(
     "data",
     [RANDOM_STAY, QUEUED_EXIT, QUEUED_EXIT_TRAFFIC],
-    ids=["random-stay", "queued-exit", "queued-exit-keep-right"],
+    ids=["random-stay", "queued-exit", "queued-exit-traffic"],
 )
 def test_run_writes_the_same_trace_as_simulate(tmp_path: Path, data: dict[str, Any]) -> None:
     cfg = _cfg(data)
