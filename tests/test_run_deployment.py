@@ -17,6 +17,7 @@ import pytest
 import yaml
 from conftest import children_of
 
+from netguide.launch.bench import PAPER_ENVS
 from netguide.launch.cli_run import simulate_to
 from netguide.launch.config import Config, load_config
 from netguide.launch.orchestrator import Deployment, run_deployment
@@ -49,14 +50,8 @@ QUEUED_EXIT: dict[str, Any] = {
 #: built in each node process)
 QUEUED_EXIT_TRAFFIC: dict[str, Any] = {
     **QUEUED_EXIT,
-    "planner": {
-        **NO_CUT["planner"],
-        "keep_right": 1.0,
-        "follow_waits": True,
-        "stay_payoff": "wait",
-        "stay_cost": 6.0,
-        "stay_patience": 3,
-    },
+    # the paper suite's settings for two-way traffic on sparse-random
+    "planner": {**NO_CUT["planner"], **PAPER_ENVS["sparse-random"]["planner"]},
 }
 
 
