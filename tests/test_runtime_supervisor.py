@@ -232,8 +232,13 @@ def start_orchestrator(tmp_path: Path, run: str, n: int) -> tuple[subprocess.Pop
 @pytest.mark.timeout(60)
 def test_ctrl_c_of_the_orchestrator_leaves_nothing(tmp_path: Path) -> None:
     proc, pids = start_orchestrator(tmp_path, "ctrlc", 6)
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=30)
+    try:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:  # it ignored Ctrl-C: end it (its children die with it)
+            proc.kill()
+            proc.wait()
     assert proc.returncode != 0  # KeyboardInterrupt
     assert wait_gone(pids | {proc.pid}, 30) == set()
 
