@@ -42,8 +42,8 @@ PAPER_ENVS: dict[str, dict[str, Any]] = {
         "roadmap": {"generator": "sparse-random"},
         "robots": {"scenario": "west-east"},
         # two-way traffic on a roadmap of mean degree 4: opposite flows keep apart, and a robot
-        # waits a few cycles rather than back away (on the dense grid and on the MAPF suite the
-        # traffic settings cost more than they gain)
+        # waits a few cycles rather than back away (on the dense grid and on the MAPF suite
+        # keep_right and follow_waits cost more than they gain)
         "planner": {
             "keep_right": 1.0,
             "follow_waits": True,
