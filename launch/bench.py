@@ -269,8 +269,9 @@ def run_job(job: Job) -> dict[str, Any]:
 
 
 def _init_worker(parent: int) -> None:
-    """A pool worker: one thread for numpy, and it dies with the bench (a killed bench must
-    not leave its runs behind)."""
+    """A pool worker: it dies with the bench (a killed bench must not leave its runs behind).
+    The one-thread settings reach only the libraries a worker loads itself: numpy's BLAS was
+    loaded by the bench before the fork and keeps the thread count it started with."""
     from netguide.launch.forkserver import BLAS_ENV, die_with_parent
 
     for var, value in BLAS_ENV.items():

@@ -196,8 +196,9 @@ class NodePlanner:
         to its goal costs ``1 + keep_right`` moves. Each candidate's payoff adds that for the
         left vertices of its prefix, and from the prefix's end what keeping right costs on to
         the goal (:meth:`Roadmap.keep_right_dist` less the plain distance); the zero path adds
-        nothing. Opposite flows then take different ways and pass each other without one
-        backing away."""
+        nothing here (with ``stay_payoff: wait``, :meth:`_stay_value` prices waiting on the
+        keep-right table itself). Opposite flows then take different ways and pass each other
+        without one backing away."""
         dg = self.roadmap.dist_to(r.goal)
         out: list[float] = []
         for c in raw:

@@ -50,7 +50,6 @@ QUEUED_EXIT: dict[str, Any] = {
 #: built in each node process)
 QUEUED_EXIT_TRAFFIC: dict[str, Any] = {
     **QUEUED_EXIT,
-    # the paper suite's settings for two-way traffic on sparse-random
     "planner": {**NO_CUT["planner"], **PAPER_ENVS["sparse-random"]["planner"]},
 }
 
