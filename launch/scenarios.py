@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from netguide.launch.config import Config
+from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError
 from netguide.launch.roadmaps import (
     GridMap,

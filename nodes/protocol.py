@@ -1,7 +1,7 @@
 """The values nodes and robots exchange in one planning cycle (navigate.md "One planning cycle").
 
 These are the planner's domain types: plain frozen dataclasses, free of any transport. The
-runtime maps them to and from its wire schemas (``netguide.runtime.messages``); ``simulate``
+runtime maps them to and from its wire schemas (``netguide.runtime.wire.messages``); ``simulate``
 hands them over directly. The phases of a cycle, in order, are :data:`PHASES`.
 """
 

@@ -3,7 +3,7 @@ planning cycle").
 
 :class:`NodeShell` moves messages and enforces deadlines around the pure
 :class:`~netguide.nodes.planner.NodePlanner`; it hands the planner, phase by phase, exactly
-what :class:`~netguide.launch.engine.InProcessNetwork` hands it in ``netguide simulate`` when
+what :class:`~netguide.launch.missions.navigate.engine.InProcessNetwork` hands it in ``netguide simulate`` when
 nothing is lost or late, so both produce the same plans. One cycle::
 
     ping its robots  -> reports        (robots expected: see below; deadline)
@@ -56,11 +56,13 @@ from typing import Any
 
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
-from netguide.runtime import convert
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
 from netguide.runtime.faults import child_transport
 from netguide.runtime.keys import Keys, proc_name
-from netguide.runtime.messages import (
+from netguide.runtime.screen import ScreenedQueue, Whereabouts, inbox_check, report_check
+from netguide.runtime.transport import Delivery, Transport
+from netguide.runtime.wire import convert
+from netguide.runtime.wire.messages import (
     Heartbeat,
     MaxPlus,
     MessageFactory,
@@ -70,9 +72,7 @@ from netguide.runtime.messages import (
     Stop,
     Tick,
 )
-from netguide.runtime.messages import Report as WireReport
-from netguide.runtime.screen import ScreenedQueue, Whereabouts, inbox_check, report_check
-from netguide.runtime.transport import Delivery, Transport
+from netguide.runtime.wire.messages import Report as WireReport
 from netguide.runtime.world import World, load_world
 
 log = logging.getLogger(__name__)

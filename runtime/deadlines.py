@@ -23,8 +23,8 @@ from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Protocol, TypeVar
 
-from netguide.runtime.messages import Envelope
 from netguide.runtime.transport import Delivery
+from netguide.runtime.wire.messages import Envelope
 
 T = TypeVar("T")
 

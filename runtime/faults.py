@@ -50,8 +50,8 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError,
 
 from netguide.runtime.deadlines import Clock, MonotonicClock
 from netguide.runtime.keys import KeySchemeError, link_of
-from netguide.runtime.messages import Envelope, Prepared
 from netguide.runtime.transport import Delivery, LivelinessEvent, Token, Transport
+from netguide.runtime.wire.messages import Envelope, Prepared
 
 log = logging.getLogger(__name__)
 

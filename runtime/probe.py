@@ -1,7 +1,7 @@
 """A probe process: the smallest well-behaved member of a deployment.
 
 It opens a Zenoh client session, declares its liveliness token, answers every ``ctl/tick``
-with a :class:`~netguide.runtime.messages.Heartbeat` on its metrics key and leaves on
+with a :class:`~netguide.runtime.wire.messages.Heartbeat` on its metrics key and leaves on
 ``ctl/stop``. The runtime's multi-process tests and start-up benchmark deploy it; node and
 robot shells follow the same skeleton.
 
@@ -15,9 +15,9 @@ import logging
 from typing import Any
 
 from netguide.runtime.keys import Keys, proc_name
-from netguide.runtime.messages import Heartbeat, MessageFactory, Stop, Tick
 from netguide.runtime.session import SessionSpec
 from netguide.runtime.transport import ZenohTransport
+from netguide.runtime.wire.messages import Heartbeat, MessageFactory, Stop, Tick
 
 log = logging.getLogger(__name__)
 

@@ -17,8 +17,8 @@ from collections import Counter
 from collections.abc import Callable, Collection, Sequence
 
 from netguide.runtime.keys import KeySchemeError, parse_key, proc_name
-from netguide.runtime.messages import Report
 from netguide.runtime.transport import Delivery
+from netguide.runtime.wire.messages import Report
 
 #: a check returns ``None`` to accept a delivery, or the cause it is dropped for
 Check = Callable[[Delivery], str | None]

@@ -34,7 +34,8 @@ from dataclasses import dataclass, field
 from functools import cache, lru_cache
 from typing import Any, NamedTuple, Protocol
 
-from netguide.runtime.messages import (
+from netguide.runtime.session import Router, SessionSpec, free_port, zenoh_config
+from netguide.runtime.wire.messages import (
     MAX_MESSAGE_BYTES,
     DecodeError,
     Envelope,
@@ -42,7 +43,6 @@ from netguide.runtime.messages import (
     decode,
     encode,
 )
-from netguide.runtime.session import Router, SessionSpec, free_port, zenoh_config
 
 __all__ = [
     "Delivery",

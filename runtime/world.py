@@ -31,9 +31,9 @@ class World:
 
 def build_world(config: dict[str, Any], base: str | None) -> World:
     """Build the world from a config (``Config.model_dump(mode="json")``)."""
-    from netguide.launch.config import Config
+    from netguide.launch.config.model import Config
+    from netguide.launch.missions.navigate.simulate import build_network, planner_params
     from netguide.launch.scenarios import build_problem
-    from netguide.launch.simulate import build_network, planner_params
 
     cfg = Config.model_validate(config)
     problem = build_problem(cfg, Path(base) if base else None)
@@ -43,7 +43,7 @@ def build_world(config: dict[str, Any], base: str | None) -> World:
 def load_world(cfg: dict[str, Any]) -> World:
     """The world shared by the fork server under ``cfg["world"]``, or one built from
     ``cfg["config"]`` (and ``cfg["base"]``) when nothing was shared."""
-    from netguide.launch.forkserver import shared
+    from netguide.launch.deploy.forkserver import shared
 
     key = cfg.get("world")
     world = shared(key) if isinstance(key, str) else None

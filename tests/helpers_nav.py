@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from netguide.launch.config import Config, load_config
+from netguide.launch.config.model import Config, load_config
+from netguide.launch.missions.navigate.simulate import NavResult, build_network, simulate_navigation
 from netguide.launch.scenarios import Problem, build_problem
-from netguide.launch.simulate import NavResult, build_network, simulate_navigation
 from netguide.launch.validate import validate_plan
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.roadmap import Roadmap

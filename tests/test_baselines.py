@@ -14,15 +14,15 @@ from collections.abc import Sequence
 import numpy as np
 import pytest
 
-from netguide.launch.baseline_run import paths_to_frames, run_baseline
-from netguide.launch.config import Config, load_config
+from netguide.launch.config.model import Config, load_config
 from netguide.launch.errors import InputError
-from netguide.launch.metrics import summarize
-from netguide.launch.navigate_run import metrics_rows
+from netguide.launch.missions.navigate.baselines import paths_to_frames, run_baseline
+from netguide.launch.missions.navigate.outputs import metrics_rows
+from netguide.launch.output.metrics import summarize
 from netguide.launch.scenarios import Problem
 from netguide.launch.validate import validate_plan
-from netguide.nodes.coupled import plan_coupled
-from netguide.nodes.prioritized import OnArrival, Order, PlanFailure, plan_prioritized
+from netguide.nodes.baselines.coupled import plan_coupled
+from netguide.nodes.baselines.prioritized import OnArrival, Order, PlanFailure, plan_prioritized
 from netguide.nodes.roadmap import Roadmap
 from tests.fixtures_fig2c import FIG2C_OPTIMAL_SOC, fig2c
 

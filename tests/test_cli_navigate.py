@@ -5,9 +5,9 @@ import json
 import pytest
 import yaml
 
-from netguide.launch.bench import Job, Options, run_job, write_outputs
-from netguide.launch.cli import main
-from netguide.launch.rundir import read_trace
+from netguide.launch.bench.navigate import Job, Options, run_job, write_outputs
+from netguide.launch.cli.main import main
+from netguide.launch.output.rundir import read_trace
 from netguide.launch.validate import validate_plan
 
 SUMMARY_KEYS = [
@@ -164,7 +164,7 @@ def test_a_killed_bench_takes_its_workers_along(tmp_path):
     from conftest import children_of, running, wait_gone
 
     proc = subprocess.Popen(
-        [sys.executable, "-m", "netguide.launch.cli", "bench", "navigate", "--suite", "paper"]
+        [sys.executable, "-m", "netguide.launch.cli.main", "bench", "navigate", "--suite", "paper"]
         + ["--env", "sparse-random", "--sensors", "36", "--robots", "100", "--penalty", "on"]
         + ["--seeds", "4", "--jobs", "2", "--out", str(tmp_path / "b")],
         stdout=subprocess.DEVNULL,

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from netguide.launch.cli import main
+from netguide.launch.cli.main import main
 
 DATA = Path(__file__).parent / "data" / "fence"
 BASE = ["--length", "5.4", "--robots", "3", "--velocity", "0.1", "--turn", "6", "--samples", "6"]

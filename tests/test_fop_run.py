@@ -25,11 +25,11 @@ import pytest
 import yaml
 from conftest import children_of, wait_gone
 
-from netguide.launch.cli import main
-from netguide.launch.cli_run import simulate_to
-from netguide.launch.config import Config, load_config
-from netguide.launch.fop_mission import fence_config, run_trajectory
-from netguide.launch.orchestrator import run_deployment
+from netguide.launch.cli.main import main
+from netguide.launch.cli.run import simulate_to
+from netguide.launch.config.model import Config, load_config
+from netguide.launch.deploy.orchestrator import run_deployment
+from netguide.launch.missions.fence.simulate import fence_config, run_trajectory
 from netguide.patrol.fence.simulate import Leg, LegMotion, Stay, Trajectory
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
 
@@ -213,7 +213,7 @@ class _Cli:
         path = tmp / "long.yaml"
         path.write_text(yaml.safe_dump(data))
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "netguide.launch.cli", "-v", "run", str(path)]
+            [sys.executable, "-m", "netguide.launch.cli.main", "-v", "run", str(path)]
             + ["--out", str(tmp / "run")],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,

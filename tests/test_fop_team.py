@@ -1,7 +1,7 @@
 """The fence team's barrier and re-segmentation, driven over a simulated network.
 
-The very :class:`~netguide.robots.fop_robot.FopRobot` the process shell runs, with the
-orchestrator's :class:`~netguide.launch.fop_monitor.Pacer` and monitor, over a deterministic
+The very :class:`~netguide.robots.fence.robot.FopRobot` the process shell runs, with the
+orchestrator's :class:`~netguide.launch.missions.fence.monitor.Pacer` and monitor, over a deterministic
 discrete-event network (seeded delays, loss, deaths at any event, frozen robots): message loss
 never changes the trajectory, and a robot dying at any point of any step leaves a team that
 finishes on ``r − 1`` segments without two robots ever overlapping (the independent
@@ -20,17 +20,17 @@ from typing import Any
 import numpy as np
 import pytest
 
-from netguide.launch.config import load_config
-from netguide.launch.fop_deploy import build_team
-from netguide.launch.fop_mission import fence_config, run_trajectory
-from netguide.launch.fop_monitor import Assembled, Pacer, TeamRecord, epochs_of
-from netguide.launch.fop_score import replay
+from netguide.launch.config.model import load_config
+from netguide.launch.missions.fence.deploy import build_team
+from netguide.launch.missions.fence.monitor import Assembled, Pacer, TeamRecord, epochs_of
+from netguide.launch.missions.fence.score import replay
+from netguide.launch.missions.fence.simulate import fence_config, run_trajectory
 from netguide.patrol.fence.simulate import cycle_intervals
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
-from netguide.robots.fop_robot import FopRobot, Stage
-from netguide.robots.fop_team import Decision, FenceTeam, decide
-from netguide.runtime.fence_messages import FopGate, FopLog, FopTrack
-from netguide.runtime.messages import MessageFactory, decode, encode
+from netguide.robots.fence.robot import FopRobot, Stage
+from netguide.robots.fence.team import Decision, FenceTeam, decide
+from netguide.runtime.wire.fence import FopGate, FopLog, FopTrack
+from netguide.runtime.wire.messages import MessageFactory, decode, encode
 
 BASE: dict[str, Any] = {
     "mission": "fence-patrol",
@@ -242,7 +242,7 @@ def check(run: Assembled, team: FenceTeam, survivors: tuple[int, ...]) -> None:
 
 
 def intervals(run: Assembled, points: np.ndarray, lo: float, hi: float) -> list[tuple[float, ...]]:
-    from netguide.launch.fop_monitor import intervals_in, visit_lists
+    from netguide.launch.missions.fence.monitor import intervals_in, visit_lists
 
     return intervals_in(visit_lists(run.trajectory, points, run.leave), lo, hi)
 
@@ -364,7 +364,7 @@ def test_a_frozen_robot_whose_lease_expires(victim: int) -> None:
 def test_malformed_team_messages_are_refused() -> None:
     from pydantic import ValidationError
 
-    from netguide.runtime.fence_messages import DecisionWire, PieceWire, StayWire
+    from netguide.runtime.wire.fence import DecisionWire, PieceWire, StayWire
 
     good = {
         "barrier": 0,

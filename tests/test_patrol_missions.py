@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import yaml
 
-from netguide.launch.cli import main
-from netguide.launch.config import load_config
-from netguide.launch.fop_mission import fence_config, run_trajectory
+from netguide.launch.cli.main import main
+from netguide.launch.config.model import load_config
+from netguide.launch.missions.fence.simulate import fence_config, run_trajectory
 from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.simulate import cycle_intervals
 

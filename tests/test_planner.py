@@ -67,8 +67,8 @@ def test_without_acceleration_and_penalty_still_safe():
 def test_two_agents_that_must_let_each_other_pass():
     """The seed's Figure 2(c): prioritised planning fails here in either order (see
     tests/test_baselines.py); the network-guided planner lets one robot step into the pocket."""
+    from netguide.launch.missions.navigate.simulate import simulate_navigation
     from netguide.launch.scenarios import Problem
-    from netguide.launch.simulate import simulate_navigation
     from tests.fixtures_fig2c import fig2c
 
     rm, starts, goals = fig2c(2)
@@ -150,8 +150,8 @@ def test_enforcement_never_creates_a_conflict(seed):
 
 
 def _parked_in_corridor(sensors: int):
+    from netguide.launch.missions.navigate.simulate import simulate_navigation
     from netguide.launch.scenarios import Problem
-    from netguide.launch.simulate import simulate_navigation
     from tests.fixtures_fig2c import fig2c
 
     # robot 0 is parked on its goal, the middle of the corridor; robot 1 must get past it, so
@@ -243,9 +243,9 @@ def test_keep_right_leads_a_lone_robot_home_without_circling():
     """A robot alone follows the keep-right table: every move lowers it, so it arrives. (Here,
     choosing among the shortest-path candidates alone by their keep-right cost, the robot
     circled 141 - 28 - 42 for ever.)"""
+    from netguide.launch.missions.navigate.simulate import simulate_navigation
     from netguide.launch.roadmaps import sparse_random
     from netguide.launch.scenarios import Problem
-    from netguide.launch.simulate import simulate_navigation
 
     rm = sparse_random(4)
     problem = Problem(roadmap=rm, starts=(43,), goals=(2,), queue=False, on_arrival="exit")

@@ -11,7 +11,7 @@ from typing import Any
 import pytest
 
 from netguide.launch.errors import InputError
-from netguide.launch.report import write_report
+from netguide.launch.output.report import write_report
 
 EVIL = "</script><script>alert(1)</script>"
 DATA_RE = re.compile(r"<script type='application/json' id='run-data'>(.*?)</script>", re.S)

@@ -6,7 +6,7 @@ from pathlib import Path
 import networkx as nx
 import pytest
 
-from netguide.launch.cli import main
+from netguide.launch.cli.main import main
 from netguide.launch.errors import InputError
 from netguide.launch.roadmaps import (
     dense_grid,

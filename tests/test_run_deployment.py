@@ -17,14 +17,14 @@ import pytest
 import yaml
 from conftest import children_of
 
-from netguide.launch.bench import PAPER_ENVS
-from netguide.launch.cli_run import simulate_to
-from netguide.launch.config import Config, load_config
-from netguide.launch.orchestrator import Deployment, run_deployment
+from netguide.launch.bench.navigate import PAPER_ENVS
+from netguide.launch.cli.run import simulate_to
+from netguide.launch.config.model import Config, load_config
+from netguide.launch.deploy.orchestrator import Deployment, run_deployment
+from netguide.launch.missions.navigate.simulate import build_network
 from netguide.launch.scenarios import build_problem
-from netguide.launch.simulate import build_network
 from netguide.runtime.faults import parse_faults
-from netguide.runtime.messages import Info, RobotReport, Selection
+from netguide.runtime.wire.messages import Info, RobotReport, Selection
 
 #: budgets so large that no deadline ever cuts: the run must equal simulate bit for bit
 NO_CUT = {"planner": {"budget_ms": 600000}, "runtime": {"phase_timeout_ms": 120000}}
@@ -141,7 +141,7 @@ def test_two_deployments_at_once_do_not_mix(tmp_path: Path) -> None:
             [
                 sys.executable,
                 "-m",
-                "netguide.launch.cli",
+                "netguide.launch.cli.main",
                 "run",
                 str(c),
                 "--out",
@@ -172,7 +172,7 @@ def test_realtime_mode_moves_the_robots_at_the_period(tmp_path: Path) -> None:
     """``runtime.cycle: realtime``: cycles start on the clock and robots move whether or not
     planning finished; the run stays collision-free, robots make progress, and the monitor's
     trace is a legal plan (arrival is not asserted: it depends on how fast the machine is)."""
-    from netguide.launch.rundir import read_trace
+    from netguide.launch.output.rundir import read_trace
     from netguide.launch.validate import validate_plan
 
     data = {

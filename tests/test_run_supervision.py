@@ -38,7 +38,7 @@ class Run:
         cfg.write_text(yaml.safe_dump(data))
         self.out = tmp / "run"
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "netguide.launch.cli", "-v", "run", str(cfg)]
+            [sys.executable, "-m", "netguide.launch.cli.main", "-v", "run", str(cfg)]
             + ["--out", str(self.out)],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,

@@ -12,11 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netguide.nodes import protocol as p
-from netguide.runtime import convert
-from netguide.runtime import messages as m
 from netguide.runtime.keys import Keys
 from netguide.runtime.screen import ScreenedQueue, inbox_check, report_check
 from netguide.runtime.transport import InMemoryBus
+from netguide.runtime.wire import convert
+from netguide.runtime.wire import messages as m
 
 pytestmark = pytest.mark.timeout(60)
 

@@ -7,8 +7,8 @@ import queue
 import pytest
 
 from netguide.runtime.deadlines import Deadline, Mailbox, ManualClock, MonotonicClock, drain
-from netguide.runtime.messages import Envelope, MaxPlus, MessageFactory, Ping
 from netguide.runtime.transport import Delivery
+from netguide.runtime.wire.messages import Envelope, MaxPlus, MessageFactory, Ping
 
 pytestmark = pytest.mark.timeout(30)
 

@@ -9,8 +9,8 @@ import pytest
 from netguide.runtime.deadlines import ManualClock
 from netguide.runtime.faults import FaultyTransport, parse_faults, process_actions
 from netguide.runtime.keys import Keys
-from netguide.runtime.messages import MessageFactory, Ping
 from netguide.runtime.transport import Delivery, InMemoryBus
+from netguide.runtime.wire.messages import MessageFactory, Ping
 
 pytestmark = pytest.mark.timeout(30)
 

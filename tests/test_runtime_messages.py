@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from netguide.runtime import fence_messages as fm
-from netguide.runtime import messages as m
+from netguide.runtime.wire import fence as fm
+from netguide.runtime.wire import messages as m
 
 pytestmark = pytest.mark.timeout(60)
 

@@ -17,11 +17,11 @@ from typing import Any
 import pytest
 from conftest import running, wait_gone
 
-from netguide.launch.supervisor import ChildExited, ExitEvent, Supervisor
+from netguide.launch.deploy.supervisor import ChildExited, ExitEvent, Supervisor
 from netguide.runtime.keys import Keys
-from netguide.runtime.messages import Heartbeat, MessageFactory, Stop, Tick
 from netguide.runtime.session import Router, SessionSpec
 from netguide.runtime.transport import ZenohTransport
+from netguide.runtime.wire.messages import Heartbeat, MessageFactory, Stop, Tick
 
 HERE = str(Path(__file__).parent)
 PROBE = "netguide.runtime.probe:probe"
@@ -184,7 +184,7 @@ def test_two_deployments_at_once_do_not_mix() -> None:
 ORCHESTRATOR = textwrap.dedent(
     """
     import json, queue, sys
-    from netguide.launch.supervisor import Supervisor
+    from netguide.launch.deploy.supervisor import Supervisor
     from netguide.runtime.keys import Keys
     from netguide.runtime.session import Router
 
@@ -253,7 +253,7 @@ def test_sigkill_of_the_orchestrator_leaves_nothing(tmp_path: Path) -> None:
 
 
 def test_targets_must_be_module_level() -> None:
-    from netguide.launch.supervisor import target_name
+    from netguide.launch.deploy.supervisor import target_name
 
     assert target_name(crash) == f"{crash.__module__}:crash"
     with pytest.raises(ValueError):

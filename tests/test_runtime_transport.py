@@ -8,7 +8,6 @@ from collections.abc import Iterator
 import pytest
 
 from netguide.runtime.keys import Keys
-from netguide.runtime.messages import Action, Info, MessageFactory, Ping, RobotReport
 from netguide.runtime.session import Router, SessionSpec, zenoh_config
 from netguide.runtime.transport import (
     Delivery,
@@ -17,6 +16,7 @@ from netguide.runtime.transport import (
     Transport,
     ZenohTransport,
 )
+from netguide.runtime.wire.messages import Action, Info, MessageFactory, Ping, RobotReport
 
 pytestmark = pytest.mark.timeout(60)
 

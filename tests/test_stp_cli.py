@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from netguide.launch.cli import main
+from netguide.launch.cli.main import main
 
 DATA = Path(__file__).parent / "data" / "stp"
 MAP = str(DATA / "tiny-6-6.map")
@@ -159,10 +159,10 @@ def test_plan_matches_brute_force_on_random_6x6(tmp_path, capsys, seed):
     from test_stp_exact import brute_force_min
     from test_stp_stc import spanning_trees, walk_cost
 
-    from netguide.patrol.stp.blocks import build_block_graph
-    from netguide.patrol.stp.cycle import World
-    from netguide.patrol.stp.grid import CostLayers, grid_from_array
-    from netguide.patrol.stp.stc import stc_cycle
+    from netguide.patrol.area.blocks import build_block_graph
+    from netguide.patrol.area.cycle import World
+    from netguide.patrol.area.grid import CostLayers, grid_from_array
+    from netguide.patrol.area.stc import stc_cycle
 
     rng = np.random.default_rng(seed)
     holes = ((int(rng.integers(0, 3)), int(rng.integers(0, 3))),) if seed else ()

@@ -7,10 +7,10 @@ from functools import cache
 import numpy as np
 import pytest
 
-from netguide.patrol.stp.blocks import build_block_graph
-from netguide.patrol.stp.exact import exact_cycle
-from netguide.patrol.stp.grid import CostLayers, grid_from_array
-from netguide.patrol.stp.stc import generate_cycle
+from netguide.patrol.area.blocks import build_block_graph
+from netguide.patrol.area.exact import exact_cycle
+from netguide.patrol.area.grid import CostLayers, grid_from_array
+from netguide.patrol.area.stc import generate_cycle
 
 
 def hamiltonian_cycles(free: np.ndarray) -> list[tuple[int, ...]]:

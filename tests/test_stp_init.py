@@ -10,13 +10,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from netguide.patrol.stp.blocks import build_block_graph
-from netguide.patrol.stp.bottleneck import bottleneck_assignment
-from netguide.patrol.stp.errors import InfeasibleError
-from netguide.patrol.stp.finegraph import FineGraph
-from netguide.patrol.stp.grid import CostLayers, grid_from_array
-from netguide.patrol.stp.initialization import initialize, rotation_count
-from netguide.patrol.stp.stc import generate_cycle
+from netguide.patrol.area.blocks import build_block_graph
+from netguide.patrol.area.bottleneck import bottleneck_assignment
+from netguide.patrol.area.errors import InfeasibleError
+from netguide.patrol.area.finegraph import FineGraph
+from netguide.patrol.area.grid import CostLayers, grid_from_array
+from netguide.patrol.area.initialization import initialize, rotation_count
+from netguide.patrol.area.stc import generate_cycle
 
 
 def brute(cost):
@@ -125,8 +125,8 @@ def test_min_sum_assignment_matches_scipy_on_random_matrices() -> None:
     import numpy as np
     from scipy.optimize import linear_sum_assignment
 
-    from netguide.patrol.stp.bottleneck import min_sum_assignment
-    from netguide.patrol.stp.errors import InfeasibleError
+    from netguide.patrol.area.bottleneck import min_sum_assignment
+    from netguide.patrol.area.errors import InfeasibleError
 
     rng = np.random.default_rng(7)
     for trial in range(400):

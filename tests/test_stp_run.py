@@ -19,9 +19,9 @@ import pytest
 import yaml
 from conftest import children_of
 
-from netguide.launch.cli_run import simulate_to
-from netguide.launch.config import load_config
-from netguide.launch.orchestrator import run_deployment
+from netguide.launch.cli.run import simulate_to
+from netguide.launch.config.model import load_config
+from netguide.launch.deploy.orchestrator import run_deployment
 
 #: budgets so large that no deadline cuts the transit's planning
 NO_CUT = {"planner": {"budget_ms": 600000}, "runtime": {"phase_timeout_ms": 120000}}
@@ -142,7 +142,15 @@ def test_a_bad_area_patrol_config_is_one_line(
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(bad))
     p = subprocess.run(
-        [sys.executable, "-m", "netguide.launch.cli", "run", str(path), "--out", str(tmp_path)],
+        [
+            sys.executable,
+            "-m",
+            "netguide.launch.cli.main",
+            "run",
+            str(path),
+            "--out",
+            str(tmp_path),
+        ],
         capture_output=True,
         text=True,
         timeout=120,

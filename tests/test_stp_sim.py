@@ -8,8 +8,8 @@ import random
 import numpy as np
 import pytest
 
-from netguide.patrol.stp.blocks import build_block_graph
-from netguide.patrol.stp.events import (
+from netguide.patrol.area.blocks import build_block_graph
+from netguide.patrol.area.events import (
     EventKind,
     cooperate_plan,
     feasible,
@@ -18,11 +18,11 @@ from netguide.patrol.stp.events import (
     patrol_event,
     single_round_helpers,
 )
-from netguide.patrol.stp.grid import CostLayers, grid_from_array, uniform_costs
-from netguide.patrol.stp.respace import respace
-from netguide.patrol.stp.simulate import Event, RobotLoss, simulate_patrol
-from netguide.patrol.stp.stc import generate_cycle
-from netguide.patrol.stp.validate import validate_trajectories
+from netguide.patrol.area.grid import CostLayers, grid_from_array, uniform_costs
+from netguide.patrol.area.respace import respace
+from netguide.patrol.area.simulate import Event, RobotLoss, simulate_patrol
+from netguide.patrol.area.stc import generate_cycle
+from netguide.patrol.area.validate import validate_trajectories
 
 
 def setup(shape, k, seed, integer_costs=True, holes=()):

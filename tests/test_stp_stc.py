@@ -7,14 +7,14 @@ import itertools
 import numpy as np
 import pytest
 
-from netguide.patrol.stp.blocks import build_block_graph
-from netguide.patrol.stp.cycle import World, orientation
-from netguide.patrol.stp.errors import (
+from netguide.patrol.area.blocks import build_block_graph
+from netguide.patrol.area.cycle import World, orientation
+from netguide.patrol.area.errors import (
     DisconnectedBlockGraphError,
     EmptyBlockGraphError,
     GridError,
 )
-from netguide.patrol.stp.grid import (
+from netguide.patrol.area.grid import (
     CostLayers,
     costs_from_elevation,
     grid_from_array,
@@ -23,7 +23,7 @@ from netguide.patrol.stp.grid import (
     parse_text_grid,
     uniform_costs,
 )
-from netguide.patrol.stp.stc import generate_cycle, stc_cycle
+from netguide.patrol.area.stc import generate_cycle, stc_cycle
 
 
 def random_costs(shape, seed, integer=False):

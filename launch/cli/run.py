@@ -1,0 +1,154 @@
+"""``netguide run`` and ``netguide simulate`` (interfaces.md "Install and commands")."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from netguide.launch.config.model import Config, dump_config, load_config
+from netguide.launch.errors import InputError, RunFailed
+from netguide.launch.output.rundir import RunDir, default_out
+from netguide.launch.scenarios import build_problem
+
+log = logging.getLogger(__name__)
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", nargs="?", help="deployment config (YAML); default: the built-in one")
+    p.add_argument("--out", type=Path, help="run directory (default runs/<timestamp>-<mission>/)")
+    p.add_argument("--seed", type=int, help="override the config's seed")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY.PATH=VALUE",
+        help="override any config field, e.g. --set robots.count=50 (repeatable)",
+    )
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="run a mission in one process (deterministic) and write a run directory",
+        description="Run the mission's algorithms in one process, deterministically, and write "
+        "the run directory (config.yaml, roadmap.json, trace.jsonl, summary.json, metrics.csv).",
+    )
+    _common(p)
+    p.set_defaults(func=cmd_simulate)
+    p = sub.add_parser(
+        "run",
+        help="launch a deployment as real OS processes over Zenoh",
+        description="Launch every sensor node and every robot as its own OS process over a Zenoh "
+        "router on 127.0.0.1 and write the run directory. With no CONFIG: the built-in default "
+        "deployment (dense grid, 25 sensors, 50 robots).",
+    )
+    _common(p)
+    p.set_defaults(func=cmd_run)
+
+
+DEFAULT_RUN: dict[str, Any] = {
+    "mission": "navigate",
+    "roadmap": {"generator": "dense-grid"},
+    "sensors": {"count": 25},
+    "robots": {"count": 50, "scenario": "boundary", "on_arrival": "exit"},
+}
+
+
+def _load(
+    args: argparse.Namespace, defaults: dict[str, Any] | None = None
+) -> tuple[Config, Path | None]:
+    base = Path(args.config).resolve().parent if args.config else None
+    cfg = load_config(args.config, args.set, args.seed, defaults=None if args.config else defaults)
+    return cfg, base
+
+
+def simulate_to(cfg: Config, base: Path | None, out: Path, quiet: bool = False) -> dict[str, Any]:
+    """Simulate ``cfg`` and write the run directory ``out``; returns the summary."""
+    if cfg.mission != "navigate":
+        return _simulate_patrol(cfg, base, out)
+    from netguide.launch.missions.navigate.outputs import simulate_and_write
+
+    return simulate_and_write(cfg, base, out, quiet=quiet)
+
+
+def _simulate_patrol(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
+    import importlib
+
+    name = {
+        "area-patrol": "netguide.launch.missions.area.simulate",
+        "fence-patrol": "netguide.launch.missions.fence.simulate",
+    }[cfg.mission]
+    try:
+        mod = importlib.import_module(name)
+    except ModuleNotFoundError as err:
+        raise InputError(f"mission: '{cfg.mission}' is not available in simulate yet") from err
+    result: dict[str, Any] = mod.simulate_mission(cfg, base, out)
+    return result
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    cfg, base = _load(args, DEFAULT_RUN)
+    out = args.out or default_out(cfg.mission)
+    t0 = time.monotonic()
+    summary = simulate_to(cfg, base, out)
+    _report(summary, out, time.monotonic() - t0)
+    return 1 if summary.get("stuck") else 0
+
+
+def _report(summary: dict[str, Any], out: Path, wall: float) -> None:
+    keys = [
+        "cycles",
+        "makespan",
+        "arrived",
+        "robots",
+        "path_ratio",
+        "soc_over_lb",
+        "deadlocks",
+        "collisions",
+    ]
+    bits = [
+        f"{k}={summary[k]:.3f}" if isinstance(summary.get(k), float) else f"{k}={summary.get(k)}"
+        for k in keys
+        if k in summary
+    ]
+    print(f"{out}: " + " ".join(bits) + f" wall={wall:.1f}s")
+    if summary.get("stuck"):
+        print(
+            f"netguide: run failed: stuck ({summary.get('stuck_reason', 'no progress')})",
+            file=sys.stderr,
+        )
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    cfg, base = _load(args, DEFAULT_RUN)
+    out = args.out or default_out(cfg.mission)
+    import importlib
+
+    try:
+        run_deployment = importlib.import_module(
+            "netguide.launch.deploy.orchestrator"
+        ).run_deployment
+    except ModuleNotFoundError:
+        print(
+            "netguide run: the multi-process runtime is not available in this build; "
+            "running the deployment through 'simulate' instead",
+            file=sys.stderr,
+        )
+        t0 = time.monotonic()
+        summary = simulate_to(cfg, base, out)
+        _report(summary, out, time.monotonic() - t0)
+        return 1 if summary.get("stuck") else 0
+    t0 = time.monotonic()
+    try:
+        summary = run_deployment(cfg, base, out)
+    except RunFailed:
+        raise
+    _report(summary, out, time.monotonic() - t0)
+    return 1 if summary.get("stuck") else 0
+
+
+__all__ = ["register", "simulate_to", "dump_config", "RunDir", "build_problem"]

@@ -1,0 +1,490 @@
+"""``mission: area-patrol`` under ``netguide run``: the patrol as real processes over Zenoh
+(docs/area-patrol.md, "In the runtime").
+
+One deployment, two stages, the same processes throughout:
+
+1. **Transit.** The fine grid's free cells are the roadmap; the sensor nodes partition it
+   (``sensors.count``, lattice layout) and guide every robot from its cell to the start point
+   Initialization assigned it, with the network-guided planner (max-plus over candidate paths,
+   exactly as ``mission: navigate``, ``on_arrival: stay``). Its run directory is
+   ``<out>/transit/`` (trace, summary, metrics of a navigation run).
+2. **Patrol.** ``ctl/stop`` switches every node and robot to its patrol half
+   (:mod:`netguide.nodes.area_shell`, :mod:`netguide.robots.area.shell`). The orchestrator
+   announces when each robot reached its start point (``PatrolStart``) and ticks patrol
+   cycles (``PatrolTick``: cycle ``n`` ends at patrol time ``time``, every ``area_patrol.tick``
+   and exactly at every event and deferred disturbance the nodes announce). Nodes send robots
+   their moves, detect events on their cells and robot losses, and spread them to each other.
+   A loss in ``area_patrol.losses`` is a real ``SIGKILL`` of that robot's process at that
+   patrol time; the node owning its cell notices the liveliness token go and the survivors
+   re-space.
+
+The orchestrator's monitor records every robot's arrivals from the robots' own
+``PatrolState`` telemetry; the figures (intervals, frequencies, idleness, before / after the
+first disturbance) are computed from those *measured* visits. It also keeps a replica of the
+schedule fed only with what the nodes reported detecting, for the event and loss reports and
+to count ``plan_deviations`` (measured visits the schedule does not have, or the reverse).
+``collisions`` is the independent check of the measured paths (no two robots on a cell, no
+swap, no illegal move).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from netguide.launch.cli.area import Setup, SimConfig, prepare, summary_of
+from netguide.launch.config.model import Config
+from netguide.launch.deploy.orchestrator import (
+    PRELOAD,
+    Deployment,
+    _Failed,
+    control_session,
+    stop_children,
+    tidy_logs,
+)
+from netguide.launch.deploy.supervisor import Supervisor
+from netguide.launch.errors import InputError, RunFailed
+from netguide.launch.missions.area.simulate import SECTION, area_config, roadmap_of, write_area_run
+from netguide.launch.missions.navigate.engine import CycleRecord
+from netguide.launch.missions.navigate.outputs import write_navigation
+from netguide.launch.missions.navigate.simulate import NavResult, build_network, planner_params
+from netguide.launch.scenarios import Problem
+from netguide.nodes.area_shell import AREA_KEY, AreaWorld, to_disturbance
+from netguide.nodes.network import SensorNetwork
+from netguide.nodes.roadmap import Roadmap
+from netguide.patrol.area.finegraph import FineGraph
+from netguide.patrol.area.grid import Cell
+from netguide.patrol.area.initialization import initialize
+from netguide.patrol.area.metrics import Visit, cell_intervals, frequency_figures
+from netguide.patrol.area.simulate import Schedule, SimulationResult, event_impacts
+from netguide.patrol.area.timeline import EPS
+from netguide.runtime.faults import FaultSpec, KillFault, parse_faults
+from netguide.runtime.transport import Delivery
+from netguide.runtime.wire.area import (
+    PatrolMetrics,
+    PatrolReady,
+    PatrolStart,
+    PatrolState,
+    PatrolTick,
+)
+from netguide.runtime.wire.messages import Stop
+from netguide.runtime.world import WORLD_KEY, World
+
+log = logging.getLogger(__name__)
+
+#: wall seconds a patrol cycle may take before the run fails
+CYCLE_TIMEOUT_S = 60.0
+
+
+def _roadmap(setup: Setup) -> tuple[Roadmap, dict[Cell, int], tuple[Cell, ...]]:
+    data, ids = roadmap_of(setup.plan)
+    cells = tuple(FineGraph(setup.plan.grid, setup.plan.costs).cells)
+    xy = [(float(n["x"]), float(n["y"])) for n in data["nodes"]]
+    edges = [(int(e["source"]), int(e["target"])) for e in data["edges"]]
+    rm = Roadmap.from_edges(xy, edges, directed=bool(data["directed"]), name="area-patrol")
+    return rm, ids, cells
+
+
+class AreaDeployment(Deployment):
+    """The two-stage deployment of the module docstring."""
+
+    node_target = "netguide.nodes.area_shell:main"
+    robot_target = "netguide.robots.area.shell:main"
+
+    def __init__(
+        self,
+        cfg: Config,
+        nav_cfg: Config,
+        base: Path | None,
+        sim: SimConfig,
+        setup: Setup,
+        area: AreaWorld,
+        problem: Problem,
+        network: SensorNetwork,
+        faults: list[FaultSpec],
+        out: Path,
+    ) -> None:
+        super().__init__(nav_cfg, base, problem, network, faults, out / "transit")
+        self.area_cfg = cfg
+        self.sim = sim
+        self.setup = setup
+        self.area = area
+        self.root = out
+        self.logs = out / "logs"
+        self.ready_from: set[str] = set()
+        self.patrol_metrics: dict[int, dict[str, PatrolMetrics]] = {}
+        self.patrol_acks: dict[int, set[int]] = {}
+        self.measured: dict[int, list[tuple[float, int]]] = {}
+        self.refused: dict[int, int] = {}
+        self.killed: dict[int, float] = {}
+        self.detections: list[dict[str, Any]] = []
+        self.node_counts: Counter[str] = Counter()
+        self.tick_ms: list[float] = []
+        self.patrol_failure: str | None = None
+        self.ready: list[float] = []
+        self.replica: Schedule | None = None
+        self.ticks = 0
+        #: (patrol cycle, robot): kill faults of the config
+        self.kill_at: list[tuple[int, int]] = []
+
+    # -- messages --------------------------------------------------------------------------
+
+    def _handle(self, item: Any) -> None:
+        if isinstance(item, Delivery):
+            msg = item.msg
+            if isinstance(msg, PatrolReady):
+                self.inbox.received[msg.kind] += 1
+                self.ready_from.add(msg.src)
+                return
+            if isinstance(msg, PatrolMetrics):
+                self.inbox.received[msg.kind] += 1
+                self.patrol_metrics.setdefault(msg.cycle, {})[msg.src] = msg
+                return
+            if isinstance(msg, PatrolState):
+                self.inbox.received[msg.kind] += 1
+                self.patrol_acks.setdefault(msg.cycle, set()).add(msg.robot)
+                self.measured.setdefault(msg.robot, []).extend(msg.arrivals())
+                self.refused[msg.robot] = msg.refused
+                return
+        super()._handle(item)
+
+    # -- the patrol ------------------------------------------------------------------------
+
+    def _ready_times(self) -> list[float]:
+        frames = self.monitor.frames
+        out = []
+        for r, goal in enumerate(self.problem.goals):
+            f = len(frames) - 1
+            if frames[f].get(r) != goal:
+                raise _Failed(f"robot {r} is not on its start point after the transit")
+            while f > 0 and frames[f - 1].get(r) == goal:
+                f -= 1
+            out.append(float(f))
+        return out
+
+    def _wait(self, done: Any, what: str, timeout: float) -> None:
+        end = time.perf_counter() + timeout
+        while not done():
+            if not self._pump(end):
+                self.failure = f"{what} did not come within {timeout:.0f} s"
+                raise _Failed(self.failure)
+
+    def _kill(self, robot: int, now: float) -> None:
+        sup = self.sup
+        name = f"robot/{robot}"
+        if sup is None or name not in sup.running():
+            return
+        sup.kill(name)
+        self.killed[robot] = now
+        self.applied["kill"] += 1
+        self._wait(lambda: name not in self.inbox.alive, f"the end of {name}", 30.0)
+
+    def _patrol(self) -> None:
+        k = len(self.problem.starts)
+        area = self.area
+        self.ready = self._ready_times()
+        orch, keys = self.orch, self.keys
+        names = set(self.nodes) | set(self.robots)
+        orch.publish(keys.ctl("stop"), self.make(Stop, cycle=0, phase="ctl", reason="patrol"))
+        self._wait(lambda: names <= self.ready_from, "every process's patrol readiness", 60.0)
+        orch.publish(
+            keys.ctl("patrol"), self.make(PatrolStart, cycle=0, phase="ctl", ready=self.ready)
+        )
+        transit = [[(self.ready[r], area.init.start_of(r).cell)] for r in range(k)]
+        replica = Schedule(area.grid, area.costs, area.cycle, area.init, transit)
+        self.replica = replica
+        t0 = replica.t0
+        kills = sorted((t0 + x.time, x.robot) for x in self.setup.losses)
+        now = max(self.ready)
+        end_time = replica.end_time(area.laps)
+        limit = int(4 * (end_time - now) / area.tick) + 10_000
+        for n in range(limit):
+            while kills and kills[0][0] <= now + EPS:
+                self._kill(kills.pop(0)[1], now)
+            for _, r in [x for x in self.kill_at if x[0] == n]:
+                self._kill(r, now)
+            replica.advance(now)
+            began = time.perf_counter()
+            orch.publish(keys.ctl("patrol"), self.make(PatrolTick, cycle=n, phase="ctl", time=now))
+            want = {r for r in range(k) if replica.working(r) and r not in self.killed}
+            nodes = set(self.nodes)
+
+            def complete(n: int = n, want: set[int] = want, nodes: set[str] = nodes) -> bool:
+                return want <= self.patrol_acks.get(n, set()) and nodes <= set(
+                    self.patrol_metrics.get(n, {})
+                )
+
+            self._wait(complete, f"patrol cycle {n}'s answers", CYCLE_TIMEOUT_S)
+            self.tick_ms.append(1000.0 * (time.perf_counter() - began))
+            self.patrol_acks.pop(n, None)
+            got = self.patrol_metrics.pop(n, {})
+            nxt = now + area.tick
+            for src in sorted(got):
+                m = got[src]
+                for d in m.detected:
+                    replica.offer(to_disturbance(d), d.order)
+                    self.detections.append(
+                        {"node": src, "cycle": n, "detected_at": now, **d.model_dump(mode="json")}
+                    )
+                if m.next_time is not None:
+                    nxt = min(nxt, m.next_time)
+                end_time = max(end_time, m.end_time)
+            for m in got.values():
+                for c, v in m.counts.items():
+                    self.node_counts[f"{m.src}:{c}"] = v
+            self.ticks = n + 1
+            if kills:  # a loss still to come: the run lasts until laps cycles after it
+                end_time = max(end_time, kills[-1][0] + area.laps * area.cycle.length)
+                nxt = min(nxt, kills[0][0])
+            if now >= end_time - EPS:
+                break
+            now = max(min(nxt, end_time), now + EPS)
+        else:
+            self.failure = f"the patrol did not end within {limit} cycles"
+            raise _Failed(self.failure)
+
+    # -- the whole run ---------------------------------------------------------------------
+
+    def run(self) -> dict[str, Any]:
+        t_begin = time.perf_counter()
+        self.logs.mkdir(parents=True, exist_ok=True)
+        records: list[CycleRecord] = []
+        stuck = False
+        startup_s = transit_s = patrol_s = 0.0
+        params = planner_params(self.cfg)
+        verbs = ("tick", "start", "stop", "patrol", "end")
+        with control_session(self.run_id, self.keys, self.q, self.ready_q, verbs) as session:
+            self.spec, self.orch = session
+            preload = (*PRELOAD, "netguide.nodes.area_shell", "netguide.robots.area.shell")
+            with Supervisor(preload=preload) as sup:
+                self.sup = sup
+                sup.watch_exits(self.ready_q)
+                sup.watch_exits(self.q)
+                sup.share(WORLD_KEY, World(self.problem, self.network, params))
+                sup.share(AREA_KEY, self.area)
+                try:
+                    startup_s = self._start(t_begin)
+                    stuck, transit_s = self._cycles(records)
+                    self._sample_memory()
+                    if stuck:
+                        self.failure = "the transit to the start points got stuck"
+                    else:
+                        t1 = time.perf_counter()
+                        self._patrol()
+                        patrol_s = time.perf_counter() - t1
+                        self._sample_memory()
+                except _Failed:
+                    pass
+                # the navigation halves stop on ctl/stop, the patrol halves on ctl/end
+                stop_children(self.orch, self.keys, self.make, sup, ("stop", "end"))
+            self.sup = None
+        tidy_logs(self.logs)
+        wall = time.perf_counter() - t_begin
+        return self._write_all(records, stuck, startup_s, transit_s, patrol_s, wall)
+
+    # -- the run directory -----------------------------------------------------------------
+
+    def _measured_result(self) -> tuple[SimulationResult, int]:
+        replica = self.replica
+        if replica is None:
+            raise RuntimeError("no patrol")
+        area = self.area
+        cycle, t0 = area.cycle, replica.t0
+        model = replica.finish(area.laps)
+        end = model.end
+        paths: list[tuple[tuple[float, Cell], ...]] = []
+        ends: list[float] = []
+        visits: list[Visit] = []
+        for r in range(len(self.problem.starts)):
+            arr = [(self.ready[r], area.init.start_of(r).cell)]
+            arr += [(t, area.cells[v]) for t, v in self.measured.get(r, []) if t > self.ready[r]]
+            paths.append(tuple(arr))
+            ends.append(self.killed[r] if r in self.killed else model.ends[r])
+            visits.extend(Visit(t, r, c) for t, c in arr)
+        visits.sort(key=lambda v: (v.time, v.robot))
+        covered = list(cycle.cells)
+        first = min(replica.first_disturbance, end)
+        figures = {
+            "overall": frequency_figures(visits, covered, t0, end),
+            "before": frequency_figures(visits, covered, t0, first),
+            "during": frequency_figures(
+                visits, covered, first, min(replica.busy_until + cycle.length, end)
+            ),
+            "after": frequency_figures(
+                visits, covered, min(replica.busy_until + cycle.length, end), end
+            ),
+        }
+        events = event_impacts(
+            model.events, replica.state.windows, replica.state.settles, visits, cycle, t0
+        )
+        planned = {(round(v.time, 6), v.robot, v.cell) for v in model.visits}
+        seen = {(round(v.time, 6), v.robot, v.cell) for v in visits}
+        deviations = len(planned ^ seen)
+        result = SimulationResult(
+            cycle,
+            area.init,
+            t0,
+            end,
+            tuple(paths),
+            tuple(ends),
+            tuple(visits),
+            tuple(events),
+            model.losses,
+            figures,
+            cell_intervals(visits, t0, end),
+        )
+        return result, deviations
+
+    def _write_all(
+        self,
+        records: list[CycleRecord],
+        stuck: bool,
+        startup_s: float,
+        transit_s: float,
+        patrol_s: float,
+        wall: float,
+    ) -> dict[str, Any]:
+        mon = self.monitor
+        if not mon.frames:
+            mon.frames = [{r: None for r in mon.robots}]
+        nav = NavResult(
+            frames=mon.frames[: len(records) + 1],
+            records=records,
+            stuck=stuck,
+            stuck_robots=mon.unfinished() if stuck else [],
+            wall_s=transit_s,
+            refused=mon.refused() if mon.last else 0,
+        )
+        processes = self.processes or (2 + len(self.nodes) + len(self.robots))
+        transit = write_navigation(
+            self.cfg, self.problem, self.network, nav, self.out, processes, {"stage": "transit"}
+        )
+        if self.replica is None or self.ticks == 0:
+            reason = self.failure or "the patrol never started"
+            failed = {"mission": "area-patrol", "stuck": True, "failed": True, "failure": reason}
+            (self.root / "summary.json").write_text(json.dumps(failed, indent=2) + "\n")
+            raise RunFailed(f"{reason} (run directory {self.root})")
+        result, deviations = self._measured_result()
+        summary = summary_of(result, self.setup.plan, wall)
+        ms = np.asarray(self.tick_ms) if self.tick_ms else np.zeros(1)
+        floods = sum(v for key, v in self.node_counts.items() if key.endswith(":disturbances"))
+        summary.update(
+            processes=processes,
+            stuck=self.failure is not None,
+            runtime={
+                "run_id": self.run_id,
+                "nodes": len(self.nodes),
+                "robots": len(self.robots),
+                "startup_s": startup_s,
+                "transit_cycles": len(records),
+                "transit_wall_s": transit_s,
+                "transit_collisions": transit.get("collisions"),
+                "transit_planning_ms": transit.get("planning_ms"),
+                "patrol_cycles": self.ticks,
+                "patrol_wall_s": patrol_s,
+                "patrol_cycle_ms": {
+                    "p50": float(np.percentile(ms, 50)),
+                    "p95": float(np.percentile(ms, 95)),
+                    "max": float(ms.max()),
+                },
+                "received_by_orchestrator": dict(self.inbox.received),
+                "detections": self.detections,
+                "disturbances_known_by_nodes": floods,
+                "killed": {str(r): t for r, t in self.killed.items()},
+                "refused_moves": sum(self.refused.values()),
+                "plan_deviations": deviations,
+                **self.memory,
+            },
+        )
+        if self.failure is not None:
+            summary["failed"] = True
+            summary["failure"] = self.failure
+        write_area_run(
+            self.root,
+            self.area_cfg,
+            self.sim,
+            result,
+            self.setup.plan,
+            summary,
+            time.perf_counter() - wall,  # wall_s: the whole run, writing included
+        )
+        if self.failure is not None:
+            raise RunFailed(f"{self.failure} (run directory {self.root})")
+        return summary
+
+
+def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
+    """Deploy the area patrol of ``cfg`` as processes and write the run directory ``out``."""
+    if cfg.planner.kind != "maxplus":
+        raise InputError(
+            f"planner.kind: '{cfg.planner.kind}' is a one-process baseline; use netguide simulate"
+        )
+    where = base or Path.cwd()
+    try:
+        faults = parse_faults(cfg.faults)
+    except ValueError as err:
+        raise InputError(str(err)) from err
+    kills: list[tuple[int, int]] = []  # (patrol cycle, robot)
+    for f in faults:
+        if not isinstance(f, KillFault) or not f.target.startswith("robot/"):
+            raise InputError(
+                f"field 'faults': mission area-patrol under netguide run takes kill faults on "
+                f"robots only (got a {f.kind} fault)"
+            )
+        ident = f.target.split("/", 1)[1]
+        if not ident.isdigit():
+            raise InputError(f"field 'faults': {f.target} is not a robot")
+        kills.append((f.cycle, int(ident)))
+    cfg = cfg.model_copy(update={"faults": []})
+    sim = area_config(cfg, where)
+    setup = prepare(sim, where, SECTION)
+    plan = setup.plan
+    graph = FineGraph(plan.grid, plan.costs)
+    init = initialize(graph, plan.cycle, list(setup.positions), sim.bw)
+    roadmap, ids, cells = _roadmap(setup)
+    k = len(setup.positions)
+    goals = tuple(ids[init.start_of(r).cell] for r in range(k))
+    problem = Problem(
+        roadmap,
+        tuple(ids[p] for p in setup.positions),
+        goals,
+        queue=False,
+        on_arrival="stay",
+    )
+    nav_cfg = cfg.model_copy(
+        update={
+            "mission": "navigate",
+            "robots": cfg.robots.model_copy(update={"count": k, "on_arrival": "stay"}),
+        }
+    )
+    network = build_network(nav_cfg, problem)
+    events = len(setup.events)
+    loss_order: dict[int, int] = {}
+    for i, x in enumerate(setup.losses):
+        loss_order.setdefault(x.robot, events + i)
+    for r in range(k):
+        loss_order.setdefault(r, events + len(setup.losses) + r)
+    area = AreaWorld(
+        plan.grid,
+        plan.costs,
+        plan.cycle,
+        init,
+        tuple(setup.events),
+        loss_order,
+        sim.laps,
+        sim.tick,
+        cells,
+        ids,
+    )
+    for _, r in kills:
+        if r >= k:
+            raise InputError(f"field 'faults': no robot/{r} (k = {k})")
+    deployment = AreaDeployment(cfg, nav_cfg, base, sim, setup, area, problem, network, [], out)
+    deployment.kill_at = sorted(kills)
+    return deployment.run()

@@ -1,0 +1,111 @@
+"""The deployment's monitor: the trace from the robots' own state messages, and collisions
+counted independently of the planner (navigate.md "Metrics"; interfaces.md ``trace.jsonl``).
+
+The monitor reads nothing but :class:`~netguide.runtime.wire.messages.State` messages (each robot's
+telemetry on ``ng/<run>/r/<robot>/state``): the ``init`` state of every robot gives the first
+frame, then each cycle's states the next one. A robot whose state of a cycle did not come is
+shown where it was last seen (and counted in :attr:`Monitor.missing`); a robot that has left
+the roadmap stays ``null``. Collisions, illegal moves and appearances are counted by
+:func:`~netguide.launch.validate.validate_plan` over those frames only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from netguide.launch.missions.navigate.simulate import monitor_collisions
+from netguide.launch.scenarios import Problem
+from netguide.runtime.wire.messages import State
+
+
+@dataclass
+class Seen:
+    vertex: int | None
+    prev: int | None
+    goal: int
+    status: str
+    refused: int = 0
+
+
+@dataclass
+class Monitor:
+    robots: tuple[int, ...]
+    frames: list[dict[int, int | None]] = field(default_factory=list)
+    last: dict[int, Seen] = field(default_factory=dict)
+    missing: int = 0
+    late: int = 0
+    _init: dict[int, Seen] = field(default_factory=dict)
+    _by_cycle: dict[int, dict[int, Seen]] = field(default_factory=dict)
+
+    def take(self, msg: State) -> None:
+        """File one state message."""
+        seen = Seen(msg.vertex, msg.prev, msg.goal, msg.status, msg.refused)
+        if msg.phase == "init":
+            self._init[msg.robot] = seen
+            return
+        if msg.cycle < len(self.frames) - 1:
+            self.late += 1  # its cycle is closed already
+            return
+        self._by_cycle.setdefault(msg.cycle, {})[msg.robot] = seen
+
+    # -- first frame -----------------------------------------------------------------------
+
+    def initial_missing(self) -> set[int]:
+        return set(self.robots) - self._init.keys()
+
+    def open(self) -> dict[int, int | None]:
+        """The first frame, from every robot's ``init`` state."""
+        if self.initial_missing():
+            raise ValueError(f"no initial state from robots {sorted(self.initial_missing())}")
+        self.last = dict(self._init)
+        frame = {r: self.last[r].vertex for r in self.robots}
+        self.frames = [frame]
+        return frame
+
+    # -- cycles ----------------------------------------------------------------------------
+
+    def has(self, cycle: int, robots: Iterable[int]) -> bool:
+        got = self._by_cycle.get(cycle, {})
+        return all(r in got for r in robots)
+
+    def close(self, cycle: int) -> dict[int, int | None]:
+        """The frame at the end of ``cycle`` (states that did not come: last seen)."""
+        got = self._by_cycle.pop(cycle, {})
+        for r in self.robots:
+            s = got.get(r)
+            if s is not None:
+                self.last[r] = s
+            elif self.last[r].status != "done":
+                self.missing += 1
+        frame = {r: self.last[r].vertex for r in self.robots}
+        self.frames.append(frame)
+        return frame
+
+    def active(self) -> set[int]:
+        """Robots not known to have left the roadmap."""
+        return {r for r in self.robots if self.last[r].status != "done"}
+
+    def finished(self, on_arrival: str) -> bool:
+        if on_arrival == "exit":
+            return all(s.status == "done" for s in self.last.values())
+        return all(s.vertex == s.goal for s in self.last.values())
+
+    def arrived(self) -> int:
+        return sum(1 for s in self.last.values() if s.status == "done" or s.vertex == s.goal)
+
+    def unfinished(self) -> list[int]:
+        return sorted(r for r, s in self.last.items() if s.status != "done" and s.vertex != s.goal)
+
+    def refused(self) -> int:
+        return sum(s.refused for s in self.last.values())
+
+    def state_of(self, robot: int) -> dict[str, Any]:
+        s = self.last[robot]
+        return {"vertex": s.vertex, "prev": s.prev, "status": s.status, "waited": 0}
+
+    def collisions(self, problem: Problem) -> int:
+        """Collisions in the frames so far, by the independent validator."""
+        n, _ = monitor_collisions(problem, self.frames)
+        return n

@@ -1,0 +1,112 @@
+"""A robot's process in ``mission: area-patrol`` under ``netguide run``
+(docs/area-patrol.md, "In the runtime").
+
+First the navigation robot (:mod:`netguide.robots.shell`): guided by the nodes to its start
+point. On ``ctl/stop`` it switches to the patrol on the same session: each cycle the node
+owning the cell it stands on sends its moves (``Itinerary``: arrivals ``(time, vertex)``); the
+robot executes them one by one, refusing (and counting) a move that is not to a neighbouring
+cell or goes back in time, and an itinerary from any other node; then it publishes where it
+went (``PatrolState``: the monitor's ground truth and the orchestrator's acknowledgement).
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+from typing import Any
+
+from netguide.nodes.area_shell import AREA_KEY, IDLE_TIMEOUT_S, AreaWorld
+from netguide.runtime.keys import Keys, proc_name
+from netguide.runtime.transport import Delivery, Transport
+from netguide.runtime.wire.area import Itinerary, PatrolReady, PatrolState
+from netguide.runtime.wire.messages import MessageFactory, Stop
+from netguide.runtime.world import World
+
+log = logging.getLogger(__name__)
+
+
+class PatrolRobot:
+    """The patrol half of a robot process (see the module docstring)."""
+
+    def __init__(self, robot: int, world: World, transport: Transport, run: str, vertex: int):
+        self.robot = robot
+        self.name = proc_name("robot", robot)
+        self.succ = world.problem.roadmap.succ
+        self.owner = world.network.owner
+        self.t = transport
+        self.keys = Keys(run)
+        self.make = MessageFactory(run, self.name)
+        self.vertex = vertex
+        self.clock = 0.0
+        self.refused = 0
+        self.dropped: dict[str, int] = {}
+        self.q: queue.Queue[Delivery] = queue.Queue()
+
+    def open(self) -> None:
+        k, t = self.keys, self.t
+        t.subscribe(k.action(self.robot), self.q)
+        t.subscribe(k.ctl("end"), self.q)
+        t.declare_publisher(k.state(self.robot))
+        t.declare_publisher(k.metrics(self.name))
+        t.publish(k.metrics(self.name), self.make(PatrolReady, cycle=0, phase="ready"))
+
+    def execute(self, msg: Itinerary) -> list[tuple[float, int]]:
+        """Apply the itinerary's arrivals while they are legal; the ones done."""
+        done: list[tuple[float, int]] = []
+        for when, v in msg.arrivals():
+            if when < self.clock or not (v == self.vertex or v in self.succ[self.vertex]):
+                self.refused += 1
+                break
+            self.vertex, self.clock = v, when
+            done.append((when, v))
+        return done
+
+    def serve(self) -> None:
+        while True:
+            try:
+                d = self.q.get(timeout=IDLE_TIMEOUT_S)
+            except queue.Empty:
+                log.warning("%s: no patrol traffic for %.0f s, leaving", self.name, IDLE_TIMEOUT_S)
+                return
+            msg = d.msg
+            if isinstance(msg, Stop):
+                return
+            if not isinstance(msg, Itinerary):
+                continue
+            if msg.robot != self.robot:
+                self.dropped["foreign"] = self.dropped.get("foreign", 0) + 1
+                continue
+            if msg.src != proc_name("node", int(self.owner[self.vertex])):
+                self.dropped["spoofed"] = self.dropped.get("spoofed", 0) + 1
+                continue
+            done = self.execute(msg)
+            self.t.publish(
+                self.keys.state(self.robot),
+                self.make(
+                    PatrolState,
+                    cycle=msg.cycle,
+                    phase="patrol",
+                    robot=self.robot,
+                    vertex=self.vertex,
+                    times=[a[0] for a in done],
+                    vertices=[a[1] for a in done],
+                    refused=self.refused,
+                ),
+            )
+
+
+def main(cfg: dict[str, Any]) -> None:
+    """The robot process of an area patrol: navigation to its start point, then the patrol."""
+    from netguide.launch.deploy.forkserver import shared
+    from netguide.robots import shell
+
+    if not isinstance(shared(AREA_KEY), AreaWorld):
+        raise RuntimeError("an area-patrol robot needs the shared patrol data")
+    with shell.opened(cfg) as (nav, transport):
+        nav.serve()
+        vertex = nav.state.vertex
+        if vertex is None:
+            raise RuntimeError(f"robot {nav.robot} is not on the roadmap after the transit")
+        patrol = PatrolRobot(nav.robot, nav.world, transport, str(cfg["run"]), vertex)
+        patrol.open()
+        patrol.serve()

@@ -1,0 +1,271 @@
+"""Pure converters between the planner's domain values (:mod:`netguide.nodes.protocol`) and
+the wire models (:mod:`netguide.runtime.wire.messages`).
+
+One function pair per planner phase (navigate.md "One planning cycle")::
+
+    phase       domain value (per destination)        wire kind
+    report      protocol.Report                       messages.Report
+    info        tuple[protocol.Report, ...]           messages.Info
+    candidates  tuple[protocol.CandidateSet, ...]     messages.Candidates
+    maxplus     protocol.MaxPlusBatch                 messages.MaxPlus
+    select      tuple[protocol.Selection, ...]        messages.Selection
+    check       dict[robot, bool]                     messages.Verdicts
+    accel       tuple[robot, ...]                     messages.Grants
+    action      protocol.Action                       messages.Action
+
+``*_wire(value, make, cycle)`` builds the message with a
+:class:`~netguide.runtime.wire.messages.MessageFactory` (which fills ``run``, ``src``, ``seq``);
+``*_value(msg)`` gives the domain value back. Round trips are exact: ints stay ints and
+floats travel as msgpack float64, so a deployment hands every node bit for bit what
+``netguide simulate`` hands it. Numpy scalars are turned into Python ones on the way out (the
+wire schema is strict).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from netguide.nodes import protocol as p
+from netguide.runtime.wire import messages as m
+
+#: the wire kind of each planner phase
+PHASE_KINDS: dict[str, type[m.Envelope]] = {
+    "report": m.Report,
+    "info": m.Info,
+    "candidates": m.Candidates,
+    "maxplus": m.MaxPlus,
+    "select": m.Selection,
+    "check": m.Verdicts,
+    "accel": m.Grants,
+    "action": m.Action,
+}
+
+
+def _opt(v: int | None) -> int | None:
+    return None if v is None else int(v)
+
+
+# -- report / info ---------------------------------------------------------------------------
+
+
+def report_entry(r: p.Report) -> m.RobotReport:
+    return m.RobotReport(
+        robot=int(r.robot),
+        vertex=_opt(r.vertex),
+        prev=_opt(r.prev),
+        goal=int(r.goal),
+        status=r.status.value,
+        start=int(r.start),
+        queued_since=int(r.queued_since),
+        waited=int(r.waited),
+    )
+
+
+def report_from_entry(e: m.RobotReport | m.Report) -> p.Report:
+    if e.start is None:
+        raise ValueError(f"report of robot {e.robot} has no start vertex")
+    return p.Report(
+        robot=e.robot,
+        vertex=e.vertex,
+        prev=e.prev,
+        goal=e.goal,
+        start=e.start,
+        status=p.Status(e.status),
+        queued_since=e.queued_since,
+        waited=e.waited,
+    )
+
+
+def report_wire(r: p.Report, make: m.MessageFactory, cycle: int) -> m.Report:
+    e = report_entry(r)
+    return make(m.Report, cycle=cycle, phase="report", **e.model_dump())
+
+
+def report_value(msg: m.Report) -> p.Report:
+    return report_from_entry(msg)
+
+
+def info_wire(reports: Sequence[p.Report], make: m.MessageFactory, cycle: int) -> m.Info:
+    return make(m.Info, cycle=cycle, phase="info", reports=[report_entry(r) for r in reports])
+
+
+def info_value(msg: m.Info) -> tuple[p.Report, ...]:
+    return tuple(report_from_entry(e) for e in msg.reports)
+
+
+# -- candidates ------------------------------------------------------------------------------
+
+
+def candidates_wire(
+    sets: Sequence[p.CandidateSet], make: m.MessageFactory, cycle: int
+) -> m.Candidates:
+    return make(
+        m.Candidates,
+        cycle=cycle,
+        phase="candidates",
+        sets=[
+            m.CandidateSet(
+                robot=int(cs.robot),
+                paths=[[int(v) for v in c.prefix] for c in cs.candidates],
+                payoffs=[float(c.payoff) for c in cs.candidates],
+                lengths=[int(c.length) for c in cs.candidates],
+            )
+            for cs in sets
+        ],
+    )
+
+
+def candidates_value(msg: m.Candidates) -> tuple[p.CandidateSet, ...]:
+    out = []
+    for cs in msg.sets:
+        if cs.lengths is None:
+            raise ValueError(f"candidates of robot {cs.robot} carry no path lengths")
+        out.append(
+            p.CandidateSet(
+                robot=cs.robot,
+                candidates=tuple(
+                    p.Candidate(prefix=tuple(path), length=n, payoff=f)
+                    for path, n, f in zip(cs.paths, cs.lengths, cs.payoffs, strict=True)
+                ),
+            )
+        )
+    return tuple(out)
+
+
+# -- max-plus --------------------------------------------------------------------------------
+
+
+def maxplus_wire(b: p.MaxPlusBatch, make: m.MessageFactory, cycle: int, round_: int) -> m.Prepared:
+    """Encoded at once, without a model (the hottest message; its packed fields go out as
+    they are): the receiver's decode validates it as a :class:`messages.MaxPlus`."""
+    return make.prepared(
+        m.MaxPlus,
+        cycle=cycle,
+        phase="maxplus",
+        iteration=int(b.iteration),
+        round=int(round_),
+        pairs=bytes(b.pairs),
+        values=bytes(b.values),
+        delta=float(b.delta),
+        done=bool(b.done),
+        settled=bool(b.settled),
+    )
+
+
+def maxplus_value(msg: m.MaxPlus) -> p.MaxPlusBatch:
+    return p.MaxPlusBatch(
+        iteration=msg.iteration,
+        pairs=msg.pairs,
+        values=msg.values,
+        delta=msg.delta,
+        done=msg.done,
+        settled=msg.settled,
+    )
+
+
+# -- selection, check, accel ------------------------------------------------------------------
+
+
+def selection_wire(sels: Sequence[p.Selection], make: m.MessageFactory, cycle: int) -> m.Selection:
+    return make(
+        m.Selection,
+        cycle=cycle,
+        phase="select",
+        moves=[
+            m.SelectedMove(
+                robot=int(s.robot),
+                vertex=int(s.vertex),
+                target=_opt(s.target),
+                follow=_opt(s.follow),
+                priority=[int(s.priority[0]), int(s.priority[1])],
+            )
+            for s in sels
+        ],
+    )
+
+
+def selection_value(msg: m.Selection) -> tuple[p.Selection, ...]:
+    return tuple(
+        p.Selection(
+            robot=s.robot,
+            vertex=s.vertex,
+            target=s.target,
+            follow=s.follow,
+            priority=(s.priority[0], s.priority[1]),
+        )
+        for s in msg.moves
+    )
+
+
+def verdicts_wire(v: Mapping[int, bool], make: m.MessageFactory, cycle: int) -> m.Verdicts:
+    return make(
+        m.Verdicts,
+        cycle=cycle,
+        phase="check",
+        verdicts={int(r): bool(ok) for r, ok in v.items()},
+    )
+
+
+def verdicts_value(msg: m.Verdicts) -> dict[int, bool]:
+    return dict(msg.verdicts)
+
+
+def grants_wire(robots: Sequence[int], make: m.MessageFactory, cycle: int) -> m.Grants:
+    return make(m.Grants, cycle=cycle, phase="accel", robots=[int(r) for r in robots])
+
+
+def grants_value(msg: m.Grants) -> tuple[int, ...]:
+    return tuple(msg.robots)
+
+
+# -- action ----------------------------------------------------------------------------------
+
+
+def action_wire(a: p.Action, make: m.MessageFactory, cycle: int) -> m.Action:
+    mode = a.kind if a.kind in ("move", "stay", "enter", "accel") else "move"
+    return make(
+        m.Action, cycle=cycle, phase="action", robot=int(a.robot), next=_opt(a.target), mode=mode
+    )
+
+
+def action_value(msg: m.Action) -> p.Action:
+    return p.Action(robot=msg.robot, target=msg.next, kind=msg.mode)
+
+
+# -- by phase ---------------------------------------------------------------------------------
+
+
+def phase_wire(phase: str, value: object, make: m.MessageFactory, cycle: int) -> m.Envelope:
+    """The wire message of a node-to-node phase value (``info`` .. ``accel``, not maxplus)."""
+    if phase == "info":
+        return info_wire(value, make, cycle)  # type: ignore[arg-type]
+    if phase == "candidates":
+        return candidates_wire(value, make, cycle)  # type: ignore[arg-type]
+    if phase == "select":
+        return selection_wire(value, make, cycle)  # type: ignore[arg-type]
+    if phase == "check":
+        return verdicts_wire(value, make, cycle)  # type: ignore[arg-type]
+    if phase == "accel":
+        return grants_wire(value, make, cycle)  # type: ignore[arg-type]
+    raise ValueError(f"phase {phase!r} has no node-to-node converter")
+
+
+def phase_value(phase: str, msg: m.Envelope) -> object:
+    """The domain value of a node-to-node message; ``ValueError`` if the kind does not match
+    the phase."""
+    want = PHASE_KINDS.get(phase)
+    if want is None or not isinstance(msg, want):
+        raise ValueError(f"a {msg.kind} message in phase {phase!r}")
+    if isinstance(msg, m.Info):
+        return info_value(msg)
+    if isinstance(msg, m.Candidates):
+        return candidates_value(msg)
+    if isinstance(msg, m.MaxPlus):
+        return maxplus_value(msg)
+    if isinstance(msg, m.Selection):
+        return selection_value(msg)
+    if isinstance(msg, m.Verdicts):
+        return verdicts_value(msg)
+    if isinstance(msg, m.Grants):
+        return grants_value(msg)
+    raise ValueError(f"phase {phase!r} has no node-to-node converter")
