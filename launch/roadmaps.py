@@ -21,25 +21,14 @@ movingai ``.map`` whose free cells fall apart: there the largest 4-connected reg
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import networkx as nx
 import numpy as np
 
 from netguide.launch.errors import InputError
+from netguide.nodes.problem import GridMap
 from netguide.nodes.roadmap import Roadmap
-
-
-@dataclass(frozen=True)
-class GridMap:
-    """A movingai-style occupancy grid: ``free[y][x]``; ``cell_of[v] = (x, y)``."""
-
-    width: int
-    height: int
-    free: tuple[tuple[bool, ...], ...]
-    vertex_of: dict[tuple[int, int], int]
-    dropped: int = 0
 
 
 def grid_roadmap(

@@ -18,7 +18,6 @@ bounding box. Robots sharing a start vertex wait in its FIFO entry queue.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,6 @@ import numpy as np
 from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError
 from netguide.launch.roadmaps import (
-    GridMap,
     check_connected,
     dense_grid,
     load_graph,
@@ -35,17 +33,8 @@ from netguide.launch.roadmaps import (
     sparse_random,
     sparse_urban,
 )
+from netguide.nodes.problem import GridMap, Problem
 from netguide.nodes.roadmap import UNREACHABLE, Roadmap
-
-
-@dataclass(frozen=True)
-class Problem:
-    roadmap: Roadmap
-    starts: tuple[int, ...]
-    goals: tuple[int, ...]
-    queue: bool  # True: robots enter through entry queues; False: all present at cycle 0
-    on_arrival: str
-    grid: GridMap | None = None
 
 
 def resolve(path: str, base: Path | None) -> Path:

@@ -33,6 +33,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from netguide.nodes.world import World
 from netguide.patrol.area.cycle import Cycle
 from netguide.patrol.area.events import Event
 from netguide.patrol.area.grid import Cell, CostLayers, Grid
@@ -52,7 +53,6 @@ from netguide.runtime.wire.area import (
     PatrolTick,
 )
 from netguide.runtime.wire.messages import MessageFactory, Stop
-from netguide.runtime.world import World
 
 log = logging.getLogger(__name__)
 
@@ -383,8 +383,8 @@ class PatrolNode:
 
 def main(cfg: dict[str, Any]) -> None:
     """The node process of an area patrol: navigation to the start points, then the patrol."""
-    from netguide.launch.deploy.forkserver import shared
     from netguide.nodes import shell
+    from netguide.runtime.shared import shared
 
     area = shared(AREA_KEY)
     if not isinstance(area, AreaWorld):

@@ -14,6 +14,9 @@ from enum import StrEnum
 import numpy as np
 import numpy.typing as npt
 
+from netguide.runtime.wire.messages import PAIR_BYTES as PAIR_BYTES
+from netguide.runtime.wire.messages import PAIR_DTYPE, VALUE_DTYPE
+
 Vertex = int
 RobotId = int
 
@@ -73,13 +76,6 @@ class Candidate:
 class CandidateSet:
     robot: RobotId
     candidates: tuple[Candidate, ...]
-
-
-#: the packed form of a max-plus batch: ``(from_robot, to_robot, width)`` int32 triplets and
-#: the messages' values, float64, both little-endian
-PAIR_DTYPE = np.dtype("<i4")
-VALUE_DTYPE = np.dtype("<f8")
-PAIR_BYTES = 3 * PAIR_DTYPE.itemsize
 
 
 @dataclass(frozen=True)

@@ -54,14 +54,15 @@ from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from netguide.nodes import wire as convert
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
+from netguide.nodes.world import World, load_world
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
 from netguide.runtime.faults import child_transport
 from netguide.runtime.keys import Keys, proc_name
 from netguide.runtime.screen import ScreenedQueue, Whereabouts, inbox_check, report_check
 from netguide.runtime.transport import Delivery, Transport
-from netguide.runtime.wire import convert
 from netguide.runtime.wire.messages import (
     Heartbeat,
     MaxPlus,
@@ -73,7 +74,6 @@ from netguide.runtime.wire.messages import (
     Tick,
 )
 from netguide.runtime.wire.messages import Report as WireReport
-from netguide.runtime.world import World, load_world
 
 log = logging.getLogger(__name__)
 

@@ -27,14 +27,14 @@ import time
 from collections.abc import Iterator
 from typing import Any
 
+from netguide.nodes import wire as convert
 from netguide.nodes.protocol import Status
+from netguide.nodes.world import World, load_world
 from netguide.robots.state import RobotState
 from netguide.runtime.faults import child_transport
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
 from netguide.runtime.transport import Delivery, Transport
-from netguide.runtime.wire import convert
 from netguide.runtime.wire.messages import Ack, Action, MessageFactory, Ping, Start, State, Stop
-from netguide.runtime.world import World, load_world
 
 log = logging.getLogger(__name__)
 

@@ -468,7 +468,7 @@ def child_transport(cfg: dict[str, Any], name: str) -> Transport:
     deployment's router, wrapped in a :class:`FaultyTransport` when the config has link
     faults."""
     from netguide.runtime.session import SessionSpec
-    from netguide.runtime.transport import ZenohTransport
+    from netguide.runtime.zenoh_transport import ZenohTransport
 
     spec = SessionSpec.from_dict(cfg["spec"])
     transport: Transport = ZenohTransport.open(spec, name, str(cfg["run"]))

@@ -16,8 +16,8 @@ from typing import Any
 
 from netguide.runtime.keys import Keys, proc_name
 from netguide.runtime.session import SessionSpec
-from netguide.runtime.transport import ZenohTransport
 from netguide.runtime.wire.messages import Heartbeat, MessageFactory, Stop, Tick
+from netguide.runtime.zenoh_transport import ZenohTransport
 
 log = logging.getLogger(__name__)
 

@@ -156,7 +156,8 @@ class Router:
 
     It listens on ``tcp/<host>:<port>`` (a free port from the OS unless ``port`` is given) with
     scouting off. ``credentials`` (``{user: password}``) turns user/password authentication on.
-    Use :meth:`client_spec` for the spec every client gets, and :meth:`transport` to use the
+    Use :meth:`client_spec` for the spec every client gets, and
+    :meth:`netguide.runtime.zenoh_transport.ZenohTransport.on_router` to use the
     router's own session as a transport (the orchestrator's subscriptions).
     """
 
@@ -218,13 +219,6 @@ class Router:
             password=password,
             **kw,
         )
-
-    def transport(self, name: str = "orchestrator/0", run: str | None = None) -> Any:
-        """A :class:`~netguide.runtime.transport.ZenohTransport` on the router's session
-        (closing it leaves the router running)."""
-        from netguide.runtime.transport import ZenohTransport
-
-        return ZenohTransport(self.session, name, run, owns_session=False)
 
     def _cleanup(self) -> None:
         if self._tmp is not None:

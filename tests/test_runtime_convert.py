@@ -12,10 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netguide.nodes import protocol as p
+from netguide.nodes import wire as convert
 from netguide.runtime.keys import Keys
 from netguide.runtime.screen import ScreenedQueue, inbox_check, report_check
 from netguide.runtime.transport import InMemoryBus
-from netguide.runtime.wire import convert
 from netguide.runtime.wire import messages as m
 
 pytestmark = pytest.mark.timeout(60)

@@ -20,8 +20,8 @@ from conftest import running, wait_gone
 from netguide.launch.deploy.supervisor import ChildExited, ExitEvent, Supervisor
 from netguide.runtime.keys import Keys
 from netguide.runtime.session import Router, SessionSpec
-from netguide.runtime.transport import ZenohTransport
 from netguide.runtime.wire.messages import Heartbeat, MessageFactory, Stop, Tick
+from netguide.runtime.zenoh_transport import ZenohTransport
 
 HERE = str(Path(__file__).parent)
 PROBE = "netguide.runtime.probe:probe"
@@ -55,7 +55,7 @@ class Deployment:
         self.keys = Keys(run)
         self.run = run
         self.router = router
-        self.orch = router.transport("orchestrator/0", run)
+        self.orch = ZenohTransport.on_router(router, "orchestrator/0", run)
         self.inbox: queue.Queue[Any] = queue.Queue()
         self.orch.subscribe_liveliness(self.keys.alive_expr(), self.inbox)
         self.metrics = self.orch.subscribe(self.keys.metrics_expr())
@@ -191,7 +191,7 @@ ORCHESTRATOR = textwrap.dedent(
     run, n = sys.argv[1], int(sys.argv[2])
     keys = Keys(run)
     with Router() as router:
-        orch = router.transport("orchestrator/0", run)
+        orch = ZenohTransport.on_router(router, "orchestrator/0", run)
         inbox = queue.Queue()
         orch.subscribe_liveliness(keys.alive_expr(), inbox)
         with Supervisor() as sup:

@@ -14,9 +14,9 @@ from netguide.runtime.transport import (
     InMemoryBus,
     LivelinessEvent,
     Transport,
-    ZenohTransport,
 )
 from netguide.runtime.wire.messages import Action, Info, MessageFactory, Ping, RobotReport
+from netguide.runtime.zenoh_transport import ZenohTransport
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -211,7 +211,7 @@ def test_two_routers_do_not_mix() -> None:
 
 
 def test_the_router_session_serves_as_a_transport(router: Router) -> None:
-    orch = router.transport("orchestrator/0", RUN)
+    orch = ZenohTransport.on_router(router, "orchestrator/0", RUN)
     node = ZenohTransport.open(router.client_spec(), "node/1", RUN)
     try:
         q = orch.subscribe(K.metrics_expr())

@@ -24,8 +24,9 @@ from typing import Any
 
 from netguide.runtime.keys import Keys
 from netguide.runtime.session import Router
-from netguide.runtime.transport import Delivery, ZenohTransport
+from netguide.runtime.transport import Delivery
 from netguide.runtime.wire.messages import MessageFactory, Ping, Tick
+from netguide.runtime.zenoh_transport import ZenohTransport
 
 
 def _kib(pid: int, field: str, path: str) -> int:
@@ -54,7 +55,7 @@ def measure(children: int = 125, rounds: int = 200, messages: int = 20000) -> di
     keys = Keys(run)
     out: dict[str, Any] = {"children": children}
     with Router() as router:
-        orch = router.transport("orchestrator/0", run)
+        orch = ZenohTransport.on_router(router, "orchestrator/0", run)
         inbox: queue.Queue[Any] = queue.Queue()
         orch.subscribe_liveliness(keys.alive_expr(), inbox)
         hb = orch.subscribe(keys.metrics_expr())

@@ -30,7 +30,7 @@ reaped. Signals are sent here, by the process that reaps, so a pid is never sign
 could have been reused.
 
 ``share`` stores ``value`` in this process under ``key``; every child forked afterwards
-inherits it (copy-on-write pages, no pickling per child) and reads it with :func:`shared`.
+inherits it (copy-on-write pages, no pickling per child) and reads it with :func:`netguide.runtime.shared.shared`.
 The orchestrator shares the read-only world of a deployment (roadmap, sensor network,
 problem) once, before forking the nodes and robots.
 
@@ -61,6 +61,8 @@ import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from netguide.runtime.shared import share
+
 log = logging.getLogger(__name__)
 
 #: thread-count variables of the BLAS/OpenMP libraries numpy may load
@@ -81,12 +83,10 @@ DEFAULT_PRELOAD = (
     "zenoh",
     "netguide.runtime.wire.messages",
     "netguide.runtime.transport",
+    "netguide.runtime.zenoh_transport",
     "netguide.runtime.deadlines",
 )
 PR_SET_PDEATHSIG = 1
-#: values shared with every child forked after they were set (the ``share`` request)
-_SHARED: dict[str, Any] = {}
-__spec_name__ = "netguide.launch.deploy.forkserver"
 _HEADER = struct.Struct("!I")
 MAX_FRAME = 64 * 1024 * 1024
 
@@ -126,11 +126,6 @@ def recv_frame(sock: socket.socket) -> Any | None:
     if body is None:
         return None
     return pickle.loads(body)
-
-
-def shared(key: str) -> Any | None:
-    """The value shared under ``key`` before this process was forked (``None`` if none)."""
-    return _SHARED.get(key)
 
 
 # -- process plumbing ------------------------------------------------------------------------
@@ -308,8 +303,7 @@ class _Server:
                 reply = self.signal_all(int(req["sig"]))
             elif op == "share":
                 # this file runs as __main__; children import it under its package name
-                store: dict[str, Any] = importlib.import_module(__spec_name__)._SHARED
-                store[str(req["key"])] = req.get("value")
+                share(str(req["key"]), req.get("value"))
                 reply = {"ok": True}
             else:
                 reply = {"ok": False, "error": f"unknown op {op!r}"}

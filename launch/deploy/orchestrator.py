@@ -65,6 +65,7 @@ from netguide.launch.missions.navigate.simulate import (
 from netguide.launch.scenarios import Problem, build_problem
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.protocol import PHASES, Status
+from netguide.nodes.world import WORLD_KEY, World
 from netguide.runtime.faults import FaultSpec, RestartFault, parse_faults, process_actions
 from netguide.runtime.keys import Keys, parse_key
 from netguide.runtime.session import Router
@@ -79,7 +80,7 @@ from netguide.runtime.wire.messages import (
     Stop,
 )
 from netguide.runtime.wire.messages import Tick as TickMsg
-from netguide.runtime.world import WORLD_KEY, World
+from netguide.runtime.zenoh_transport import ZenohTransport
 
 log = logging.getLogger(__name__)
 
@@ -158,7 +159,7 @@ def control_session(
     session spec and the orchestrator's transport; both are closed on the way out."""
     with Router() as router:
         spec = router.client_spec().to_dict()
-        orch = router.transport("orchestrator/0", run_id)
+        orch = ZenohTransport.on_router(router, "orchestrator/0", run_id)
         try:
             orch.subscribe_liveliness(keys.alive_expr(alive_role), ready_q)
             orch.subscribe_liveliness(keys.alive_expr(alive_role), q, history=False)

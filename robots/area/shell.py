@@ -16,11 +16,11 @@ import queue
 from typing import Any
 
 from netguide.nodes.area_shell import AREA_KEY, IDLE_TIMEOUT_S, AreaWorld
+from netguide.nodes.world import World
 from netguide.runtime.keys import Keys, proc_name
 from netguide.runtime.transport import Delivery, Transport
 from netguide.runtime.wire.area import Itinerary, PatrolReady, PatrolState
 from netguide.runtime.wire.messages import MessageFactory, Stop
-from netguide.runtime.world import World
 
 log = logging.getLogger(__name__)
 
@@ -97,8 +97,8 @@ class PatrolRobot:
 
 def main(cfg: dict[str, Any]) -> None:
     """The robot process of an area patrol: navigation to its start point, then the patrol."""
-    from netguide.launch.deploy.forkserver import shared
     from netguide.robots import shell
+    from netguide.runtime.shared import shared
 
     if not isinstance(shared(AREA_KEY), AreaWorld):
         raise RuntimeError("an area-patrol robot needs the shared patrol data")

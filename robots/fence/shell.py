@@ -23,6 +23,7 @@ from netguide.robots.fence.robot import FopRobot, Stage, Target
 from netguide.robots.fence.team import TEAM_KEY, FenceTeam
 from netguide.runtime.faults import child_transport
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name, token_of
+from netguide.runtime.shared import shared
 from netguide.runtime.transport import Delivery, LivelinessEvent, Transport
 from netguide.runtime.wire.fence import (
     LOG_SLICE,
@@ -177,26 +178,15 @@ class FopShell:
 
 
 def load_team(cfg: dict[str, Any]) -> FenceTeam:
-    """The team shared by the fork server, or one built from ``cfg["config"]``."""
-    from netguide.launch.deploy.forkserver import shared
-
+    """The team the deployment shared with the fork server before forking this robot."""
     team = shared(TEAM_KEY)
-    if isinstance(team, FenceTeam):
-        return team
-    if "config" not in cfg:
-        raise ValueError("no shared fence team and no config to build one from")
-    from pathlib import Path
-
-    from netguide.launch.config.model import Config
-    from netguide.launch.missions.fence.deploy import build_team
-
-    base = cfg.get("base")
-    return build_team(Config.model_validate(cfg["config"]), Path(base) if base else None)
+    if not isinstance(team, FenceTeam):
+        raise ValueError("no fence team shared: a deployment shares it before forking")
+    return team
 
 
 def main(cfg: dict[str, Any]) -> None:
-    """The robot process: ``cfg`` = ``{"spec", "run", "id", "faults", "seed"}`` and, when no
-    team was shared, ``"config"``/``"base"``."""
+    """The robot process: ``cfg`` = ``{"spec", "run", "id", "faults", "seed"}``."""
     team = load_team(cfg)
     me = int(cfg["id"])
     run = str(cfg["run"])

@@ -30,9 +30,12 @@ import msgpack
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from netguide.nodes.protocol import PAIR_BYTES, PAIR_DTYPE, VALUE_DTYPE
-
 SCHEMA_VERSION = 1
+#: the packed form of a max-plus batch: ``(from_robot, to_robot, width)`` int32 triplets and
+#: the messages' values, float64, both little-endian
+PAIR_DTYPE = np.dtype("<i4")
+VALUE_DTYPE = np.dtype("<f8")
+PAIR_BYTES = 3 * PAIR_DTYPE.itemsize
 #: payloads larger than this are dropped unread (``DecodeError(cause="oversized")``)
 MAX_MESSAGE_BYTES = 4 * 1024 * 1024
 

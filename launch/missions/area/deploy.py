@@ -58,6 +58,7 @@ from netguide.launch.scenarios import Problem
 from netguide.nodes.area_shell import AREA_KEY, AreaWorld, to_disturbance
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.roadmap import Roadmap
+from netguide.nodes.world import WORLD_KEY, World
 from netguide.patrol.area.finegraph import FineGraph
 from netguide.patrol.area.grid import Cell
 from netguide.patrol.area.initialization import initialize
@@ -74,7 +75,6 @@ from netguide.runtime.wire.area import (
     PatrolTick,
 )
 from netguide.runtime.wire.messages import Stop
-from netguide.runtime.world import WORLD_KEY, World
 
 log = logging.getLogger(__name__)
 

@@ -1,5 +1,5 @@
 """Pure converters between the planner's domain values (:mod:`netguide.nodes.protocol`) and
-the wire models (:mod:`netguide.runtime.wire.messages`).
+the wire models (:mod:`netguide.runtime.wire.messages`): the node's side of the wire, used by the node and robot shells.
 
 One function pair per planner phase (navigate.md "One planning cycle")::
 
