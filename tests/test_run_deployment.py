@@ -20,7 +20,8 @@ from conftest import children_of
 from netguide.launch.bench.navigate import PAPER_ENVS
 from netguide.launch.cli.run import simulate_to
 from netguide.launch.config.model import Config, load_config
-from netguide.launch.deploy.orchestrator import Deployment, run_deployment
+from netguide.launch.missions import run_deployment
+from netguide.launch.missions.navigate.deploy import Deployment
 from netguide.launch.missions.navigate.simulate import build_network
 from netguide.launch.scenarios import build_problem
 from netguide.runtime.faults import parse_faults
@@ -82,7 +83,7 @@ def test_run_writes_the_same_trace_as_simulate(tmp_path: Path, data: dict[str, A
     cfg = _cfg(data)
     before = children_of(os.getpid())
     summary = run_deployment(cfg, None, tmp_path / "run")
-    simulate_to(cfg, None, tmp_path / "sim", quiet=True)
+    simulate_to(cfg, None, tmp_path / "sim")
     run_trace = (tmp_path / "run" / "trace.jsonl").read_bytes()
     sim_trace = (tmp_path / "sim" / "trace.jsonl").read_bytes()
     assert run_trace == sim_trace
@@ -109,7 +110,7 @@ def test_a_node_never_acts_on_a_non_neighbours_message(tmp_path: Path) -> None:
     dst = next(n for n in range(network.m) if len(network.neighbours[n]) < network.m - 1)
     stranger = next(n for n in range(network.m) if n != dst and n not in network.neighbours[dst])
     friend = network.neighbours[dst][0]
-    dep = Deployment(cfg, None, problem, network, parse_faults(cfg.faults), tmp_path / "run")
+    dep = Deployment(cfg, problem, network, parse_faults(cfg.faults), tmp_path / "run")
 
     def inject(d: Deployment) -> None:
         k = d.keys
@@ -122,7 +123,7 @@ def test_a_node_never_acts_on_a_non_neighbours_message(tmp_path: Path) -> None:
 
     dep.on_ready = inject
     summary = dep.run()
-    simulate_to(cfg, None, tmp_path / "sim", quiet=True)
+    simulate_to(cfg, None, tmp_path / "sim")
     assert summary["dropped"].get("non_neighbour") == 1
     assert summary["dropped"].get("spoofed") == 1
     run_trace = (tmp_path / "run" / "trace.jsonl").read_bytes()
@@ -154,7 +155,7 @@ def test_two_deployments_at_once_do_not_mix(tmp_path: Path) -> None:
     }
     for name, p in procs.items():
         _, err = p.communicate(timeout=100)
-        sim = simulate_to(_cfg(variants[name]), None, tmp_path / name / "sim", quiet=True)
+        sim = simulate_to(_cfg(variants[name]), None, tmp_path / name / "sim")
         # exit status 1 only when the scenario itself gets stuck (as in simulate)
         assert p.returncode == (1 if sim["stuck"] else 0), err.decode()[-2000:]
         run_dir = tmp_path / name / "run"

@@ -21,7 +21,7 @@ from conftest import children_of
 
 from netguide.launch.cli.run import simulate_to
 from netguide.launch.config.model import load_config
-from netguide.launch.deploy.orchestrator import run_deployment
+from netguide.launch.missions import run_deployment
 
 #: budgets so large that no deadline cuts the transit's planning
 NO_CUT = {"planner": {"budget_ms": 600000}, "runtime": {"phase_timeout_ms": 120000}}

@@ -22,30 +22,12 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from netguide.launch.deploy.memory import memory_kib
 from netguide.runtime.keys import Keys
 from netguide.runtime.session import Router
 from netguide.runtime.transport import Delivery
 from netguide.runtime.wire.messages import MessageFactory, Ping, Tick
 from netguide.runtime.zenoh_transport import ZenohTransport
-
-
-def _kib(pid: int, field: str, path: str) -> int:
-    try:
-        with open(f"/proc/{pid}/{path}") as f:
-            for line in f:
-                if line.startswith(field + ":"):
-                    return int(line.split()[1])
-    except OSError:
-        return 0
-    return 0
-
-
-def memory_kib(pids: Sequence[int]) -> dict[str, int]:
-    """Summed ``VmRSS`` and ``Pss`` of ``pids``, in KiB."""
-    return {
-        "rss_kib": sum(_kib(p, "VmRSS", "status") for p in pids),
-        "pss_kib": sum(_kib(p, "Pss", "smaps_rollup") for p in pids),
-    }
 
 
 def measure(children: int = 125, rounds: int = 200, messages: int = 20000) -> dict[str, Any]:

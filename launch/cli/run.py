@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.config.model import Config, dump_config, load_config
-from netguide.launch.errors import InputError, RunFailed
+from netguide.launch.missions import run_deployment, simulate_mission
 from netguide.launch.output.rundir import RunDir, default_out
 from netguide.launch.scenarios import build_problem
 
@@ -66,28 +66,9 @@ def _load(
     return cfg, base
 
 
-def simulate_to(cfg: Config, base: Path | None, out: Path, quiet: bool = False) -> dict[str, Any]:
+def simulate_to(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     """Simulate ``cfg`` and write the run directory ``out``; returns the summary."""
-    if cfg.mission != "navigate":
-        return _simulate_patrol(cfg, base, out)
-    from netguide.launch.missions.navigate.outputs import simulate_and_write
-
-    return simulate_and_write(cfg, base, out, quiet=quiet)
-
-
-def _simulate_patrol(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
-    import importlib
-
-    name = {
-        "area-patrol": "netguide.launch.missions.area.simulate",
-        "fence-patrol": "netguide.launch.missions.fence.simulate",
-    }[cfg.mission]
-    try:
-        mod = importlib.import_module(name)
-    except ModuleNotFoundError as err:
-        raise InputError(f"mission: '{cfg.mission}' is not available in simulate yet") from err
-    result: dict[str, Any] = mod.simulate_mission(cfg, base, out)
-    return result
+    return simulate_mission(cfg, base, out)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -126,27 +107,8 @@ def _report(summary: dict[str, Any], out: Path, wall: float) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     cfg, base = _load(args, DEFAULT_RUN)
     out = args.out or default_out(cfg.mission)
-    import importlib
-
-    try:
-        run_deployment = importlib.import_module(
-            "netguide.launch.deploy.orchestrator"
-        ).run_deployment
-    except ModuleNotFoundError:
-        print(
-            "netguide run: the multi-process runtime is not available in this build; "
-            "running the deployment through 'simulate' instead",
-            file=sys.stderr,
-        )
-        t0 = time.monotonic()
-        summary = simulate_to(cfg, base, out)
-        _report(summary, out, time.monotonic() - t0)
-        return 1 if summary.get("stuck") else 0
     t0 = time.monotonic()
-    try:
-        summary = run_deployment(cfg, base, out)
-    except RunFailed:
-        raise
+    summary = run_deployment(cfg, base, out)
     _report(summary, out, time.monotonic() - t0)
     return 1 if summary.get("stuck") else 0
 

@@ -40,25 +40,15 @@ import numpy as np
 
 from netguide.launch.cli.area import Setup, SimConfig, prepare, summary_of
 from netguide.launch.config.model import Config
-from netguide.launch.deploy.orchestrator import (
-    PRELOAD,
-    Deployment,
-    _Failed,
-    control_session,
-    stop_children,
-    tidy_logs,
-)
-from netguide.launch.deploy.supervisor import Supervisor
 from netguide.launch.errors import InputError, RunFailed
 from netguide.launch.missions.area.simulate import SECTION, area_config, roadmap_of, write_area_run
-from netguide.launch.missions.navigate.engine import CycleRecord
+from netguide.launch.missions.navigate.deploy import PRELOAD, Deployment
 from netguide.launch.missions.navigate.outputs import write_navigation
-from netguide.launch.missions.navigate.simulate import NavResult, build_network, planner_params
-from netguide.launch.scenarios import Problem
+from netguide.launch.missions.navigate.simulate import NavResult, build_network
 from netguide.nodes.area_shell import AREA_KEY, AreaWorld, to_disturbance
 from netguide.nodes.network import SensorNetwork
+from netguide.nodes.problem import Problem
 from netguide.nodes.roadmap import Roadmap
-from netguide.nodes.world import WORLD_KEY, World
 from netguide.patrol.area.finegraph import FineGraph
 from netguide.patrol.area.grid import Cell
 from netguide.patrol.area.initialization import initialize
@@ -96,12 +86,16 @@ class AreaDeployment(Deployment):
 
     node_target = "netguide.nodes.area_shell:main"
     robot_target = "netguide.robots.area.shell:main"
+    verbs = ("tick", "start", "stop", "patrol", "end")
+    # the navigation halves stop on ctl/stop, the patrol halves on ctl/end
+    stop_verbs = ("stop", "end")
+    preload = (*PRELOAD, "netguide.nodes.area_shell", "netguide.robots.area.shell")
 
     def __init__(
         self,
         cfg: Config,
         nav_cfg: Config,
-        base: Path | None,
+        *,
         sim: SimConfig,
         setup: Setup,
         area: AreaWorld,
@@ -110,13 +104,12 @@ class AreaDeployment(Deployment):
         faults: list[FaultSpec],
         out: Path,
     ) -> None:
-        super().__init__(nav_cfg, base, problem, network, faults, out / "transit")
+        super().__init__(nav_cfg, problem, network, faults, out / "transit", logs=out / "logs")
         self.area_cfg = cfg
         self.sim = sim
         self.setup = setup
         self.area = area
         self.root = out
-        self.logs = out / "logs"
         self.ready_from: set[str] = set()
         self.patrol_metrics: dict[int, dict[str, PatrolMetrics]] = {}
         self.patrol_acks: dict[int, set[int]] = {}
@@ -130,12 +123,16 @@ class AreaDeployment(Deployment):
         self.ready: list[float] = []
         self.replica: Schedule | None = None
         self.ticks = 0
+        self.patrol_s = 0.0
         #: (patrol cycle, robot): kill faults of the config
         self.kill_at: list[tuple[int, int]] = []
 
+    def shares(self) -> dict[str, Any]:
+        return {**super().shares(), AREA_KEY: self.area}
+
     # -- messages --------------------------------------------------------------------------
 
-    def _handle(self, item: Any) -> None:
+    def handle(self, item: Any) -> None:
         if isinstance(item, Delivery):
             msg = item.msg
             if isinstance(msg, PatrolReady):
@@ -152,7 +149,7 @@ class AreaDeployment(Deployment):
                 self.measured.setdefault(msg.robot, []).extend(msg.arrivals())
                 self.refused[msg.robot] = msg.refused
                 return
-        super()._handle(item)
+        super().handle(item)
 
     # -- the patrol ------------------------------------------------------------------------
 
@@ -162,18 +159,11 @@ class AreaDeployment(Deployment):
         for r, goal in enumerate(self.problem.goals):
             f = len(frames) - 1
             if frames[f].get(r) != goal:
-                raise _Failed(f"robot {r} is not on its start point after the transit")
+                self.fail(f"robot {r} is not on its start point after the transit")
             while f > 0 and frames[f - 1].get(r) == goal:
                 f -= 1
             out.append(float(f))
         return out
-
-    def _wait(self, done: Any, what: str, timeout: float) -> None:
-        end = time.perf_counter() + timeout
-        while not done():
-            if not self._pump(end):
-                self.failure = f"{what} did not come within {timeout:.0f} s"
-                raise _Failed(self.failure)
 
     def _kill(self, robot: int, now: float) -> None:
         sup = self.sup
@@ -183,7 +173,7 @@ class AreaDeployment(Deployment):
         sup.kill(name)
         self.killed[robot] = now
         self.applied["kill"] += 1
-        self._wait(lambda: name not in self.inbox.alive, f"the end of {name}", 30.0)
+        self.wait_for(lambda: name not in self.inbox.alive, f"the end of {name}", 30.0)
 
     def _patrol(self) -> None:
         k = len(self.problem.starts)
@@ -192,7 +182,7 @@ class AreaDeployment(Deployment):
         orch, keys = self.orch, self.keys
         names = set(self.nodes) | set(self.robots)
         orch.publish(keys.ctl("stop"), self.make(Stop, cycle=0, phase="ctl", reason="patrol"))
-        self._wait(lambda: names <= self.ready_from, "every process's patrol readiness", 60.0)
+        self.wait_for(lambda: names <= self.ready_from, "every process's patrol readiness", 60.0)
         orch.publish(
             keys.ctl("patrol"), self.make(PatrolStart, cycle=0, phase="ctl", ready=self.ready)
         )
@@ -220,7 +210,7 @@ class AreaDeployment(Deployment):
                     self.patrol_metrics.get(n, {})
                 )
 
-            self._wait(complete, f"patrol cycle {n}'s answers", CYCLE_TIMEOUT_S)
+            self.wait_for(complete, f"patrol cycle {n}'s answers", CYCLE_TIMEOUT_S)
             self.tick_ms.append(1000.0 * (time.perf_counter() - began))
             self.patrol_acks.pop(n, None)
             got = self.patrol_metrics.pop(n, {})
@@ -246,47 +236,19 @@ class AreaDeployment(Deployment):
                 break
             now = max(min(nxt, end_time), now + EPS)
         else:
-            self.failure = f"the patrol did not end within {limit} cycles"
-            raise _Failed(self.failure)
+            self.fail(f"the patrol did not end within {limit} cycles")
 
     # -- the whole run ---------------------------------------------------------------------
 
-    def run(self) -> dict[str, Any]:
-        t_begin = time.perf_counter()
-        self.logs.mkdir(parents=True, exist_ok=True)
-        records: list[CycleRecord] = []
-        stuck = False
-        startup_s = transit_s = patrol_s = 0.0
-        params = planner_params(self.cfg)
-        verbs = ("tick", "start", "stop", "patrol", "end")
-        with control_session(self.run_id, self.keys, self.q, self.ready_q, verbs) as session:
-            self.spec, self.orch = session
-            preload = (*PRELOAD, "netguide.nodes.area_shell", "netguide.robots.area.shell")
-            with Supervisor(preload=preload) as sup:
-                self.sup = sup
-                sup.watch_exits(self.ready_q)
-                sup.watch_exits(self.q)
-                sup.share(WORLD_KEY, World(self.problem, self.network, params))
-                sup.share(AREA_KEY, self.area)
-                try:
-                    startup_s = self._start(t_begin)
-                    stuck, transit_s = self._cycles(records)
-                    self._sample_memory()
-                    if stuck:
-                        self.failure = "the transit to the start points got stuck"
-                    else:
-                        t1 = time.perf_counter()
-                        self._patrol()
-                        patrol_s = time.perf_counter() - t1
-                        self._sample_memory()
-                except _Failed:
-                    pass
-                # the navigation halves stop on ctl/stop, the patrol halves on ctl/end
-                stop_children(self.orch, self.keys, self.make, sup, ("stop", "end"))
-            self.sup = None
-        tidy_logs(self.logs)
-        wall = time.perf_counter() - t_begin
-        return self._write_all(records, stuck, startup_s, transit_s, patrol_s, wall)
+    def cycles(self) -> None:
+        super().cycles()  # the transit
+        if self.stuck:
+            self.failure = "the transit to the start points got stuck"
+            return
+        t1 = time.perf_counter()
+        self._patrol()
+        self.patrol_s = time.perf_counter() - t1
+        self.sample_memory()
 
     # -- the run directory -----------------------------------------------------------------
 
@@ -341,15 +303,8 @@ class AreaDeployment(Deployment):
         )
         return result, deviations
 
-    def _write_all(
-        self,
-        records: list[CycleRecord],
-        stuck: bool,
-        startup_s: float,
-        transit_s: float,
-        patrol_s: float,
-        wall: float,
-    ) -> dict[str, Any]:
+    def write(self, wall_s: float) -> dict[str, Any]:
+        records, stuck, transit_s, wall = self.records, self.stuck, self.loop_s, wall_s
         mon = self.monitor
         if not mon.frames:
             mon.frames = [{r: None for r in mon.robots}]
@@ -381,13 +336,13 @@ class AreaDeployment(Deployment):
                 "run_id": self.run_id,
                 "nodes": len(self.nodes),
                 "robots": len(self.robots),
-                "startup_s": startup_s,
+                "startup_s": self.startup_s,
                 "transit_cycles": len(records),
                 "transit_wall_s": transit_s,
                 "transit_collisions": transit.get("collisions"),
                 "transit_planning_ms": transit.get("planning_ms"),
                 "patrol_cycles": self.ticks,
-                "patrol_wall_s": patrol_s,
+                "patrol_wall_s": self.patrol_s,
                 "patrol_cycle_ms": {
                     "p50": float(np.percentile(ms, 50)),
                     "p95": float(np.percentile(ms, 95)),
@@ -485,6 +440,16 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     for _, r in kills:
         if r >= k:
             raise InputError(f"field 'faults': no robot/{r} (k = {k})")
-    deployment = AreaDeployment(cfg, nav_cfg, base, sim, setup, area, problem, network, [], out)
+    deployment = AreaDeployment(
+        cfg,
+        nav_cfg,
+        sim=sim,
+        setup=setup,
+        area=area,
+        problem=problem,
+        network=network,
+        faults=[],
+        out=out,
+    )
     deployment.kill_at = sorted(kills)
     return deployment.run()

@@ -33,9 +33,7 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import queue
-import secrets
 import time
 from collections import Counter
 from pathlib import Path
@@ -44,14 +42,8 @@ from typing import Any
 import numpy as np
 
 from netguide.launch.config.model import Config, dump_config
-from netguide.launch.deploy.orchestrator import (
-    _Failed,
-    control_session,
-    pump,
-    stop_children,
-    tidy_logs,
-)
-from netguide.launch.deploy.supervisor import ChildExited, ExitEvent, NotReady, Supervisor
+from netguide.launch.deploy.skeleton import Child, Failed, MissionDeployment
+from netguide.launch.deploy.supervisor import ExitEvent
 from netguide.launch.errors import InputError, RunFailed
 from netguide.launch.missions.fence.monitor import Assembled, Pacer, TeamRecord, epochs_of
 from netguide.launch.missions.fence.score import score_epoch
@@ -67,25 +59,16 @@ from netguide.launch.output.rundir import RunDir
 from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
 from netguide.robots.fence.team import TEAM_KEY, Decision, FenceTeam, noise_columns
-from netguide.runtime.faults import (
-    FaultSpec,
-    KillFault,
-    PauseFault,
-    RestartFault,
-    parse_faults,
-    process_actions,
-)
-from netguide.runtime.keys import Keys, KeySchemeError, parse_key
+from netguide.runtime.faults import FaultSpec, KillFault, PauseFault, RestartFault, parse_faults
+from netguide.runtime.keys import KeySchemeError, parse_key
 from netguide.runtime.transport import Delivery, LivelinessEvent
 from netguide.runtime.wire.fence import FopGate, FopLog, FopTrack
-from netguide.runtime.wire.messages import MessageFactory, Tick
+from netguide.runtime.wire.messages import Tick
 
 log = logging.getLogger(__name__)
 
 ROBOT_TARGET = "netguide.robots.fence.shell:main"
 PRELOAD = ("netguide.robots.fence.shell", "netguide.patrol.fence.simulate")
-READY_TIMEOUT_S = 60.0
-STOP_TIMEOUT_S = 15.0
 #: a run with no new decision, piece or tick for this long is stuck (at least)
 STALL_S = 30.0
 
@@ -137,8 +120,11 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     return FenceDeployment(cfg, base, sec, exp, team, faults, out).run()
 
 
-class FenceDeployment:
+class FenceDeployment(MissionDeployment):
     """One ``netguide run`` of the fence patrol (see the module docstring)."""
+
+    alive_role = "robot"
+    preload = PRELOAD
 
     def __init__(
         self,
@@ -150,32 +136,21 @@ class FenceDeployment:
         faults: list[FaultSpec],
         out: Path,
     ) -> None:
+        super().__init__(faults, out, out / "logs")
         self.cfg, self.base, self.sec, self.exp = cfg, base, sec, exp
         self.team = team
-        self.faults = faults
-        self.out = out
-        self.run_id = f"ng{os.getpid()}{secrets.token_hex(3)}"
-        self.keys = Keys(self.run_id)
-        self.make = MessageFactory(self.run_id, "orchestrator/0")
-        self.q: queue.Queue[Any] = queue.Queue()
-        self.ready_q: queue.Queue[Any] = queue.Queue()
         self.names = [f"robot/{i}" for i in team.team]
         self.record = TeamRecord()
         self.pacer = Pacer(patience=2.0 * team.timeout_s)
         self.alive: set[int] = set()
         self.finished: dict[int, Decision] = {}
         self.exits: list[dict[str, Any]] = []
-        self.failure: str | None = None
-        self.applied: Counter[str] = Counter()
         self.killed: dict[int, int] = {}
         self.tick_wall: dict[int, float] = {}
         self.received: Counter[str] = Counter()
         self.dropped: Counter[str] = Counter()
         self.progress = 0.0
-        self.sup: Supervisor | None = None
-        self.orch: Any = None
-        self.spec: dict[str, Any] = {}
-        self.logs = out / "logs"
+        self.patrol_s = 0.0
         self.stall_s = max(STALL_S, 10.0 * team.timeout_s)
 
     # -- children --------------------------------------------------------------------------
@@ -184,46 +159,21 @@ class FenceDeployment:
             "spec": self.spec,
             "run": self.run_id,
             "id": robot,
-            "config": self.cfg.model_dump(mode="json"),
-            "base": str(self.base) if self.base is not None else None,
             "faults": list(self.cfg.faults),
             "seed": self.cfg.seed,
         }
 
-    def _start(self, t_begin: float) -> float:
-        sup = self.sup
-        if sup is None:
-            raise RuntimeError("no supervisor")
-        try:
-            for robot in self.team.team:
-                sup.spawn(
-                    f"robot/{robot}",
-                    ROBOT_TARGET,
-                    self.robot_cfg(robot),
-                    log_path=self.logs / f"robot-{robot}.log",
-                )
-            sup.wait_ready(
-                self.ready_q,
-                {self.keys.alive("robot", r) for r in self.team.team},
-                READY_TIMEOUT_S,
-            )
-        except ChildExited as err:
-            self._fail(f"{err} before it was ready")
-        except NotReady as err:
-            self._fail(str(err))
+    def shares(self) -> dict[str, Any]:
+        return {TEAM_KEY: self.team}
+
+    def stages(self) -> list[list[Child]]:
+        return [[Child(f"robot/{r}", ROBOT_TARGET, self.robot_cfg(r)) for r in self.team.team]]
+
+    def after_ready(self) -> None:
         self.alive = set(self.team.team)
-        took = time.perf_counter() - t_begin
-        log.info(
-            "deployment %s ready: %d fence robots in %.2f s", self.run_id, len(self.names), took
-        )
-        return took
+        log.info("%d fence robots ready", len(self.names))
 
     # -- the queue -------------------------------------------------------------------------
-    def _fail(self, reason: str) -> None:
-        if self.failure is None:
-            self.failure = reason
-        raise _Failed(reason)
-
     def _robot_of(self, key: str, src: str, robot: int) -> bool:
         """The telemetry's key and envelope name the robot it is about."""
         try:
@@ -233,7 +183,7 @@ class FenceDeployment:
         named = k.robot if k.kind == "state" else (k.name or "").partition("/")[2]
         return src == f"robot/{robot}" and named == str(robot)
 
-    def _handle(self, item: Any) -> None:
+    def handle(self, item: Any) -> None:
         if isinstance(item, Delivery):
             msg = item.msg
             self.received[msg.kind] += 1
@@ -276,21 +226,22 @@ class FenceDeployment:
             if ident.isdigit():
                 self.alive.discard(int(ident))
             if not item.expected and item.returncode != 0:
-                self._fail(f"{item.name} (pid {item.pid}) exited with {item.returncode}")
+                self.fail(f"{item.name} (pid {item.pid}) exited with {item.returncode}")
 
-    def _pump(self, until: float) -> bool:
-        return pump(self.q, until, self._handle)
-
-    def _drain(self) -> None:
+    def drain(self) -> None:
         while True:
             try:
                 item = self.q.get_nowait()
             except queue.Empty:
                 return
             try:
-                self._handle(item)
-            except _Failed:
+                self.handle(item)
+            except Failed:
                 continue
+
+    def closing(self) -> None:
+        self.drain()
+        self.dropped.update(self.orch.stats.snapshot()["dropped"])
 
     # -- pacing ----------------------------------------------------------------------------
     def _tick(self, cycle: int) -> None:
@@ -300,26 +251,10 @@ class FenceDeployment:
             self.tick_wall[cycle] = time.perf_counter()
             self.progress = time.perf_counter()
 
-    def _process_faults(self, cycle: int) -> None:
-        sup = self.sup
-        if sup is None:
-            return
-        for action, target in process_actions(self.faults, cycle):
-            if target not in sup.running():
-                log.warning("fault %s at cycle %d: %s is not running", action, cycle, target)
-                continue
-            self.applied[action] += 1
-            robot = int(target.partition("/")[2])
-            if action == "kill":
-                sup.kill(target)
-                if sup.wait_exit(target, STOP_TIMEOUT_S) is None:
-                    self._fail(f"{target} did not exit after SIGKILL (fault at cycle {cycle})")
-                self.killed[robot] = cycle
-                self.alive.discard(robot)
-            elif action == "pause":
-                sup.pause(target)
-            elif action == "resume":
-                sup.resume(target)
+    def on_killed(self, target: str, cycle: int) -> None:
+        robot = int(target.partition("/")[2])
+        self.killed[robot] = cycle
+        self.alive.discard(robot)
 
     def _finished(self) -> bool:
         if not self.finished:
@@ -333,47 +268,23 @@ class FenceDeployment:
         while not self._finished():
             c = self.pacer.due(self.alive, time.perf_counter())
             if c is not None:
-                self._process_faults(c)
+                self.process_faults(c)
                 self._tick(c)
                 continue
             if not self.alive:
-                self._fail("every robot of the team is gone")
+                self.fail("every robot of the team is gone")
             stuck = self.progress + self.stall_s
-            if not self._pump(min(stuck, self.pacer.deadline())) and (time.perf_counter() >= stuck):
+            if not self.pump(min(stuck, self.pacer.deadline())) and (time.perf_counter() >= stuck):
                 waiting = self.pacer.missing(self.alive)
-                self._fail(
+                self.fail(
                     f"stuck in cycle {self.pacer.ticked + 1}: no progress for "
                     f"{self.stall_s:.0f} s (not at the gate: robots {waiting})"
                 )
         return time.perf_counter() - t0
 
     # -- running ---------------------------------------------------------------------------
-    def run(self) -> dict[str, Any]:
-        t_begin = time.perf_counter()
-        self.logs.mkdir(parents=True, exist_ok=True)
-        startup_s = patrol_s = 0.0
-        verbs = ("tick", "stop")
-        with control_session(
-            self.run_id, self.keys, self.q, self.ready_q, verbs, "robot"
-        ) as session:
-            self.spec, self.orch = session
-            with Supervisor(preload=PRELOAD) as sup:
-                self.sup = sup
-                sup.watch_exits(self.ready_q)
-                sup.watch_exits(self.q)
-                sup.share(TEAM_KEY, self.team)
-                try:
-                    startup_s = self._start(t_begin)
-                    patrol_s = self._patrol()
-                except _Failed:
-                    pass
-                stop_children(self.orch, self.keys, self.make, sup)
-                self._drain()
-            self.sup = None
-            self._drain()
-            self.dropped.update(self.orch.stats.snapshot()["dropped"])
-        tidy_logs(self.logs)
-        return self._write(startup_s, patrol_s, time.perf_counter() - t_begin)
+    def cycles(self) -> None:
+        self.patrol_s = self._patrol()
 
     # -- the run directory -----------------------------------------------------------------
     def _runtime(self, run: Assembled, startup_s: float, patrol_s: float) -> dict[str, Any]:
@@ -433,7 +344,7 @@ class FenceDeployment:
             "runtime": {"run_id": self.run_id, "robots": len(self.names)},
         }
 
-    def _write(self, startup_s: float, patrol_s: float, wall_s: float) -> dict[str, Any]:
+    def write(self, wall_s: float) -> dict[str, Any]:
         from netguide.launch.cli.fence import _clean
 
         patrol = self.team.patrol
@@ -490,7 +401,7 @@ class FenceDeployment:
                 "wall_s": wall_s,
             }
         )
-        summary.update(self._runtime(run, startup_s, patrol_s))
+        summary.update(self._runtime(run, self.startup_s, self.patrol_s))
         if self.failure is not None:
             summary["failed"] = True
             summary["failure"] = self.failure

@@ -34,22 +34,18 @@ this one included, sampled at the end of cycle 2 and before stopping (the larger
 
 from __future__ import annotations
 
-import contextlib
 import logging
-import os
-import queue
-import secrets
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from netguide.launch.bench.runtime import memory_kib
 from netguide.launch.config.model import Config
-from netguide.launch.deploy.supervisor import ChildExited, ExitEvent, NotReady, Supervisor
+from netguide.launch.deploy.skeleton import READY_TIMEOUT_S, Child, MissionDeployment
+from netguide.launch.deploy.supervisor import ExitEvent
 from netguide.launch.errors import InputError, RunFailed
 from netguide.launch.missions.navigate.engine import CycleRecord
 from netguide.launch.missions.navigate.monitor import Monitor
@@ -62,57 +58,28 @@ from netguide.launch.missions.navigate.simulate import (
     planner_params,
     terminal_progress,
 )
-from netguide.launch.scenarios import Problem, build_problem
+from netguide.launch.scenarios import build_problem
 from netguide.nodes.network import SensorNetwork
+from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import PHASES, Status
 from netguide.nodes.world import WORLD_KEY, World
-from netguide.runtime.faults import FaultSpec, RestartFault, parse_faults, process_actions
-from netguide.runtime.keys import Keys, parse_key
-from netguide.runtime.session import Router
+from netguide.runtime.faults import FaultSpec, RestartFault, parse_faults
+from netguide.runtime.keys import parse_key
 from netguide.runtime.transport import Delivery, LivelinessEvent
-from netguide.runtime.wire.messages import (
-    Ack,
-    Heartbeat,
-    MessageFactory,
-    Metrics,
-    Start,
-    State,
-    Stop,
-)
+from netguide.runtime.wire.messages import Ack, Heartbeat, Metrics, Start, State
 from netguide.runtime.wire.messages import Tick as TickMsg
-from netguide.runtime.zenoh_transport import ZenohTransport
 
 log = logging.getLogger(__name__)
 
 NODE_TARGET = "netguide.nodes.shell:main"
 ROBOT_TARGET = "netguide.robots.shell:main"
-PRELOAD = (
+PRELOAD: tuple[str, ...] = (
     "netguide.nodes.shell",
     "netguide.robots.shell",
     "netguide.nodes.planner",
     "netguide.launch.scenarios",
     "scipy.sparse.csgraph",
 )
-READY_TIMEOUT_S = 120.0
-STOP_TIMEOUT_S = 15.0
-
-
-class _Failed(Exception):
-    """The run cannot go on (a crashed child, a process that never became ready)."""
-
-
-def pump(q: queue.Queue[Any], until: float, handle: Callable[[Any], None]) -> bool:
-    """Hand one item of ``q`` to ``handle``, waiting until ``until`` (perf_counter); False
-    when nothing came in time."""
-    left = until - time.perf_counter()
-    if left <= 0:
-        return False
-    try:
-        item = q.get(timeout=left)
-    except queue.Empty:
-        return False
-    handle(item)
-    return True
 
 
 @dataclass
@@ -144,85 +111,29 @@ def _aggregate(metrics: dict[str, Metrics], planning_ms: float) -> CycleRecord:
     return rec
 
 
-@contextlib.contextmanager
-def control_session(
-    run_id: str,
-    keys: Keys,
-    q: queue.Queue[Any],
-    ready_q: queue.Queue[Any],
-    verbs: Sequence[str],
-    alive_role: str | None = None,
-) -> Iterator[tuple[dict[str, Any], Any]]:
-    """The deployment's router on 127.0.0.1 and the orchestrator's session on it: liveliness
-    tokens (of ``alive_role``, or every role) to ``ready_q`` (with history) and ``q``, robot
-    states and metrics to ``q``, a publisher for each ``ctl/<verb>``. Yields the clients'
-    session spec and the orchestrator's transport; both are closed on the way out."""
-    with Router() as router:
-        spec = router.client_spec().to_dict()
-        orch = ZenohTransport.on_router(router, "orchestrator/0", run_id)
-        try:
-            orch.subscribe_liveliness(keys.alive_expr(alive_role), ready_q)
-            orch.subscribe_liveliness(keys.alive_expr(alive_role), q, history=False)
-            orch.subscribe(keys.state_expr(), q)
-            orch.subscribe(keys.metrics_expr(), q)
-            for verb in verbs:
-                orch.declare_publisher(keys.ctl(verb))
-            yield spec, orch
-        finally:
-            orch.close()
-
-
-def stop_children(
-    orch: Any, keys: Keys, make: MessageFactory, sup: Supervisor, verbs: Sequence[str] = ("stop",)
-) -> None:
-    """Publish ``Stop`` on each ``ctl/<verb>`` and wait (up to ``STOP_TIMEOUT_S`` in all) for
-    the children to exit; the supervisor's shutdown deals with any that do not."""
-    for verb in verbs:
-        orch.publish(keys.ctl(verb), make(Stop, cycle=0, phase="ctl"))
-    end = time.monotonic() + STOP_TIMEOUT_S
-    for name in list(sup.running()):
-        if sup.wait_exit(name, max(0.0, end - time.monotonic())) is None:
-            break
-
-
-def tidy_logs(logs: Path) -> None:
-    """Remove the empty child logs, and the folder if nothing is left in it."""
-    if not logs.is_dir():
-        return
-    for f in logs.iterdir():
-        if f.is_file() and f.stat().st_size == 0:
-            f.unlink()
-    if not any(logs.iterdir()):
-        logs.rmdir()
-
-
-class Deployment:
-    """One ``netguide run`` (see the module docstring)."""
+class Deployment(MissionDeployment):
+    """One ``netguide run`` of a navigation (see the module docstring)."""
 
     #: what the fork server runs for a node and for a robot (``module:function``)
     node_target = NODE_TARGET
     robot_target = ROBOT_TARGET
+    verbs: tuple[str, ...] = ("tick", "start", "stop")
+    preload: tuple[str, ...] = PRELOAD
 
     def __init__(
         self,
         cfg: Config,
-        base: Path | None,
         problem: Problem,
         network: SensorNetwork,
         faults: list[FaultSpec],
         out: Path,
+        *,
+        logs: Path | None = None,
     ) -> None:
+        super().__init__(faults, out, logs if logs is not None else out / "logs")
         self.cfg = cfg
-        self.base = base
         self.problem = problem
         self.network = network
-        self.faults = faults
-        self.out = out
-        self.run_id = f"ng{os.getpid()}{secrets.token_hex(3)}"
-        self.keys = Keys(self.run_id)
-        self.make = MessageFactory(self.run_id, "orchestrator/0")
-        self.q: queue.Queue[Any] = queue.Queue()
-        self.ready_q: queue.Queue[Any] = queue.Queue()
         self.inbox = _Inbox()
         robots = initial_robots(problem)
         self.placed = {rb.robot: rb.status is Status.ACTIVE for rb in robots}
@@ -232,20 +143,18 @@ class Deployment:
         self.monitor = Monitor(tuple(rb.robot for rb in robots))
         self.nodes = [f"node/{n}" for n in range(network.m)]
         self.robots = [f"robot/{rb.robot}" for rb in robots]
-        self.failure: str | None = None
-        self.applied: Counter[str] = Counter()
-        self.memory: dict[str, float] = {}
-        self.processes = 0
         self.pings = 0
         self.dropped: Counter[str] = Counter()
+        self.records: list[CycleRecord] = []
+        self.stuck = False
+        self.loop_s = 0.0
         #: called once every process is ready, before the first cycle (tests inject here)
         self.on_ready: Callable[[Deployment], None] | None = None
-        self.sup: Supervisor | None = None
-        self.orch: Any = None
-        self.spec: dict[str, Any] = {}
-        self.logs = out / "logs"
 
     # -- children --------------------------------------------------------------------------
+
+    def shares(self) -> dict[str, Any]:
+        return {WORLD_KEY: World(self.problem, self.network, planner_params(self.cfg))}
 
     def _base_cfg(self, ident: int) -> dict[str, Any]:
         return {
@@ -253,8 +162,6 @@ class Deployment:
             "run": self.run_id,
             "id": ident,
             "world": WORLD_KEY,
-            "config": self.cfg.model_dump(mode="json"),
-            "base": str(self.base) if self.base is not None else None,
             "faults": list(self.cfg.faults),
             "seed": self.cfg.seed,
         }
@@ -274,17 +181,32 @@ class Deployment:
         c["resume"] = resume
         return c
 
-    def _spawn(self, name: str, cfg: dict[str, Any]) -> None:
-        assert_sup = self.sup
-        if assert_sup is None:
-            raise RuntimeError("no supervisor")
-        role, ident = name.split("/")
-        target = self.node_target if role == "node" else self.robot_target
-        assert_sup.spawn(name, target, cfg, log_path=self.logs / f"{role}-{ident}.log")
+    def node(self, n: int, initial: list[int] | None) -> Child:
+        return Child(f"node/{n}", self.node_target, self.node_cfg(n, initial))
+
+    def robot(self, r: int, resume: dict[str, Any] | None = None) -> Child:
+        return Child(f"robot/{r}", self.robot_target, self.robot_cfg(r, resume))
+
+    def stages(self) -> list[list[Child]]:
+        return [
+            [self.node(n, self.initial[n]) for n in range(self.network.m)],
+            [self.robot(r) for r in self.monitor.robots],
+        ]
+
+    def after_ready(self) -> None:
+        self.wait_for(
+            lambda: not self.monitor.initial_missing(),
+            "the initial state of every robot",
+            READY_TIMEOUT_S,
+        )
+        self.monitor.open()
+        log.info("%d nodes, %d robots ready", len(self.nodes), len(self.robots))
+        if self.on_ready is not None:
+            self.on_ready(self)
 
     # -- the queue -------------------------------------------------------------------------
 
-    def _handle(self, item: Any) -> None:
+    def handle(self, item: Any) -> None:
         ib = self.inbox
         if isinstance(item, Delivery):
             msg = item.msg
@@ -314,120 +236,46 @@ class Deployment:
                 {"name": item.name, "returncode": item.returncode, "expected": item.expected}
             )
             if not item.expected:
-                self.failure = f"{item.name} (pid {item.pid}) exited with {item.returncode}"
-                raise _Failed(self.failure)
-
-    def _pump(self, until: float) -> bool:
-        return pump(self.q, until, self._handle)
+                self.fail(f"{item.name} (pid {item.pid}) exited with {item.returncode}")
 
     # -- faults ----------------------------------------------------------------------------
 
-    def _restart_later(self, target: str, cycle: int) -> bool:
-        return any(
+    def on_killed(self, target: str, cycle: int) -> None:
+        later = any(
             isinstance(f, RestartFault) and f.target == target and f.cycle > cycle
             for f in self.faults
         )
+        if not later:
+            self.fail(f"{target} was killed (fault kill at cycle {cycle})")
 
-    def _process_faults(self, cycle: int) -> None:
+    def restart(self, target: str, cycle: int) -> None:
         sup = self.sup
         if sup is None:
             return
-        for action, target in process_actions(self.faults, cycle):
-            if target not in self.nodes and target not in self.robots:
-                log.warning("fault %s: no process %s", action, target)
-                continue
-            self.applied[action] += 1
-            if action == "kill":
-                sup.kill(target)
-                if not self._restart_later(target, cycle):
-                    self.failure = f"{target} was killed (fault kill at cycle {cycle})"
-                    raise _Failed(self.failure)
-            elif action == "pause":
-                sup.pause(target)
-            elif action == "resume":
-                sup.resume(target)
-            elif action == "restart":
-                self._restart(target)
-
-    def _restart(self, name: str) -> None:
-        sup = self.sup
-        if sup is None:
-            return
-        if name in sup.running():
-            sup.kill(name)
-            if sup.wait_exit(name, 10.0) is None:
-                raise _Failed(f"{name} did not exit for its restart")
-        role, ident = name.split("/")
-        self.inbox.alive.discard(name)
+        if target in sup.running():
+            sup.kill(target)
+            if sup.wait_exit(target, 10.0) is None:
+                self.fail(f"{target} did not exit for its restart")
+        role, ident = target.split("/")
+        self.inbox.alive.discard(target)
         if role == "node":
-            self._spawn(name, self.node_cfg(int(ident), None))
+            self.spawn(self.node(int(ident), None))
         else:
             r = int(ident)
-            self._spawn(name, self.robot_cfg(r, self.monitor.state_of(r)))
-        end = time.perf_counter() + READY_TIMEOUT_S
-        while name not in self.inbox.alive:
-            if not self._pump(end):
-                raise _Failed(f"{name} did not come back after its restart")
+            self.spawn(self.robot(r, self.monitor.state_of(r)))
+        self.wait_for(
+            lambda: target in self.inbox.alive, f"{target} after its restart", READY_TIMEOUT_S
+        )
 
     # -- running ---------------------------------------------------------------------------
 
-    def _sample_memory(self) -> None:
-        sup = self.sup
-        if sup is None:
-            return
-        pids = list(sup.running().values()) + [sup.server_pid or 0, os.getpid()]
-        mem = memory_kib(pids)
-        self.processes = max(self.processes, len(pids))
-        self.memory["rss_total_mib"] = max(
-            self.memory.get("rss_total_mib", 0.0), mem["rss_kib"] / 1024
-        )
-        self.memory["pss_total_mib"] = max(
-            self.memory.get("pss_total_mib", 0.0), mem["pss_kib"] / 1024
-        )
-
-    def _start(self, t_begin: float) -> float:
-        sup = self.sup
-        if sup is None:
-            raise RuntimeError("no supervisor")
+    def cycles(self) -> None:
         try:
-            for n in range(self.network.m):
-                self._spawn(f"node/{n}", self.node_cfg(n, self.initial[n]))
-            sup.wait_ready(
-                self.ready_q,
-                {self.keys.alive("node", n) for n in range(self.network.m)},
-                READY_TIMEOUT_S,
-            )
-            for r in self.monitor.robots:
-                self._spawn(f"robot/{r}", self.robot_cfg(r))
-            sup.wait_ready(
-                self.ready_q,
-                {self.keys.alive("robot", r) for r in self.monitor.robots},
-                READY_TIMEOUT_S,
-            )
-        except ChildExited as err:
-            self.failure = f"{err} before it was ready"
-            raise _Failed(self.failure) from err
-        except NotReady as err:
-            self.failure = str(err)
-            raise _Failed(self.failure) from err
-        end = time.perf_counter() + READY_TIMEOUT_S
-        while self.monitor.initial_missing():
-            if not self._pump(end):
-                missing = sorted(self.monitor.initial_missing())
-                self.failure = f"no initial state from robots {missing[:10]}"
-                raise _Failed(self.failure)
-        self.monitor.open()
-        took = time.perf_counter() - t_begin
-        log.info(
-            "deployment %s ready: %d nodes, %d robots in %.2f s",
-            self.run_id,
-            len(self.nodes),
-            len(self.robots),
-            took,
-        )
-        if self.on_ready is not None:
-            self.on_ready(self)
-        return took
+            self.stuck, self.loop_s = self._cycles(self.records)
+            self.sample_memory()
+        finally:
+            if terminal_progress(1) is not None:
+                sys.stderr.write("\n")
 
     def _cycles(self, records: list[CycleRecord]) -> tuple[bool, float]:
         """Run cycles until done; returns (stuck, wall seconds of the loop)."""
@@ -458,7 +306,7 @@ class Deployment:
         for cycle in range(limit):
             if mon.finished(on_arrival):
                 break
-            self._process_faults(cycle)
+            self.process_faults(cycle)
             want_robots = mon.active()
             sup = self.sup
             running = sup.running() if sup is not None else {}
@@ -479,7 +327,7 @@ class Deployment:
                 robots_in = mon.has(cycle, want_robots) and (realtime or want_robots <= acks)
                 if robots_in and want_nodes <= ib.metrics.get(cycle, {}).keys():
                     break
-                if not self._pump(end):
+                if not self.pump(end):
                     break
             got = ib.metrics.pop(cycle, {})
             for m in got.values():
@@ -498,7 +346,7 @@ class Deployment:
             if progress is not None:
                 progress(cycle + 1, mon.arrived(), len(mon.robots), planning_ms)
             if cycle == 2:
-                self._sample_memory()
+                self.sample_memory()
             if still >= cfg.limits.stall_cycles:
                 stuck = True
                 break
@@ -508,48 +356,10 @@ class Deployment:
             stuck = True
         return stuck, time.perf_counter() - t_loop
 
-    def _stop(self) -> None:
-        if self.sup is not None and self.orch is not None:
-            stop_children(self.orch, self.keys, self.make, self.sup)
+    # -- the run directory -----------------------------------------------------------------
 
-    def run(self) -> dict[str, Any]:
-        t_begin = time.perf_counter()
-        self.logs.mkdir(parents=True, exist_ok=True)
-        records: list[CycleRecord] = []
-        stuck = False
-        startup_s = 0.0
-        loop_s = 0.0
-        params = planner_params(self.cfg)
-        verbs = ("tick", "start", "stop")
-        with control_session(self.run_id, self.keys, self.q, self.ready_q, verbs) as session:
-            self.spec, self.orch = session
-            with Supervisor(preload=PRELOAD) as sup:
-                self.sup = sup
-                sup.watch_exits(self.ready_q)
-                sup.watch_exits(self.q)
-                sup.share(WORLD_KEY, World(self.problem, self.network, params))
-                try:
-                    startup_s = self._start(t_begin)
-                    stuck, loop_s = self._cycles(records)
-                    self._sample_memory()
-                except _Failed:
-                    pass
-                finally:
-                    if terminal_progress(1) is not None:
-                        sys.stderr.write("\n")
-                self._stop()
-            self.sup = None
-        tidy_logs(self.logs)
-        return self._write(records, stuck, startup_s, loop_s, time.perf_counter() - t_begin)
-
-    def _write(
-        self,
-        records: list[CycleRecord],
-        stuck: bool,
-        startup_s: float,
-        loop_s: float,
-        wall_s: float,
-    ) -> dict[str, Any]:
+    def write(self, wall_s: float) -> dict[str, Any]:
+        records, stuck, loop_s = self.records, self.stuck, self.loop_s
         mon = self.monitor
         if not mon.frames:  # failed before the first frame
             mon.frames = [{r: None for r in mon.robots}]
@@ -572,7 +382,7 @@ class Deployment:
                 "nodes": len(self.nodes),
                 "robots": len(self.robots),
             },
-            "startup_s": startup_s,
+            "startup_s": self.startup_s,
             "cycles_wall_s": loop_s,
             "messages_per_s": protocol / loop_s if loop_s > 0 else 0.0,
             "received_by_orchestrator": control,
@@ -596,38 +406,10 @@ class Deployment:
         return summary
 
 
-#: the multi-process deployment of each patrol mission (a module with ``run_mission``)
-PATROL_DEPLOYMENTS = {
-    "area-patrol": "netguide.launch.missions.area.deploy",
-    "fence-patrol": "netguide.launch.missions.fence.deploy",
-}
-
-
-def _run_patrol(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
-    import importlib
-
-    name = PATROL_DEPLOYMENTS.get(cfg.mission)
-    try:
-        module = importlib.import_module(name) if name else None
-    except ModuleNotFoundError as err:
-        if err.name != name:
-            raise
-        module = None
-    if module is None:
-        raise InputError(
-            f"mission: netguide run cannot deploy '{cfg.mission}' yet; run it with "
-            "netguide simulate"
-        )
-    summary: dict[str, Any] = module.run_mission(cfg, base, out)
-    return summary
-
-
-def run_deployment(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
-    """Launch ``cfg`` as a multi-process deployment and write the run directory ``out``;
-    return the summary. Raise :class:`RunFailed` when a process crashed (the run directory and
-    its ``summary.json``, with ``failure``, are written first)."""
-    if cfg.mission != "navigate":
-        return _run_patrol(cfg, base, out)
+def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
+    """Launch the navigation of ``cfg`` as a multi-process deployment and write the run
+    directory ``out``; return the summary. Raise :class:`RunFailed` when a process crashed (the
+    run directory and its ``summary.json``, with ``failure``, are written first)."""
     if cfg.planner.kind != "maxplus":
         raise InputError(
             f"planner.kind: '{cfg.planner.kind}' is a one-process baseline; use netguide simulate"
@@ -638,4 +420,4 @@ def run_deployment(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         raise InputError(str(err)) from err
     problem = build_problem(cfg, base)
     network = build_network(cfg, problem)
-    return Deployment(cfg, base, problem, network, faults, out).run()
+    return Deployment(cfg, problem, network, faults, out).run()

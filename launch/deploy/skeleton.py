@@ -1,0 +1,315 @@
+"""The run of every deployment (runtime.md, "Processes"), filled in by each mission.
+
+:meth:`MissionDeployment.run` opens the deployment's router here (``tcp/127.0.0.1:<free
+port>``, scouting off) with the orchestrator's subscriptions, starts the fork server
+(:class:`~netguide.launch.deploy.supervisor.Supervisor`), shares the mission's read-only values
+with it, forks the children stage by stage and waits for their liveliness tokens (one time-out,
+:data:`READY_TIMEOUT_S`: readiness is observed, never slept for), runs the mission's cycles,
+stops the children (``ctl/stop``; the supervisor's SIGINT -> SIGTERM -> SIGKILL shutdown deals
+with any left) and writes the run directory. A mission says what to share and fork
+(:meth:`~MissionDeployment.shares`, :meth:`~MissionDeployment.stages`), what a message means
+(:meth:`~MissionDeployment.handle`), how to tick (:meth:`~MissionDeployment.cycles`) and what
+to record (:meth:`~MissionDeployment.write`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import queue
+import secrets
+import time
+from abc import ABC, abstractmethod
+from collections import Counter
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from netguide.launch.deploy.memory import memory_kib
+from netguide.launch.deploy.supervisor import ChildExited, NotReady, Supervisor
+from netguide.runtime.faults import FaultSpec, process_actions
+from netguide.runtime.keys import Keys
+from netguide.runtime.session import Router
+from netguide.runtime.wire.messages import MessageFactory, Stop
+from netguide.runtime.zenoh_transport import ZenohTransport
+
+log = logging.getLogger(__name__)
+
+#: wall seconds every process of a stage has to show its liveliness token
+READY_TIMEOUT_S = 120.0
+#: wall seconds the children have, in all, to exit after ``ctl/stop``
+STOP_TIMEOUT_S = 15.0
+
+
+class Failed(Exception):
+    """The run cannot go on (a crashed child, a process that never became ready)."""
+
+
+@dataclass(frozen=True)
+class Child:
+    """One process to fork: its name (``<role>/<id>``), ``module:function`` and its cfg."""
+
+    name: str
+    target: str
+    cfg: dict[str, Any]
+
+
+def pump(q: queue.Queue[Any], until: float, handle: Callable[[Any], None]) -> bool:
+    """Hand one item of ``q`` to ``handle``, waiting until ``until`` (perf_counter); False
+    when nothing came in time."""
+    left = until - time.perf_counter()
+    if left <= 0:
+        return False
+    try:
+        item = q.get(timeout=left)
+    except queue.Empty:
+        return False
+    handle(item)
+    return True
+
+
+@contextlib.contextmanager
+def control_session(
+    run_id: str,
+    keys: Keys,
+    q: queue.Queue[Any],
+    ready_q: queue.Queue[Any],
+    verbs: Sequence[str],
+    alive_role: str | None = None,
+) -> Iterator[tuple[dict[str, Any], Any]]:
+    """The deployment's router on 127.0.0.1 and the orchestrator's session on it: liveliness
+    tokens (of ``alive_role``, or every role) to ``ready_q`` (with history) and ``q``, robot
+    states and metrics to ``q``, a publisher for each ``ctl/<verb>``. Yields the clients'
+    session spec and the orchestrator's transport; both are closed on the way out."""
+    with Router() as router:
+        spec = router.client_spec().to_dict()
+        orch = ZenohTransport.on_router(router, "orchestrator/0", run_id)
+        try:
+            orch.subscribe_liveliness(keys.alive_expr(alive_role), ready_q)
+            orch.subscribe_liveliness(keys.alive_expr(alive_role), q, history=False)
+            orch.subscribe(keys.state_expr(), q)
+            orch.subscribe(keys.metrics_expr(), q)
+            for verb in verbs:
+                orch.declare_publisher(keys.ctl(verb))
+            yield spec, orch
+        finally:
+            orch.close()
+
+
+def stop_children(
+    orch: Any, keys: Keys, make: MessageFactory, sup: Supervisor, verbs: Sequence[str] = ("stop",)
+) -> None:
+    """Publish ``Stop`` on each ``ctl/<verb>`` and wait (up to ``STOP_TIMEOUT_S`` in all) for
+    the children to exit; the supervisor's shutdown deals with any that do not."""
+    for verb in verbs:
+        orch.publish(keys.ctl(verb), make(Stop, cycle=0, phase="ctl"))
+    end = time.monotonic() + STOP_TIMEOUT_S
+    for name in list(sup.running()):
+        if sup.wait_exit(name, max(0.0, end - time.monotonic())) is None:
+            break
+
+
+def tidy_logs(logs: Path) -> None:
+    """Remove the empty child logs, and the folder if nothing is left in it."""
+    if not logs.is_dir():
+        return
+    for f in logs.iterdir():
+        if f.is_file() and f.stat().st_size == 0:
+            f.unlink()
+    if not any(logs.iterdir()):
+        logs.rmdir()
+
+
+def _role_id(name: str) -> tuple[str, int]:
+    role, ident = name.split("/")
+    return role, int(ident)
+
+
+class MissionDeployment(ABC):
+    """One ``netguide run``: the skeleton of the module docstring.
+
+    ``failure`` is the first reason the run failed (``None``: it did not); ``applied`` counts
+    the process faults applied; ``startup_s`` is the wall time until every child was ready.
+    """
+
+    #: the ``ctl/<verb>`` publishers the orchestrator declares
+    verbs: tuple[str, ...] = ("tick", "stop")
+    #: the verbs :meth:`stop` publishes ``Stop`` on
+    stop_verbs: tuple[str, ...] = ("stop",)
+    #: the role whose liveliness tokens are watched (``None``: every role)
+    alive_role: str | None = None
+    #: modules the fork server imports before the first fork
+    preload: tuple[str, ...] = ()
+
+    def __init__(self, faults: list[FaultSpec], out: Path, logs: Path) -> None:
+        self.faults = faults
+        self.out = out
+        self.logs = logs
+        self.run_id = f"ng{os.getpid()}{secrets.token_hex(3)}"
+        self.keys = Keys(self.run_id)
+        self.make = MessageFactory(self.run_id, "orchestrator/0")
+        self.q: queue.Queue[Any] = queue.Queue()
+        self.ready_q: queue.Queue[Any] = queue.Queue()
+        self.failure: str | None = None
+        self.applied: Counter[str] = Counter()
+        self.memory: dict[str, float] = {}
+        self.processes = 0
+        self.startup_s = 0.0
+        self.sup: Supervisor | None = None
+        self.orch: Any = None
+        self.spec: dict[str, Any] = {}
+        #: every child forked so far, by name
+        self.children: dict[str, Child] = {}
+
+    # -- what a mission fills in -----------------------------------------------------------
+
+    @abstractmethod
+    def shares(self) -> dict[str, Any]:
+        """The read-only values every child inherits (key -> value)."""
+
+    @abstractmethod
+    def stages(self) -> list[list[Child]]:
+        """The children to fork, stage by stage: a stage is forked once the one before is
+        ready."""
+
+    @abstractmethod
+    def handle(self, item: Any) -> None:
+        """Take one item of the orchestrator's queue (a delivery, a liveliness or exit event);
+        raise :class:`Failed` (through :meth:`fail`) when the run cannot go on."""
+
+    @abstractmethod
+    def cycles(self) -> None:
+        """Run the mission once every child is ready (its ticks, faults and waiting)."""
+
+    @abstractmethod
+    def write(self, wall_s: float) -> dict[str, Any]:
+        """Write the run directory and return the summary (raise ``RunFailed`` on a failure)."""
+
+    def after_ready(self) -> None:
+        """Wait for whatever else the mission needs before its first cycle."""
+        return
+
+    def drain(self) -> None:
+        """Handle what is still queued once the children were told to stop (default: nothing)."""
+        return
+
+    def closing(self) -> None:
+        """The fork server is gone, the orchestrator's session still open (default: nothing)."""
+        return
+
+    def restart(self, target: str, cycle: int) -> None:
+        """Fork ``target`` again (a ``restart`` fault); missions without restarts fail."""
+        self.fail(f"{target}: restart faults are not supported by this mission")
+
+    def on_killed(self, target: str, cycle: int) -> None:
+        """``target`` was SIGKILLed by a ``kill`` fault at ``cycle``."""
+        return
+
+    # -- the skeleton ----------------------------------------------------------------------
+
+    def fail(self, reason: str) -> None:
+        """Record ``reason`` (the first one counts) and end the run."""
+        if self.failure is None:
+            self.failure = reason
+        raise Failed(reason)
+
+    def pump(self, until: float) -> bool:
+        """Handle one queued item, waiting until ``until`` (perf_counter); False on time-out."""
+        return pump(self.q, until, self.handle)
+
+    def wait_for(self, done: Callable[[], bool], what: str, timeout: float) -> None:
+        """Handle queued items until ``done()``; fail if ``what`` takes over ``timeout`` s."""
+        end = time.perf_counter() + timeout
+        while not done():
+            if not self.pump(end):
+                self.fail(f"{what} did not come within {timeout:.0f} s")
+
+    def spawn(self, child: Child) -> None:
+        if self.sup is None:
+            raise RuntimeError("no supervisor")
+        self.children[child.name] = child
+        role, ident = child.name.split("/")
+        self.sup.spawn(
+            child.name, child.target, child.cfg, log_path=self.logs / f"{role}-{ident}.log"
+        )
+
+    def sample_memory(self) -> None:
+        """Keep the largest RSS and PSS totals over every process of the deployment."""
+        sup = self.sup
+        if sup is None:
+            return
+        pids = list(sup.running().values()) + [sup.server_pid or 0, os.getpid()]
+        mem = memory_kib(pids)
+        self.processes = max(self.processes, len(pids))
+        for key, kib in (("rss_total_mib", mem["rss_kib"]), ("pss_total_mib", mem["pss_kib"])):
+            self.memory[key] = max(self.memory.get(key, 0.0), kib / 1024)
+
+    def process_faults(self, cycle: int) -> None:
+        """Apply the process faults of ``cycle`` (``kill``, ``pause``, ``resume``, ``restart``)."""
+        sup = self.sup
+        if sup is None:
+            return
+        for action, target in process_actions(self.faults, cycle):
+            if target not in sup.running() and not (
+                action == "restart" and target in self.children
+            ):
+                log.warning("fault %s at cycle %d: %s is not running", action, cycle, target)
+                continue
+            self.applied[action] += 1
+            if action == "kill":
+                sup.kill(target)
+                if sup.wait_exit(target, STOP_TIMEOUT_S) is None:
+                    self.fail(f"{target} did not exit after SIGKILL (fault at cycle {cycle})")
+                self.on_killed(target, cycle)
+            elif action == "pause":
+                sup.pause(target)
+            elif action == "resume":
+                sup.resume(target)
+            elif action == "restart":
+                self.restart(target, cycle)
+
+    def _start(self, t_begin: float) -> None:
+        sup = self.sup
+        if sup is None:
+            raise RuntimeError("no supervisor")
+        try:
+            for stage in self.stages():
+                for child in stage:
+                    self.spawn(child)
+                want = {self.keys.alive(*_role_id(child.name)) for child in stage}
+                sup.wait_ready(self.ready_q, want, READY_TIMEOUT_S)
+        except ChildExited as err:
+            self.fail(f"{err} before it was ready")
+        except NotReady as err:
+            self.fail(str(err))
+        self.after_ready()
+        self.startup_s = time.perf_counter() - t_begin
+        log.info("deployment %s ready in %.2f s", self.run_id, self.startup_s)
+
+    def run(self) -> dict[str, Any]:
+        """Start, run, stop and write (see the module docstring); returns the summary."""
+        t_begin = time.perf_counter()
+        self.logs.mkdir(parents=True, exist_ok=True)
+        with control_session(
+            self.run_id, self.keys, self.q, self.ready_q, self.verbs, self.alive_role
+        ) as session:
+            self.spec, self.orch = session
+            with Supervisor(preload=self.preload) as sup:
+                self.sup = sup
+                sup.watch_exits(self.ready_q)
+                sup.watch_exits(self.q)
+                for key, value in self.shares().items():
+                    sup.share(key, value)
+                try:
+                    self._start(t_begin)
+                    self.cycles()
+                except Failed:
+                    pass
+                stop_children(self.orch, self.keys, self.make, sup, self.stop_verbs)
+                self.drain()
+            self.sup = None
+            self.closing()
+        tidy_logs(self.logs)
+        return self.write(time.perf_counter() - t_begin)
