@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 from pathlib import Path
@@ -129,16 +128,14 @@ def cmd_navigate(args: argparse.Namespace) -> int:
 
 
 def cmd_runtime(args: argparse.Namespace) -> int:
-    try:
-        mod = importlib.import_module("netguide.launch.bench.runtime")
-    except ModuleNotFoundError as err:
-        raise InputError("bench runtime: the runtime benchmark is not available") from err
+    from netguide.launch.bench.runtime import measure
+
     args.out.mkdir(parents=True, exist_ok=True)
     results = []
     for n in args.children:
         if n < 1:
             raise InputError(f"--children: {n} is not a positive count")
-        results.append(mod.measure(n))
+        results.append(measure(n))
     (args.out / "bench-runtime.json").write_text(json.dumps(results, indent=2, default=str) + "\n")
     print(json.dumps(results, indent=2, default=str))
     return 0

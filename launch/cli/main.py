@@ -16,9 +16,11 @@ from collections.abc import Sequence
 
 from netguide.launch.errors import InputError, RunFailed
 
-#: command -> (module with ``register(subparsers)``, one-line help). Only the module of the
-#: command being run is imported, so start-up stays fast; the others get a stub parser for
-#: ``netguide --help``.
+#: command -> (module with ``register(subparsers)``, one-line help): the registry of the
+#: command modules, imported by name. Only the module of the command being run is imported, so
+#: start-up stays fast; the others get a stub parser for ``netguide --help``. Every module named
+#: here is in ``netguide.launch.cli``, so the import-linter contracts (pyproject.toml) still see
+#: every edge between layers: those are explicit imports in the command modules.
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("netguide.launch.cli.run", "launch a deployment as real OS processes over Zenoh"),
     "simulate": ("netguide.launch.cli.run", "run a mission in one process, deterministically"),
