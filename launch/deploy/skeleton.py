@@ -187,6 +187,10 @@ class MissionDeployment(ABC):
     def write(self, wall_s: float) -> dict[str, Any]:
         """Write the run directory and return the summary (raise ``RunFailed`` on a failure)."""
 
+    def describe(self) -> str:
+        """What the deployment is made of, for the log (``"4 nodes, 5 robots"``)."""
+        return f"{len(self.children)} processes"
+
     def after_ready(self) -> None:
         """Wait for whatever else the mission needs before its first cycle."""
         return
@@ -286,7 +290,7 @@ class MissionDeployment(ABC):
             self.fail(str(err))
         self.after_ready()
         self.startup_s = time.perf_counter() - t_begin
-        log.info("deployment %s ready in %.2f s", self.run_id, self.startup_s)
+        log.info("deployment %s ready: %s in %.2f s", self.run_id, self.describe(), self.startup_s)
 
     def run(self) -> dict[str, Any]:
         """Start, run, stop and write (see the module docstring); returns the summary."""

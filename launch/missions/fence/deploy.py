@@ -169,9 +169,11 @@ class FenceDeployment(MissionDeployment):
     def stages(self) -> list[list[Child]]:
         return [[Child(f"robot/{r}", ROBOT_TARGET, self.robot_cfg(r)) for r in self.team.team]]
 
+    def describe(self) -> str:
+        return f"{len(self.names)} fence robots"
+
     def after_ready(self) -> None:
         self.alive = set(self.team.team)
-        log.info("%d fence robots ready", len(self.names))
 
     # -- the queue -------------------------------------------------------------------------
     def _robot_of(self, key: str, src: str, robot: int) -> bool:

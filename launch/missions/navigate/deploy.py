@@ -193,6 +193,9 @@ class Deployment(MissionDeployment):
             [self.robot(r) for r in self.monitor.robots],
         ]
 
+    def describe(self) -> str:
+        return f"{len(self.nodes)} nodes, {len(self.robots)} robots"
+
     def after_ready(self) -> None:
         self.wait_for(
             lambda: not self.monitor.initial_missing(),
@@ -200,7 +203,6 @@ class Deployment(MissionDeployment):
             READY_TIMEOUT_S,
         )
         self.monitor.open()
-        log.info("%d nodes, %d robots ready", len(self.nodes), len(self.robots))
         if self.on_ready is not None:
             self.on_ready(self)
 
