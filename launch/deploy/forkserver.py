@@ -1,43 +1,10 @@
 """The fork server: import the heavy modules once, then fork one child per request.
 
-Why (runtime.md, "Start-up"): importing zenoh, numpy, networkx and pydantic costs ~0.5 s and
-~33 MiB per interpreter; a forked child shares the parent's pages and starts in milliseconds.
-A Zenoh session opened before a fork is dead in the child, so this process never opens one:
-children open their own.
-
-The :class:`~netguide.launch.deploy.supervisor.Supervisor` starts this module as a fresh interpreter
-(``python -m netguide.launch.deploy.forkserver --fd N --parent PID``) in a new process group whose id
-is its pid, and talks to it over a socket pair with length-prefixed pickle frames (the socket
-is private to the two processes). Requests and replies::
-
-    {"op": "spawn", "id": n, "name": str, "target": "pkg.mod:func", "cfg": obj,
-     "log": path | None, "env": {str: str} | None}   -> {"id": n, "ok": True, "pid": int}
-    {"op": "signal", "id": n, "pid": int, "sig": int} -> {"id": n, "ok": bool}
-    {"op": "signal_all", "id": n, "sig": int}         -> {"id": n, "ok": True, "count": int}
-    {"op": "share", "id": n, "key": str, "value": obj} -> {"id": n, "ok": True}
-    {"op": "exit"}                                    (SIGKILL what is left, reap, exit)
-
-A failed request answers ``{"id": n, "ok": False, "error": str}``. Unprompted events::
-
-    {"event": "ready", "pid": int, "preload_s": float}
-    {"event": "exit", "pid": int, "name": str, "returncode": int}   (negative: killed by signal)
-
-Life and death: this process and every child ask the kernel for SIGKILL when their parent dies
-(``prctl(PR_SET_PDEATHSIG)``, checked against a parent that died before the call), so a
-SIGKILLed orchestrator takes the fork server with it and the fork server its children. If the
-socket closes (the orchestrator is gone or done), the remaining children are SIGKILLed and
-reaped. Signals are sent here, by the process that reaps, so a pid is never signalled after it
-could have been reused.
-
-``share`` stores ``value`` in this process under ``key``; every child forked afterwards
-inherits it (copy-on-write pages, no pickling per child) and reads it with :func:`netguide.runtime.shared.shared`.
-The orchestrator shares the read-only world of a deployment (roadmap, sensor network,
-problem) once, before forking the nodes and robots.
-
-A child runs ``target(cfg)`` where ``target`` is a module-level function named
-``"module:function"``; it exits 0 when the function returns, with ``SystemExit``'s code, 130 on
-``KeyboardInterrupt`` (SIGINT), 143 on SIGTERM, and 1 (traceback on stderr) on an exception.
-BLAS thread counts are 1 (set before numpy is imported); each child reseeds ``random``.
+Its protocol with the supervisor (length-prefixed pickle frames over a private socket pair:
+``spawn``, ``signal``, ``signal_all``, ``share``, ``exit``; ``ready`` and ``exit`` events), its
+life and death rules and the exit codes of a child are in docs/runtime.md, "Fork server".
+``share`` stores a value in :mod:`netguide.runtime.shared`, which every child forked afterwards
+inherits; a child runs ``target(cfg)`` with ``target`` a ``"module:function"`` name.
 """
 
 from __future__ import annotations

@@ -74,6 +74,7 @@ def pump(q: queue.Queue[Any], until: float, handle: Callable[[Any], None]) -> bo
 def control_session(
     run_id: str,
     keys: Keys,
+    *,
     q: queue.Queue[Any],
     ready_q: queue.Queue[Any],
     verbs: Sequence[str],
@@ -99,7 +100,12 @@ def control_session(
 
 
 def stop_children(
-    orch: Any, keys: Keys, make: MessageFactory, sup: Supervisor, verbs: Sequence[str] = ("stop",)
+    orch: Any,
+    keys: Keys,
+    make: MessageFactory,
+    *,
+    sup: Supervisor,
+    verbs: Sequence[str] = ("stop",),
 ) -> None:
     """Publish ``Stop`` on each ``ctl/<verb>`` and wait (up to ``STOP_TIMEOUT_S`` in all) for
     the children to exit; the supervisor's shutdown deals with any that do not."""
@@ -297,7 +303,12 @@ class MissionDeployment(ABC):
         t_begin = time.perf_counter()
         self.logs.mkdir(parents=True, exist_ok=True)
         with control_session(
-            self.run_id, self.keys, self.q, self.ready_q, self.verbs, self.alive_role
+            self.run_id,
+            self.keys,
+            q=self.q,
+            ready_q=self.ready_q,
+            verbs=self.verbs,
+            alive_role=self.alive_role,
         ) as session:
             self.spec, self.orch = session
             with Supervisor(preload=self.preload) as sup:
@@ -311,7 +322,7 @@ class MissionDeployment(ABC):
                     self.cycles()
                 except Failed:
                     pass
-                stop_children(self.orch, self.keys, self.make, sup, self.stop_verbs)
+                stop_children(self.orch, self.keys, self.make, sup=sup, verbs=self.stop_verbs)
                 self.drain()
             self.sup = None
             self.closing()

@@ -1,35 +1,10 @@
-"""``netguide run``: a navigation deployment as real OS processes over Zenoh (runtime.md).
+"""``netguide run`` of a navigation: one process per sensor node and per robot over Zenoh.
 
-:func:`run_deployment` builds the problem and the sensor network once, then:
-
-1. opens the deployment's router in this process (``tcp/127.0.0.1:<free port>``, scouting
-   off) and subscribes to liveliness tokens, robot states and metrics;
-2. starts the fork server (:class:`~netguide.launch.deploy.supervisor.Supervisor`), shares the world
-   with it (so every child inherits the same roadmap, network and parameters), forks one
-   process per sensor node, waits for their tokens, then one per robot and waits for theirs
-   and for every robot's initial state: readiness is observed, never slept for;
-3. runs cycles. ``lockstep``: tick cycle ``c``; the next tick comes when every robot on the
-   roadmap has acknowledged its action and every node has sent its metrics, or when the
-   cycle budget (``planner.budget_ms + 8 * runtime.phase_timeout_ms``) ran out.
-   ``realtime``: one ``ctl/start`` with an epoch and ``runtime.period_ms``; every process
-   keeps time itself and the orchestrator only watches. It stops exactly as
-   ``simulate_navigation`` does: all arrived, ``limits.stall_cycles`` cycles without any
-   robot moving (stuck), or the cycle limit;
-4. writes the run directory (``write_navigation``) from the :class:`~netguide.launch.missions.navigate.monitor.Monitor`'s
-   frames, which come only from the robots' own state messages, and the per-cycle metrics of
-   the nodes aggregated into ``CycleRecord``s: ``planning_ms`` is the wall time from the tick to
-   the last robot's acknowledgement as seen here, ``phase_ms`` the maximum over nodes of each
-   phase's wall time (waiting included), messages and bytes the sums over nodes.
-
-Supervision: a child that exits unexpectedly fails the run (exit status 1, the reason in
-``summary.json``); so does a ``kill`` fault with no later ``restart`` of that process.
-Ctrl-C and every other way out go through the supervisor's SIGINT -> SIGTERM -> SIGKILL
-shutdown, and the children die with the orchestrator even if it is SIGKILLed.
-
-Memory figures: ``pss_total_mib`` (proportional set size: pages shared after the fork split
-among the processes sharing them; the honest total) and ``rss_total_mib`` (counts every
-shared page once per process, so it overstates), both over every process of the deployment,
-this one included, sampled at the end of cycle 2 and before stopping (the larger).
+The deployment (docs/runtime.md, "Navigation deployment") fills in the skeleton of
+:mod:`netguide.launch.deploy.skeleton`: it shares the :class:`~netguide.nodes.world.World`, forks
+the nodes, then the robots, waits for every robot's initial state, ticks cycles (``lockstep``)
+or starts the clock (``realtime``), stops as ``simulate_navigation`` does, and writes the run
+directory from the robots' own states and the nodes' metrics.
 """
 
 from __future__ import annotations
