@@ -44,6 +44,7 @@ import numpy as np
 from netguide.nodes.candidates import Lane, RawCandidate, candidate_paths
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
+from netguide.nodes.params import PlannerParams
 from netguide.nodes.payoffs import pairwise_factors, payoff_bound, prefixes, unary_payoffs
 from netguide.nodes.protocol import (
     Action,
@@ -56,35 +57,6 @@ from netguide.nodes.protocol import (
     Status,
 )
 from netguide.nodes.roadmap import Roadmap
-
-
-@dataclass(frozen=True)
-class PlannerParams:
-    """The knobs of navigate.md; see ``launch.config.PlannerConfig`` for their meaning."""
-
-    horizon: int = 3
-    max_iterations: int = 100
-    damping: float = 0.5
-    backtrack_factor: float = 0.5
-    noise: float = 0.05
-    eps: float = 1e-3
-    patience: int = 5
-    sidesteps: bool = True
-    waits: bool = True
-    ties: bool = True
-    detours: bool = False
-    stay_payoff: str = "zero"
-    stay_cost: float = 1.0
-    stay_patience: int | None = None
-    follow_waits: bool = False
-    keep_right: float = 0.0
-    park_radius: int = 2
-    park_after: int = 0
-    entry_clearance: int = 0
-    entry_yield: bool = False
-    acceleration: bool = True
-    on_arrival: str = "exit"
-    seed: int = 0
 
 
 @dataclass

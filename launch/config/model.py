@@ -10,6 +10,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from netguide.launch.config.navigate import PlannerConfig
 from netguide.launch.errors import InputError
 
 
@@ -51,83 +52,6 @@ class RobotsConfig(_Strict):
         "robot on its start at cycle 0 (MAPF); auto: queue for generated boundary/west-east "
         "scenarios, present otherwise",
     )
-
-
-class PlannerConfig(_Strict):
-    kind: Literal["maxplus", "prioritized", "coupled"] = "maxplus"
-    horizon: int = Field(default=3, ge=1, le=16)
-    max_iterations: int = Field(default=100, ge=1, le=100000)
-    budget_ms: float = Field(default=1500.0, gt=0, description="max-plus deadline per cycle")
-    backtrack_factor: float = Field(default=0.5, ge=0.0, le=1.0)
-    damping: float = Field(default=0.5, ge=0.0, lt=1.0)
-    noise: float = Field(default=0.05, ge=0.0, le=0.5)
-    eps: float = Field(default=1e-3, gt=0, description="message change that counts as converged")
-    patience: int = Field(
-        default=5, ge=1, description="stop max-plus once no choice changed for this many iterations"
-    )
-    sidesteps: bool = True
-    waits: bool = True
-    ties: bool = Field(
-        default=True,
-        description="also offer, for every first move, the shortest path that breaks distance "
-        "ties the other way (highest vertex id), so equally short paths that avoid each other "
-        "within the horizon are candidates too",
-    )
-    detours: bool = Field(
-        default=False,
-        description="on_arrival stay: when a robot's shortest path runs into robots parked on "
-        "their goals within the horizon, also offer the shortest path around them",
-    )
-    stay_payoff: Literal["zero", "wait"] = Field(
-        default="zero",
-        description="unary payoff of the zero path: 0 (the seed) or that of waiting stay_cost "
-        "cycles and then taking the shortest path",
-    )
-    park_radius: int = Field(
-        default=2, ge=0, le=8, description="park candidates up to this many moves away (0: off)"
-    )
-    park_after: int = Field(
-        default=0, ge=0, description="offer park candidates once a robot waited this many cycles"
-    )
-    entry_clearance: int = Field(
-        default=0,
-        ge=0,
-        le=4,
-        description="let a queued robot enter only when no robot stands within this many moves "
-        "of its entry vertex (0: when the vertex itself is free, the seed's rule)",
-    )
-    entry_yield: bool = Field(
-        default=False,
-        description="keep a queued robot out while a robot next to its entry vertex has that "
-        "vertex on its shortest path (entries yield to traffic on the roadmap)",
-    )
-    stay_cost: float = Field(
-        default=1.0,
-        ge=0.0,
-        description="with stay_payoff wait: the zero path is worth the shortest path plus this "
-        "many moves",
-    )
-    stay_patience: int | None = Field(
-        default=None,
-        ge=1,
-        description="with stay_payoff wait: a robot that has waited this many cycles in a row "
-        "values the zero path at 0 again (the seed's value), below any move, so a standoff "
-        "where one robot must back away breaks (null: never)",
-    )
-    follow_waits: bool = Field(
-        default=False,
-        description="offer a robot that has waited the paths that wait and then follow a robot "
-        "ahead on its shortest path, when that robot moved in the last cycle (else only a "
-        "robot that moved in the last cycle gets wait paths)",
-    )
-    keep_right: float = Field(
-        default=0.0,
-        ge=0.0,
-        description="keep right: entering a vertex left of the line from the robot's start to "
-        "its goal costs 1 + keep_right moves in the payoffs (0: off)",
-    )
-    acceleration: bool = True
-    time_limit_s: float = Field(default=10.0, gt=0, description="coupled/prioritized baselines")
 
 
 class RuntimeConfig(_Strict):

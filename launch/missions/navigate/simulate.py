@@ -28,32 +28,7 @@ log = logging.getLogger(__name__)
 
 
 def planner_params(cfg: Config) -> PlannerParams:
-    p = cfg.planner
-    return PlannerParams(
-        horizon=p.horizon,
-        max_iterations=p.max_iterations,
-        damping=p.damping,
-        backtrack_factor=p.backtrack_factor,
-        noise=p.noise,
-        eps=p.eps,
-        patience=p.patience,
-        sidesteps=p.sidesteps,
-        waits=p.waits,
-        ties=p.ties,
-        detours=p.detours,
-        stay_payoff=p.stay_payoff,
-        stay_cost=p.stay_cost,
-        stay_patience=p.stay_patience,
-        follow_waits=p.follow_waits,
-        keep_right=p.keep_right,
-        park_radius=p.park_radius,
-        park_after=p.park_after,
-        entry_clearance=p.entry_clearance,
-        entry_yield=p.entry_yield,
-        acceleration=p.acceleration,
-        on_arrival=cfg.robots.on_arrival,
-        seed=cfg.seed,
-    )
+    return cfg.planner.params(on_arrival=cfg.robots.on_arrival, seed=cfg.seed)
 
 
 def build_network(cfg: Config, problem: Problem) -> SensorNetwork:
