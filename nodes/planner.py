@@ -18,20 +18,7 @@ Phase order per cycle::
     on_verdicts(verdicts)         -> acceleration grants to neighbours
     on_grants(grants)             -> actions for own robots
 
-*The collision check.* By the stop-safety rule no first move enters an occupied vertex, so
-the only conflicts left are two agents entering the same free vertex ``v``. Every agent that
-can enter ``v`` stands next to it, hence is owned by ``v``'s owner or one of its neighbours:
-the owner of ``v`` sees every claim and decides by one deterministic rule (highest priority
-wins: longer remaining distance to the goal, then lower id); it tells its neighbours. Two
-agents owned by nodes two hops apart, which share no coordination edge, are thus still
-arbitrated correctly. Entry: the head of an entry queue enters when its vertex is free and
-claimed by nobody.
-
-*Acceleration.* An agent that stays because the vertex ``w`` on its shortest path is occupied
-may move into ``w`` now if the agent on ``w`` is leaving it (a granted, non-accelerated move, or
-an exit) and not towards the follower's vertex (no swap). The owner of ``w`` (who owns the
-leaving agent and sees every follower) grants ``w`` to the follower of highest priority. No
-chaining: the leaving agent's move is never itself an acceleration.
+The collision check and the acceleration (steps 7-8) are :mod:`netguide.nodes.arbitration`.
 """
 
 from __future__ import annotations
@@ -41,7 +28,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from netguide.nodes.candidates import Lane, RawCandidate, candidate_paths
+from netguide.nodes.arbitration import (
+    EXIT,
+    acceleration_grants,
+    check_claims,
+    follow_vertex,
+    queue_heads,
+    ring,
+    wanted,
+)
+from netguide.nodes.candidates import Lane, Offer, RawCandidate, candidate_paths
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.params import PlannerParams
@@ -109,19 +105,6 @@ class NodePlanner:
 
     # -- helpers -----------------------------------------------------------------------------
 
-    def _wanted(self, v: int) -> bool:
-        """Whether a robot next to ``v`` has ``v`` on a shortest path to its goal (an entering
-        robot yields to such traffic, as a car merging yields to the road)."""
-        for u in self.roadmap.pred[v]:
-            rid = self.s.occupied.get(u)
-            if rid is None:
-                continue
-            rep = self.s.known[rid].report
-            dg = self.roadmap.dist_to(rep.goal)
-            if dg[v] < dg[u]:
-                return True
-        return False
-
     def _parked(self) -> set[int]:
         """The vertices where a known robot stands parked on its goal (``on_arrival: stay``).
 
@@ -185,23 +168,6 @@ class NodePlanner:
                 cost += float(lane.dist[end]) - float(dg[end])
             out.append(cost)
         return out
-
-    def _entry_ring(self, v: int, radius: int) -> set[int]:
-        """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
-        the only ones whose occupancy the node knows."""
-        lng = self.network.lng[self.node]
-        ring = {v}
-        frontier = [v]
-        for _ in range(radius):
-            nxt = []
-            for x in frontier:
-                for u in (*self.roadmap.succ[x], *self.roadmap.pred[x]):
-                    if u not in ring and u in lng:
-                        ring.add(u)
-                        nxt.append(u)
-            frontier = nxt
-        ring.discard(v)
-        return ring
 
     def _stay_value(self, r: Report, lane: Lane | None) -> float:
         """The unary payoff of the zero path: ``0`` (``stay_payoff: zero``), or that of waiting
@@ -283,22 +249,25 @@ class NodePlanner:
             wait_into = {u for u in self.roadmap.succ[v] if u in parked_all}
             if p.follow_waits and r.waited > 0:
                 wait_into |= self._flowing(r)
+            offer = Offer(
+                horizon=p.horizon,
+                sidesteps=p.sidesteps,
+                waits=p.waits and (r.waited == 0 or bool(wait_into)),
+                park_radius=p.park_radius if r.waited >= p.park_after else 0,
+                ties=p.ties,
+                wait_into=None if r.waited == 0 else wait_into,
+                parked=parked_all - {v} if p.detours else (),
+                lane=lane,
+            )
             raw = candidate_paths(
                 self.roadmap,
                 v,
                 r.goal,
-                self.leaves,
-                self.leaf_dists,
-                r.goal in lng,
-                occ,
-                p.horizon,
-                p.sidesteps,
-                p.waits and (r.waited == 0 or bool(wait_into)),
-                p.park_radius if r.waited >= p.park_after else 0,
-                p.ties,
-                None if r.waited == 0 else wait_into,
-                parked_all - {v} if p.detours else (),
-                lane,
+                leaves=self.leaves,
+                leaf_dists=self.leaf_dists,
+                goal_in_lng=r.goal in lng,
+                occupied=occ,
+                offer=offer,
             )
             cands = unary_payoffs(
                 raw,
@@ -436,16 +405,20 @@ class NodePlanner:
                 target = c.first if c.first != v else None
             follow: int | None = None
             if target is None and self.params.acceleration and not self._exiting(r):
-                dg = self.roadmap.dist_to(r.goal)
-                if dg[v] > 0:
-                    w = min(self.roadmap.succ[v], key=lambda u: (int(dg[u]), u))
-                    if w in s.occupied and dg[w] < dg[v]:
-                        follow = w
+                follow = follow_vertex(self.roadmap, v, r.goal, s.occupied)
             sels.append(Selection(r.robot, v, target, follow, self.priority(r)))
         for sel in sels:
             s.selections[sel.robot] = sel
         out = tuple(sels)
         return {n: out for n in self.neighbours}
+
+    def _take(self, src: int, robot: int) -> bool:
+        """Whether ``src``, a neighbour, owns ``robot`` (what it sends about it counts)."""
+        k = self.s.known.get(robot)
+        return src in self.neighbours and k is not None and k.owner == src
+
+    def _owned_by(self, node: int, robot: int) -> bool:
+        return self.s.known[robot].owner == node
 
     def on_selections(
         self, selections: Mapping[int, Sequence[Selection]]
@@ -453,46 +426,51 @@ class NodePlanner:
         """Arbitrate the claims on this node's vertices; returns each neighbour's verdicts."""
         s = self.s
         for src, lst in sorted(selections.items()):
-            if src not in self.neighbours:
-                continue
             for sel in lst:
-                k = s.known.get(sel.robot)
-                if k is not None and k.owner == src:
+                if self._take(src, sel.robot):
                     s.selections[sel.robot] = sel
-        claims: dict[int, list[Selection]] = {}
-        for sel in s.selections.values():
-            if sel.target is not None and sel.target in self.own_vertices:
-                claims.setdefault(sel.target, []).append(sel)
-        verdicts: dict[int, bool] = {}
-        for _v, lst in sorted(claims.items()):
-            lst.sort(key=lambda x: x.priority, reverse=True)
-            verdicts[lst[0].robot] = True
-            for loser in lst[1:]:
-                verdicts[loser.robot] = False
-                s.stats.enforcements += 1
-        # entries: the head of each queue, if its vertex is free and unclaimed
-        heads: dict[int, Report] = {}
-        for q in s.queued:
-            h = heads.get(q.start)
-            if h is None or (q.queued_since, q.robot) < (h.queued_since, h.robot):
-                heads[q.start] = q
-        for v, q in sorted(heads.items()):
-            if v in s.occupied or v in claims:
-                continue
-            if self.params.entry_clearance and any(
-                u in s.occupied for u in self._entry_ring(v, self.params.entry_clearance)
-            ):
-                continue
-            if self.params.entry_yield and self._wanted(v):
-                continue
-            s.entering[q.robot] = v
-        for rid, ok in verdicts.items():
-            if s.known[rid].owner == self.node:
+        verdicts = check_claims(s.selections.values(), self.own_vertices)
+        s.stats.enforcements += verdicts.losers
+        for v, q in sorted(queue_heads(s.queued).items()):
+            if v not in verdicts.claimed and self._may_enter(v):
+                s.entering[q.robot] = v
+        for rid, ok in verdicts.ok.items():
+            if self._owned_by(self.node, rid):
                 s.granted[rid] = ok
-        out: dict[int, dict[int, bool]] = {}
-        for n in self.neighbours:
-            out[n] = {rid: ok for rid, ok in verdicts.items() if s.known[rid].owner == n}
-        return out
+        return {
+            n: {rid: ok for rid, ok in verdicts.ok.items() if self._owned_by(n, rid)}
+            for n in self.neighbours
+        }
+
+    def _may_enter(self, v: int) -> bool:
+        """Whether a queued robot may enter at ``v`` (free, and clear with ``entry_clearance``
+        and ``entry_yield``); ``v`` is claimed by no move."""
+        s = self.s
+        p = self.params
+        if v in s.occupied:
+            return False
+        if p.entry_clearance:
+            near = ring(self.roadmap, v, p.entry_clearance, self.network.lng[self.node])
+            if any(u in s.occupied for u in near):
+                return False
+        return not (
+            p.entry_yield
+            and wanted(self.roadmap, v, s.occupied, lambda rid: s.known[rid].report.goal)
+        )
+
+    def _leaving_to(self, w: int) -> int | None:
+        """Where the robot on ``w``, one of this node's, goes this cycle: its granted move's
+        target, :data:`EXIT`, or ``None`` (it stays, or ``w`` is free or not ours to tell)."""
+        s = self.s
+        holder = s.occupied.get(w)
+        if holder is None or not self._owned_by(self.node, holder):
+            return None
+        if self._exiting(s.known[holder].report):
+            return EXIT
+        hsel = s.selections.get(holder)
+        if hsel is not None and hsel.target is not None and s.granted.get(holder):
+            return hsel.target
+        return None
 
     def on_verdicts(self, verdicts: Mapping[int, Mapping[int, bool]]) -> dict[int, tuple[int, ...]]:
         """Take the verdicts on our robots' moves; grant accelerations into our vertices."""
@@ -501,47 +479,20 @@ class NodePlanner:
             if src not in self.neighbours:
                 continue
             for rid, ok in vd.items():
-                if rid in s.selections and s.known[rid].owner == self.node:
+                if rid in s.selections and self._owned_by(self.node, rid):
                     sel = s.selections[rid]
                     if sel.target is not None and self.owner(sel.target) == src:
                         s.granted[rid] = ok
         grants: list[tuple[int, int]] = []
         if self.params.acceleration:
-            followers: dict[int, list[Selection]] = {}
-            for sel in s.selections.values():
-                if (
-                    sel.target is None
-                    and sel.follow is not None
-                    and sel.follow in self.own_vertices
-                ):
-                    followers.setdefault(sel.follow, []).append(sel)
-            for w, lst in sorted(followers.items()):
-                holder = s.occupied.get(w)
-                if holder is None or s.known[holder].owner != self.node:
-                    continue
-                hsel = s.selections.get(holder)
-                rep = s.known[holder].report
-                if self._exiting(rep):
-                    leaving_to: int | None = -1
-                elif hsel is not None and hsel.target is not None and s.granted.get(holder):
-                    leaving_to = hsel.target
-                else:
-                    leaving_to = None
-                if leaving_to is None:
-                    continue
-                able = [f for f in lst if f.vertex != leaving_to]
-                if not able:
-                    continue
-                able.sort(key=lambda x: x.priority, reverse=True)
-                grants.append((able[0].robot, w))
-        out: dict[int, tuple[int, ...]] = {}
+            grants = acceleration_grants(s.selections.values(), self.own_vertices, self._leaving_to)
         for rid, w in grants:
-            if s.known[rid].owner == self.node:
+            if self._owned_by(self.node, rid):
                 s.accel[rid] = w
                 s.stats.accelerations += 1
-        for n in self.neighbours:
-            out[n] = tuple(rid for rid, _w in grants if s.known[rid].owner == n)
-        return out
+        return {
+            n: tuple(rid for rid, _w in grants if self._owned_by(n, rid)) for n in self.neighbours
+        }
 
     def on_grants(self, grants: Mapping[int, Sequence[int]]) -> dict[int, Action]:
         """Every own robot's action for the next cycle (and the entries of queued robots)."""

@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netguide.launch.roadmaps import dense_grid, plain_grid
-from netguide.nodes.candidates import candidate_paths
+from netguide.nodes.candidates import Offer, candidate_paths
 from netguide.nodes.network import SensorNetwork, lattice_layout
 from netguide.nodes.payoffs import BIG_M, conflicts, pairwise, pairwise_factors, unary_payoffs
 
@@ -18,7 +18,16 @@ def _cands(s, g, occupied, horizon, node=None, ties=False):
     node = int(NET.owner[s]) if node is None else node
     leaves = NET.leaves[node]
     ld = np.vstack([RM.dist_to(v) for v in leaves])
-    return candidate_paths(RM, s, g, leaves, ld, g in NET.lng[node], occupied, horizon, ties=ties)
+    return candidate_paths(
+        RM,
+        s,
+        g,
+        leaves=leaves,
+        leaf_dists=ld,
+        goal_in_lng=g in NET.lng[node],
+        occupied=occupied,
+        offer=Offer(horizon=horizon, ties=ties),
+    )
 
 
 @settings(max_examples=60, deadline=None)
@@ -72,9 +81,15 @@ def test_ties_offer_equally_short_paths_the_other_way():
             and all(dg[b] == dg[a] - 1 for a, b in zip(c.prefix, c.prefix[1:], strict=False))
         }
 
-    args = (rm, s, g, [], np.zeros((0, rm.n), dtype=np.int32), True, set(), 3)
-    plain = shortest(candidate_paths(*args, sidesteps=False))
-    tied = shortest(candidate_paths(*args, sidesteps=False, ties=True))
+    view = {
+        "leaves": [],
+        "leaf_dists": np.zeros((0, rm.n), dtype=np.int32),
+        "goal_in_lng": True,
+        "occupied": set(),
+    }
+    plain = shortest(candidate_paths(rm, s, g, **view, offer=Offer(horizon=3, sidesteps=False)))
+    offer = Offer(horizon=3, sidesteps=False, ties=True)
+    tied = shortest(candidate_paths(rm, s, g, **view, offer=offer))
     assert len(plain) == 1
     assert len(tied) == 2 and plain < tied
 
@@ -207,7 +222,16 @@ def test_small_grid_has_candidates_everywhere():
         node = int(net.owner[s])
         leaves = net.leaves[node]
         ld = np.vstack([rm.dist_to(v) for v in leaves])
-        cands = candidate_paths(rm, s, (s + 7) % rm.n, leaves, ld, True, set(), 2)
+        cands = candidate_paths(
+            rm,
+            s,
+            (s + 7) % rm.n,
+            leaves=leaves,
+            leaf_dists=ld,
+            goal_in_lng=True,
+            occupied=set(),
+            offer=Offer(horizon=2),
+        )
         assert len(cands) >= 2
 
 
@@ -227,7 +251,12 @@ def test_a_path_around_robots_parked_on_their_goals():
     )
     around = nx.shortest_path_length(graph, s, g)
     assert around > dg[s]
-    args = (rm, s, g, [], np.zeros((0, rm.n), dtype=np.int32), True, parked, 3)
+    view = {
+        "leaves": [],
+        "leaf_dists": np.zeros((0, rm.n), dtype=np.int32),
+        "goal_in_lng": True,
+        "occupied": parked,
+    }
 
     def detours(cands):
         return [
@@ -236,8 +265,10 @@ def test_a_path_around_robots_parked_on_their_goals():
             if c.length == around and c.prefix[1] != s and not parked & set(c.prefix)
         ]
 
-    assert not detours(candidate_paths(*args, sidesteps=False))
-    found = detours(candidate_paths(*args, sidesteps=False, parked=parked))
+    plain = candidate_paths(rm, s, g, **view, offer=Offer(horizon=3, sidesteps=False))
+    assert not detours(plain)
+    offer = Offer(horizon=3, sidesteps=False, parked=parked)
+    found = detours(candidate_paths(rm, s, g, **view, offer=offer))
     assert found
     for c in found:
         for a, b in zip(c.prefix, c.prefix[1:], strict=False):
