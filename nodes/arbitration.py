@@ -40,6 +40,12 @@ class Verdicts:
         return sum(1 for won in self.ok.values() if not won)
 
 
+def priority(roadmap: Roadmap, r: Report) -> tuple[int, int]:
+    """Higher wins: longer remaining distance to the goal, then lower id."""
+    home = r.vertex if r.vertex is not None else r.start
+    return (int(roadmap.dist_to(r.goal)[home]), -r.robot)
+
+
 def by_priority(sels: Iterable[Selection]) -> list[Selection]:
     """Highest priority first; equal priorities keep their order."""
     return sorted(sels, key=lambda x: x.priority, reverse=True)

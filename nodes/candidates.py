@@ -36,6 +36,15 @@ class Lane:
     dist: npt.NDArray[np.float64]
     weight: float
 
+    @classmethod
+    def keep_right(cls, roadmap: Roadmap, start: int, goal: int, weight: float) -> Lane:
+        """The tables of an agent from ``start`` to ``goal`` (``keep_right: weight``)."""
+        return cls(
+            left=roadmap.keep_right_left(start, goal),
+            dist=roadmap.keep_right_dist(start, goal, weight),
+            weight=weight,
+        )
+
 
 @dataclass(frozen=True)
 class Offer:

@@ -22,8 +22,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from netguide.nodes.candidates import RawCandidate
-from netguide.nodes.protocol import Candidate
+from netguide.nodes.candidates import Lane, RawCandidate
+from netguide.nodes.params import PlannerParams
+from netguide.nodes.protocol import Candidate, Report
 
 #: the pairwise payoff of two colliding paths is ``-BIG_M`` (finite, never ``-inf``)
 BIG_M = 1.0e6
@@ -61,6 +62,54 @@ def unary_payoffs(
             if prev is not None and first_move == prev:
                 base *= backtrack_factor
         out.append(Candidate(prefix=c.prefix, length=c.length, payoff=float(base + e)))
+    return out
+
+
+def stay_value(
+    r: Report,
+    p: PlannerParams,
+    *,
+    bound: float,
+    dist_goal: npt.NDArray[np.int32],
+    lane: Lane | None,
+) -> float:
+    """The unary payoff of ``r``'s zero path: ``0`` (``stay_payoff: zero``), or that of waiting
+    ``stay_cost`` cycles and then taking the shortest path (``wait``; with ``keep_right``,
+    the way down the keep-right table, as the moving candidates are priced). A robot that
+    has waited ``stay_patience`` cycles in a row values it at ``0`` again: below any move,
+    a backtrack included, so a standoff where one robot must back away breaks."""
+    v = r.vertex
+    patient = p.stay_patience is None or r.waited < p.stay_patience
+    if p.stay_payoff == "zero" or v is None or not patient:
+        return 0.0
+    dist = float(dist_goal[v])
+    if lane is not None and np.isfinite(lane.dist[v]):
+        dist = float(lane.dist[v])
+    return bound - dist - p.stay_cost
+
+
+def keep_right_costs(
+    raw: Sequence[RawCandidate], lane: Lane, dist_goal: npt.NDArray[np.int32]
+) -> list[float]:
+    """``keep_right``, a traffic rule: entering a vertex left of the line from the agent's start
+    to its goal costs ``1 + keep_right`` moves. Each candidate's payoff adds that for the
+    left vertices of its prefix, and from the prefix's end what keeping right costs on to
+    the goal (:meth:`Roadmap.keep_right_dist` less the plain distance ``dist_goal``); the zero
+    path adds nothing here (with ``stay_payoff: wait`` the planner prices waiting on the
+    keep-right table itself). Opposite flows then take different ways and pass each other
+    without one backing away."""
+    out: list[float] = []
+    for c in raw:
+        if c.length == 0:
+            out.append(0.0)
+            continue
+        cost = lane.weight * sum(
+            1 for a, b in zip(c.prefix, c.prefix[1:], strict=False) if b != a and lane.left[b]
+        )
+        end = c.prefix[-1]
+        if np.isfinite(lane.dist[end]):
+            cost += float(lane.dist[end]) - float(dist_goal[end])
+        out.append(cost)
     return out
 
 

@@ -33,15 +33,23 @@ from netguide.nodes.arbitration import (
     acceleration_grants,
     check_claims,
     follow_vertex,
+    priority,
     queue_heads,
     ring,
     wanted,
 )
-from netguide.nodes.candidates import Lane, Offer, RawCandidate, candidate_paths
+from netguide.nodes.candidates import Lane, Offer, candidate_paths
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.params import PlannerParams
-from netguide.nodes.payoffs import pairwise_factors, payoff_bound, prefixes, unary_payoffs
+from netguide.nodes.payoffs import (
+    keep_right_costs,
+    pairwise_factors,
+    payoff_bound,
+    prefixes,
+    stay_value,
+    unary_payoffs,
+)
 from netguide.nodes.protocol import (
     Action,
     Candidate,
@@ -103,7 +111,7 @@ class NodePlanner:
         self.bound = payoff_bound(roadmap.n)
         self.s = _CycleState()
 
-    # -- helpers -----------------------------------------------------------------------------
+    # -- what the node knows about its robots ------------------------------------------------
 
     def _parked(self) -> set[int]:
         """The vertices where a known robot stands parked on its goal (``on_arrival: stay``).
@@ -135,66 +143,11 @@ class NodePlanner:
                 out.add(u)
         return out
 
-    def _lane(self, r: Report) -> Lane | None:
-        """``keep_right``: ``r``'s keep-right tables (``None`` when off)."""
-        k = self.params.keep_right
-        if k <= 0 or r.vertex is None:
-            return None
-        return Lane(
-            left=self.roadmap.keep_right_left(r.start, r.goal),
-            dist=self.roadmap.keep_right_dist(r.start, r.goal, k),
-            weight=k,
-        )
-
-    def _keep_right_costs(self, r: Report, raw: Sequence[RawCandidate], lane: Lane) -> list[float]:
-        """``keep_right``, a traffic rule: entering a vertex left of the line from ``r``'s start
-        to its goal costs ``1 + keep_right`` moves. Each candidate's payoff adds that for the
-        left vertices of its prefix, and from the prefix's end what keeping right costs on to
-        the goal (:meth:`Roadmap.keep_right_dist` less the plain distance); the zero path adds
-        nothing here (with ``stay_payoff: wait``, :meth:`_stay_value` prices waiting on the
-        keep-right table itself). Opposite flows then take different ways and pass each other
-        without one backing away."""
-        dg = self.roadmap.dist_to(r.goal)
-        out: list[float] = []
-        for c in raw:
-            if c.length == 0:
-                out.append(0.0)
-                continue
-            cost = lane.weight * sum(
-                1 for a, b in zip(c.prefix, c.prefix[1:], strict=False) if b != a and lane.left[b]
-            )
-            end = c.prefix[-1]
-            if np.isfinite(lane.dist[end]):
-                cost += float(lane.dist[end]) - float(dg[end])
-            out.append(cost)
-        return out
-
-    def _stay_value(self, r: Report, lane: Lane | None) -> float:
-        """The unary payoff of the zero path: ``0`` (``stay_payoff: zero``), or that of waiting
-        ``stay_cost`` cycles and then taking the shortest path (``wait``; with ``keep_right``,
-        the way down the keep-right table, as the moving candidates are priced). A robot that
-        has waited ``stay_patience`` cycles in a row values it at ``0`` again: below any move,
-        a backtrack included, so a standoff where one robot must back away breaks."""
-        p = self.params
-        v = r.vertex
-        patient = p.stay_patience is None or r.waited < p.stay_patience
-        if p.stay_payoff == "zero" or v is None or not patient:
-            return 0.0
-        dist = float(self.roadmap.dist_to(r.goal)[v])
-        if lane is not None and np.isfinite(lane.dist[v]):
-            dist = float(lane.dist[v])
-        return self.bound - dist - p.stay_cost
-
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
 
     def _exiting(self, r: Report) -> bool:
         return self.params.on_arrival == "exit" and r.vertex == r.goal
-
-    def priority(self, r: Report) -> tuple[int, int]:
-        """Higher wins: longer remaining distance to the goal, then lower id."""
-        home = r.vertex if r.vertex is not None else r.start
-        return (int(self.roadmap.dist_to(r.goal)[home]), -r.robot)
 
     @property
     def maxplus_done(self) -> bool:
@@ -234,59 +187,67 @@ class NodePlanner:
             here = k.report.vertex
             if here is not None:
                 s.occupied[here] = k.report.robot
-        lng = self.network.lng[self.node]
-        p = self.params
         out: list[CandidateSet] = []
         parked_all = self._parked()
         for r in s.own:
-            if self._exiting(r):
+            if self._exiting(r) or r.vertex is None:
                 continue
-            v = r.vertex
-            if v is None:
-                continue
-            occ = {u for u in s.occupied if u != v}
-            lane = self._lane(r)
-            wait_into = {u for u in self.roadmap.succ[v] if u in parked_all}
-            if p.follow_waits and r.waited > 0:
-                wait_into |= self._flowing(r)
-            offer = Offer(
-                horizon=p.horizon,
-                sidesteps=p.sidesteps,
-                waits=p.waits and (r.waited == 0 or bool(wait_into)),
-                park_radius=p.park_radius if r.waited >= p.park_after else 0,
-                ties=p.ties,
-                wait_into=None if r.waited == 0 else wait_into,
-                parked=parked_all - {v} if p.detours else (),
-                lane=lane,
-            )
-            raw = candidate_paths(
-                self.roadmap,
-                v,
-                r.goal,
-                leaves=self.leaves,
-                leaf_dists=self.leaf_dists,
-                goal_in_lng=r.goal in lng,
-                occupied=occ,
-                offer=offer,
-            )
-            cands = unary_payoffs(
+            cands = self._candidates(r, r.vertex, parked_all)
+            s.cands[r.robot] = cands
+            out.append(CandidateSet(r.robot, cands))
+            s.stats.candidates += len(cands)
+        sets = tuple(out)
+        return {n: sets for n in self.neighbours}
+
+    def _offer(self, r: Report, v: int, parked_all: set[int], lane: Lane | None) -> Offer:
+        """The candidates ``r``, at ``v``, is offered besides its shortest paths."""
+        p = self.params
+        wait_into = {u for u in self.roadmap.succ[v] if u in parked_all}
+        if p.follow_waits and r.waited > 0:
+            wait_into |= self._flowing(r)
+        return Offer(
+            horizon=p.horizon,
+            sidesteps=p.sidesteps,
+            waits=p.waits and (r.waited == 0 or bool(wait_into)),
+            park_radius=p.park_radius if r.waited >= p.park_after else 0,
+            ties=p.ties,
+            wait_into=None if r.waited == 0 else wait_into,
+            parked=parked_all - {v} if p.detours else (),
+            lane=lane,
+        )
+
+    def _candidates(self, r: Report, v: int, parked_all: set[int]) -> tuple[Candidate, ...]:
+        """The candidate paths of own robot ``r`` at ``v``, with their unary payoffs."""
+        p = self.params
+        k = self.params.keep_right
+        lane = Lane.keep_right(self.roadmap, r.start, r.goal, k) if k > 0 else None
+        raw = candidate_paths(
+            self.roadmap,
+            v,
+            r.goal,
+            leaves=self.leaves,
+            leaf_dists=self.leaf_dists,
+            goal_in_lng=r.goal in self.network.lng[self.node],
+            occupied={u for u in self.s.occupied if u != v},
+            offer=self._offer(r, v, parked_all, lane),
+        )
+        dg = self.roadmap.dist_to(r.goal)
+        extra = keep_right_costs(raw, lane, dg) if lane is not None else None
+        return tuple(
+            unary_payoffs(
                 raw,
                 prev=r.prev,
                 at_goal_stays=(v == r.goal),
-                stay_value=self._stay_value(r, lane),
+                stay_value=stay_value(r, p, bound=self.bound, dist_goal=dg, lane=lane),
                 bound=self.bound,
                 backtrack_factor=p.backtrack_factor,
                 noise=p.noise,
                 seed=p.seed,
-                cycle=s.cycle,
+                cycle=self.s.cycle,
                 robot=r.robot,
-                extra=self._keep_right_costs(r, raw, lane) if lane is not None else None,
+                extra=extra,
             )
-            s.cands[r.robot] = tuple(cands)
-            out.append(CandidateSet(r.robot, tuple(cands)))
-            s.stats.candidates += len(cands)
-        sets = tuple(out)
-        return {n: sets for n in self.neighbours}
+        )
 
     # -- phase 3/4: candidates and max-plus --------------------------------------------------
 
@@ -406,7 +367,7 @@ class NodePlanner:
             follow: int | None = None
             if target is None and self.params.acceleration and not self._exiting(r):
                 follow = follow_vertex(self.roadmap, v, r.goal, s.occupied)
-            sels.append(Selection(r.robot, v, target, follow, self.priority(r)))
+            sels.append(Selection(r.robot, v, target, follow, priority(self.roadmap, r)))
         for sel in sels:
             s.selections[sel.robot] = sel
         out = tuple(sels)
