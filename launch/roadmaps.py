@@ -106,7 +106,9 @@ def dense_grid(seed: int) -> Roadmap:
     return rm
 
 
-def plain_grid(seed: int, width: int, height: int, obstacles: float, connectivity: int) -> Roadmap:
+def plain_grid(
+    seed: int, width: int, height: int, *, obstacles: float, connectivity: int
+) -> Roadmap:
     rng = np.random.default_rng([seed, 102])
     n_obst = int(round(obstacles * width * height))
     free = _connected_free(rng, width, height, n_obst)

@@ -79,7 +79,9 @@ def build_roadmap(
     elif rc.generator == "sparse-urban":
         rm = sparse_urban(cfg.seed)
     elif rc.generator == "grid":
-        rm = plain_grid(cfg.seed, rc.width, rc.height, rc.obstacles, rc.connectivity)
+        rm = plain_grid(
+            cfg.seed, rc.width, rc.height, obstacles=rc.obstacles, connectivity=rc.connectivity
+        )
     else:
         file_name = rc.file
         if file_name is None:

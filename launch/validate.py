@@ -54,6 +54,7 @@ def validate_plan(
     edges: Iterable[tuple[int, int]],
     directed: bool,
     frames: Sequence[Mapping[int, int | None]],
+    *,
     starts: Mapping[int, int] | None = None,
     goals: Mapping[int, int] | None = None,
 ) -> PlanCheck:

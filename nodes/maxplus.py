@@ -45,6 +45,7 @@ class LocalMaxPlus:
         factors: Mapping[Key, npt.NDArray[np.float64]],
         sizes: Mapping[int, int],
         damping: float,
+        *,
         floor: float = 1.0e3,
     ) -> None:
         self.own = sorted(unary)
@@ -297,7 +298,7 @@ def solve(
     the tests compare with brute force. ``factors`` must hold both ``(i, j)`` and ``(j, i)``
     (transposed). Returns the choices and the iterations run."""
     sizes = {r: len(u) for r, u in unary.items()}
-    mp = LocalMaxPlus(unary, factors, sizes, damping, floor)
+    mp = LocalMaxPlus(unary, factors, sizes, damping, floor=floor)
     for _ in range(max_iterations):
         if mp.step() < eps:
             break

@@ -111,6 +111,7 @@ class MaxPlusBatch:
         messages: Mapping[tuple[RobotId, RobotId], Sequence[float]],
         delta: float,
         done: bool,
+        *,
         settled: bool = False,
     ) -> MaxPlusBatch:
         """The batch of ``messages`` (``{(i, j): values}``, in their order)."""

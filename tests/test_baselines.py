@@ -127,7 +127,7 @@ def test_fig2c_prioritized_fails_in_either_order(
     arm: int, order: Order, on_arrival: OnArrival
 ) -> None:
     rm, starts, goals = fig2c(arm)
-    out = plan_prioritized(rm, starts, goals, on_arrival, 5.0, order=order)
+    out = plan_prioritized(rm, starts, goals, on_arrival, time_limit_s=5.0, order=order)
     assert isinstance(out, PlanFailure)
     assert out.reason == "no path" and out.robot == 1
     assert "robot 1" in out.describe()
@@ -136,7 +136,9 @@ def test_fig2c_prioritized_fails_in_either_order(
 @pytest.mark.parametrize("on_arrival", ["stay", "exit"])
 def test_fig2c_coupled_succeeds_and_is_optimal(on_arrival: OnArrival) -> None:
     rm, starts, goals = fig2c()
-    paths = check(rm, starts, goals, plan_coupled(rm, starts, goals, on_arrival, 5.0), on_arrival)
+    paths = check(
+        rm, starts, goals, plan_coupled(rm, starts, goals, on_arrival, time_limit_s=5.0), on_arrival
+    )
     assert soc(paths) == FIG2C_OPTIMAL_SOC
     assert brute_force_soc(rm, starts, goals, FIG2C_OPTIMAL_SOC) == FIG2C_OPTIMAL_SOC
     # one robot uses the pocket
@@ -175,7 +177,9 @@ CASES = [
 def test_coupled_hand_made_optimum(
     rm: Roadmap, starts: tuple[int, ...], goals: tuple[int, ...], best: int
 ) -> None:
-    paths = check(rm, starts, goals, plan_coupled(rm, starts, goals, "stay", 5.0), "stay")
+    paths = check(
+        rm, starts, goals, plan_coupled(rm, starts, goals, "stay", time_limit_s=5.0), "stay"
+    )
     assert soc(paths) == best
     assert brute_force_soc(rm, starts, goals, best) == best
     assert brute_force_soc(rm, starts, goals, best) is not None
@@ -185,7 +189,9 @@ def test_coupled_hand_made_optimum(
 def test_coupled_matches_brute_force_two_robots(seed: int) -> None:
     rm = grid(3, 3, blocked=[(1, 1)] if seed % 2 else [])
     starts, goals = random_instance(rm, 2, seed)
-    paths = check(rm, starts, goals, plan_coupled(rm, starts, goals, "stay", 5.0), "stay")
+    paths = check(
+        rm, starts, goals, plan_coupled(rm, starts, goals, "stay", time_limit_s=5.0), "stay"
+    )
     best = soc(paths)
     assert brute_force_soc(rm, starts, goals, max(best, 1)) == best
     if best > 0:
@@ -197,7 +203,9 @@ def test_coupled_matches_brute_force_two_robots(seed: int) -> None:
 def test_coupled_matches_brute_force_three_robots(seed: int) -> None:
     rm = grid(3, 2)
     starts, goals = random_instance(rm, 3, 100 + seed)
-    paths = check(rm, starts, goals, plan_coupled(rm, starts, goals, "stay", 5.0), "stay")
+    paths = check(
+        rm, starts, goals, plan_coupled(rm, starts, goals, "stay", time_limit_s=5.0), "stay"
+    )
     assert brute_force_soc(rm, starts, goals, max(soc(paths), 1)) == soc(paths)
 
 
@@ -205,9 +213,11 @@ def test_coupled_matches_brute_force_three_robots(seed: int) -> None:
 def test_prioritized_is_never_better_than_coupled(seed: int) -> None:
     rm = grid(3, 3)
     starts, goals = random_instance(rm, 3, 200 + seed)
-    best = soc(check(rm, starts, goals, plan_coupled(rm, starts, goals, "stay", 5.0), "stay"))
+    best = soc(
+        check(rm, starts, goals, plan_coupled(rm, starts, goals, "stay", time_limit_s=5.0), "stay")
+    )
     for order in ("id", "longest-first"):
-        out = plan_prioritized(rm, starts, goals, "stay", 5.0, order=order)
+        out = plan_prioritized(rm, starts, goals, "stay", time_limit_s=5.0, order=order)
         if not isinstance(out, PlanFailure):
             assert soc(check(rm, starts, goals, out, "stay")) >= best
 
@@ -215,7 +225,9 @@ def test_prioritized_is_never_better_than_coupled(seed: int) -> None:
 def test_coupled_five_robots_small_grid() -> None:
     rm = grid(4, 4, blocked=[(1, 1), (2, 2)])
     starts, goals = random_instance(rm, 5, 7)
-    paths = check(rm, starts, goals, plan_coupled(rm, starts, goals, "stay", 10.0), "stay")
+    paths = check(
+        rm, starts, goals, plan_coupled(rm, starts, goals, "stay", time_limit_s=10.0), "stay"
+    )
     lower = sum(rm.dist(s, g) for s, g in zip(starts, goals, strict=True))
     assert soc(paths) >= lower
 
@@ -223,10 +235,14 @@ def test_coupled_five_robots_small_grid() -> None:
 def test_coupled_exit_protocol() -> None:
     # robot 1 starts on its goal in robot 0's way: under "exit" it leaves at once
     rm = Roadmap.from_edges([(x, 0) for x in range(3)], [(0, 1), (1, 2)], directed=False)
-    paths = check(rm, (0, 1), (2, 1), plan_coupled(rm, (0, 1), (2, 1), "exit", 5.0), "exit")
+    paths = check(
+        rm, (0, 1), (2, 1), plan_coupled(rm, (0, 1), (2, 1), "exit", time_limit_s=5.0), "exit"
+    )
     assert paths == [[0, 1, 2], [1]]
     # shared goals are fine when robots leave
-    paths = check(rm, (0, 2), (1, 1), plan_coupled(rm, (0, 2), (1, 1), "exit", 5.0), "exit")
+    paths = check(
+        rm, (0, 2), (1, 1), plan_coupled(rm, (0, 2), (1, 1), "exit", time_limit_s=5.0), "exit"
+    )
     assert sorted(soc([p]) for p in paths) == [1, 2]
 
 
@@ -234,9 +250,11 @@ def test_coupled_limits() -> None:
     rm = grid(4, 4)
     starts, goals = (0, 3, 12, 15, 5, 10), (15, 12, 3, 0, 10, 5)
     ticks = iter(itertools.count())
-    out = plan_coupled(rm, starts, goals, "stay", 0.5, clock=lambda: float(next(ticks)))
+    out = plan_coupled(
+        rm, starts, goals, "stay", time_limit_s=0.5, clock=lambda: float(next(ticks))
+    )
     assert isinstance(out, PlanFailure) and out.reason == "timed out"
-    out = plan_coupled(rm, starts, goals, "stay", 60.0, max_nodes=50)
+    out = plan_coupled(rm, starts, goals, "stay", time_limit_s=60.0, max_nodes=50)
     assert isinstance(out, PlanFailure) and out.reason == "node limit"
 
 
@@ -250,7 +268,7 @@ def test_coupled_limits() -> None:
 def test_prioritized_plans_are_valid(seed: int, order: Order, on_arrival: OnArrival) -> None:
     rm = grid(8, 8, blocked=[(3, y) for y in range(2, 6)])
     starts, goals = random_instance(rm, 12, 300 + seed)
-    out = plan_prioritized(rm, starts, goals, on_arrival, 5.0, order=order)
+    out = plan_prioritized(rm, starts, goals, on_arrival, time_limit_s=5.0, order=order)
     if isinstance(out, PlanFailure):  # allowed (incomplete), but it must name the robot
         assert out.robot is not None
         return
@@ -296,8 +314,8 @@ def test_prioritized_second_robot_is_optimal_around_the_first(
     starts, goals = random_instance(rm, 2, 400 + seed)
     if on_arrival == "stay" and goals[0] == goals[1]:
         return
-    out = plan_prioritized(rm, starts, goals, on_arrival, 5.0)
-    alone = plan_prioritized(rm, starts[:1], goals[:1], on_arrival, 5.0)
+    out = plan_prioritized(rm, starts, goals, on_arrival, time_limit_s=5.0)
+    alone = plan_prioritized(rm, starts[:1], goals[:1], on_arrival, time_limit_s=5.0)
     assert not isinstance(alone, PlanFailure)
     path0 = alone[0]
     assert len(path0) - 1 == rm.dist(starts[0], goals[0])
@@ -312,7 +330,9 @@ def test_prioritized_second_robot_is_optimal_around_the_first(
 def test_prioritized_first_robot_takes_a_shortest_path() -> None:
     rm = grid(5, 5)
     starts, goals = (0, 24), (24, 0)
-    paths = check(rm, starts, goals, plan_prioritized(rm, starts, goals, "stay", 5.0), "stay")
+    paths = check(
+        rm, starts, goals, plan_prioritized(rm, starts, goals, "stay", time_limit_s=5.0), "stay"
+    )
     assert len(paths[0]) - 1 == rm.dist(0, 24)
 
 
@@ -321,9 +341,11 @@ def test_prioritized_longest_first_order() -> None:
     # robot 1's row; whoever is planned first keeps its shortest path
     rm = grid(5, 2)
     starts, goals = (7, 0), (2, 4)
-    by_id = check(rm, starts, goals, plan_prioritized(rm, starts, goals, "stay", 5.0), "stay")
+    by_id = check(
+        rm, starts, goals, plan_prioritized(rm, starts, goals, "stay", time_limit_s=5.0), "stay"
+    )
     assert len(by_id[0]) - 1 == 1 and len(by_id[1]) - 1 > 4  # robot 1 goes round robot 0
-    longest = plan_prioritized(rm, starts, goals, "stay", 5.0, order="longest-first")
+    longest = plan_prioritized(rm, starts, goals, "stay", time_limit_s=5.0, order="longest-first")
     longest = check(rm, starts, goals, longest, "stay")
     assert len(longest[1]) - 1 == 4
     # robot 0 settles on vertex 2 only after robot 1 passed it (cycle 2)
@@ -335,17 +357,23 @@ def test_prioritized_later_robot_steps_off_its_goal_and_back() -> None:
     # Under "stay" it may only settle after robot 0's last visit of vertex 1.
     rm = Roadmap.from_edges([(0, 0), (1, 0), (2, 0), (1, 1)], [(0, 1), (1, 2), (1, 3)],
                             directed=False)  # fmt: skip
-    paths = check(rm, (0, 1), (2, 1), plan_prioritized(rm, (0, 1), (2, 1), "stay", 5.0), "stay")
+    paths = check(
+        rm, (0, 1), (2, 1), plan_prioritized(rm, (0, 1), (2, 1), "stay", time_limit_s=5.0), "stay"
+    )
     assert paths == [[0, 1, 2], [1, 3, 1]]
     # under "exit" robot 1 is done at cycle 0 and leaves
-    paths = check(rm, (0, 1), (2, 1), plan_prioritized(rm, (0, 1), (2, 1), "exit", 5.0), "exit")
+    paths = check(
+        rm, (0, 1), (2, 1), plan_prioritized(rm, (0, 1), (2, 1), "exit", time_limit_s=5.0), "exit"
+    )
     assert paths == [[0, 1, 2], [1]]
 
 
 def test_prioritized_later_robot_routes_around_a_parked_one() -> None:
     # robot 0 parks on the middle of the bottom row; robot 1 crosses that row after it parked
     rm = grid(3, 2)  # 0 1 2 / 3 4 5
-    paths = check(rm, (0, 3), (1, 5), plan_prioritized(rm, (0, 3), (1, 5), "stay", 5.0), "stay")
+    paths = check(
+        rm, (0, 3), (1, 5), plan_prioritized(rm, (0, 3), (1, 5), "stay", time_limit_s=5.0), "stay"
+    )
     assert paths[0] == [0, 1]
     assert 1 not in paths[1][1:]
 
@@ -355,12 +383,12 @@ def test_prioritized_robot_settles_after_earlier_robots_passed() -> None:
     # is vertex 2, so robot 0 must settle there only afterwards
     rm = grid(5, 1)
     starts, goals = (1, 4), (2, 0)
-    out = plan_prioritized(rm, starts, goals, "stay", 5.0, order="longest-first")
+    out = plan_prioritized(rm, starts, goals, "stay", time_limit_s=5.0, order="longest-first")
     # robot 0 is in robot 1's only way: the line has no room to dodge, so this must fail
     assert isinstance(out, PlanFailure) and out.robot == 0
     rm = grid(5, 2)  # with a second row robot 0 dodges and returns after robot 1 passed
     starts, goals = (1, 4), (2, 0)
-    out = plan_prioritized(rm, starts, goals, "stay", 5.0, order="longest-first")
+    out = plan_prioritized(rm, starts, goals, "stay", time_limit_s=5.0, order="longest-first")
     paths = check(rm, starts, goals, out, "stay")
     t_pass = paths[1].index(2)
     assert len(paths[0]) - 1 > t_pass
@@ -372,36 +400,42 @@ def test_directed_roadmap() -> None:
                             directed=True)  # fmt: skip
     starts, goals = (0, 2), (3, 1)
     for plan in (plan_prioritized, plan_coupled):
-        paths = check(rm, starts, goals, plan(rm, starts, goals, "stay", 5.0), "stay")
+        paths = check(rm, starts, goals, plan(rm, starts, goals, "stay", time_limit_s=5.0), "stay")
         assert soc(paths) >= rm.dist(0, 3) + rm.dist(2, 1)
 
 
 def test_failures_and_bad_instances() -> None:
     rm = Roadmap.from_edges([(0, 0), (1, 0), (2, 0)], [(0, 1), (1, 2)], directed=True)
     for plan in (plan_prioritized, plan_coupled):
-        out = plan(rm, (2,), (0,), "stay", 1.0)
+        out = plan(rm, (2,), (0,), "stay", time_limit_s=1.0)
         assert isinstance(out, PlanFailure) and out.reason == "no path" and out.robot == 0
-        out = plan(rm, (0, 1), (2, 2), "stay", 1.0)
+        out = plan(rm, (0, 1), (2, 2), "stay", time_limit_s=1.0)
         assert isinstance(out, PlanFailure) and out.reason == "shared goal" and out.robot == 1
         with pytest.raises(ValueError, match="share the start"):
-            plan(rm, (0, 0), (1, 2), "stay", 1.0)
+            plan(rm, (0, 0), (1, 2), "stay", time_limit_s=1.0)
         with pytest.raises(ValueError, match="on_arrival"):
-            plan(rm, (0,), (1,), "leave", 1.0)  # type: ignore[arg-type]
+            plan(rm, (0,), (1,), "leave", time_limit_s=1.0)  # type: ignore[arg-type]
         with pytest.raises(ValueError, match="outside"):
-            plan(rm, (0,), (7,), "stay", 1.0)
+            plan(rm, (0,), (7,), "stay", time_limit_s=1.0)
     # shared goals are fine when robots leave
-    out = plan_prioritized(rm, (0, 1), (2, 2), "exit", 1.0)
+    out = plan_prioritized(rm, (0, 1), (2, 2), "exit", time_limit_s=1.0)
     check(rm, (0, 1), (2, 2), out, "exit")
 
 
 def test_prioritized_limits() -> None:
     rm = grid(6, 6)
     starts, goals = random_instance(rm, 6, 5)
-    out = plan_prioritized(rm, starts, goals, "stay", 5.0, max_expansions=3)
+    out = plan_prioritized(rm, starts, goals, "stay", time_limit_s=5.0, max_expansions=3)
     assert isinstance(out, PlanFailure) and out.reason == "expansion limit"
     ticks = iter(itertools.count())
     out = plan_prioritized(
-        rm, starts, goals, "stay", 0.5, max_expansions=10**6, clock=lambda: float(next(ticks))
+        rm,
+        starts,
+        goals,
+        "stay",
+        time_limit_s=0.5,
+        max_expansions=10**6,
+        clock=lambda: float(next(ticks)),
     )
     assert isinstance(out, PlanFailure) and out.reason == "timed out"
 

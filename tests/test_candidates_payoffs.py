@@ -68,7 +68,7 @@ def test_ties_only_add_candidates(s, g, occ):
 
 
 def test_ties_offer_equally_short_paths_the_other_way():
-    rm = plain_grid(1, 6, 6, 0.0, 4)
+    rm = plain_grid(1, 6, 6, obstacles=0.0, connectivity=4)
     s, g = 0, rm.n - 1
     dg = rm.dist_to(g)
 
@@ -216,7 +216,7 @@ def _outcome(fn):
 
 
 def test_small_grid_has_candidates_everywhere():
-    rm = plain_grid(1, 6, 6, 0.0, 4)
+    rm = plain_grid(1, 6, 6, obstacles=0.0, connectivity=4)
     net = SensorNetwork.build(rm, lattice_layout(rm, 4))
     for s in range(rm.n):
         node = int(net.owner[s])
@@ -238,7 +238,7 @@ def test_small_grid_has_candidates_everywhere():
 def test_a_path_around_robots_parked_on_their_goals():
     import networkx as nx
 
-    rm = plain_grid(1, 5, 5, 0.0, 4)
+    rm = plain_grid(1, 5, 5, obstacles=0.0, connectivity=4)
     s, g = 0, 4
     dg = rm.dist_to(g)
     # the robot parked on the second vertex of the shortest path from s to g

@@ -80,7 +80,7 @@ def test_simulate_writes_the_run_directory(tmp_path, capsys):
     edges = [(e["source"], e["target"]) for e in rm["edges"]]
     starts = {int(r): v["start"] for r, v in header["robots"].items()}
     goals = {int(r): v["goal"] for r, v in header["robots"].items()}
-    assert validate_plan(edges, rm["directed"], frames, starts, goals).ok
+    assert validate_plan(edges, rm["directed"], frames, starts=starts, goals=goals).ok
     # every robot is shown on its goal once, then gone
     for r, g in goals.items():
         seen = [f[r] for f in frames]

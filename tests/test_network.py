@@ -12,7 +12,7 @@ from netguide.nodes.network import DisconnectedNetwork, SensorNetwork, lattice_l
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), count=st.sampled_from([1, 4, 9, 16, 25]))
 def test_partition_covers_every_vertex_once(seed, count):
-    rm = plain_grid(seed, 10, 10, 0.1, 4)
+    rm = plain_grid(seed, 10, 10, obstacles=0.1, connectivity=4)
     net = SensorNetwork.build(rm, lattice_layout(rm, count))
     flat = sorted(v for vs in net.vertices for v in vs)
     assert flat == list(range(rm.n))

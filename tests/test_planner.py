@@ -90,7 +90,7 @@ def test_enforcement_never_creates_a_conflict(seed):
     rng = np.random.default_rng(seed)
     from netguide.launch.roadmaps import plain_grid
 
-    rm = plain_grid(seed, 6, 6, 0.1, 4)
+    rm = plain_grid(seed, 6, 6, obstacles=0.1, connectivity=4)
     net = SensorNetwork.build(rm, lattice_layout(rm, 4))
     params = PlannerParams(horizon=1)
     nodes = [NodePlanner(n, rm, net, params) for n in range(net.m)]

@@ -78,7 +78,7 @@ def test_candidates_round_trip_exactly(items: list[tuple[list[int], float]]) -> 
 def test_maxplus_batches_round_trip_bit_for_bit(
     msgs: dict[tuple[int, int], tuple[float, ...]], delta: float, done: bool, settled: bool
 ) -> None:
-    b = p.MaxPlusBatch.pack(7, msgs, delta, done, settled)
+    b = p.MaxPlusBatch.pack(7, msgs, delta, done, settled=settled)
     prepared = convert.maxplus_wire(b, MAKE, 4, 7)
     msg = wire(prepared)
     assert isinstance(msg, m.MaxPlus) and msg.round == 7 and msg.cycle == 4

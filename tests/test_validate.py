@@ -36,8 +36,12 @@ def test_jump_and_direction():
 
 def test_entry_and_exit_rules():
     starts, goals = {0: 0}, {0: 3}
-    assert validate_plan(LINE, False, [{0: None}, {0: 1}], starts, goals).illegal_appearances
-    assert validate_plan(LINE, False, [{0: 2}, {0: None}], starts, goals).illegal_appearances
+    assert validate_plan(
+        LINE, False, [{0: None}, {0: 1}], starts=starts, goals=goals
+    ).illegal_appearances
+    assert validate_plan(
+        LINE, False, [{0: 2}, {0: None}], starts=starts, goals=goals
+    ).illegal_appearances
     back = [{0: 3}, {0: None}, {0: 0}]
-    assert validate_plan(LINE, False, back, {0: 3}, goals).illegal_appearances
-    assert validate_plan(LINE, False, [{0: None}, {0: 0}, {0: 1}], starts, goals).ok
+    assert validate_plan(LINE, False, back, starts={0: 3}, goals=goals).illegal_appearances
+    assert validate_plan(LINE, False, [{0: None}, {0: 0}, {0: 1}], starts=starts, goals=goals).ok

@@ -588,7 +588,7 @@ class Deployment:
             extra["failure"] = self.failure
         processes = self.processes or (2 + len(self.nodes) + len(self.robots))
         summary = write_navigation(
-            self.cfg, self.problem, self.network, result, self.out, processes, extra
+            self.cfg, self.problem, self.network, result, self.out, processes=processes, extra=extra
         )
         if self.failure is not None:
             raise RunFailed(f"{self.failure} (run directory {self.out})")

@@ -30,7 +30,11 @@ from __future__ import annotations
 import heapq
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import TypeAlias
+
+import numpy as np
+import numpy.typing as npt
 
 from netguide.nodes.baselines.prioritized import (
     OnArrival,
@@ -69,13 +73,75 @@ def _paths_from_timeline(
     return paths
 
 
+@dataclass(frozen=True)
+class _Joint:
+    """The joint search space: every robot's successors and distance table to its goal."""
+
+    succ: Sequence[Sequence[int]]
+    dist: list[npt.NDArray[np.int32]]
+    goals: Positions
+    stay: bool
+
+    def heuristic(self, pos: Positions) -> int:
+        return sum(int(self.dist[r][v]) for r, v in enumerate(pos) if v != EXITED)
+
+    def done(self, pos: Positions) -> bool:
+        if self.stay:
+            return pos == self.goals
+        return all(v in (EXITED, g) for v, g in zip(pos, self.goals, strict=True))
+
+    def options(self, key: Key) -> list[tuple[int, int, int]]:
+        """The moves robot ``k`` of ``key`` may make, with their cost and its new waiting
+        count."""
+        pos, _old, k, waits = key
+        here = pos[k]
+        if here == EXITED or (not self.stay and here == self.goals[k]):
+            return [(EXITED, 0, 0)]  # gone, or on its goal and leaving
+        at_goal = here == self.goals[k]
+        out: list[tuple[int, int, int]] = []
+        for w in (here, *self.succ[here]):
+            if w != here and self.dist[k][w] >= UNREACHABLE:
+                continue
+            if self.stay and at_goal:
+                cost, wait = (0, waits[k] + 1) if w == here else (waits[k] + 1, 0)
+            else:
+                cost, wait = 1, 0
+            out.append((w, cost, wait))
+        return out
+
+    def child(self, key: Key, w: int, wait: int) -> Key | None:
+        """The node after robot ``k`` of ``key`` moves to ``w``; ``None`` on a vertex conflict
+        or a swap with a robot already moved in this step."""
+        pos, old, k, waits = key
+        here = pos[k]
+        if w != EXITED and any(pos[j] == w or (old[j] == w and pos[j] == here) for j in range(k)):
+            return None
+        npos = pos[:k] + (w,) + pos[k + 1 :]
+        nwaits = waits[:k] + (wait,) + waits[k + 1 :] if self.stay else waits
+        if k + 1 == len(pos):
+            return (npos, (), 0, nwaits)
+        return (npos, old + (here,), k + 1, nwaits)
+
+
+def _timeline(parent: dict[Key, Key | None], key: Key) -> list[Positions]:
+    """The joint positions at the start of every step on the way to ``key``."""
+    timeline: list[Positions] = []
+    node: Key | None = key
+    while node is not None:
+        if node[2] == 0:
+            timeline.append(node[0])
+        node = parent[node]
+    timeline.reverse()
+    return timeline
+
+
 def plan_coupled(
     roadmap: Roadmap,
     starts: Sequence[int],
     goals: Sequence[int],
     on_arrival: OnArrival,
-    time_limit_s: float,
     *,
+    time_limit_s: float,
     max_nodes: int = 1_000_000,
     clock: Callable[[], float] = time.perf_counter,
 ) -> list[Path] | PlanFailure:
@@ -84,39 +150,40 @@ def plan_coupled(
     path"`` for a robot whose goal is unreachable, ``"shared goal"`` for two robots that would
     both stay on one vertex). Raises ``ValueError`` for a malformed instance."""
     check_instance(roadmap, starts, goals, on_arrival)
-    n = len(starts)
     if on_arrival == "stay":
         clash = shared_goal(goals)
         if clash is not None:
             return clash
     roadmap.precompute_dist_to(goals)
     dist = [roadmap.dist_to(g) for g in goals]
-    for r in range(n):
-        if dist[r][starts[r]] >= UNREACHABLE:
+    for r, s in enumerate(starts):
+        if dist[r][s] >= UNREACHABLE:
             return PlanFailure("no path", robot=r, detail=f"goal {goals[r]} is unreachable")
-    if n == 0:
+    if not starts:
         return []
-    stay = on_arrival == "stay"
-    succ = roadmap.succ
-    goal_t = tuple(goals)
+    joint = _Joint(roadmap.succ, dist, tuple(goals), on_arrival == "stay")
+    found = _search(joint, tuple(starts), clock() + time_limit_s, max_nodes=max_nodes, clock=clock)
+    if isinstance(found, PlanFailure):
+        return found
+    return _paths_from_timeline(found, goals, on_arrival)
 
-    def heuristic(pos: Positions) -> int:
-        return sum(int(dist[r][v]) for r, v in enumerate(pos) if v != EXITED)
 
-    def done(pos: Positions) -> bool:
-        if stay:
-            return pos == goal_t
-        return all(v in (EXITED, g) for v, g in zip(pos, goal_t, strict=True))
-
-    deadline = clock() + time_limit_s
-    start_pos = tuple(starts)
-    zeros = (0,) * n if stay else ()
+def _search(
+    joint: _Joint,
+    start_pos: Positions,
+    deadline: float,
+    *,
+    max_nodes: int,
+    clock: Callable[[], float],
+) -> list[Positions] | PlanFailure:
+    """A* with operator decomposition from ``start_pos``: the joint timeline to the goals."""
+    zeros = (0,) * len(start_pos) if joint.stay else ()
     start: Key = (start_pos, (), 0, zeros)
     g_of: dict[Key, int] = {start: 0}
     parent: dict[Key, Key | None] = {start: None}
     closed: set[Key] = set()
     tie = 0
-    h0 = heuristic(start_pos)
+    h0 = joint.heuristic(start_pos)
     heap: list[tuple[int, int, int, Key]] = [(h0, h0, tie, start)]
     pops = 0
     while heap:
@@ -124,46 +191,16 @@ def plan_coupled(
         if key in closed:
             continue
         closed.add(key)
-        pos, old, k, waits = key
-        g = g_of[key]
-        if k == 0 and done(pos):
-            timeline: list[Positions] = []
-            node: Key | None = key
-            while node is not None:
-                if node[2] == 0:
-                    timeline.append(node[0])
-                node = parent[node]
-            timeline.reverse()
-            return _paths_from_timeline(timeline, goals, on_arrival)
+        if key[2] == 0 and joint.done(key[0]):
+            return _timeline(parent, key)
         pops += 1
         if pops % _CLOCK_EVERY == 1 and clock() > deadline:
             return PlanFailure("timed out", detail=f"after {pops} expansions", expansions=pops)
-        here = pos[k]
-        # the moves this robot may make, with their cost and its new waiting count
-        options: list[tuple[int, int, int]] = []
-        if here == EXITED or (not stay and here == goal_t[k]):
-            options.append((EXITED, 0, 0))  # gone, or on its goal and leaving
-        else:
-            at_goal = here == goal_t[k]
-            for w in (here, *succ[here]):
-                if w != here and dist[k][w] >= UNREACHABLE:
-                    continue
-                if stay and at_goal:
-                    cost, wait = (0, waits[k] + 1) if w == here else (waits[k] + 1, 0)
-                else:
-                    cost, wait = 1, 0
-                options.append((w, cost, wait))
-        for w, cost, wait in options:
-            if w != EXITED and any(
-                pos[j] == w or (old[j] == w and pos[j] == here) for j in range(k)
-            ):
-                continue  # vertex conflict, or a swap with a robot already moved
-            npos = pos[:k] + (w,) + pos[k + 1 :]
-            nwaits = waits[:k] + (wait,) + waits[k + 1 :] if stay else waits
-            if k + 1 == n:
-                nkey: Key = (npos, (), 0, nwaits)
-            else:
-                nkey = (npos, old + (here,), k + 1, nwaits)
+        g = g_of[key]
+        for w, cost, wait in joint.options(key):
+            nkey = joint.child(key, w, wait)
+            if nkey is None:
+                continue
             ng = g + cost
             prev = g_of.get(nkey)
             if prev is not None and prev <= ng:
@@ -174,7 +211,7 @@ def plan_coupled(
                 )
             g_of[nkey] = ng
             parent[nkey] = key
-            nh = heuristic(npos)
+            nh = joint.heuristic(nkey[0])
             tie += 1
             heapq.heappush(heap, (ng + nh, nh, tie, nkey))
     return PlanFailure("no path", detail="the joint search space is exhausted", expansions=pops)

@@ -164,6 +164,7 @@ def space_time_astar(
     start: int,
     goal: int,
     res: Reservations,
+    *,
     on_arrival: OnArrival,
     budget: _Budget,
 ) -> Path | str:
@@ -232,8 +233,8 @@ def plan_prioritized(
     starts: Sequence[int],
     goals: Sequence[int],
     on_arrival: OnArrival,
-    time_limit_s: float,
     *,
+    time_limit_s: float,
     order: Order = "id",
     max_expansions: int = 2_000_000,
     clock: Callable[[], float] = time.perf_counter,
@@ -256,7 +257,9 @@ def plan_prioritized(
     for r in priority_order(roadmap, starts, goals, order):
         if clock() > budget.deadline:
             return PlanFailure("timed out", robot=r, expansions=budget.used)
-        found = space_time_astar(roadmap, starts[r], goals[r], res, on_arrival, budget)
+        found = space_time_astar(
+            roadmap, starts[r], goals[r], res, on_arrival=on_arrival, budget=budget
+        )
         if isinstance(found, str):
             detail = (
                 "no collision-free path around the robots planned before it"

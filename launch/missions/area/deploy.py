@@ -363,7 +363,13 @@ class AreaDeployment(Deployment):
         )
         processes = self.processes or (2 + len(self.nodes) + len(self.robots))
         transit = write_navigation(
-            self.cfg, self.problem, self.network, nav, self.out, processes, {"stage": "transit"}
+            self.cfg,
+            self.problem,
+            self.network,
+            nav,
+            self.out,
+            processes=processes,
+            extra={"stage": "transit"},
         )
         if self.replica is None or self.ticks == 0:
             reason = self.failure or "the patrol never started"

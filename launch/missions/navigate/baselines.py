@@ -86,11 +86,13 @@ def run_baseline(cfg: Config, problem: Problem) -> tuple[NavResult, dict[str, An
                 problem.starts,
                 problem.goals,
                 on_arrival,
-                limit,
+                time_limit_s=limit,
                 order=PRIORITY_ORDER,
             )
         else:
-            plan = plan_coupled(problem.roadmap, problem.starts, problem.goals, on_arrival, limit)
+            plan = plan_coupled(
+                problem.roadmap, problem.starts, problem.goals, on_arrival, time_limit_s=limit
+            )
     except ValueError as err:
         raise InputError(f"planner.kind {kind}: {err}") from err
     wall = time.perf_counter() - t0

@@ -108,6 +108,7 @@ class InProcessNetwork:
         phase: str,
         fn: Callable[[NodePlanner, Mapping[int, Any]], Mapping[int, Any]],
         inbox: Mapping[int, Mapping[int, Any]],
+        *,
         only: Sequence[int] | None = None,
     ) -> dict[int, dict[int, Any]]:
         """Run ``fn`` on every node with its inbox; return the next inboxes (dst -> src -> msg)."""
@@ -151,7 +152,7 @@ class InProcessNetwork:
             active = [k for k, node in enumerate(self.nodes) if not node.maxplus_done]
             if not active:
                 break
-            inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_maxplus(m), inbox, active)
+            inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_maxplus(m), inbox, only=active)
         inbox = self._exchange(rec, "select", lambda n, m: n.select(), {})
         inbox = self._exchange(rec, "check", lambda n, m: n.on_selections(m), inbox)
         inbox = self._exchange(rec, "accel", lambda n, m: n.on_verdicts(m), inbox)

@@ -58,6 +58,7 @@ def write_navigation(
     network: SensorNetwork | None,
     result: NavResult,
     out: Path,
+    *,
     processes: int,
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:

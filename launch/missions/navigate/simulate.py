@@ -105,6 +105,7 @@ def simulate_navigation(
     cfg: Config,
     problem: Problem,
     network: SensorNetwork,
+    *,
     progress: Progress | None = None,
     count_bytes: bool = True,
 ) -> NavResult:
