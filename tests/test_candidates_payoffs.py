@@ -103,57 +103,30 @@ def test_goal_path_is_a_shortest_path_when_nothing_blocks():
 def test_unary_payoffs_backtrack_and_noise():
     cands = _cands(0, RM.n - 1, set(), 2)
     bound = 2.0 * RM.n
-    plain = unary_payoffs(
-        cands,
-        prev=None,
-        at_goal_stays=False,
-        bound=bound,
-        backtrack_factor=0.5,
-        noise=0.0,
-        seed=1,
-        cycle=0,
-        robot=0,
-    )
+
+    def payoffs(prev=None, noise=0.0, cycle=0, robot=0):
+        return unary_payoffs(
+            cands,
+            prev=prev,
+            at_goal_stays=False,
+            bound=bound,
+            backtrack_factor=0.5,
+            noise=noise,
+            seed=1,
+            cycle=cycle,
+            robot=robot,
+        )
+
+    plain = payoffs()
     assert plain[0].payoff == 0.0
     for c in plain[1:]:
         assert c.payoff == bound - c.length
     back = cands[1].prefix[1]
-    pen = unary_payoffs(
-        cands,
-        prev=back,
-        at_goal_stays=False,
-        bound=bound,
-        backtrack_factor=0.5,
-        noise=0.0,
-        seed=1,
-        cycle=0,
-        robot=0,
-    )
+    pen = payoffs(prev=back)
     for a, b in zip(plain, pen, strict=True):
         first_move = next((v for v in a.prefix[1:] if v != a.prefix[0]), None)
         assert b.payoff == (a.payoff * 0.5 if a.length and first_move == back else a.payoff)
-    n1 = unary_payoffs(
-        cands,
-        prev=None,
-        at_goal_stays=False,
-        bound=bound,
-        backtrack_factor=0.5,
-        noise=0.05,
-        seed=1,
-        cycle=3,
-        robot=7,
-    )
-    n2 = unary_payoffs(
-        cands,
-        prev=None,
-        at_goal_stays=False,
-        bound=bound,
-        backtrack_factor=0.5,
-        noise=0.05,
-        seed=1,
-        cycle=3,
-        robot=7,
-    )
+    n1, n2 = (payoffs(noise=0.05, cycle=3, robot=7) for _ in range(2))
     assert [c.payoff for c in n1] == [c.payoff for c in n2]
     assert all(0 <= c.payoff - p.payoff < 0.05 for c, p in zip(n1, plain, strict=True))
 

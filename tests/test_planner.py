@@ -21,29 +21,27 @@ def test_random_instances_are_collision_free(on_arrival, horizon):
     check(problem, res)
 
 
-def test_queued_boundary_protocol_finishes():
+def _boundary(generator, count):
     cfg = config(
-        roadmap={"generator": "dense-grid"},
+        roadmap={"generator": generator},
         sensors={"count": 9},
-        robots={"count": 30, "scenario": "boundary", "on_arrival": "exit"},
+        robots={"count": count, "scenario": "boundary", "on_arrival": "exit"},
         limits={"max_cycles": 400},
     )
     problem, _net, res = run(cfg)
     check(problem, res)
+    return problem, res
+
+
+def test_queued_boundary_protocol_finishes():
+    problem, res = _boundary("dense-grid", 30)
     assert problem.queue
     assert not res.stuck
     assert all(v is None for v in res.frames[-1].values())
 
 
 def test_sparse_urban_one_way_streets():
-    cfg = config(
-        roadmap={"generator": "sparse-urban"},
-        sensors={"count": 9},
-        robots={"count": 12, "scenario": "boundary", "on_arrival": "exit"},
-        limits={"max_cycles": 400},
-    )
-    problem, _net, res = run(cfg)
-    check(problem, res)
+    _boundary("sparse-urban", 12)
 
 
 def test_same_seed_same_trace_and_different_seed_differs():

@@ -40,8 +40,7 @@ from netguide.nodes.baselines.prioritized import (
     OnArrival,
     Path,
     PlanFailure,
-    check_instance,
-    shared_goal,
+    prepare_instance,
 )
 from netguide.nodes.roadmap import UNREACHABLE, Roadmap
 
@@ -149,12 +148,9 @@ def plan_coupled(
     vertex at cycle ``t``; or a :class:`PlanFailure` (``"timed out"``, ``"node limit"``, ``"no
     path"`` for a robot whose goal is unreachable, ``"shared goal"`` for two robots that would
     both stay on one vertex). Raises ``ValueError`` for a malformed instance."""
-    check_instance(roadmap, starts, goals, on_arrival)
-    if on_arrival == "stay":
-        clash = shared_goal(goals)
-        if clash is not None:
-            return clash
-    roadmap.precompute_dist_to(goals)
+    unsolvable = prepare_instance(roadmap, starts, goals, on_arrival)
+    if unsolvable is not None:
+        return unsolvable
     dist = [roadmap.dist_to(g) for g in goals]
     for r, s in enumerate(starts):
         if dist[r][s] >= UNREACHABLE:

@@ -82,6 +82,20 @@ def check_instance(
         seen[s] = r
 
 
+def prepare_instance(
+    roadmap: Roadmap, starts: Sequence[int], goals: Sequence[int], on_arrival: OnArrival
+) -> PlanFailure | None:
+    """Check the instance (``ValueError`` when malformed), and the distance tables to the
+    goals made; a :class:`PlanFailure` when two robots must both stay on one goal."""
+    check_instance(roadmap, starts, goals, on_arrival)
+    if on_arrival == "stay":
+        clash = shared_goal(goals)
+        if clash is not None:
+            return clash
+    roadmap.precompute_dist_to(goals)
+    return None
+
+
 def shared_goal(goals: Sequence[int]) -> PlanFailure | None:
     """Two robots that must both stay on one goal: no plan exists (``on_arrival="stay"``)."""
     seen: dict[int, int] = {}
@@ -245,12 +259,9 @@ def plan_prioritized(
     Returns a :class:`PlanFailure` naming the robot that found no path, or the limit that
     stopped the planner. Raises ``ValueError`` for a malformed instance.
     """
-    check_instance(roadmap, starts, goals, on_arrival)
-    if on_arrival == "stay":
-        clash = shared_goal(goals)
-        if clash is not None:
-            return clash
-    roadmap.precompute_dist_to(goals)
+    unsolvable = prepare_instance(roadmap, starts, goals, on_arrival)
+    if unsolvable is not None:
+        return unsolvable
     budget = _Budget(time_limit_s, max_expansions, clock)
     res = Reservations()
     paths: dict[int, Path] = {}

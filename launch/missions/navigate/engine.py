@@ -18,7 +18,7 @@ import msgpack
 
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.planner import NodePlanner, PlannerParams
-from netguide.nodes.protocol import PHASES, Action, Report
+from netguide.nodes.protocol import PHASES, Action, NodeCycleStats, Report
 from netguide.nodes.roadmap import Roadmap
 
 T = TypeVar("T")
@@ -68,9 +68,10 @@ def _packed_size(msg: Any, sizes: dict[int, int]) -> int:
 
 
 @dataclasses.dataclass
-class CycleRecord:
+class CycleRecord(NodeCycleStats):
     """What one planning cycle cost: wall time per phase (ms, summed over nodes in one
-    process), messages and bytes per phase, max-plus iterations and convergence."""
+    process), messages and bytes per phase, and the nodes' measures taken together (max-plus
+    iterations: the most; converged, settled: all; counts: their sum)."""
 
     planning_ms: float = 0.0
     phase_ms: dict[str, float] = dataclasses.field(
@@ -78,14 +79,17 @@ class CycleRecord:
     )
     messages: dict[str, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(PHASES, 0))
     bytes: dict[str, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(PHASES, 0))
-    iterations: int = 0
-    converged: bool = True
-    settled: bool = True
-    enforcements: int = 0
-    accelerations: int = 0
-    candidates: int = 0
-    edges: int = 0
     deadline_misses: int = 0
+
+    def add(self, st: NodeCycleStats) -> None:
+        """Take one node's measures of this cycle into the record."""
+        self.iterations = max(self.iterations, st.iterations)
+        self.converged = self.converged and st.converged
+        self.settled = self.settled and st.settled
+        self.enforcements += st.enforcements
+        self.accelerations += st.accelerations
+        self.candidates += st.candidates
+        self.edges += st.edges
 
 
 class InProcessNetwork:
@@ -166,13 +170,6 @@ class InProcessNetwork:
                 rec.bytes["action"] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
         rec.phase_ms["action"] += 1000.0 * (time.perf_counter() - t0)
         for node in self.nodes:
-            st = node.stats
-            rec.iterations = max(rec.iterations, st.iterations)
-            rec.converged = rec.converged and st.converged
-            rec.settled = rec.settled and st.settled
-            rec.enforcements += st.enforcements
-            rec.accelerations += st.accelerations
-            rec.candidates += st.candidates
-            rec.edges += st.edges
+            rec.add(node.stats)
         rec.planning_ms = 1000.0 * (time.perf_counter() - t_start)
         return actions, rec
