@@ -1,31 +1,13 @@
-"""Prioritised planning with space-time A* and a reservation table (a navigate.md baseline).
+"""Prioritised planning with space-time A* and a reservation table (a navigate.md baseline,
+navigate.md "Baselines": the model, ``on_arrival``, the priority orders and the limits).
 
 Source: D. Silver, "Cooperative Pathfinding", AIIDE 2005 (Cooperative A*: robots plan one after
 another in priority order, each with A* in space-time around the moves that the robots before it
-reserved); the heuristic is the exact distance table ``roadmap.dist_to(goal)`` (Silver's "true
-distance" heuristic, exact here because every edge costs one cycle). The seed (navigate.md "The
-seed's figures") uses such a planner to show that a fixed priority fails when two robots must
-let each other pass (its Figure 2(c)); ``tests/fixtures_fig2c.py`` builds that case.
-
-Model (navigate.md "Problem"): every robot is on its start at cycle 0; in one cycle a robot moves
-along one edge or waits; two robots never share a vertex (vertex conflict) nor traverse one edge
-in opposite directions in one cycle (swap conflict). A path is ``path[t]`` = the robot's vertex
-at cycle ``t``; it ends when the robot reaches its goal for the last time.
-
-* ``on_arrival="stay"`` (the MAPF convention): after its path ends the robot stays on its goal
-  forever. A robot planned later treats that goal as blocked from the arrival cycle on, and a
-  robot may only finish at its goal at a cycle after every reservation that earlier robots hold
-  on that vertex (otherwise an earlier robot would later run into it). Two robots with the same
-  goal cannot both stay there: the instance fails.
-* ``on_arrival="exit"`` (the seed's protocol): a robot is on its goal in the last cycle of its
-  path and off the roadmap afterwards, so it reserves nothing after that cycle.
-
-Priority order (``order``): ``"id"`` plans robot 0 first, then 1, ...; ``"longest-first"`` plans
-the robot with the longest shortest path first (ties by lower id), the usual heuristic of
-prioritised planners. A robot that finds no path makes the whole instance fail; the failure
-names it. Each search is finite: after the last reserved cycle ``T`` the world no longer changes,
-so the states ``(v, t)`` with ``t > T`` collapse to ``(v, T + 1)``; on top of that the planner
-stops at ``time_limit_s`` (wall clock) and at ``max_expansions`` expanded states in total.
+reserved); the heuristic is the exact distance table ``roadmap.dist_to(goal)``. A path is
+``path[t]`` = the robot's vertex at cycle ``t``; it ends when the robot reaches its goal for the
+last time. Priority order (``order``): ``"id"``, or ``"longest-first"`` (longest shortest path
+first, ties by lower id). A robot that finds no path makes the whole instance fail; the failure
+names it. The planner stops at ``time_limit_s`` (wall clock) and at ``max_expansions``.
 """
 
 from __future__ import annotations
