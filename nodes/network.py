@@ -10,11 +10,13 @@ the LNG. Everything here is computed offline, before a run.
 from __future__ import annotations
 
 import math
-from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import breadth_first_order
 
 from netguide.nodes.roadmap import Roadmap
 
@@ -53,6 +55,16 @@ def lattice_layout(roadmap: Roadmap, count: int) -> npt.NDArray[np.float64]:
 
 class DisconnectedNetwork(ValueError):
     """The neighbour graph of the sensor nodes is not connected."""
+
+
+def _reachable(nbr: Sequence[set[int]], source: int) -> set[int]:
+    """The nodes of the neighbour graph ``nbr`` (symmetric) that ``source`` reaches."""
+    pairs = [(a, b) for a, bs in enumerate(nbr) for b in bs]
+    rows = np.asarray([a for a, _ in pairs], dtype=np.int64)
+    cols = np.asarray([b for _, b in pairs], dtype=np.int64)
+    graph = csr_matrix((np.ones(len(pairs), dtype=np.int8), (rows, cols)), shape=(len(nbr),) * 2)
+    order = breadth_first_order(graph, source, directed=False, return_predecessors=False)
+    return {int(n) for n in order}
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,15 +114,7 @@ class SensorNetwork:
                 f"{len(empty)} sensor nodes ({shown}) own no roadmap vertex (too many sensors "
                 "for this roadmap)"
             )
-        # connectivity of the neighbour graph
-        seen = {occupied[0]}
-        queue = deque([occupied[0]])
-        while queue:
-            a = queue.popleft()
-            for b in nbr[a]:
-                if b not in seen:
-                    seen.add(b)
-                    queue.append(b)
+        seen = _reachable(nbr, occupied[0])
         if len(seen) != len(occupied):
             missing = sorted(set(occupied) - seen)
             raise DisconnectedNetwork(
