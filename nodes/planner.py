@@ -18,20 +18,7 @@ Phase order per cycle::
     on_verdicts(verdicts)         -> acceleration grants to neighbours
     on_grants(grants)             -> actions for own robots
 
-*The collision check.* By the stop-safety rule no first move enters an occupied vertex, so
-the only conflicts left are two agents entering the same free vertex ``v``. Every agent that
-can enter ``v`` stands next to it, hence is owned by ``v``'s owner or one of its neighbours:
-the owner of ``v`` sees every claim and decides by one deterministic rule (highest priority
-wins: longer remaining distance to the goal, then lower id); it tells its neighbours. Two
-agents owned by nodes two hops apart, which share no coordination edge, are thus still
-arbitrated correctly. Entry: the head of an entry queue enters when its vertex is free and
-claimed by nobody.
-
-*Acceleration.* An agent that stays because the vertex ``w`` on its shortest path is occupied
-may move into ``w`` now if the agent on ``w`` is leaving it (a granted, non-accelerated move, or
-an exit) and not towards the follower's vertex (no swap). The owner of ``w`` (who owns the
-leaving agent and sees every follower) grants ``w`` to the follower of highest priority. No
-chaining: the leaving agent's move is never itself an acceleration.
+The collision check and the acceleration (steps 7-8) are :mod:`netguide.nodes.arbitration`.
 """
 
 from __future__ import annotations
@@ -41,10 +28,28 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from netguide.nodes.candidates import Lane, RawCandidate, candidate_paths
+from netguide.nodes.arbitration import (
+    EXIT,
+    acceleration_grants,
+    check_claims,
+    follow_vertex,
+    priority,
+    queue_heads,
+    ring,
+    wanted,
+)
+from netguide.nodes.candidates import Lane, Offer, candidate_paths
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
-from netguide.nodes.payoffs import pairwise_factors, payoff_bound, prefixes, unary_payoffs
+from netguide.nodes.params import PlannerParams
+from netguide.nodes.payoffs import (
+    keep_right_costs,
+    pairwise_factors,
+    payoff_bound,
+    prefixes,
+    stay_value,
+    unary_payoffs,
+)
 from netguide.nodes.protocol import (
     Action,
     Candidate,
@@ -56,35 +61,6 @@ from netguide.nodes.protocol import (
     Status,
 )
 from netguide.nodes.roadmap import Roadmap
-
-
-@dataclass(frozen=True)
-class PlannerParams:
-    """The knobs of navigate.md; see ``launch.config.PlannerConfig`` for their meaning."""
-
-    horizon: int = 3
-    max_iterations: int = 100
-    damping: float = 0.5
-    backtrack_factor: float = 0.5
-    noise: float = 0.05
-    eps: float = 1e-3
-    patience: int = 5
-    sidesteps: bool = True
-    waits: bool = True
-    ties: bool = True
-    detours: bool = False
-    stay_payoff: str = "zero"
-    stay_cost: float = 1.0
-    stay_patience: int | None = None
-    follow_waits: bool = False
-    keep_right: float = 0.0
-    park_radius: int = 2
-    park_after: int = 0
-    entry_clearance: int = 0
-    entry_yield: bool = False
-    acceleration: bool = True
-    on_arrival: str = "exit"
-    seed: int = 0
 
 
 @dataclass
@@ -135,20 +111,7 @@ class NodePlanner:
         self.bound = payoff_bound(roadmap.n)
         self.s = _CycleState()
 
-    # -- helpers -----------------------------------------------------------------------------
-
-    def _wanted(self, v: int) -> bool:
-        """Whether a robot next to ``v`` has ``v`` on a shortest path to its goal (an entering
-        robot yields to such traffic, as a car merging yields to the road)."""
-        for u in self.roadmap.pred[v]:
-            rid = self.s.occupied.get(u)
-            if rid is None:
-                continue
-            rep = self.s.known[rid].report
-            dg = self.roadmap.dist_to(rep.goal)
-            if dg[v] < dg[u]:
-                return True
-        return False
+    # -- what the node knows about its robots ------------------------------------------------
 
     def _parked(self) -> set[int]:
         """The vertices where a known robot stands parked on its goal (``on_arrival: stay``).
@@ -180,83 +143,11 @@ class NodePlanner:
                 out.add(u)
         return out
 
-    def _lane(self, r: Report) -> Lane | None:
-        """``keep_right``: ``r``'s keep-right tables (``None`` when off)."""
-        k = self.params.keep_right
-        if k <= 0 or r.vertex is None:
-            return None
-        return Lane(
-            left=self.roadmap.keep_right_left(r.start, r.goal),
-            dist=self.roadmap.keep_right_dist(r.start, r.goal, k),
-            weight=k,
-        )
-
-    def _keep_right_costs(self, r: Report, raw: Sequence[RawCandidate], lane: Lane) -> list[float]:
-        """``keep_right``, a traffic rule: entering a vertex left of the line from ``r``'s start
-        to its goal costs ``1 + keep_right`` moves. Each candidate's payoff adds that for the
-        left vertices of its prefix, and from the prefix's end what keeping right costs on to
-        the goal (:meth:`Roadmap.keep_right_dist` less the plain distance); the zero path adds
-        nothing here (with ``stay_payoff: wait``, :meth:`_stay_value` prices waiting on the
-        keep-right table itself). Opposite flows then take different ways and pass each other
-        without one backing away."""
-        dg = self.roadmap.dist_to(r.goal)
-        out: list[float] = []
-        for c in raw:
-            if c.length == 0:
-                out.append(0.0)
-                continue
-            cost = lane.weight * sum(
-                1 for a, b in zip(c.prefix, c.prefix[1:], strict=False) if b != a and lane.left[b]
-            )
-            end = c.prefix[-1]
-            if np.isfinite(lane.dist[end]):
-                cost += float(lane.dist[end]) - float(dg[end])
-            out.append(cost)
-        return out
-
-    def _entry_ring(self, v: int, radius: int) -> set[int]:
-        """Vertices within ``radius`` moves of ``v`` (either direction) inside this node's LNG:
-        the only ones whose occupancy the node knows."""
-        lng = self.network.lng[self.node]
-        ring = {v}
-        frontier = [v]
-        for _ in range(radius):
-            nxt = []
-            for x in frontier:
-                for u in (*self.roadmap.succ[x], *self.roadmap.pred[x]):
-                    if u not in ring and u in lng:
-                        ring.add(u)
-                        nxt.append(u)
-            frontier = nxt
-        ring.discard(v)
-        return ring
-
-    def _stay_value(self, r: Report, lane: Lane | None) -> float:
-        """The unary payoff of the zero path: ``0`` (``stay_payoff: zero``), or that of waiting
-        ``stay_cost`` cycles and then taking the shortest path (``wait``; with ``keep_right``,
-        the way down the keep-right table, as the moving candidates are priced). A robot that
-        has waited ``stay_patience`` cycles in a row values it at ``0`` again: below any move,
-        a backtrack included, so a standoff where one robot must back away breaks."""
-        p = self.params
-        v = r.vertex
-        patient = p.stay_patience is None or r.waited < p.stay_patience
-        if p.stay_payoff == "zero" or v is None or not patient:
-            return 0.0
-        dist = float(self.roadmap.dist_to(r.goal)[v])
-        if lane is not None and np.isfinite(lane.dist[v]):
-            dist = float(lane.dist[v])
-        return self.bound - dist - p.stay_cost
-
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
 
     def _exiting(self, r: Report) -> bool:
         return self.params.on_arrival == "exit" and r.vertex == r.goal
-
-    def priority(self, r: Report) -> tuple[int, int]:
-        """Higher wins: longer remaining distance to the goal, then lower id."""
-        home = r.vertex if r.vertex is not None else r.start
-        return (int(self.roadmap.dist_to(r.goal)[home]), -r.robot)
 
     @property
     def maxplus_done(self) -> bool:
@@ -296,56 +187,67 @@ class NodePlanner:
             here = k.report.vertex
             if here is not None:
                 s.occupied[here] = k.report.robot
-        lng = self.network.lng[self.node]
-        p = self.params
         out: list[CandidateSet] = []
         parked_all = self._parked()
         for r in s.own:
-            if self._exiting(r):
+            if self._exiting(r) or r.vertex is None:
                 continue
-            v = r.vertex
-            if v is None:
-                continue
-            occ = {u for u in s.occupied if u != v}
-            lane = self._lane(r)
-            wait_into = {u for u in self.roadmap.succ[v] if u in parked_all}
-            if p.follow_waits and r.waited > 0:
-                wait_into |= self._flowing(r)
-            raw = candidate_paths(
-                self.roadmap,
-                v,
-                r.goal,
-                self.leaves,
-                self.leaf_dists,
-                r.goal in lng,
-                occ,
-                p.horizon,
-                p.sidesteps,
-                p.waits and (r.waited == 0 or bool(wait_into)),
-                p.park_radius if r.waited >= p.park_after else 0,
-                p.ties,
-                None if r.waited == 0 else wait_into,
-                parked_all - {v} if p.detours else (),
-                lane,
-            )
-            cands = unary_payoffs(
+            cands = self._candidates(r, r.vertex, parked_all)
+            s.cands[r.robot] = cands
+            out.append(CandidateSet(r.robot, cands))
+            s.stats.candidates += len(cands)
+        sets = tuple(out)
+        return {n: sets for n in self.neighbours}
+
+    def _offer(self, r: Report, v: int, parked_all: set[int], lane: Lane | None) -> Offer:
+        """The candidates ``r``, at ``v``, is offered besides its shortest paths."""
+        p = self.params
+        wait_into = {u for u in self.roadmap.succ[v] if u in parked_all}
+        if p.follow_waits and r.waited > 0:
+            wait_into |= self._flowing(r)
+        return Offer(
+            horizon=p.horizon,
+            sidesteps=p.sidesteps,
+            waits=p.waits and (r.waited == 0 or bool(wait_into)),
+            park_radius=p.park_radius if r.waited >= p.park_after else 0,
+            ties=p.ties,
+            wait_into=None if r.waited == 0 else wait_into,
+            parked=parked_all - {v} if p.detours else (),
+            lane=lane,
+        )
+
+    def _candidates(self, r: Report, v: int, parked_all: set[int]) -> tuple[Candidate, ...]:
+        """The candidate paths of own robot ``r`` at ``v``, with their unary payoffs."""
+        p = self.params
+        k = self.params.keep_right
+        lane = Lane.keep_right(self.roadmap, r.start, r.goal, k) if k > 0 else None
+        raw = candidate_paths(
+            self.roadmap,
+            v,
+            r.goal,
+            leaves=self.leaves,
+            leaf_dists=self.leaf_dists,
+            goal_in_lng=r.goal in self.network.lng[self.node],
+            occupied={u for u in self.s.occupied if u != v},
+            offer=self._offer(r, v, parked_all, lane),
+        )
+        dg = self.roadmap.dist_to(r.goal)
+        extra = keep_right_costs(raw, lane, dg) if lane is not None else None
+        return tuple(
+            unary_payoffs(
                 raw,
                 prev=r.prev,
                 at_goal_stays=(v == r.goal),
-                stay_value=self._stay_value(r, lane),
+                stay_value=stay_value(r, p, bound=self.bound, dist_goal=dg, lane=lane),
                 bound=self.bound,
                 backtrack_factor=p.backtrack_factor,
                 noise=p.noise,
                 seed=p.seed,
-                cycle=s.cycle,
+                cycle=self.s.cycle,
                 robot=r.robot,
-                extra=self._keep_right_costs(r, raw, lane) if lane is not None else None,
+                extra=extra,
             )
-            s.cands[r.robot] = tuple(cands)
-            out.append(CandidateSet(r.robot, tuple(cands)))
-            s.stats.candidates += len(cands)
-        sets = tuple(out)
-        return {n: sets for n in self.neighbours}
+        )
 
     # -- phase 3/4: candidates and max-plus --------------------------------------------------
 
@@ -464,16 +366,20 @@ class NodePlanner:
                 target = c.first if c.first != v else None
             follow: int | None = None
             if target is None and self.params.acceleration and not self._exiting(r):
-                dg = self.roadmap.dist_to(r.goal)
-                if dg[v] > 0:
-                    w = min(self.roadmap.succ[v], key=lambda u: (int(dg[u]), u))
-                    if w in s.occupied and dg[w] < dg[v]:
-                        follow = w
-            sels.append(Selection(r.robot, v, target, follow, self.priority(r)))
+                follow = follow_vertex(self.roadmap, v, r.goal, s.occupied)
+            sels.append(Selection(r.robot, v, target, follow, priority(self.roadmap, r)))
         for sel in sels:
             s.selections[sel.robot] = sel
         out = tuple(sels)
         return {n: out for n in self.neighbours}
+
+    def _take(self, src: int, robot: int) -> bool:
+        """Whether ``src``, a neighbour, owns ``robot`` (what it sends about it counts)."""
+        k = self.s.known.get(robot)
+        return src in self.neighbours and k is not None and k.owner == src
+
+    def _owned_by(self, node: int, robot: int) -> bool:
+        return self.s.known[robot].owner == node
 
     def on_selections(
         self, selections: Mapping[int, Sequence[Selection]]
@@ -481,46 +387,51 @@ class NodePlanner:
         """Arbitrate the claims on this node's vertices; returns each neighbour's verdicts."""
         s = self.s
         for src, lst in sorted(selections.items()):
-            if src not in self.neighbours:
-                continue
             for sel in lst:
-                k = s.known.get(sel.robot)
-                if k is not None and k.owner == src:
+                if self._take(src, sel.robot):
                     s.selections[sel.robot] = sel
-        claims: dict[int, list[Selection]] = {}
-        for sel in s.selections.values():
-            if sel.target is not None and sel.target in self.own_vertices:
-                claims.setdefault(sel.target, []).append(sel)
-        verdicts: dict[int, bool] = {}
-        for _v, lst in sorted(claims.items()):
-            lst.sort(key=lambda x: x.priority, reverse=True)
-            verdicts[lst[0].robot] = True
-            for loser in lst[1:]:
-                verdicts[loser.robot] = False
-                s.stats.enforcements += 1
-        # entries: the head of each queue, if its vertex is free and unclaimed
-        heads: dict[int, Report] = {}
-        for q in s.queued:
-            h = heads.get(q.start)
-            if h is None or (q.queued_since, q.robot) < (h.queued_since, h.robot):
-                heads[q.start] = q
-        for v, q in sorted(heads.items()):
-            if v in s.occupied or v in claims:
-                continue
-            if self.params.entry_clearance and any(
-                u in s.occupied for u in self._entry_ring(v, self.params.entry_clearance)
-            ):
-                continue
-            if self.params.entry_yield and self._wanted(v):
-                continue
-            s.entering[q.robot] = v
-        for rid, ok in verdicts.items():
-            if s.known[rid].owner == self.node:
+        verdicts = check_claims(s.selections.values(), self.own_vertices)
+        s.stats.enforcements += verdicts.losers
+        for v, q in sorted(queue_heads(s.queued).items()):
+            if v not in verdicts.claimed and self._may_enter(v):
+                s.entering[q.robot] = v
+        for rid, ok in verdicts.ok.items():
+            if self._owned_by(self.node, rid):
                 s.granted[rid] = ok
-        out: dict[int, dict[int, bool]] = {}
-        for n in self.neighbours:
-            out[n] = {rid: ok for rid, ok in verdicts.items() if s.known[rid].owner == n}
-        return out
+        return {
+            n: {rid: ok for rid, ok in verdicts.ok.items() if self._owned_by(n, rid)}
+            for n in self.neighbours
+        }
+
+    def _may_enter(self, v: int) -> bool:
+        """Whether a queued robot may enter at ``v`` (free, and clear with ``entry_clearance``
+        and ``entry_yield``); ``v`` is claimed by no move."""
+        s = self.s
+        p = self.params
+        if v in s.occupied:
+            return False
+        if p.entry_clearance:
+            near = ring(self.roadmap, v, p.entry_clearance, self.network.lng[self.node])
+            if any(u in s.occupied for u in near):
+                return False
+        return not (
+            p.entry_yield
+            and wanted(self.roadmap, v, s.occupied, lambda rid: s.known[rid].report.goal)
+        )
+
+    def _leaving_to(self, w: int) -> int | None:
+        """Where the robot on ``w``, one of this node's, goes this cycle: its granted move's
+        target, :data:`EXIT`, or ``None`` (it stays, or ``w`` is free or not ours to tell)."""
+        s = self.s
+        holder = s.occupied.get(w)
+        if holder is None or not self._owned_by(self.node, holder):
+            return None
+        if self._exiting(s.known[holder].report):
+            return EXIT
+        hsel = s.selections.get(holder)
+        if hsel is not None and hsel.target is not None and s.granted.get(holder):
+            return hsel.target
+        return None
 
     def on_verdicts(self, verdicts: Mapping[int, Mapping[int, bool]]) -> dict[int, tuple[int, ...]]:
         """Take the verdicts on our robots' moves; grant accelerations into our vertices."""
@@ -529,47 +440,20 @@ class NodePlanner:
             if src not in self.neighbours:
                 continue
             for rid, ok in vd.items():
-                if rid in s.selections and s.known[rid].owner == self.node:
+                if rid in s.selections and self._owned_by(self.node, rid):
                     sel = s.selections[rid]
                     if sel.target is not None and self.owner(sel.target) == src:
                         s.granted[rid] = ok
         grants: list[tuple[int, int]] = []
         if self.params.acceleration:
-            followers: dict[int, list[Selection]] = {}
-            for sel in s.selections.values():
-                if (
-                    sel.target is None
-                    and sel.follow is not None
-                    and sel.follow in self.own_vertices
-                ):
-                    followers.setdefault(sel.follow, []).append(sel)
-            for w, lst in sorted(followers.items()):
-                holder = s.occupied.get(w)
-                if holder is None or s.known[holder].owner != self.node:
-                    continue
-                hsel = s.selections.get(holder)
-                rep = s.known[holder].report
-                if self._exiting(rep):
-                    leaving_to: int | None = -1
-                elif hsel is not None and hsel.target is not None and s.granted.get(holder):
-                    leaving_to = hsel.target
-                else:
-                    leaving_to = None
-                if leaving_to is None:
-                    continue
-                able = [f for f in lst if f.vertex != leaving_to]
-                if not able:
-                    continue
-                able.sort(key=lambda x: x.priority, reverse=True)
-                grants.append((able[0].robot, w))
-        out: dict[int, tuple[int, ...]] = {}
+            grants = acceleration_grants(s.selections.values(), self.own_vertices, self._leaving_to)
         for rid, w in grants:
-            if s.known[rid].owner == self.node:
+            if self._owned_by(self.node, rid):
                 s.accel[rid] = w
                 s.stats.accelerations += 1
-        for n in self.neighbours:
-            out[n] = tuple(rid for rid, _w in grants if s.known[rid].owner == n)
-        return out
+        return {
+            n: tuple(rid for rid, _w in grants if self._owned_by(n, rid)) for n in self.neighbours
+        }
 
     def on_grants(self, grants: Mapping[int, Sequence[int]]) -> dict[int, Action]:
         """Every own robot's action for the next cycle (and the entries of queued robots)."""

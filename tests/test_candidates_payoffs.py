@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netguide.launch.roadmaps import dense_grid, plain_grid
-from netguide.nodes.candidates import candidate_paths
+from netguide.nodes.candidates import Offer, candidate_paths
 from netguide.nodes.network import SensorNetwork, lattice_layout
 from netguide.nodes.payoffs import BIG_M, conflicts, pairwise, pairwise_factors, unary_payoffs
 
@@ -18,7 +18,16 @@ def _cands(s, g, occupied, horizon, node=None, ties=False):
     node = int(NET.owner[s]) if node is None else node
     leaves = NET.leaves[node]
     ld = np.vstack([RM.dist_to(v) for v in leaves])
-    return candidate_paths(RM, s, g, leaves, ld, g in NET.lng[node], occupied, horizon, ties=ties)
+    return candidate_paths(
+        RM,
+        s,
+        g,
+        leaves=leaves,
+        leaf_dists=ld,
+        goal_in_lng=g in NET.lng[node],
+        occupied=occupied,
+        offer=Offer(horizon=horizon, ties=ties),
+    )
 
 
 @settings(max_examples=60, deadline=None)
@@ -59,7 +68,7 @@ def test_ties_only_add_candidates(s, g, occ):
 
 
 def test_ties_offer_equally_short_paths_the_other_way():
-    rm = plain_grid(1, 6, 6, 0.0, 4)
+    rm = plain_grid(1, 6, 6, obstacles=0.0, connectivity=4)
     s, g = 0, rm.n - 1
     dg = rm.dist_to(g)
 
@@ -72,9 +81,15 @@ def test_ties_offer_equally_short_paths_the_other_way():
             and all(dg[b] == dg[a] - 1 for a, b in zip(c.prefix, c.prefix[1:], strict=False))
         }
 
-    args = (rm, s, g, [], np.zeros((0, rm.n), dtype=np.int32), True, set(), 3)
-    plain = shortest(candidate_paths(*args, sidesteps=False))
-    tied = shortest(candidate_paths(*args, sidesteps=False, ties=True))
+    view = {
+        "leaves": [],
+        "leaf_dists": np.zeros((0, rm.n), dtype=np.int32),
+        "goal_in_lng": True,
+        "occupied": set(),
+    }
+    plain = shortest(candidate_paths(rm, s, g, **view, offer=Offer(horizon=3, sidesteps=False)))
+    offer = Offer(horizon=3, sidesteps=False, ties=True)
+    tied = shortest(candidate_paths(rm, s, g, **view, offer=offer))
     assert len(plain) == 1
     assert len(tied) == 2 and plain < tied
 
@@ -88,57 +103,30 @@ def test_goal_path_is_a_shortest_path_when_nothing_blocks():
 def test_unary_payoffs_backtrack_and_noise():
     cands = _cands(0, RM.n - 1, set(), 2)
     bound = 2.0 * RM.n
-    plain = unary_payoffs(
-        cands,
-        prev=None,
-        at_goal_stays=False,
-        bound=bound,
-        backtrack_factor=0.5,
-        noise=0.0,
-        seed=1,
-        cycle=0,
-        robot=0,
-    )
+
+    def payoffs(prev=None, noise=0.0, cycle=0, robot=0):
+        return unary_payoffs(
+            cands,
+            prev=prev,
+            at_goal_stays=False,
+            bound=bound,
+            backtrack_factor=0.5,
+            noise=noise,
+            seed=1,
+            cycle=cycle,
+            robot=robot,
+        )
+
+    plain = payoffs()
     assert plain[0].payoff == 0.0
     for c in plain[1:]:
         assert c.payoff == bound - c.length
     back = cands[1].prefix[1]
-    pen = unary_payoffs(
-        cands,
-        prev=back,
-        at_goal_stays=False,
-        bound=bound,
-        backtrack_factor=0.5,
-        noise=0.0,
-        seed=1,
-        cycle=0,
-        robot=0,
-    )
+    pen = payoffs(prev=back)
     for a, b in zip(plain, pen, strict=True):
         first_move = next((v for v in a.prefix[1:] if v != a.prefix[0]), None)
         assert b.payoff == (a.payoff * 0.5 if a.length and first_move == back else a.payoff)
-    n1 = unary_payoffs(
-        cands,
-        prev=None,
-        at_goal_stays=False,
-        bound=bound,
-        backtrack_factor=0.5,
-        noise=0.05,
-        seed=1,
-        cycle=3,
-        robot=7,
-    )
-    n2 = unary_payoffs(
-        cands,
-        prev=None,
-        at_goal_stays=False,
-        bound=bound,
-        backtrack_factor=0.5,
-        noise=0.05,
-        seed=1,
-        cycle=3,
-        robot=7,
-    )
+    n1, n2 = (payoffs(noise=0.05, cycle=3, robot=7) for _ in range(2))
     assert [c.payoff for c in n1] == [c.payoff for c in n2]
     assert all(0 <= c.payoff - p.payoff < 0.05 for c, p in zip(n1, plain, strict=True))
 
@@ -201,20 +189,29 @@ def _outcome(fn):
 
 
 def test_small_grid_has_candidates_everywhere():
-    rm = plain_grid(1, 6, 6, 0.0, 4)
+    rm = plain_grid(1, 6, 6, obstacles=0.0, connectivity=4)
     net = SensorNetwork.build(rm, lattice_layout(rm, 4))
     for s in range(rm.n):
         node = int(net.owner[s])
         leaves = net.leaves[node]
         ld = np.vstack([rm.dist_to(v) for v in leaves])
-        cands = candidate_paths(rm, s, (s + 7) % rm.n, leaves, ld, True, set(), 2)
+        cands = candidate_paths(
+            rm,
+            s,
+            (s + 7) % rm.n,
+            leaves=leaves,
+            leaf_dists=ld,
+            goal_in_lng=True,
+            occupied=set(),
+            offer=Offer(horizon=2),
+        )
         assert len(cands) >= 2
 
 
 def test_a_path_around_robots_parked_on_their_goals():
     import networkx as nx
 
-    rm = plain_grid(1, 5, 5, 0.0, 4)
+    rm = plain_grid(1, 5, 5, obstacles=0.0, connectivity=4)
     s, g = 0, 4
     dg = rm.dist_to(g)
     # the robot parked on the second vertex of the shortest path from s to g
@@ -227,7 +224,12 @@ def test_a_path_around_robots_parked_on_their_goals():
     )
     around = nx.shortest_path_length(graph, s, g)
     assert around > dg[s]
-    args = (rm, s, g, [], np.zeros((0, rm.n), dtype=np.int32), True, parked, 3)
+    view = {
+        "leaves": [],
+        "leaf_dists": np.zeros((0, rm.n), dtype=np.int32),
+        "goal_in_lng": True,
+        "occupied": parked,
+    }
 
     def detours(cands):
         return [
@@ -236,8 +238,10 @@ def test_a_path_around_robots_parked_on_their_goals():
             if c.length == around and c.prefix[1] != s and not parked & set(c.prefix)
         ]
 
-    assert not detours(candidate_paths(*args, sidesteps=False))
-    found = detours(candidate_paths(*args, sidesteps=False, parked=parked))
+    plain = candidate_paths(rm, s, g, **view, offer=Offer(horizon=3, sidesteps=False))
+    assert not detours(plain)
+    offer = Offer(horizon=3, sidesteps=False, parked=parked)
+    found = detours(candidate_paths(rm, s, g, **view, offer=offer))
     assert found
     for c in found:
         for a, b in zip(c.prefix, c.prefix[1:], strict=False):

@@ -18,7 +18,7 @@ import msgpack
 
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.planner import NodePlanner, PlannerParams
-from netguide.nodes.protocol import PHASES, Action, Report
+from netguide.nodes.protocol import PHASES, Action, NodeCycleStats, Report
 from netguide.nodes.roadmap import Roadmap
 
 T = TypeVar("T")
@@ -68,9 +68,10 @@ def _packed_size(msg: Any, sizes: dict[int, int]) -> int:
 
 
 @dataclasses.dataclass
-class CycleRecord:
+class CycleRecord(NodeCycleStats):
     """What one planning cycle cost: wall time per phase (ms, summed over nodes in one
-    process), messages and bytes per phase, max-plus iterations and convergence."""
+    process), messages and bytes per phase, and the nodes' measures taken together (max-plus
+    iterations: the most; converged, settled: all; counts: their sum)."""
 
     planning_ms: float = 0.0
     phase_ms: dict[str, float] = dataclasses.field(
@@ -78,14 +79,17 @@ class CycleRecord:
     )
     messages: dict[str, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(PHASES, 0))
     bytes: dict[str, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(PHASES, 0))
-    iterations: int = 0
-    converged: bool = True
-    settled: bool = True
-    enforcements: int = 0
-    accelerations: int = 0
-    candidates: int = 0
-    edges: int = 0
     deadline_misses: int = 0
+
+    def add(self, st: NodeCycleStats) -> None:
+        """Take one node's measures of this cycle into the record."""
+        self.iterations = max(self.iterations, st.iterations)
+        self.converged = self.converged and st.converged
+        self.settled = self.settled and st.settled
+        self.enforcements += st.enforcements
+        self.accelerations += st.accelerations
+        self.candidates += st.candidates
+        self.edges += st.edges
 
 
 class InProcessNetwork:
@@ -108,6 +112,7 @@ class InProcessNetwork:
         phase: str,
         fn: Callable[[NodePlanner, Mapping[int, Any]], Mapping[int, Any]],
         inbox: Mapping[int, Mapping[int, Any]],
+        *,
         only: Sequence[int] | None = None,
     ) -> dict[int, dict[int, Any]]:
         """Run ``fn`` on every node with its inbox; return the next inboxes (dst -> src -> msg)."""
@@ -151,7 +156,7 @@ class InProcessNetwork:
             active = [k for k, node in enumerate(self.nodes) if not node.maxplus_done]
             if not active:
                 break
-            inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_maxplus(m), inbox, active)
+            inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_maxplus(m), inbox, only=active)
         inbox = self._exchange(rec, "select", lambda n, m: n.select(), {})
         inbox = self._exchange(rec, "check", lambda n, m: n.on_selections(m), inbox)
         inbox = self._exchange(rec, "accel", lambda n, m: n.on_verdicts(m), inbox)
@@ -165,13 +170,6 @@ class InProcessNetwork:
                 rec.bytes["action"] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
         rec.phase_ms["action"] += 1000.0 * (time.perf_counter() - t0)
         for node in self.nodes:
-            st = node.stats
-            rec.iterations = max(rec.iterations, st.iterations)
-            rec.converged = rec.converged and st.converged
-            rec.settled = rec.settled and st.settled
-            rec.enforcements += st.enforcements
-            rec.accelerations += st.accelerations
-            rec.candidates += st.candidates
-            rec.edges += st.edges
+            rec.add(node.stats)
         rec.planning_ms = 1000.0 * (time.perf_counter() - t_start)
         return actions, rec
