@@ -13,7 +13,8 @@ space first):
   each step named;
 * a bare ``interfaces.md``: the file exists.
 
-``spec/`` and ``docs/`` prefixes both resolve to ``docs/``. Files named ``.md`` that are not
+``spec/`` and ``docs/`` prefixes both resolve to ``docs/``; a path below them
+(``docs/notes/navigate.md``) to that file in ``docs/``. Files named ``.md`` that are not
 documents of this repository (outputs the code writes, data notes outside it) are listed in
 :data:`NOT_DOCS`.
 """
@@ -36,7 +37,7 @@ NOT_DOCS = {
     "CONVENTIONS": "the project's coding conventions, kept beside the repository",
 }
 
-_NAME = r"(?<![\w.-])(?:(?:docs|spec)/)?(?P<name>[A-Za-z][\w-]*)\.md"
+_NAME = r"(?<![\w./-])(?:(?:docs|spec)/)?(?P<name>(?:[\w-]+/)*[A-Za-z][\w-]*)\.md"
 _QUOTE = r'"(?P<sec>[^"]{1,200})"'
 #: ``name.md "Section"``, ``name.md, "Section"``, ``name.md: "quote"``, ``name.md`` ``("A", "B")``
 CITE = re.compile(_NAME + r"(?:``)?(?P<sep>(?=[\s,:(])\s*[,:]?\s*\(?\s*)" + _QUOTE)
@@ -112,7 +113,7 @@ def test_the_scan_finds_the_citations() -> None:
     ids=lambda v: str(v)[:40],
 )
 def test_citation_resolves(source: str, name: str, kind: str, what: str) -> None:
-    if name in NOT_DOCS:
+    if name.rsplit("/", 1)[-1] in NOT_DOCS:
         return
     doc = DOCS / f"{name}.md"
     assert doc.is_file(), f"{source} cites {name}.md: no docs/{name}.md"
