@@ -9,12 +9,14 @@ space first):
   ``(`netguide run`)``, and backticks are ignored);
 * ``runtime.md: "A node drops ..."``, and any quoted string of more than five words: a
   quotation; the doc's text must contain it (backticks ignored);
-* ``navigate.md step 3``, ``steps 1 and 9``, ``steps 1-9``: the doc has a ``Step N`` heading for
-  each step named;
+* ``navigate.md step 3``, ``steps 1 and 9``, ``steps 1-9``: the doc has a ``Step N. <title>``
+  heading for each step named (``<title>`` alone also counts as a section title);
 * a bare ``interfaces.md``: the file exists.
 
 ``spec/`` and ``docs/`` prefixes both resolve to ``docs/``; a path below them
-(``docs/notes/navigate.md``) to that file in ``docs/``. Files named ``.md`` that are not
+(``docs/notes/fence.md``) to that file in ``docs/``. Design notes under ``docs/notes/`` are
+merged into the documents: a section cited in a notes file that is gone must be a heading of
+one of ``docs/*.md``. Files named ``.md`` that are not
 documents of this repository (outputs the code writes, data notes outside it) are listed in
 :data:`NOT_DOCS`.
 """
@@ -64,6 +66,9 @@ def _headings(doc: Path) -> set[str]:
             title = _norm(m.group(1))
             out.add(title)
             out.add(re.sub(r"\s*\([^()]*\)\s*$", "", title))
+            step = re.match(r"Step \d+\. (.*)", title)
+            if step:
+                out.add(step.group(1))
     return out
 
 
@@ -116,6 +121,13 @@ def test_citation_resolves(source: str, name: str, kind: str, what: str) -> None
     if name.rsplit("/", 1)[-1] in NOT_DOCS:
         return
     doc = DOCS / f"{name}.md"
+    if name.startswith("notes/") and not doc.is_file():
+        # design notes merged into a document: the section is a heading of one of them
+        if kind == "section":
+            assert any(_norm(what) in _headings(d) for d in sorted(DOCS.glob("*.md"))), (
+                f'{source} cites {name}.md "{what}": no such heading in docs/'
+            )
+        return
     assert doc.is_file(), f"{source} cites {name}.md: no docs/{name}.md"
     if kind == "section":
         assert _norm(what) in _headings(doc), (
