@@ -30,7 +30,7 @@ from netguide.launch.cli.run import simulate_to
 from netguide.launch.config.model import Config, load_config
 from netguide.launch.deploy.orchestrator import run_deployment
 from netguide.launch.missions.fence.simulate import fence_config, run_trajectory
-from netguide.patrol.fence.simulate import Leg, LegMotion, Stay, Trajectory
+from netguide.patrol.fence.trajectory import Leg, LegMotion, Stay, Trajectory
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
 
 DEFAULTS = resources.files("netguide.launch").joinpath("defaults")

@@ -25,10 +25,11 @@ from netguide.launch.missions.fence.deploy import build_team
 from netguide.launch.missions.fence.monitor import Assembled, Pacer, TeamRecord, epochs_of
 from netguide.launch.missions.fence.score import replay
 from netguide.launch.missions.fence.simulate import fence_config, run_trajectory
+from netguide.patrol.fence.fop import Decision, decide
 from netguide.patrol.fence.simulate import cycle_intervals
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
 from netguide.robots.fence.robot import FopRobot, Stage
-from netguide.robots.fence.team import Decision, FenceTeam, decide
+from netguide.robots.fence.team import FenceTeam
 from netguide.runtime.wire.fence import FopGate, FopLog, FopTrack
 from netguide.runtime.wire.messages import MessageFactory, decode, encode
 

@@ -28,7 +28,8 @@ import numpy as np
 from netguide.patrol.fence import closed_form
 from netguide.patrol.fence.evaluate import SAMPLES_PER_SEGMENT, dense_points
 from netguide.patrol.fence.model import FloatArray, Patrol, Robot
-from netguide.patrol.fence.simulate import LegMotion, cycle_intervals, simulate, steady_series
+from netguide.patrol.fence.simulate import cycle_intervals, simulate, steady_series
+from netguide.patrol.fence.trajectory import LegMotion
 from netguide.patrol.fence.validate import overlap_problems
 
 #: the models a run is scored against

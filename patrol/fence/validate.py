@@ -24,7 +24,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from netguide.patrol.fence.model import POSITION_TOLERANCE, Patrol, Robot
-from netguide.patrol.fence.simulate import Leg, Stay, Trajectory
+from netguide.patrol.fence.trajectory import Leg, Stay, Trajectory
 
 #: points per leg, besides its departure and arrival, at which the order is checked
 SAMPLES_PER_LEG = 8

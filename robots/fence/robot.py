@@ -1,60 +1,26 @@
 """One fence robot running FOP on the model's clock, as a state machine with no I/O
 (docs/fence-patrol.md, "In the runtime"; FOP: seed 001, §3.1 Algorithm 1).
 
-The process shell (:mod:`netguide.robots.fence.shell`) feeds it messages, liveliness changes,
-ticks and timer calls, and sends what it puts in :attr:`FopRobot.out`; a test drives the very
-same class over a simulated network. Wall time only paces retries and timeouts: a leg's
-arrival is its departure plus the travel time of the motion model with this robot's pre-drawn
-noise (the table ``netguide simulate`` draws), so a run over a network yields the trajectory of
-the exact model however long the messages took.
-
-Per step (stages in brackets):
-
-1. *gate* [GATE]: before a forward step the robot waits for the orchestrator's tick of its
-   cycle (the orchestrator applies process faults at cycle starts);
-2. *step 3* [CLEAR]: in a back step, a robot at the fence end whose left neighbour (the next
-   member to the left it believes alive) is at the end too waits for that neighbour's
-   ``fop_clear`` (asking with ``fop_clear_req``); a neighbour that dies is replaced by the
-   next one on the left, and with none at the end the robot departs at the release;
-3. *departure* [ACK]: a robot with a follower sends it ``fop_clear`` and departs (records its
-   stay and leg) only once the follower acknowledged it, so a robot that dies before that has
-   no recorded departure, and a follower never departs on the word of a robot whose move is
-   not on record. The acknowledgement names whose ``fop_clear`` the follower departed on: this
-   robot's, or that of a robot between them (which waited for this one), and this robot
-   departs; anyone else's (the follower gave up on this robot), and it leaves the fence;
-4. *barrier* [READY]: after the arrival and the turn, ``fop_ready`` to the leader, again every
-   ``retry_s`` until a decision comes. The leader decides (:func:`decide`) once every member
-   it holds alive is ready, each retry round probing the missing ones with its own
-   ``fop_ready`` (a member that already holds the decision answers with it). Whoever holds a
-   decision answers a ``fop_ready`` of its barrier with it, and every message carries the
-   sender's last decision, so a robot that missed one (a new leader after a death) adopts it
-   instead of taking another;
-5. a decision that does not list the robot makes it leave the fence [LEFT]; ``finish``
-   ends the run [FINISHED].
-
-*Dead teammates.* A teammate is dead for the rest of the run once its liveliness token
-vanished, once a teammate says so (every message carries its sender's dead set), or once it
-was silent past a bound while waited for, counted in retry rounds so a robot that was itself
-frozen does not condemn the others on waking: ``timeout_s`` for the leader waiting for a
-member, ``timeout_s / 2`` between step-3 neighbours (so a follower stuck behind a silent
-neighbour is ready before the leader gives up on it), ``2 * timeout_s`` for a member waiting
-for the leader's decision. A robot that finds itself in a teammate's dead set leaves. A message from a teammate held
-dead is never acted on, only answered with this robot's last decision and dead set (so its
-sender learns and leaves): a robot acts on a dead leader's decision only if it did so before
-giving up on that leader, and then it never turns to the new one, whose probe gets that
-decision back from it; so no two live robots act on different decisions for one barrier.
+The robot's own steps are :class:`netguide.patrol.fence.fop.Walker`'s, the one FOP that
+``netguide simulate`` runs too; this class adds what a robot on a network needs around them:
+the gate, step 3's ``fop_clear`` hand-over, the team's barrier and the treatment of dead
+teammates. The process shell (:mod:`netguide.robots.fence.shell`) feeds it messages,
+liveliness changes, ticks and timer calls, and sends what it puts in :attr:`FopRobot.out`.
+Wall time only paces retries and timeouts. The stages and the rules for dead teammates are
+described in docs/notes/fence.md, "The robot's stages".
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from enum import Enum
 from typing import Any, Literal, TypeAlias
 
+from netguide.patrol.fence.fop import Decision, Walker, clear_time, decide
 from netguide.patrol.fence.model import Robot
-from netguide.patrol.fence.simulate import Leg, Stay
-from netguide.robots.fence.team import Decision, FenceTeam, decide, leg_wire, stay_wire
+from netguide.patrol.fence.trajectory import Leg
+from netguide.robots.fence.team import FenceTeam, leg_wire, stay_wire
 from netguide.runtime.wire.fence import (
     PEER_PHASES,
     TRACK_WINDOW,
@@ -105,14 +71,10 @@ class FopRobot:
         self.team = team
         self.make = make
         self.tol = team.tolerance
-        self.end = team.patrol.fence.length
         self.dead: set[Robot] = set()
         self.last = team.first()
         self.acted: dict[int, Decision] = {self.last.barrier: self.last}
-        self.position = team.layout(team.team).base(me)
-        self.since: float | None = None
-        self.legs = 0
-        self.turns = 0
+        self.walker = Walker(me, team.layout(team.team).base(me))
         self.tick = -1
         self.stage = Stage.GATE
         self.step: _Step | None = None
@@ -304,31 +266,20 @@ class FopRobot:
         self.rounds = 0
 
     # -- the team's view ---------------------------------------------------------------------
+    @property
+    def position(self) -> float:
+        return self.walker.position
+
     def _leader(self) -> Robot:
         return min(m for m in self.last.members if self._alive(m))
 
-    def _at_end(self, x: float) -> bool:
-        return x >= self.end - self.tol
-
     def _provider(self) -> Robot | None:
         """The member this robot waits for in step 3, or None (nobody at the end on its left)."""
-        d = self.last
-        if not self._at_end(self.position):
-            return None
-        left = [m for m in d.members if m < self.me and self._alive(m)]
-        if left and self._at_end(d.position_of(left[-1])):
-            return left[-1]
-        return None
+        return self.walker.provider(self.team.patrol, self.last, self._alive)
 
     def _follower(self) -> Robot | None:
         """The member that waits for this robot in step 3, or None."""
-        d = self.last
-        if not self._at_end(self.position):
-            return None
-        right = [m for m in d.members if m > self.me and self._alive(m)]
-        if right and self._at_end(d.position_of(right[0])):
-            return right[0]
-        return None
+        return self.walker.follower(self.team.patrol, self.last, self._alive)
 
     # -- decisions ---------------------------------------------------------------------------
     def _consider(self, d: Decision, now: float) -> None:
@@ -357,7 +308,7 @@ class FopRobot:
         if self.me not in d.members:
             self._leave()
         elif d.step == "finish":
-            self._piece(stay=stay_wire(Stay(self.me, self.position, self.since, d.release)))
+            self._piece(stay=stay_wire(self.walker.stay_until(d.release)))
             self.stage = Stage.FINISHED
             self.step = None
             self.log_due = True
@@ -381,12 +332,10 @@ class FopRobot:
     # -- a step ------------------------------------------------------------------------------
     def _begin_step(self, now: float) -> None:
         d = self.last
-        lay = self.team.layout(d.layout)
+        self.step = _Step(self.walker.target(self.team.layout(d.layout), d))
         if d.step == "forward":
-            self.step = _Step(lay.far(self.me))
             self._depart(d.release, now)
             return
-        self.step = _Step(lay.base(self.me))
         if d.step == "back":
             self.step.provider = self._provider()
             self._seek_clear(now)
@@ -443,13 +392,10 @@ class FopRobot:
             return
         d = self.last
         lay = self.team.layout(d.layout)
-        motion = self.team.noise.leg(self.me, self.legs)
-        forward = d.step == "forward" or (d.step == "reposition" and step.target > self.position)
-        cycle = d.cycle if d.step != "reposition" else max(d.cycle - 1, 0)
-        leg = Leg(self.me, cycle, forward, self.position, step.target, time, time, motion)
-        step.leg = replace(leg, arrive=time + leg.elapsed_to(lay.patrol, step.target))
-        if d.step == "back" and self._at_end(self.position):
-            self.my_clear[d.barrier] = time + leg.elapsed_to(lay.patrol, lay.clear_point)
+        motion = self.team.noise.leg(self.me, self.walker.legs)
+        step.leg = leg = self.walker.leg(lay, d, step.target, time, motion)
+        if d.step == "back" and self.walker.at_end(self.team.patrol, self.position):
+            self.my_clear[d.barrier] = clear_time(lay, leg)
             step.follower = self._follower()
             if step.follower is not None:
                 self.stage = Stage.ACK
@@ -472,14 +418,11 @@ class FopRobot:
         if step is None or step.leg is None:
             return
         leg = step.leg
-        self._piece(stay=stay_wire(Stay(self.me, self.position, self.since, leg.depart)))
+        stay, ready = self.walker.move(leg, self.team.noise.turn(self.me, self.walker.turns))
+        self._piece(stay=stay_wire(stay))
         self._piece(leg=leg_wire(leg))
-        self.legs += 1
-        self.position, self.since = leg.end, leg.arrive
-        turn = self.team.noise.turn(self.me, self.turns)
-        self.turns += 1
         self.step = None
-        self._ready_at(leg.arrive + turn, now)
+        self._ready_at(ready, now)
 
     # -- the barrier -------------------------------------------------------------------------
     def _ready_at(self, time: float, now: float) -> None:

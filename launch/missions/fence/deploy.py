@@ -65,8 +65,9 @@ from netguide.launch.missions.fence.simulate import (
 )
 from netguide.launch.output.rundir import RunDir
 from netguide.patrol.fence import experiment as fexp
+from netguide.patrol.fence.fop import Decision
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
-from netguide.robots.fence.team import TEAM_KEY, Decision, FenceTeam, noise_columns
+from netguide.robots.fence.team import TEAM_KEY, FenceTeam, noise_columns
 from netguide.runtime.faults import (
     FaultSpec,
     KillFault,

@@ -28,9 +28,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from netguide.patrol.fence.fop import Decision
 from netguide.patrol.fence.model import FloatArray, Patrol, Robot
-from netguide.patrol.fence.simulate import Leg, Stay, Trajectory
-from netguide.robots.fence.team import Decision, leg_of, stay_of
+from netguide.patrol.fence.trajectory import Leg, Stay, Trajectory
+from netguide.robots.fence.team import leg_of, stay_of
 from netguide.runtime.wire.fence import FopLog, FopTrack, PieceWire
 
 

@@ -37,14 +37,8 @@ from netguide.patrol.fence import closed_form
 from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.evaluate import Method, PointSeries, dense_points, fence_figures, predict
 from netguide.patrol.fence.model import Patrol
-from netguide.patrol.fence.simulate import (
-    LegMotion,
-    Perturbation,
-    Trajectory,
-    simulate,
-    steady_series,
-    visit_times,
-)
+from netguide.patrol.fence.simulate import simulate, steady_series, visit_times
+from netguide.patrol.fence.trajectory import LegMotion, Perturbation, Trajectory
 
 #: independent noise draws behind ``band``, and the most cycles each runs
 NOISE_DRAWS = 32
