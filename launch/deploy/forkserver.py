@@ -61,6 +61,8 @@ import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from netguide.runtime.shared import _SHARED  # the ``share`` request stores here
+
 log = logging.getLogger(__name__)
 
 #: thread-count variables of the BLAS/OpenMP libraries numpy may load
@@ -84,8 +86,6 @@ DEFAULT_PRELOAD = (
     "netguide.runtime.deadlines",
 )
 PR_SET_PDEATHSIG = 1
-#: values shared with every child forked after they were set (the ``share`` request)
-_SHARED: dict[str, Any] = {}
 __spec_name__ = "netguide.launch.deploy.forkserver"
 _HEADER = struct.Struct("!I")
 MAX_FRAME = 64 * 1024 * 1024

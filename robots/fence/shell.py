@@ -23,6 +23,7 @@ from netguide.robots.fence.robot import FopRobot, Stage, Target
 from netguide.robots.fence.team import TEAM_KEY, FenceTeam
 from netguide.runtime.faults import child_transport
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name, token_of
+from netguide.runtime.shared import shared
 from netguide.runtime.transport import Delivery, LivelinessEvent, Transport
 from netguide.runtime.wire.fence import (
     LOG_SLICE,
@@ -176,28 +177,18 @@ class FopShell:
                 return
 
 
-def load_team(cfg: dict[str, Any]) -> FenceTeam:
-    """The team shared by the fork server, or one built from ``cfg["config"]``."""
-    from netguide.launch.deploy.forkserver import shared
-
+def load_team() -> FenceTeam:
+    """The team the deployment shared with the fork server before forking this robot."""
     team = shared(TEAM_KEY)
-    if isinstance(team, FenceTeam):
-        return team
-    if "config" not in cfg:
-        raise ValueError("no shared fence team and no config to build one from")
-    from pathlib import Path
-
-    from netguide.launch.config.model import Config
-    from netguide.launch.missions.fence.deploy import build_team
-
-    base = cfg.get("base")
-    return build_team(Config.model_validate(cfg["config"]), Path(base) if base else None)
+    if not isinstance(team, FenceTeam):
+        raise ValueError(f"no fence team shared under {TEAM_KEY!r} (fork this robot after share)")
+    return team
 
 
 def main(cfg: dict[str, Any]) -> None:
-    """The robot process: ``cfg`` = ``{"spec", "run", "id", "faults", "seed"}`` and, when no
-    team was shared, ``"config"``/``"base"``."""
-    team = load_team(cfg)
+    """The robot process: ``cfg`` = ``{"spec", "run", "id", "faults", "seed"}``; the team is
+    the one shared by the fork server."""
+    team = load_team()
     me = int(cfg["id"])
     run = str(cfg["run"])
     transport = child_transport(cfg, proc_name("robot", me))

@@ -185,8 +185,6 @@ class FenceDeployment:
             "spec": self.spec,
             "run": self.run_id,
             "id": robot,
-            "config": self.cfg.model_dump(mode="json"),
-            "base": str(self.base) if self.base is not None else None,
             "faults": list(self.cfg.faults),
             "seed": self.cfg.seed,
         }
