@@ -154,7 +154,7 @@ def _after_a_death(s: dict[str, Any], out: Path, cfg: Config, survivors: list[in
         assert p["error"]["new"] <= 1e-6 and p["max_error"] <= 1e-6
         assert p["within_noise"]
     cycles = [c for e in s["epochs"] for c in range(e["cycles"][0], e["cycles"][1] + 1)]
-    assert cycles == list(range(len(cycles))) and len(cycles) >= cfg.fence_patrol["cycles"] + 1
+    assert cycles == list(range(len(cycles))) and len(cycles) >= cfg.fence_patrol.cycles + 1
 
 
 @pytest.mark.timeout(120)

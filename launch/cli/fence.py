@@ -6,19 +6,22 @@ checks the input, calls them and prints (text or ``--json``) or writes an SVG pl
 from __future__ import annotations
 
 import argparse
-import csv
 import json
-import math
 import sys
 from collections.abc import Sequence
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
-
 from netguide.launch.errors import InputError
+from netguide.launch.missions.fence.inputs import (
+    DEFAULT_EXPERIMENT,
+    build_experiment,
+    integer,
+    load_experiment,
+    number,
+    parse_delay,
+)
+from netguide.launch.missions.fence.simulate import json_safe
 from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.evaluate import (
     Method,
@@ -28,106 +31,24 @@ from netguide.patrol.fence.evaluate import (
     predict,
     series_at,
 )
-from netguide.patrol.fence.model import (
-    Delay,
-    Fence,
-    LinearDelay,
-    Motion,
-    NoDelay,
-    Patrol,
-    PowerDelay,
-    QuadraticDelay,
-    TableDelay,
-)
+from netguide.patrol.fence.model import Fence, Motion, NoDelay, Patrol
 from netguide.patrol.fence.optimize import Optimum, optimize, robots_for_overlap, turn_changes
 from netguide.patrol.fence.svg import Panel, interval_plot
 
-DEFAULT_EXPERIMENT = "fop-seed.yaml"
 PLOT_SAMPLES = 24
 
 
 # -- input ---------------------------------------------------------------------------------
 
 
-def _number(text: str, option: str, *, low: float = 0.0, strict: bool = True) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(f"{option}: {text!r} is not a number") from None
-    if not math.isfinite(value) or value < low or (strict and value == low):
-        bound = f"> {low:g}" if strict else f">= {low:g}"
-        raise InputError(f"{option}: {text} must be finite and {bound}")
-    return value
-
-
-def _integer(text: str, option: str, low: int = 1) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise InputError(f"{option}: {text!r} is not an integer") from None
-    if value < low:
-        raise InputError(f"{option}: {value} must be >= {low}")
-    return value
-
-
-def read_table(path: Path, where: str) -> TableDelay:
-    """A ``distance,seconds`` CSV (a header line and ``#`` comments are allowed)."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise InputError(f"{where}: cannot read {path}: {err.strerror or err}") from None
-    rows: list[tuple[float, float]] = []
-    header_allowed = True
-    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
-        cells = [c.strip() for c in row]
-        if not cells or not cells[0] or cells[0].startswith("#"):
-            continue
-        if len(cells) != 2:
-            raise InputError(f"{path}:{number}: expected 'distance,seconds', got {','.join(row)!r}")
-        try:
-            rows.append((float(cells[0]), float(cells[1])))
-        except ValueError:
-            if not header_allowed:
-                raise InputError(f"{path}:{number}: {','.join(row)!r} is not two numbers") from None
-        header_allowed = False
-    try:
-        return TableDelay(tuple(rows))
-    except ValueError as err:
-        raise InputError(f"{path}: {err}") from None
-
-
-def parse_delay(spec: str, option: str = "--delay", base: Path | None = None) -> Delay:
-    """``none``, ``linear:A``, ``quadratic:A``, ``power:A:K`` or ``table:FILE.csv``."""
-    kind, _, rest = spec.strip().partition(":")
-    try:
-        if kind == "none" and not rest:
-            return NoDelay()
-        if kind == "table" and rest:
-            path = Path(rest)
-            return read_table(path if path.is_absolute() or base is None else base / path, option)
-        if kind in ("linear", "quadratic") and rest:
-            a = _number(rest, option, strict=False)
-            return LinearDelay(a) if kind == "linear" else QuadraticDelay(a)
-        if kind == "power" and rest.count(":") == 1:
-            a_text, k_text = rest.split(":")
-            return PowerDelay(_number(a_text, option, strict=False), _number(k_text, option))
-    except ValueError as err:
-        if isinstance(err, InputError):
-            raise
-        raise InputError(f"{option}: {err}") from None
-    raise InputError(
-        f"{option}: {spec!r} is not one of none, linear:A, quadratic:A, power:A:K, table:FILE.csv"
-    )
-
-
 def _patrol(args: argparse.Namespace, overlap_text: str | None) -> Patrol:
-    length = _number(args.length, "--length")
-    robots = _integer(args.robots, "--robots")
-    overlap = 1 if overlap_text is None else _integer(overlap_text, "--overlap")
+    length = number(args.length, "--length")
+    robots = integer(args.robots, "--robots")
+    overlap = 1 if overlap_text is None else integer(overlap_text, "--overlap")
     if overlap > robots:
         raise InputError(f"--overlap: {overlap} must be in 1..{robots} (the number of robots)")
-    fence = Fence(length, _number(args.velocity, "--velocity"))
-    motion = Motion(_number(args.turn, "--turn", strict=False), parse_delay(args.delay))
+    fence = Fence(length, number(args.velocity, "--velocity"))
+    motion = Motion(number(args.turn, "--turn", strict=False), parse_delay(args.delay))
     return Patrol(fence, robots, overlap, motion)
 
 
@@ -137,7 +58,7 @@ def _points(text: str | None, patrol: Patrol) -> list[float]:
         return [(a + b) / 2 for a, b in zip(cuts, cuts[1:], strict=False)]
     out = []
     for item in text.split(","):
-        at = _number(item, "--points", strict=False)
+        at = number(item, "--points", strict=False)
         if at > patrol.fence.length:
             raise InputError(
                 f"--points: {at:g} m is beyond the fence end ({patrol.fence.length:g} m)"
@@ -187,19 +108,8 @@ def _optimum_json(opt: Optimum) -> dict[str, Any]:
     }
 
 
-def _clean(data: Any) -> Any:
-    """JSON has no infinities or NaN: they become ``null``."""
-    if isinstance(data, float):
-        return data if math.isfinite(data) else None
-    if isinstance(data, dict):
-        return {k: _clean(v) for k, v in data.items()}
-    if isinstance(data, list | tuple):
-        return [_clean(v) for v in data]
-    return data
-
-
 def _print_json(data: Any) -> None:
-    json.dump(_clean(data), sys.stdout, indent=2, allow_nan=False)
+    json.dump(json_safe(data), sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
 
 
@@ -238,7 +148,7 @@ def _figures_line(name: str, f: dict[str, Any]) -> str:
 def cmd_predict(args: argparse.Namespace) -> int:
     patrol = _patrol(args, args.overlap)
     method = _method(args)
-    samples = _integer(args.samples, "--samples")
+    samples = integer(args.samples, "--samples")
     points = _points(args.points, patrol)
     try:
         new = predict(patrol, points, method, samples)
@@ -283,7 +193,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
 def cmd_optimize(args: argparse.Namespace) -> int:
     patrol = _patrol(args, None)
     method = _method(args)
-    samples = _integer(args.samples, "--samples")
+    samples = integer(args.samples, "--samples")
     try:
         answer = optimize(patrol, method, samples)
     except ValueError as err:
@@ -317,16 +227,16 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 def cmd_inverse(args: argparse.Namespace) -> int:
     patrol = _patrol(args, args.overlap)
     method = _method(args)
-    samples = _integer(args.samples, "--samples")
-    max_robots = _integer(args.max_robots, "--max-robots")
+    samples = integer(args.samples, "--samples")
+    max_robots = integer(args.max_robots, "--max-robots")
     if max_robots < patrol.overlap:
         raise InputError(f"--max-robots: {max_robots} is below --overlap {patrol.overlap}")
     low_text, sep, high_text = args.turn_range.partition(":")
     if not sep:
         raise InputError(f"--turn-range: {args.turn_range!r} is not LOW:HIGH")
-    low = _number(low_text, "--turn-range", strict=False)
-    high = _number(high_text, "--turn-range", low=low)
-    steps = _integer(args.turn_steps, "--turn-steps")
+    low = number(low_text, "--turn-range", strict=False)
+    high = number(high_text, "--turn-range", low=low)
+    steps = integer(args.turn_steps, "--turn-steps")
     out: dict[str, Any] = {"model": _model_json(patrol, method, samples)}
     try:
         for label, model in (("new", patrol), ("old_model", patrol.old())):
@@ -373,91 +283,6 @@ def cmd_inverse(args: argparse.Namespace) -> int:
         for c in part["turn"]["changes"]:
             print(f"    {c['criterion']}: o {c['from']} -> {c['to']} at t = {c['turn']:.3f} s")
     return 0
-
-
-class _Noise(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    speed: float = 0.03
-    delay: float = 0.2
-    turn: float = 0.1
-
-
-#: the motion-noise block of a config (relative standard deviations); public for other configs
-NoiseConfig = _Noise
-
-
-class ExperimentConfig(BaseModel):
-    """The experiment config (``launch/defaults/fop-seed.yaml``)."""
-
-    model_config = ConfigDict(extra="forbid")
-    length: float = Field(gt=0)
-    robots: int = Field(ge=1)
-    velocity: float = Field(gt=0)
-    turn: float = Field(ge=0)
-    delay: str | list[tuple[float, float]] = "none"
-    points: list[float]
-    overlaps: list[int]
-    runs: dict[int, int]
-    cycles: int = Field(default=1, ge=1)
-    noise: _Noise = _Noise()
-    seed: int = 1
-    samples_per_segment: int = Field(default=24, ge=1)
-
-
-def load_experiment(path: Path | None) -> tuple[ExperimentConfig, str, Path | None]:
-    """The config at ``path``, or the packaged default; with its name and folder."""
-    if path is None:
-        text = (
-            resources.files("netguide.launch").joinpath("defaults", DEFAULT_EXPERIMENT).read_text()
-        )
-        name, base = DEFAULT_EXPERIMENT, None
-    else:
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as err:
-            raise InputError(f"{path}: cannot read: {err.strerror or err}") from None
-        name, base = str(path), path.parent
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise InputError(f"{name}: not valid YAML: {str(err).splitlines()[0]}") from None
-    try:
-        return ExperimentConfig.model_validate(raw), name, base
-    except ValidationError as err:
-        first = err.errors()[0]
-        where = ".".join(str(x) for x in first["loc"]) or "(top level)"
-        raise InputError(f"{name}: {where}: {first['msg']}") from None
-
-
-def build_experiment(
-    cfg: ExperimentConfig, name: str, base: Path | None, delay: str | None
-) -> fexp.Experiment:
-    if delay is not None:
-        d = parse_delay(delay)
-    elif isinstance(cfg.delay, str):
-        d = parse_delay(cfg.delay, f"{name}: delay", base)
-    else:
-        try:
-            d = TableDelay(tuple(cfg.delay))
-        except ValueError as err:
-            raise InputError(f"{name}: delay: {err}") from None
-    try:
-        patrol = Patrol(Fence(cfg.length, cfg.velocity), cfg.robots, 1, Motion(cfg.turn, d))
-        for at in cfg.points:
-            patrol.locate(at)
-        noise = fexp.Noise(cfg.noise.speed, cfg.noise.delay, cfg.noise.turn)
-        return fexp.Experiment(
-            patrol,
-            tuple(cfg.points),
-            tuple(cfg.overlaps),
-            dict(cfg.runs),
-            cfg.cycles,
-            noise,
-            cfg.seed,
-            cfg.samples_per_segment,
-        )
-    except ValueError as err:
-        raise InputError(f"{name}: {err}") from None
 
 
 def _experiment_json(result: fexp.ExperimentResult) -> dict[str, Any]:

@@ -10,6 +10,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from netguide.launch.config.fence import FencePatrolConfig
 from netguide.launch.errors import InputError
 
 
@@ -154,7 +155,7 @@ class Config(_Strict):
     limits: LimitsConfig = Field(default_factory=LimitsConfig)
     faults: list[dict[str, Any]] = Field(default_factory=list)
     area_patrol: dict[str, Any] | None = None
-    fence_patrol: dict[str, Any] | None = None
+    fence_patrol: FencePatrolConfig | None = None
 
 
 def _set_path(data: dict[str, Any], dotted: str, raw: str) -> None:

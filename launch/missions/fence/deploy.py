@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from netguide.launch.config.fence import BarrierConfig, FencePatrolConfig
 from netguide.launch.config.model import Config, dump_config
 from netguide.launch.deploy.orchestrator import (
     _Failed,
@@ -56,10 +57,9 @@ from netguide.launch.errors import InputError, RunFailed
 from netguide.launch.missions.fence.monitor import Assembled, Pacer, TeamRecord, epochs_of
 from netguide.launch.missions.fence.score import score_epoch
 from netguide.launch.missions.fence.simulate import (
-    BarrierConfig,
-    FencePatrolConfig,
     draw_noise,
     fence_config,
+    json_safe,
     resolved_config,
     visits_rows,
 )
@@ -433,8 +433,6 @@ class FenceDeployment:
         }
 
     def _write(self, startup_s: float, patrol_s: float, wall_s: float) -> dict[str, Any]:
-        from netguide.launch.cli.fence import _clean
-
         patrol = self.team.patrol
         run = self.record.assemble(patrol, self.team.first())
         points = list(self.exp.points)
@@ -497,8 +495,8 @@ class FenceDeployment:
         rd.write_text("config.yaml", dump_config(resolved_config(self.cfg, self.sec, self.base)))
         rd.write_csv("visits.csv", visits_rows(run.trajectory, points, run.leave))
         rd.write_csv("metrics.csv", self._cycle_rows(run))
-        rd.write_json("trajectory.json", _clean(_trajectory_json(run)))
-        summary = _clean(summary)
+        rd.write_json("trajectory.json", json_safe(_trajectory_json(run)))
+        summary = json_safe(summary)
         rd.write_json("summary.json", summary)
         from netguide.launch.output.report import write_report
 

@@ -9,22 +9,9 @@ run is written as ``visits.csv``: every visit of a robot to a sample point (a pa
 arrival and the departure of a robot that stops on it), ``cell_or_point`` the point in metres
 from the left end.
 
-The ``fence_patrol:`` section (strict; the top-level ``seed`` seeds the noise, and a top-level
-``robots.count`` stands in for ``fence_patrol.robots``)::
-
-    fence_patrol:
-      length: 5.40            # m
-      robots: 3
-      overlap: 1              # 1..robots
-      velocity: 0.10          # m/s
-      turn: 6.0               # s
-      delay: none             # none | linear:A | quadratic:A | power:A:K | table:FILE.csv |
-                              # [[distance m, extra s], ...]
-      points: [0.45, 2.25]    # sample points (m); default: the middle of every segment
-      cycles: 3               # measured cycles (one more is simulated before them)
-      noise: {speed: 0.03, delay: 0.2, turn: 0.1}   # optional; default: no noise
-      samples_per_segment: 24 # points per segment for the fence-wide figures
-      barrier: {retry_ms: 50, timeout_ms: 5000}   # netguide run only (the team's barrier)
+The ``fence_patrol:`` section is
+:class:`netguide.launch.config.fence.FencePatrolConfig`; the top-level ``seed`` seeds the noise
+and a top-level ``robots.count`` stands in for ``fence_patrol.robots``.
 
 Files: ``config.yaml`` (resolved), ``visits.csv``, ``metrics.csv`` (one row per FOP cycle:
 its start and duration), ``summary.json`` (measured fence-wide figures of
@@ -44,16 +31,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
-from netguide.launch.cli.fence import ExperimentConfig, NoiseConfig, _clean, build_experiment
+from netguide.launch.config.fence import (
+    SECTION,
+    ExperimentConfig,
+    FencePatrolConfig,
+    NoiseConfig,
+)
 from netguide.launch.config.model import Config, dump_config
 from netguide.launch.errors import InputError
-from netguide.launch.missions.area.simulate import (
-    check_top_level,
-    top_level_robots,
-    validate_section,
-)
+from netguide.launch.missions.area.simulate import check_top_level, top_level_robots
+from netguide.launch.missions.fence.inputs import build_experiment
 from netguide.launch.output.rundir import RunDir
 from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.evaluate import (
@@ -67,34 +55,6 @@ from netguide.patrol.fence.model import Fence, Motion, Patrol
 from netguide.patrol.fence.simulate import Trajectory, cycle_intervals, simulate, visit_times
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
 
-SECTION = "fence_patrol"
-
-
-class BarrierConfig(BaseModel):
-    """``fence_patrol.barrier``: how the robots' barrier waits under ``netguide run`` (wall
-    milliseconds): re-send every ``retry_ms``, drop a silent member after ``timeout_ms``."""
-
-    model_config = ConfigDict(extra="forbid")
-    retry_ms: float = Field(default=50.0, ge=1.0, le=10_000.0)
-    timeout_ms: float = Field(default=5000.0, ge=10.0, le=600_000.0)
-
-
-class FencePatrolConfig(BaseModel):
-    """The ``fence_patrol`` section (see the module docstring)."""
-
-    model_config = ConfigDict(extra="forbid")
-    length: float = Field(gt=0)
-    robots: int | None = Field(default=None, ge=1)
-    overlap: int = Field(default=1, ge=1)
-    velocity: float = Field(gt=0)
-    turn: float = Field(ge=0)
-    delay: str | list[tuple[float, float]] = "none"
-    points: list[float] | None = None
-    cycles: int = Field(default=3, ge=1)
-    noise: NoiseConfig | None = None
-    samples_per_segment: int = Field(default=24, ge=1)
-    barrier: BarrierConfig | None = None
-
 
 def fence_config(
     cfg: Config, base: Path | None, *, deployed: bool = False
@@ -106,7 +66,9 @@ def fence_config(
         check_top_level(cfg.model_copy(update={"faults": []}), SECTION)
     else:
         check_top_level(cfg, SECTION)
-    sec = validate_section(FencePatrolConfig, dict(cfg.fence_patrol or {}), SECTION)
+    sec = cfg.fence_patrol
+    if sec is None:
+        raise InputError(f"field '{SECTION}': missing")
     top = top_level_robots(cfg)
     if sec.robots is not None and top is not None and sec.robots != top:
         raise InputError(
@@ -199,6 +161,17 @@ def visits_rows(
     ]
 
 
+def json_safe(data: Any) -> Any:
+    """JSON has no infinities or NaN: they become ``null``."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: json_safe(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [json_safe(v) for v in data]
+    return data
+
+
 def _idleness(series: list[PointSeries]) -> tuple[float, float]:
     """Time-averaged idleness ``Σ I² / (2 Σ I)`` per point, averaged; worst = longest interval."""
     per_point = [
@@ -213,11 +186,11 @@ def _idleness(series: list[PointSeries]) -> tuple[float, float]:
 def resolved_config(cfg: Config, sec: FencePatrolConfig, base: Path | None) -> Config:
     """``cfg`` with the section's defaults filled in and a delay table's path made absolute
     (``config.yaml`` of the run directory repeats the run)."""
-    section = sec.model_dump(mode="json", exclude={"barrier"} if sec.barrier is None else None)
+    section = sec
     if isinstance(sec.delay, str) and sec.delay.startswith("table:") and base is not None:
         table = Path(sec.delay[len("table:") :])
         if not table.is_absolute():
-            section["delay"] = f"table:{(base / table).resolve()}"
+            section = sec.model_copy(update={"delay": f"table:{(base / table).resolve()}"})
     return cfg.model_copy(
         update={
             "fence_patrol": section,
@@ -313,7 +286,7 @@ def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any
         ],
     )
     summary["wall_s"] = time.perf_counter() - start
-    summary = _clean(summary)
+    summary = json_safe(summary)
     rd.write_json("summary.json", summary)
     from netguide.launch.output.report import write_report
 
