@@ -49,7 +49,7 @@ def test_robots_never_overlap_and_trajectories_chain(r, data, delay, t, v):
 
 def test_robots_never_overlap_with_motion_noise():
     p = Patrol(Fence(5.4, 0.1), 4, 3, Motion(6.0, QuadraticDelay(0.3)))
-    noise = DrawnNoise.draw(np.random.default_rng(3), 4, 6, 6.0, Noise(0.05, 0.3, 0.2))
+    noise = DrawnNoise.draw(np.random.default_rng(3), 4, 6, turn=6.0, noise=Noise(0.05, 0.3, 0.2))
     assert validate(simulate(p, cycles=3, perturbation=noise)) == []
 
 
@@ -115,7 +115,7 @@ def test_noise_is_reproducible_from_the_seed():
     p = Patrol(Fence(5.4, 0.1), 3, 2, Motion(6.0, QuadraticDelay(0.3)))
 
     def run(seed):
-        noise = DrawnNoise.draw(np.random.default_rng(seed), 3, 4, 6.0, Noise())
+        noise = DrawnNoise.draw(np.random.default_rng(seed), 3, 4, turn=6.0, noise=Noise())
         return simulate(p, cycles=2, perturbation=noise).releases
 
     assert run(7) == run(7)

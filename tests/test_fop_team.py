@@ -243,7 +243,8 @@ def check(run: Assembled, team: FenceTeam, survivors: tuple[int, ...]) -> None:
 
 
 def intervals(run: Assembled, points: np.ndarray, lo: float, hi: float) -> list[tuple[float, ...]]:
-    from netguide.launch.missions.fence.monitor import intervals_in, visit_lists
+    from netguide.launch.missions.fence.monitor import visit_lists
+    from netguide.patrol.fence.simulate import intervals_in
 
     return intervals_in(visit_lists(run.trajectory, points, run.leave), lo, hi)
 

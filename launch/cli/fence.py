@@ -240,8 +240,10 @@ def cmd_inverse(args: argparse.Namespace) -> int:
     out: dict[str, Any] = {"model": _model_json(patrol, method, samples)}
     try:
         for label, model in (("new", patrol), ("old_model", patrol.old())):
-            robots = robots_for_overlap(model, patrol.overlap, max_robots, method, samples)
-            turns = turn_changes(model, low, high, steps, method=method, per_segment=samples)
+            robots = robots_for_overlap(
+                model, patrol.overlap, max_robots, method=method, per_segment=samples
+            )
+            turns = turn_changes(model, low, high, steps=steps, method=method, per_segment=samples)
             out[label] = {
                 "robots": {
                     "overlap": patrol.overlap,

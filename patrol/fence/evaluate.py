@@ -3,29 +3,9 @@
 Source: seed 001, §3.3 (the three criteria: average frequency, minimum frequency, uniformity)
 and ``spec/interfaces.md`` (``netguide fop predict --json``: the ``fence`` figures).
 
-Fence-wide figures are over points sampled densely and uniformly along the fence: the centres
-of ``r·k`` equal cells (``k`` per segment), which never fall on a segment boundary when the
-speed is uniform. With the per-point mean interval ``avg_p`` and the pooled intervals of one
-period at every sampled point:
-
-- ``avg_interval``: the mean of ``avg_p`` along the fence (the seed's Eq. 5-6 in seconds);
-- ``max_interval``: the longest interval at any sampled point (the seed's §3.3.2 worst case;
-  ``min_frequency`` is its inverse);
-- ``std_interval``: the standard deviation of all the intervals pooled. This is the seed's
-  "standard deviation of visits" (§4.2: 10.945 for ``o = 1``, 19.745 for ``o = 2``) and the
-  uniformity criterion of the optimiser;
-- ``std_frequency``: the standard deviation over the points of their visit frequency
-  ``1 / avg_p``. The seed's Eq. 7 is missing; this is the literal reading of "standard
-  deviation of frequency values" for the points. It is zero whenever every point is visited
-  by the same number of robots (always for ``o = 1``), so it cannot tell overlaps apart on
-  anything but the edge segments;
-- ``avg_frequency``: the mean of ``1 / avg_p``;
-- ``point_std_interval``: the mean over the points of the standard deviation of each point's
-  own series: how irregular the visits to a point are, regardless of how the points differ
-  from one another (the seed's §3.1 notion: a lone robot's visits are "uniform only in the
-  midpoint").
-
-All standard deviations are population ones (``ddof = 0``).
+Fence-wide figures are over points sampled densely and uniformly along the fence (``k``
+cells per segment); what each figure is and how it reads the seed: docs/notes/fence.md,
+"Fence-wide figures". All standard deviations are population ones (``ddof = 0``).
 """
 
 from __future__ import annotations

@@ -62,7 +62,7 @@ class DrawnNoise:
 
     @classmethod
     def draw(
-        cls, rng: np.random.Generator, robots: int, moves: int, turn: float, noise: Noise
+        cls, rng: np.random.Generator, robots: int, moves: int, *, turn: float, noise: Noise
     ) -> DrawnNoise:
         def scales(sd: float) -> FloatArray:
             return np.maximum(1.0 + rng.normal(0.0, sd, size=(robots, moves)), _FLOOR)
@@ -186,7 +186,7 @@ def _observe(
     the robots kept clear of one another."""
     rng = np.random.default_rng([exp.seed, patrol.overlap, run])
     moves = 2 * (exp.cycles + 1)
-    noise = DrawnNoise.draw(rng, patrol.robots, moves, patrol.motion.turn, exp.noise)
+    noise = DrawnNoise.draw(rng, patrol.robots, moves, turn=patrol.motion.turn, noise=exp.noise)
     trajectory = simulate(patrol, cycles=exp.cycles + 1, perturbation=noise)
     per_point: list[list[float]] = [[] for _ in points]
     for cycle in range(1, exp.cycles + 1):

@@ -188,7 +188,7 @@ class Walker:
         return None
 
     def leg(
-        self, layout: Layout, d: Decision, target: float, depart: float, motion: LegMotion
+        self, layout: Layout, d: Decision, target: float, *, depart: float, motion: LegMotion
     ) -> Leg:
         """The move ``d`` asks for, departing at ``depart`` (not yet made: see :meth:`move`)."""
         forward = d.step == "forward" or (d.step == "reposition" and target > self.position)

@@ -114,6 +114,7 @@ def robots_for_overlap(
     patrol: Patrol,
     overlap: int,
     max_robots: int,
+    *,
     method: Method = Method.SIMULATION,
     per_segment: int = SAMPLES_PER_SEGMENT,
 ) -> RobotsAnswer:
@@ -168,6 +169,7 @@ def turn_changes(
     patrol: Patrol,
     low: float,
     high: float,
+    *,
     steps: int = 24,
     tolerance: float = 1e-3,
     method: Method = Method.SIMULATION,

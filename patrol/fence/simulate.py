@@ -18,7 +18,14 @@ from netguide.patrol.fence.fop import Decision, Layout, Walker, clear_time, deci
 from netguide.patrol.fence.model import POSITION_TOLERANCE, FloatArray, Patrol, Robot
 from netguide.patrol.fence.trajectory import Leg, LegMotion, Perturbation, Stay, Trajectory
 
-__all__ = ["Trajectory", "cycle_intervals", "simulate", "steady_series", "visit_times"]
+__all__ = [
+    "Trajectory",
+    "cycle_intervals",
+    "intervals_in",
+    "simulate",
+    "steady_series",
+    "visit_times",
+]
 
 
 class _Kind(Enum):
@@ -60,7 +67,7 @@ def simulate(
         i = walker.robot
         motion = perturbation.leg(i, walker.legs) if perturbation else LegMotion()
         turn = perturbation.turn(i, walker.turns) if perturbation else patrol.motion.turn
-        leg = walker.leg(lay, d, walker.target(lay, d), time, motion)
+        leg = walker.leg(lay, d, walker.target(lay, d), depart=time, motion=motion)
         stay, turned = walker.move(leg, turn)
         stays.append(stay)
         legs.append(leg)
@@ -119,15 +126,21 @@ def cycle_intervals(
     if not 1 <= c < trajectory.cycles:
         raise ValueError(f"cycle must be in 1..{trajectory.cycles - 1} (needs the one before)")
     lo, hi = trajectory.releases[c], trajectory.releases[c + 1]
-    result: list[tuple[float, ...]] = []
-    for times in visit_times(trajectory, points):
+    return intervals_in(visit_times(trajectory, points), lo, hi)
+
+
+def intervals_in(visits: list[FloatArray], lo: float, hi: float) -> list[tuple[float, ...]]:
+    """Per point, the times between successive visits that end in ``[lo, hi)``, the first
+    measured from the visit before (the sorted ``visits`` of each point)."""
+    out: list[tuple[float, ...]] = []
+    for times in visits:
         first = int(np.searchsorted(times, lo, side="left"))
         last = int(np.searchsorted(times, hi, side="left"))
         if first == 0:
-            result.append(())
+            out.append(())
             continue
-        result.append(tuple(float(x) for x in np.diff(times[first - 1 : last])))
-    return result
+        out.append(tuple(float(x) for x in np.diff(times[first - 1 : last])))
+    return out
 
 
 def steady_series(patrol: Patrol, points: FloatArray) -> tuple[list[tuple[float, ...]], float]:

@@ -393,7 +393,7 @@ class FopRobot:
         d = self.last
         lay = self.team.layout(d.layout)
         motion = self.team.noise.leg(self.me, self.walker.legs)
-        step.leg = leg = self.walker.leg(lay, d, step.target, time, motion)
+        step.leg = leg = self.walker.leg(lay, d, step.target, depart=time, motion=motion)
         if d.step == "back" and self.walker.at_end(self.team.patrol, self.position):
             self.my_clear[d.barrier] = clear_time(lay, leg)
             step.follower = self._follower()

@@ -444,10 +444,10 @@ class FenceDeployment:
                 e,
                 patrol,
                 points,
-                self.exp.per_segment,
-                noise if noisy else None,
-                self.cfg.seed,
-                self.team.noise,
+                per_segment=self.exp.per_segment,
+                noise=noise if noisy else None,
+                seed=self.cfg.seed,
+                drawn=self.team.noise,
             )
             for e in epochs_of(run)
         ]

@@ -268,17 +268,3 @@ def visit_lists(
         for k, times in enumerate(visit_times(own, points)):
             found[k].append(times[times <= until])
     return [np.sort(np.concatenate(f)) if f else np.zeros(0) for f in found]
-
-
-def intervals_in(visits: list[FloatArray], lo: float, hi: float) -> list[tuple[float, ...]]:
-    """Per point, the times between successive visits that end in ``[lo, hi)``, the first
-    measured from the visit before (as :func:`~netguide.patrol.fence.simulate.cycle_intervals`)."""
-    out: list[tuple[float, ...]] = []
-    for times in visits:
-        first = int(np.searchsorted(times, lo, side="left"))
-        last = int(np.searchsorted(times, hi, side="left"))
-        if first == 0:
-            out.append(())
-            continue
-        out.append(tuple(float(x) for x in np.diff(times[first - 1 : last])))
-    return out

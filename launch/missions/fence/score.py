@@ -32,12 +32,12 @@ from typing import Any
 
 import numpy as np
 
-from netguide.launch.missions.fence.monitor import Assembled, Epoch, intervals_in, visit_lists
+from netguide.launch.missions.fence.monitor import Assembled, Epoch, visit_lists
 from netguide.patrol.fence import closed_form
 from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.evaluate import Method, PointSeries, dense_points, fence_figures, predict
 from netguide.patrol.fence.model import Patrol
-from netguide.patrol.fence.simulate import simulate, steady_series, visit_times
+from netguide.patrol.fence.simulate import intervals_in, simulate, steady_series, visit_times
 from netguide.patrol.fence.trajectory import LegMotion, Perturbation, Trajectory
 
 #: independent noise draws behind ``band``, and the most cycles each runs
@@ -80,7 +80,7 @@ def epoch_patrol(patrol: Patrol, layout: Sequence[int]) -> Patrol:
 
 
 def noise_band(
-    patrol: Patrol, points: np.ndarray, cycles: int, noise: fexp.Noise, seed: int
+    patrol: Patrol, points: np.ndarray, cycles: int, *, noise: fexp.Noise, seed: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Mean and standard deviation, over independent noise draws, of each point's mean
     interval in ``cycles`` measured cycles (after one warm-up cycle). Beyond
@@ -91,7 +91,7 @@ def noise_band(
     for j in range(NOISE_DRAWS):
         rng = np.random.default_rng([seed, patrol.robots, patrol.overlap, 7919, j])
         drawn = fexp.DrawnNoise.draw(
-            rng, patrol.robots, 2 * (run_cycles + 1), patrol.motion.turn, noise
+            rng, patrol.robots, 2 * (run_cycles + 1), turn=patrol.motion.turn, noise=noise
         )
         run = simulate(patrol, cycles=run_cycles + 1, perturbation=drawn)
         seen = visit_times(run, points)
@@ -112,11 +112,76 @@ def _predicted(patrol: Patrol, points: np.ndarray) -> dict[str, list[tuple[float
     return out
 
 
+def _model_errors(
+    obs: np.ndarray,
+    per_cycle: list[tuple[float, ...]],
+    predicted: dict[str, tuple[float, ...]],
+    *,
+    tested: bool,
+) -> dict[str, Any]:
+    """A point's mean (and, for the new model, largest) error against each model whose
+    series has as many intervals as the new model's, with Z-tests when ``tested``."""
+    series = predicted["new"]
+    out: dict[str, Any] = {}
+    errors, tests = {}, {}
+    for model, s in predicted.items():
+        if len(s) != len(series):
+            continue
+        residual = obs - np.tile(np.asarray(s), len(per_cycle))
+        errors[model] = float(np.abs(residual).mean())
+        if model == "new":
+            out["max_error"] = float(np.abs(residual).max())
+        if tested:
+            t = fexp.ZTest.of(residual)
+            tests[model] = {"z": t.z, "p": t.p}
+    out["error"] = errors
+    if tests:
+        out["z_test"] = tests
+    return out
+
+
+def _replay_gap(per_cycle: list[tuple[float, ...]], replayed: list[tuple[float, ...]]) -> float:
+    """The largest difference between a point's measured and replayed intervals, cycle by
+    cycle (infinite where their numbers differ)."""
+    gaps = [
+        max((abs(a - b) for a, b in zip(iv, rp, strict=True)), default=0.0)
+        if len(iv) == len(rp)
+        else math.inf
+        for iv, rp in zip(per_cycle, replayed, strict=True)
+    ]
+    return max(gaps, default=0.0)
+
+
+def _fence_wide(
+    pe: Patrol,
+    points: Sequence[float],
+    dense: np.ndarray,
+    observed: list[list[float]],
+    periods: list[float],
+    *,
+    per_segment: int,
+) -> dict[str, Any]:
+    """An epoch's fence-wide figures, measured over the ``dense`` points and predicted by
+    the exact model, and its mean period beside the predicted one."""
+    out: dict[str, Any] = {}
+    dense_series = [
+        PointSeries(float(x), tuple(observed[k])) for k, x in enumerate(dense) if observed[k]
+    ]
+    if dense_series:
+        out["measured"] = fence_figures(dense_series).as_dict()
+    prediction = predict(pe, list(points), Method.SIMULATION, per_segment)
+    out["predicted"] = prediction.fence.as_dict()
+    out["period"] = sum(periods) / len(periods)
+    out["predicted_period"] = prediction.period
+    return out
+
+
 def score_epoch(
     run: Assembled,
     epoch: Epoch,
     patrol: Patrol,
     points: Sequence[float],
+    *,
     per_segment: int,
     noise: fexp.Noise | None,
     seed: int,
@@ -149,7 +214,9 @@ def score_epoch(
             observed[k].extend(iv)
             per_cycle[k].append(iv)
     predicted = _predicted(pe, asked)
-    band = noise_band(pe, asked, len(measured), noise, seed) if noise is not None else None
+    band = (
+        noise_band(pe, asked, len(measured), noise=noise, seed=seed) if noise is not None else None
+    )
     again = replay(run, epoch, patrol, drawn)
     first = epoch.cycles[0].cycle
     seen = visit_times(again, asked)
@@ -172,43 +239,17 @@ def score_epoch(
             "aligned": aligned,
         }
         if aligned and len(obs):
-            errors, tests = {}, {}
-            for model, s in predicted.items():
-                if len(s[k]) != len(series):
-                    continue
-                residual = obs - np.tile(np.asarray(s[k]), len(per_cycle[k]))
-                errors[model] = float(np.abs(residual).mean())
-                if model == "new":
-                    entry["max_error"] = float(np.abs(residual).max())
-                if noise is not None:
-                    t = fexp.ZTest.of(residual)
-                    tests[model] = {"z": t.z, "p": t.p}
-            entry["error"] = errors
-            if tests:
-                entry["z_test"] = tests
-        gaps = [
-            max((abs(a - b) for a, b in zip(iv, rp[k], strict=True)), default=0.0)
-            if len(iv) == len(rp[k])
-            else math.inf
-            for iv, rp in zip(per_cycle[k], replayed, strict=True)
-        ]
-        entry["replay_max_error"] = max(gaps, default=0.0)
+            by_model = {model: p[k] for model, p in predicted.items()}
+            entry.update(_model_errors(obs, per_cycle[k], by_model, tested=noise is not None))
+        entry["replay_max_error"] = _replay_gap(per_cycle[k], [rp[k] for rp in replayed])
         entry["within_noise"] = entry["replay_max_error"] <= EXACT
         if band is not None and len(obs) and band[1][k] > 0:
             entry["band"] = {"mean": float(band[0][k]), "sd": float(band[1][k])}
             entry["z"] = (float(obs.mean()) - float(band[0][k])) / float(band[1][k])
         rows.append(entry)
     row["points"] = rows
-    dense_series = [
-        PointSeries(float(x), tuple(observed[len(asked) + k]))
-        for k, x in enumerate(dense)
-        if observed[len(asked) + k]
-    ]
-    if dense_series:
-        row["measured"] = fence_figures(dense_series).as_dict()
-    prediction = predict(pe, list(points), Method.SIMULATION, per_segment)
-    row["predicted"] = prediction.fence.as_dict()
     periods = [cycles[c].end - cycles[c].start for c in measured]
-    row["period"] = sum(periods) / len(periods)
-    row["predicted_period"] = prediction.period
+    row.update(
+        _fence_wide(pe, points, dense, observed[len(asked) :], periods, per_segment=per_segment)
+    )
     return row

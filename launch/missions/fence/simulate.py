@@ -47,6 +47,7 @@ from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.evaluate import (
     Method,
     PointSeries,
+    Prediction,
     dense_points,
     fence_figures,
     predict,
@@ -113,10 +114,12 @@ def draw_noise(exp: fexp.Experiment, overlap: int, moves: int | None = None) -> 
     patrol = exp.patrol.with_overlap(overlap)
     rng = np.random.default_rng([exp.seed, overlap, 0])
     used = 2 * (exp.cycles + 1)
-    noise = fexp.DrawnNoise.draw(rng, patrol.robots, used, patrol.motion.turn, exp.noise)
+    noise = fexp.DrawnNoise.draw(rng, patrol.robots, used, turn=patrol.motion.turn, noise=exp.noise)
     if moves is None or moves <= used:
         return noise
-    more = fexp.DrawnNoise.draw(rng, patrol.robots, moves - used, patrol.motion.turn, exp.noise)
+    more = fexp.DrawnNoise.draw(
+        rng, patrol.robots, moves - used, turn=patrol.motion.turn, noise=exp.noise
+    )
     return fexp.DrawnNoise(
         np.concatenate([noise.speeds, more.speeds], axis=1),
         np.concatenate([noise.delays, more.delays], axis=1),
@@ -199,6 +202,37 @@ def resolved_config(cfg: Config, sec: FencePatrolConfig, base: Path | None) -> C
     )
 
 
+def _point_rows(
+    patrol: Patrol,
+    sampled: list[PointSeries],
+    prediction: Prediction,
+    score: fexp.OverlapResult,
+    *,
+    noisy: bool,
+) -> list[dict[str, Any]]:
+    """Per sample point: what was measured, what the exact model predicts, and the errors of
+    the models as the experiment scores them (with Z-tests when the run is noisy)."""
+    rows = []
+    for s, p, err in zip(sampled, prediction.points, score.points, strict=True):
+        segment = patrol.locate(s.at)[0]
+        row: dict[str, Any] = {
+            "at": s.at,
+            "segment": segment,
+            "visitors": patrol.visited_by(segment),
+            "intervals": len(s.intervals),
+            "observed_mean": s.avg if s.intervals else None,
+            "observed_max": s.max if s.intervals else None,
+            "observed_sd": err.observed_sd,
+            "predicted_mean": p.avg,
+            "predicted_max": p.max,
+            "error": dict(err.error),
+        }
+        if noisy:
+            row["z_test"] = {m: {"z": t.z, "p": t.p} for m, t in err.test.items()}
+        rows.append(row)
+    return rows
+
+
 def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     """Run the fence patrol of ``cfg`` in one process and write the run directory ``out``."""
     start = time.perf_counter()
@@ -221,24 +255,7 @@ def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any
     releases = trajectory.releases
     measured_cycles = [b - a for a, b in zip(releases[1:], releases[2:], strict=False)]
 
-    point_rows = []
-    for s, p, err in zip(sampled, prediction.points, score.points, strict=True):
-        segment = patrol.locate(s.at)[0]
-        row: dict[str, Any] = {
-            "at": s.at,
-            "segment": segment,
-            "visitors": patrol.visited_by(segment),
-            "intervals": len(s.intervals),
-            "observed_mean": s.avg if s.intervals else None,
-            "observed_max": s.max if s.intervals else None,
-            "observed_sd": err.observed_sd,
-            "predicted_mean": p.avg,
-            "predicted_max": p.max,
-            "error": dict(err.error),
-        }
-        if noisy:
-            row["z_test"] = {m: {"z": t.z, "p": t.p} for m, t in err.test.items()}
-        point_rows.append(row)
+    point_rows = _point_rows(patrol, sampled, prediction, score, noisy=noisy)
     summary: dict[str, Any] = {
         "mission": "fence-patrol",
         "robots": patrol.robots,
