@@ -12,8 +12,8 @@ are described in docs/notes/fence.md, "Decisions".
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
-from typing import Literal
+from dataclasses import dataclass, fields, replace
+from typing import Any, Literal
 
 from netguide.patrol.fence.model import POSITION_TOLERANCE, Patrol, Robot
 from netguide.patrol.fence.trajectory import Leg, LegMotion, Stay
@@ -84,28 +84,17 @@ class Decision:
 
     def to_wire(self) -> DecisionWire:
         return DecisionWire(
-            barrier=self.barrier,
-            release=self.release,
-            members=list(self.members),
-            positions=list(self.positions),
-            layout=list(self.layout),
-            step=self.step,
-            cycle=self.cycle,
-            end_cycle=self.end_cycle,
+            **{f.name: _as(list, getattr(self, f.name)) for f in fields(self)},
         )
 
     @classmethod
     def from_wire(cls, w: DecisionWire) -> Decision:
-        return cls(
-            barrier=w.barrier,
-            release=w.release,
-            members=tuple(w.members),
-            positions=tuple(w.positions),
-            layout=tuple(w.layout),
-            step=w.step,
-            cycle=w.cycle,
-            end_cycle=w.end_cycle,
-        )
+        return cls(**{f.name: _as(tuple, getattr(w, f.name)) for f in fields(cls)})
+
+
+def _as(kind: type, value: Any) -> Any:
+    """A sequence field as ``kind`` (the wire has lists, the decision tuples)."""
+    return kind(value) if isinstance(value, list | tuple) else value
 
 
 def decide(prev: Decision, ready: Mapping[Robot, tuple[float, float]]) -> Decision:
