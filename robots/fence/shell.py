@@ -177,17 +177,18 @@ class FopShell:
                 return
 
 
-def load_team(cfg: dict[str, Any]) -> FenceTeam:
+def load_team() -> FenceTeam:
     """The team the deployment shared with the fork server before forking this robot."""
     team = shared(TEAM_KEY)
     if not isinstance(team, FenceTeam):
-        raise ValueError("no fence team shared: a deployment shares it before forking")
+        raise ValueError(f"no fence team shared under {TEAM_KEY!r} (fork this robot after share)")
     return team
 
 
 def main(cfg: dict[str, Any]) -> None:
-    """The robot process: ``cfg`` = ``{"spec", "run", "id", "faults", "seed"}``."""
-    team = load_team(cfg)
+    """The robot process: ``cfg`` = ``{"spec", "run", "id", "faults", "seed"}``; the team is
+    the one shared by the fork server."""
+    team = load_team()
     me = int(cfg["id"])
     run = str(cfg["run"])
     transport = child_transport(cfg, proc_name("robot", me))

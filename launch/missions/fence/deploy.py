@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from netguide.launch.config.fence import BarrierConfig, FencePatrolConfig
 from netguide.launch.config.model import Config, dump_config
 from netguide.launch.deploy.skeleton import Child, Failed, MissionDeployment
 from netguide.launch.deploy.supervisor import ExitEvent
@@ -48,17 +49,17 @@ from netguide.launch.errors import InputError, RunFailed
 from netguide.launch.missions.fence.monitor import Assembled, Pacer, TeamRecord, epochs_of
 from netguide.launch.missions.fence.score import score_epoch
 from netguide.launch.missions.fence.simulate import (
-    BarrierConfig,
-    FencePatrolConfig,
     draw_noise,
     fence_config,
+    json_safe,
     resolved_config,
     visits_rows,
 )
 from netguide.launch.output.rundir import RunDir
 from netguide.patrol.fence import experiment as fexp
+from netguide.patrol.fence.fop import Decision
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
-from netguide.robots.fence.team import TEAM_KEY, Decision, FenceTeam, noise_columns
+from netguide.robots.fence.team import TEAM_KEY, FenceTeam, noise_columns
 from netguide.runtime.faults import FaultSpec, KillFault, PauseFault, RestartFault, parse_faults
 from netguide.runtime.keys import KeySchemeError, parse_key
 from netguide.runtime.transport import Delivery, LivelinessEvent
@@ -347,8 +348,6 @@ class FenceDeployment(MissionDeployment):
         }
 
     def write(self, wall_s: float) -> dict[str, Any]:
-        from netguide.launch.cli.fence import _clean
-
         patrol = self.team.patrol
         run = self.record.assemble(patrol, self.team.first())
         points = list(self.exp.points)
@@ -360,10 +359,10 @@ class FenceDeployment(MissionDeployment):
                 e,
                 patrol,
                 points,
-                self.exp.per_segment,
-                noise if noisy else None,
-                self.cfg.seed,
-                self.team.noise,
+                per_segment=self.exp.per_segment,
+                noise=noise if noisy else None,
+                seed=self.cfg.seed,
+                drawn=self.team.noise,
             )
             for e in epochs_of(run)
         ]
@@ -411,8 +410,8 @@ class FenceDeployment(MissionDeployment):
         rd.write_text("config.yaml", dump_config(resolved_config(self.cfg, self.sec, self.base)))
         rd.write_csv("visits.csv", visits_rows(run.trajectory, points, run.leave))
         rd.write_csv("metrics.csv", self._cycle_rows(run))
-        rd.write_json("trajectory.json", _clean(_trajectory_json(run)))
-        summary = _clean(summary)
+        rd.write_json("trajectory.json", json_safe(_trajectory_json(run)))
+        summary = json_safe(summary)
         rd.write_json("summary.json", summary)
         from netguide.launch.output.report import write_report
 

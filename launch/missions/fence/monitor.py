@@ -28,9 +28,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from netguide.patrol.fence.fop import Decision
 from netguide.patrol.fence.model import FloatArray, Patrol, Robot
-from netguide.patrol.fence.simulate import Leg, Stay, Trajectory
-from netguide.robots.fence.team import Decision, leg_of, stay_of
+from netguide.patrol.fence.trajectory import Leg, Stay, Trajectory
+from netguide.robots.fence.team import leg_of, stay_of
 from netguide.runtime.wire.fence import FopLog, FopTrack, PieceWire
 
 
@@ -267,17 +268,3 @@ def visit_lists(
         for k, times in enumerate(visit_times(own, points)):
             found[k].append(times[times <= until])
     return [np.sort(np.concatenate(f)) if f else np.zeros(0) for f in found]
-
-
-def intervals_in(visits: list[FloatArray], lo: float, hi: float) -> list[tuple[float, ...]]:
-    """Per point, the times between successive visits that end in ``[lo, hi)``, the first
-    measured from the visit before (as :func:`~netguide.patrol.fence.simulate.cycle_intervals`)."""
-    out: list[tuple[float, ...]] = []
-    for times in visits:
-        first = int(np.searchsorted(times, lo, side="left"))
-        last = int(np.searchsorted(times, hi, side="left"))
-        if first == 0:
-            out.append(())
-            continue
-        out.append(tuple(float(x) for x in np.diff(times[first - 1 : last])))
-    return out
