@@ -187,6 +187,7 @@ ORCHESTRATOR = textwrap.dedent(
     from netguide.launch.deploy.supervisor import Supervisor
     from netguide.runtime.keys import Keys
     from netguide.runtime.session import Router
+    from netguide.runtime.zenoh_transport import ZenohTransport
 
     run, n = sys.argv[1], int(sys.argv[2])
     keys = Keys(run)
