@@ -10,8 +10,8 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from netguide.launch.config.navigate import PlannerConfig
 from netguide.launch.config.fence import FencePatrolConfig
+from netguide.launch.config.navigate import PlannerConfig
 from netguide.launch.errors import InputError
 
 
