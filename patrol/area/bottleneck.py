@@ -5,10 +5,8 @@ algorithm; those weights overflow any float beyond a handful of robots (area-pat
 the bottleneck ``b*`` (the least possible largest cost) is found exactly by a binary search over
 the sorted distinct costs, each step checking whether the edges of cost ``<= b`` hold a perfect
 bipartite matching (Hopcroft-Karp, ``scipy.sparse.csgraph.maximum_bipartite_matching``). Then a
-min-sum assignment among the edges of cost ``<= b*`` (the Hungarian method with potentials,
-:func:`min_sum_assignment`, O(n³) with the inner loop vectorised) breaks ties by the least sum.
-It is written here rather than taken from ``scipy.optimize`` because importing that package
-alone costs ~0.3 s, a third of the time budget of ``netguide stp plan`` for 50 robots.
+min-sum assignment among the edges of cost ``<= b*`` (the Hungarian method,
+``scipy.optimize.linear_sum_assignment``) breaks ties by the least sum.
 """
 
 from __future__ import annotations
@@ -72,49 +70,21 @@ def min_sum_assignment(cost: npt.NDArray[np.float64]) -> npt.NDArray[np.intp]:
     """``cols[r]`` of a least-sum perfect assignment of the square ``cost`` (``inf``: not
     allowed); raise :class:`InfeasibleError` when no finite assignment exists.
 
-    The Hungarian method with row and column potentials (shortest augmenting paths, one row
-    added at a time); the scan over columns is one numpy operation per step.
+    The Hungarian method of :func:`scipy.optimize.linear_sum_assignment`, imported here so
+    that commands which never assign do not load ``scipy.optimize``.
     """
+    from scipy.optimize import linear_sum_assignment
+
     n = cost.shape[0]
     if cost.shape != (n, n):
         raise ValueError(f"cost matrix must be square, got {cost.shape}")
-    a = np.zeros((n + 1, n + 1))
-    a[1:, 1:] = cost
-    u = np.zeros(n + 1)
-    v = np.zeros(n + 1)
-    p = np.zeros(n + 1, dtype=np.intp)  # p[j]: row matched to column j (0: none)
-    way = np.zeros(n + 1, dtype=np.intp)
-    for i in range(1, n + 1):
-        p[0] = i
-        j0 = 0
-        minv = np.full(n + 1, np.inf)
-        used = np.zeros(n + 1, dtype=bool)
-        for _ in range(n + 1):
-            used[j0] = True
-            i0 = p[j0]
-            free = ~used
-            cur = a[i0] - u[i0] - v
-            better = free & (cur < minv)
-            minv[better] = cur[better]
-            way[better] = j0
-            masked = np.where(free, minv, np.inf)
-            j1 = int(np.argmin(masked))
-            delta = float(masked[j1])
-            if not np.isfinite(delta):
-                raise InfeasibleError("no assignment with finite costs")
-            u[p[used]] += delta
-            v[used] -= delta
-            minv[free] -= delta
-            j0 = j1
-            if p[j0] == 0:
-                break
-        while j0:
-            j1 = way[j0]
-            p[j0] = p[j1]
-            j0 = j1
-    cols = np.empty(n, dtype=np.intp)
-    cols[p[1:] - 1] = np.arange(n)
-    return cols
+    try:
+        rows, cols = linear_sum_assignment(cost)
+    except ValueError as err:
+        raise InfeasibleError("no assignment with finite costs") from err
+    out = np.empty(n, dtype=np.intp)
+    out[rows] = cols
+    return out
 
 
 def min_sum_under(cost: npt.NDArray[np.float64], threshold: float) -> Assignment:
