@@ -10,6 +10,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from netguide.launch.config.area import AreaPatrolConfig
 from netguide.launch.errors import InputError
 
 
@@ -153,7 +154,7 @@ class Config(_Strict):
     runtime: RuntimeConfig = Field(default_factory=RuntimeConfig)
     limits: LimitsConfig = Field(default_factory=LimitsConfig)
     faults: list[dict[str, Any]] = Field(default_factory=list)
-    area_patrol: dict[str, Any] | None = None
+    area_patrol: AreaPatrolConfig | None = None
     fence_patrol: dict[str, Any] | None = None
 
 

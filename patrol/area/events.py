@@ -29,8 +29,10 @@ from __future__ import annotations
 
 import enum
 import math
+import random
 from dataclasses import dataclass
 
+from netguide.patrol.area.cycle import Cycle
 from netguide.patrol.area.grid import Cell
 
 
@@ -101,3 +103,25 @@ def cooperate_plan(
 def single_round_helpers(length: float, k: int, dn_min: float, t: float, deadline: float) -> int:
     """Eq. 4: ``n = floor(k·(T − t − dN_min) / L)`` robots behind the first can help."""
     return max(0, math.floor(k * (deadline - t - dn_min) / length + 1e-12))
+
+
+def generated_events(cycle: Cycle, k: int, n: int, seed: int, every: float | None) -> list[Event]:
+    """``n`` events of mixed urgency at random cycle cells, one every ``every`` (default 2L):
+    in turn one with plenty of time (cooperate), one with less than a round (single round)
+    and an urgent one (isolated when some robot is nearer than the next along the cycle)."""
+    rng = random.Random(seed)
+    length = cycle.length
+    gap = every if every is not None else 2 * length
+    out = []
+    for i in range(n):
+        cell = cycle.cells[rng.randrange(len(cycle))]
+        handle = rng.uniform(0.05, 0.8) * length / k
+        kind = i % 3
+        if kind == 0:
+            deadline = length * rng.uniform(1.5, 3.0) + handle
+        elif kind == 1:
+            deadline = handle + length * rng.uniform(0.3, 0.7)
+        else:
+            deadline = handle + rng.uniform(0.3, 0.9) * length / k
+        out.append(Event(cell, (i + 1) * gap, handle, deadline))
+    return out

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from netguide.launch.cli.area import Setup, SimConfig, prepare, summary_of
+from netguide.launch.config.area import AreaPatrolConfig
 from netguide.launch.config.model import Config
 from netguide.launch.deploy.orchestrator import (
     PRELOAD,
@@ -50,7 +50,9 @@ from netguide.launch.deploy.orchestrator import (
 )
 from netguide.launch.deploy.supervisor import Supervisor
 from netguide.launch.errors import InputError, RunFailed
+from netguide.launch.missions.area.plan import Setup, prepare
 from netguide.launch.missions.area.simulate import SECTION, area_config, roadmap_of, write_area_run
+from netguide.launch.missions.area.summary import summary_of
 from netguide.launch.missions.navigate.engine import CycleRecord
 from netguide.launch.missions.navigate.outputs import write_navigation
 from netguide.launch.missions.navigate.simulate import NavResult, build_network, planner_params
@@ -102,7 +104,7 @@ class AreaDeployment(Deployment):
         cfg: Config,
         nav_cfg: Config,
         base: Path | None,
-        sim: SimConfig,
+        sim: AreaPatrolConfig,
         setup: Setup,
         area: AreaWorld,
         problem: Problem,
@@ -409,10 +411,10 @@ class AreaDeployment(Deployment):
             self.root,
             self.area_cfg,
             self.sim,
-            result,
-            self.setup.plan,
-            summary,
-            time.perf_counter() - wall,  # wall_s: the whole run, writing included
+            result=result,
+            plan=self.setup.plan,
+            summary=summary,
+            start=time.perf_counter() - wall,  # wall_s: the whole run, writing included
         )
         if self.failure is not None:
             raise RunFailed(f"{self.failure} (run directory {self.root})")
@@ -443,7 +445,7 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         kills.append((f.cycle, int(ident)))
     cfg = cfg.model_copy(update={"faults": []})
     sim = area_config(cfg, where)
-    setup = prepare(sim, where, SECTION)
+    setup = prepare(sim, cfg.seed, where, SECTION)
     plan = setup.plan
     graph = FineGraph(plan.grid, plan.costs)
     init = initialize(graph, plan.cycle, list(setup.positions), sim.bw)

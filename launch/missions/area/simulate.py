@@ -1,42 +1,36 @@
-"""``mission: area-patrol`` under ``netguide simulate`` (interfaces.md "Run directory").
+"""``mission: area-patrol`` under ``netguide simulate`` and ``netguide stp simulate``
+(interfaces.md "Run directory"; docs/area-patrol.md, "Simulation" and "Run directory").
 
-The shell around :func:`netguide.launch.cli.area.run_simulation` (Spanning-Tree Patrolling:
-transit, uniform patrol, events, robot loss; docs/area-patrol.md): the top-level config's
-``area_patrol:`` section is validated by the same strict model as ``netguide stp simulate``
-(:class:`~netguide.launch.cli.area.SimConfig`, without its own ``mission`` and ``seed``: the
-top-level ones apply), and the run directory gets the files of a navigation run where they
-apply:
-
-- ``config.yaml``: the resolved config (the section with its defaults filled in, paths
-  absolute, top-level ``robots.count`` set to the number of robots);
-- ``roadmap.json``: the free fine cells as a node-link graph (``patrolled`` marks the cells of
-  the cycle); directed only when some move costs differ from the reverse move;
-- ``trace.jsonl``: robot positions (vertex ids) sampled every ``trace_step`` time units of the
-  patrol's clock; a lost robot is ``null`` from the first sample after it left;
-- ``metrics.csv``: one row per trace frame (robots present, robots that moved, the
-  instantaneous average and worst idleness of the patrolled cells);
-- ``visits.csv`` (``time, robot, cell_or_point`` with the cell as ``"x,y"``), ``summary.json``
-  (the figures of ``stp simulate`` plus ``trace_step`` and ``frames``) and ``report.html``.
+The typed ``area_patrol`` section (:class:`~netguide.launch.config.area.AreaPatrolConfig`)
+with the top-level seed and robots resolved, the one-process patrol
+(:func:`~netguide.patrol.area.simulate.simulate_patrol`) and the run directory: the files of a
+navigation run where they apply plus ``visits.csv``.
 """
 
 from __future__ import annotations
 
 import bisect
+import csv
+import json
 import math
 import time
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
+import yaml
 from pydantic import BaseModel, ValidationError
 
-from netguide.launch.cli.area import Plan, RobotsCfg, SimConfig, run_simulation, summary_of
+from netguide.launch.config.area import AreaPatrolConfig, AreaRobots, StpSimulateHead
 from netguide.launch.config.model import Config, dump_config
 from netguide.launch.errors import InputError
+from netguide.launch.missions.area.plan import Plan, prepare
+from netguide.launch.missions.area.summary import summary_of
 from netguide.launch.output.rundir import RunDir
+from netguide.patrol.area.errors import STPError
 from netguide.patrol.area.finegraph import FineGraph
 from netguide.patrol.area.grid import Cell
-from netguide.patrol.area.simulate import SimulationResult
+from netguide.patrol.area.simulate import SimulationResult, simulate_patrol
 
 SECTION = "area_patrol"
 #: the trace is sampled at most this many times (the step grows for long runs)
@@ -89,39 +83,60 @@ def _absolute(path: str | None, base: Path) -> str | None:
     return str((base / path).resolve())
 
 
-def area_config(cfg: Config, base: Path) -> SimConfig:
-    """The ``area_patrol`` section as the ``stp simulate`` config (seed from the top level)."""
+def area_config(cfg: Config, base: Path) -> AreaPatrolConfig:
+    """The ``area_patrol`` section with the top-level ``robots.count`` applied and its paths
+    absolute (relative ones are relative to ``base``, the config's folder)."""
     check_top_level(cfg, SECTION)
-    raw = dict(cfg.area_patrol or {})
-    sim = validate_section(SimConfig, raw, SECTION)
+    section = cfg.area_patrol
+    if section is None:
+        raise InputError(f"field '{SECTION}': missing")
     top = top_level_robots(cfg)
-    if "robots" not in raw and top is not None:
-        sim = sim.model_copy(update={"robots": RobotsCfg(count=top)})
+    if "robots" not in section.model_fields_set and top is not None:
+        section = section.model_copy(update={"robots": AreaRobots(count=top)})
     elif top is not None:
-        given = len(sim.robots.positions) if sim.robots.positions is not None else sim.robots.count
+        robots = section.robots
+        given = len(robots.positions) if robots.positions is not None else robots.count
         if given != top:
             raise InputError(
                 f"field 'robots.count': {top} disagrees with '{SECTION}.robots' ({given}); "
                 "give one of them"
             )
-    return sim.model_copy(
-        update={
-            "seed": cfg.seed,
-            "map": _absolute(sim.map, base),
-            "costs": _absolute(sim.costs, base),
-        }
+    return section.model_copy(
+        update={"map": _absolute(section.map, base), "costs": _absolute(section.costs, base)}
     )
 
 
-def resolved_config(cfg: Config, sim: SimConfig, robots: int) -> Config:
+def resolved_config(cfg: Config, section: AreaPatrolConfig, robots: int) -> Config:
     """``cfg`` with the section's defaults filled in, as written to ``config.yaml``."""
-    section = sim.model_dump(mode="json", exclude={"mission", "seed"})
     return cfg.model_copy(
         update={
             "area_patrol": section,
             "robots": cfg.robots.model_copy(update={"count": robots}),
         }
     )
+
+
+def run_simulation(
+    section: AreaPatrolConfig, seed: int, base: Path, source: str
+) -> tuple[SimulationResult, Plan, float]:
+    """Set up and simulate the patrol of ``section``; the result, the plan and the wall time."""
+    start = time.perf_counter()
+    setup = prepare(section, seed, base, source)
+    plan = setup.plan
+    try:
+        result = simulate_patrol(
+            plan.grid,
+            plan.costs,
+            plan.cycle,
+            setup.positions,
+            setup.events,
+            setup.losses,
+            bw=section.bw,
+            laps=section.laps,
+        )
+    except STPError as err:
+        raise InputError(f"{source}: {err}") from err
+    return result, plan, time.perf_counter() - start
 
 
 # ---------------------------------------------------------------- run directory pieces
@@ -230,16 +245,17 @@ def metrics_rows(
 def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     """Run the area patrol of ``cfg`` in one process and write the run directory ``out``."""
     start = time.perf_counter()
-    sim = area_config(cfg, base or Path.cwd())
-    result, plan, wall = run_simulation(sim, base or Path.cwd(), SECTION)
+    section = area_config(cfg, base or Path.cwd())
+    result, plan, wall = run_simulation(section, cfg.seed, base or Path.cwd(), SECTION)
     summary = summary_of(result, plan, wall)
-    return write_area_run(out, cfg, sim, result, plan, summary, start)
+    return write_area_run(out, cfg, section, result=result, plan=plan, summary=summary, start=start)
 
 
 def write_area_run(
     out: Path,
     cfg: Config,
-    sim: SimConfig,
+    section: AreaPatrolConfig,
+    *,
     result: SimulationResult,
     plan: Plan,
     summary: dict[str, Any],
@@ -247,7 +263,7 @@ def write_area_run(
 ) -> dict[str, Any]:
     """Write the run directory of an area patrol (see the module docstring); the summary."""
     rd = RunDir(out)
-    rd.write_text("config.yaml", dump_config(resolved_config(cfg, sim, len(result.paths))))
+    rd.write_text("config.yaml", dump_config(resolved_config(cfg, section, len(result.paths))))
     roadmap, ids = roadmap_of(plan)
     rd.write_json("roadmap.json", roadmap)
     step = trace_step(result)
@@ -277,3 +293,23 @@ def write_area_run(
 
     write_report(out)
     return summary
+
+
+def write_stp_run(
+    out: Path,
+    head: StpSimulateHead,
+    section: AreaPatrolConfig,
+    result: SimulationResult,
+    summary: dict[str, Any],
+) -> None:
+    """The run directory of ``netguide stp simulate``: ``config.yaml``, ``visits.csv`` and
+    ``summary.json``."""
+    out.mkdir(parents=True, exist_ok=True)
+    resolved = {**head.model_dump(mode="json"), **section.model_dump(mode="json")}
+    (out / "config.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+    with (out / "visits.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time", "robot", "cell_or_point"])
+        for v in result.visits:
+            w.writerow([f"{v.time:.6g}", v.robot, f"{v.cell[0]},{v.cell[1]}"])
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
