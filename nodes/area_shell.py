@@ -214,7 +214,7 @@ class PatrolNode:
         area = self.area
         self.k = len(msg.ready)
         transit = [[(float(msg.ready[r]), area.init.start_of(r).cell)] for r in range(self.k)]
-        self.schedule = Schedule(area.grid, area.costs, area.cycle, area.init, transit)
+        self.schedule = Schedule(area.grid, area.costs, area.cycle, area.init, transit=transit)
 
     def _owner_of(self, cell: Cell) -> int:
         return int(self.owner[self.area.ids[cell]])

@@ -71,18 +71,19 @@ def test_conditions_and_dispatch():
     L, k = 64.0, 4
     assert feasible(3, 5, 8) and not feasible(3, 5, 7.9)
     assert no_break(2, 5, 7) and not no_break(2.5, 5, 7)
-    assert no_division(L, k, 2, 5, 54.9) and not no_division(L, k, 2, 5, 55)
-    assert patrol_event(10, 20, L, k, 5, 14) is EventKind.REFUSED
-    assert patrol_event(3, 20, L, k, 5, 14) is EventKind.ISOLATED
-    assert patrol_event(3, 4, L, k, 5, 14) is EventKind.SINGLE_ROUND
-    assert patrol_event(3, 4, L, k, 5, 200) is EventKind.COOPERATE
-    assert single_round_helpers(L, k, 4, 5, 37) == 1  # floor(4 * 28 / 64)
-    plan = cooperate_plan(L, k, 4, 8, 200)  # seed r = floor(196 / 64) = 3
+    assert no_division(L, k, dn_min=2, t=5, deadline=54.9)
+    assert not no_division(L, k, dn_min=2, t=5, deadline=55)
+    assert patrol_event(10, 20, length=L, k=k, t=5, deadline=14) is EventKind.REFUSED
+    assert patrol_event(3, 20, length=L, k=k, t=5, deadline=14) is EventKind.ISOLATED
+    assert patrol_event(3, 4, length=L, k=k, t=5, deadline=14) is EventKind.SINGLE_ROUND
+    assert patrol_event(3, 4, length=L, k=k, t=5, deadline=200) is EventKind.COOPERATE
+    assert single_round_helpers(L, k, dn_min=4, t=5, deadline=37) == 1  # floor(4 * 28 / 64)
+    plan = cooperate_plan(L, k, dn_min=4, t=8, deadline=200)  # seed r = floor(196 / 64) = 3
     assert (plan.rounds, plan.per_pass, plan.r_reduced) == (3, 8 / 12, False)
     # long handling: the seed's r would overrun T (last pass ends at dn + rL - L/k + t/k)
     # r = 3 would end at 3*64 - 16 + 35 = 211 > 194; r = 2 ends at 147
-    assert patrol_event(0, 0, L, k, 140, 194) is EventKind.COOPERATE
-    plan = cooperate_plan(L, k, 0, 140, 194)
+    assert patrol_event(0, 0, length=L, k=k, t=140, deadline=194) is EventKind.COOPERATE
+    plan = cooperate_plan(L, k, dn_min=0, t=140, deadline=194)
     assert plan.seed_rounds == 3 and plan.rounds == 2 and plan.r_reduced
 
 
@@ -128,7 +129,7 @@ def generated(cycle, k, n, seed):
 def test_event_lemmas_on_generated_events(shape, k, seed, integer):
     grid, costs, cycle, robots = setup(shape, k, seed, integer_costs=integer)
     events = generated(cycle, k, 12, seed)
-    res = simulate_patrol(grid, costs, cycle, robots, events)
+    res = simulate_patrol(grid, costs, cycle, robots, events=events)
     no_conflicts(grid, costs, res)
     kinds = {e.kind for e in res.events}
     assert {EventKind.COOPERATE, EventKind.SINGLE_ROUND, EventKind.ISOLATED} <= kinds
@@ -173,7 +174,9 @@ def test_robot_loss_reorganisation_within_seed_bound(k):
 def test_events_and_losses_together_keep_robots_apart():
     grid, costs, cycle, robots = setup((12, 10), 5, 9, integer_costs=True, holes=((2, 2),))
     events = generated(cycle, 5, 6, 9)
-    res = simulate_patrol(grid, costs, cycle, robots, events, [RobotLoss(2, 5 * cycle.length + 1)])
+    res = simulate_patrol(
+        grid, costs, cycle, robots, events=events, losses=[RobotLoss(2, 5 * cycle.length + 1)]
+    )
     no_conflicts(grid, costs, res)
     assert math.isfinite(res.end)
 
@@ -185,7 +188,7 @@ def test_cooperate_with_capped_passes_and_reduced_rounds():
         Event(cycle.cells[5], 10.0, 200.0, 0.75 * L + 200 + 70),
         Event(cycle.cells[9], 600.0, 140.0, 194.0 + 16),
     ]
-    res = simulate_patrol(grid, costs, cycle, robots, events)
+    res = simulate_patrol(grid, costs, cycle, robots, events=events)
     no_conflicts(grid, costs, res)
     capped, reduced = res.events
     assert capped.kind is EventKind.COOPERATE

@@ -153,7 +153,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     summary = summary_of(result, plan, wall)
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
     out = Path(args.out) if args.out else Path("runs") / f"{stamp}-area-patrol"
-    write_stp_run(out, head, section, result, summary)
+    write_stp_run(out, head, section, result=result, summary=summary)
     print(
         f"area patrol: {summary['robots']} robots, cycle {summary['cycle_length']:g}, interval "
         f"{summary['theorem5_interval']:g}, {len(summary['events'])} events, "

@@ -61,19 +61,19 @@ def no_break(dn_min: float, t: float, deadline: float) -> bool:
     return dn_min + t <= deadline + 1e-9
 
 
-def no_division(length: float, k: int, dn_min: float, t: float, deadline: float) -> bool:
+def no_division(length: float, k: int, *, dn_min: float, t: float, deadline: float) -> bool:
     return length * (1 - 1 / k) + dn_min + t > deadline + 1e-9
 
 
 def patrol_event(
-    d_min: float, dn_min: float, length: float, k: int, t: float, deadline: float
+    d_min: float, dn_min: float, *, length: float, k: int, t: float, deadline: float
 ) -> EventKind:
     """PatrolEvent (Algorithm 8): which procedure handles the event."""
     if not feasible(d_min, t, deadline):
         return EventKind.REFUSED
     if not no_break(dn_min, t, deadline):
         return EventKind.ISOLATED
-    if no_division(length, k, dn_min, t, deadline):
+    if no_division(length, k, dn_min=dn_min, t=t, deadline=deadline):
         return EventKind.SINGLE_ROUND
     return EventKind.COOPERATE
 
@@ -90,7 +90,7 @@ class CooperatePlan:
 
 
 def cooperate_plan(
-    length: float, k: int, dn_min: float, t: float, deadline: float
+    length: float, k: int, *, dn_min: float, t: float, deadline: float
 ) -> CooperatePlan:
     """Rounds and per-pass handling of CooperateEvent, ``r`` reduced where it would overrun."""
     seed_r = max(1, math.floor((deadline - dn_min) / length + 1e-12))
@@ -100,12 +100,14 @@ def cooperate_plan(
     return CooperatePlan(r, seed_r, t / (r * k))
 
 
-def single_round_helpers(length: float, k: int, dn_min: float, t: float, deadline: float) -> int:
+def single_round_helpers(length: float, k: int, *, dn_min: float, t: float, deadline: float) -> int:
     """Eq. 4: ``n = floor(k·(T − t − dN_min) / L)`` robots behind the first can help."""
     return max(0, math.floor(k * (deadline - t - dn_min) / length + 1e-12))
 
 
-def generated_events(cycle: Cycle, k: int, n: int, seed: int, every: float | None) -> list[Event]:
+def generated_events(
+    cycle: Cycle, k: int, *, n: int, seed: int, every: float | None
+) -> list[Event]:
     """``n`` events of mixed urgency at random cycle cells, one every ``every`` (default 2L):
     in turn one with plenty of time (cooperate), one with less than a round (single round)
     and an urgent one (isolated when some robot is nearer than the next along the cycle)."""

@@ -50,6 +50,7 @@ def exact_cycle(
     graph: BlockGraph,
     costs: CostLayers,
     hint: Cycle | None = None,
+    *,
     time_limit: float = 20.0,
     workers: int = 2,
     scale: int = 1000,

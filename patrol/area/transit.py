@@ -83,8 +83,9 @@ def sipp(
     graph: FineGraph,
     res: Reservations,
     start: Cell,
-    t0: float,
     goal: Cell,
+    *,
+    t0: float = 0.0,
     goal_ok: GoalTest | None = None,
     horizon: float = INF,
 ) -> TimedPath | None:
@@ -197,7 +198,7 @@ class PrioritizedSIPP:
         out: dict[int, TimedPath] = {}
         for r in order:
             res.remove_forever(starts[r])
-            path = sipp(graph, res, starts[r], 0.0, goals[r])
+            path = sipp(graph, res, starts[r], goals[r])
             if path is None:
                 return None
             res.add_path(path)

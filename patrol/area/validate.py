@@ -30,6 +30,7 @@ def validate_trajectories(
     costs: CostLayers,
     paths: Sequence[Sequence[tuple[float, Cell]]],
     ends: Sequence[float],
+    *,
     tol: float = 1e-7,
 ) -> list[Conflict]:
     """All conflicts in ``paths`` (robot ``r`` leaves the area at ``ends[r]``)."""

@@ -199,7 +199,7 @@ class AreaDeployment(Deployment):
             keys.ctl("patrol"), self.make(PatrolStart, cycle=0, phase="ctl", ready=self.ready)
         )
         transit = [[(self.ready[r], area.init.start_of(r).cell)] for r in range(k)]
-        replica = Schedule(area.grid, area.costs, area.cycle, area.init, transit)
+        replica = Schedule(area.grid, area.costs, area.cycle, area.init, transit=transit)
         self.replica = replica
         t0 = replica.t0
         kills = sorted((t0 + x.time, x.robot) for x in self.setup.losses)
@@ -323,7 +323,12 @@ class AreaDeployment(Deployment):
             ),
         }
         events = event_impacts(
-            model.events, replica.state.windows, replica.state.settles, visits, cycle, t0
+            model.events,
+            windows=replica.state.windows,
+            settles=replica.state.settles,
+            visits=visits,
+            cycle=cycle,
+            t0=t0,
         )
         planned = {(round(v.time, 6), v.robot, v.cell) for v in model.visits}
         seen = {(round(v.time, 6), v.robot, v.cell) for v in visits}

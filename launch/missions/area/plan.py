@@ -198,7 +198,7 @@ def prepare(section: AreaPatrolConfig, seed: int, base: Path, source: str) -> Se
     k = len(positions)
     events = [Event((e.at[0], e.at[1]), e.time, e.handle, e.deadline) for e in section.events]
     g = section.generate_events
-    events += generated_events(plan.cycle, k, g.count, g.seed, g.every)
+    events += generated_events(plan.cycle, k, n=g.count, seed=g.seed, every=g.every)
     for e in events:
         if e.at not in plan.cycle.index:
             raise InputError(f"{source}: field 'events': {list(e.at)} is not a patrolled cell")

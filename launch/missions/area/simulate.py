@@ -129,8 +129,8 @@ def run_simulation(
             plan.costs,
             plan.cycle,
             setup.positions,
-            setup.events,
-            setup.losses,
+            events=setup.events,
+            losses=setup.losses,
             bw=section.bw,
             laps=section.laps,
         )
@@ -299,6 +299,7 @@ def write_stp_run(
     out: Path,
     head: StpSimulateHead,
     section: AreaPatrolConfig,
+    *,
     result: SimulationResult,
     summary: dict[str, Any],
 ) -> None:
