@@ -61,6 +61,9 @@ import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from netguide.runtime.shared import _SHARED
+from netguide.runtime.shared import shared as shared
+
 log = logging.getLogger(__name__)
 
 #: thread-count variables of the BLAS/OpenMP libraries numpy may load
@@ -84,9 +87,6 @@ DEFAULT_PRELOAD = (
     "netguide.runtime.deadlines",
 )
 PR_SET_PDEATHSIG = 1
-#: values shared with every child forked after they were set (the ``share`` request)
-_SHARED: dict[str, Any] = {}
-__spec_name__ = "netguide.launch.deploy.forkserver"
 _HEADER = struct.Struct("!I")
 MAX_FRAME = 64 * 1024 * 1024
 
@@ -126,11 +126,6 @@ def recv_frame(sock: socket.socket) -> Any | None:
     if body is None:
         return None
     return pickle.loads(body)
-
-
-def shared(key: str) -> Any | None:
-    """The value shared under ``key`` before this process was forked (``None`` if none)."""
-    return _SHARED.get(key)
 
 
 # -- process plumbing ------------------------------------------------------------------------
@@ -307,9 +302,7 @@ class _Server:
             elif op == "signal_all":
                 reply = self.signal_all(int(req["sig"]))
             elif op == "share":
-                # this file runs as __main__; children import it under its package name
-                store: dict[str, Any] = importlib.import_module(__spec_name__)._SHARED
-                store[str(req["key"])] = req.get("value")
+                _SHARED[str(req["key"])] = req.get("value")
                 reply = {"ok": True}
             else:
                 reply = {"ok": False, "error": f"unknown op {op!r}"}

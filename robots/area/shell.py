@@ -28,7 +28,9 @@ log = logging.getLogger(__name__)
 class PatrolRobot:
     """The patrol half of a robot process (see the module docstring)."""
 
-    def __init__(self, robot: int, world: World, transport: Transport, run: str, vertex: int):
+    def __init__(
+        self, robot: int, world: World, transport: Transport, *, run: str, vertex: int
+    ) -> None:
         self.robot = robot
         self.name = proc_name("robot", robot)
         self.succ = world.problem.roadmap.succ
@@ -97,8 +99,8 @@ class PatrolRobot:
 
 def main(cfg: dict[str, Any]) -> None:
     """The robot process of an area patrol: navigation to its start point, then the patrol."""
-    from netguide.launch.deploy.forkserver import shared
     from netguide.robots import shell
+    from netguide.runtime.shared import shared
 
     if not isinstance(shared(AREA_KEY), AreaWorld):
         raise RuntimeError("an area-patrol robot needs the shared patrol data")
@@ -107,6 +109,6 @@ def main(cfg: dict[str, Any]) -> None:
         vertex = nav.state.vertex
         if vertex is None:
             raise RuntimeError(f"robot {nav.robot} is not on the roadmap after the transit")
-        patrol = PatrolRobot(nav.robot, nav.world, transport, str(cfg["run"]), vertex)
+        patrol = PatrolRobot(nav.robot, nav.world, transport, run=str(cfg["run"]), vertex=vertex)
         patrol.open()
         patrol.serve()

@@ -1,0 +1,331 @@
+"""An area-patrol node's logic under ``netguide run`` as a pure state machine (docs/area-patrol.md,
+"In the runtime"): the replicated schedule, the moves each robot on the node's cells gets, the
+detection of events and robot losses, and their spread to every node by an echo algorithm
+(Chang's echo algorithm over the 1-hop links: a flood forwarded once by each node, an echo
+back along the tree it builds). It takes what the node received and returns what to send; the
+transport shell (:mod:`netguide.nodes.area_shell`) moves the messages.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from netguide.patrol.area.cycle import Cycle
+from netguide.patrol.area.events import Event
+from netguide.patrol.area.grid import Cell, CostLayers, Grid
+from netguide.patrol.area.initialization import Initialization
+from netguide.patrol.area.simulate import RobotLoss, Schedule
+from netguide.patrol.area.timeline import EPS
+from netguide.runtime.wire.area import Disturbance
+
+
+@dataclass(frozen=True)
+class AreaWorld:
+    """The read-only patrol data every process of the deployment shares."""
+
+    grid: Grid
+    costs: CostLayers
+    cycle: Cycle
+    init: Initialization
+    #: every event of the run; its index is its order key
+    events: tuple[Event, ...]
+    #: robot -> order key of its loss: after the events, the config's losses in their order,
+    #: then any other robot (the order the one-process simulation uses)
+    loss_order: dict[int, int]
+    laps: float
+    tick: float
+    #: vertex id -> cell and back
+    cells: tuple[Cell, ...]
+    ids: dict[Cell, int]
+
+
+def to_disturbance(d: Disturbance) -> Event | RobotLoss:
+    if d.what == "event":
+        if d.cell is None or d.handle is None or d.deadline is None:
+            raise ValueError("an event needs cell, handle and deadline")
+        return Event((d.cell[0], d.cell[1]), d.time, d.handle, d.deadline)
+    if d.robot is None:
+        raise ValueError("a loss needs a robot")
+    return RobotLoss(d.robot, d.time)
+
+
+# ---------------------------------------------------------------- what the node sends
+
+
+@dataclass(frozen=True)
+class Moves:
+    """To robot ``robot``: its arrivals ``(time, vertex)`` in ``cycle``."""
+
+    robot: int
+    cycle: int
+    arrivals: tuple[tuple[float, int], ...]
+
+
+@dataclass(frozen=True)
+class FloodTo:
+    """To neighbour ``dst``: the disturbance ``origin`` detected."""
+
+    dst: int
+    cycle: int
+    origin: int
+    disturbance: Disturbance
+
+
+@dataclass(frozen=True)
+class EchoTo:
+    """To neighbour ``dst`` (the one the flood came from first): my subtree has it."""
+
+    dst: int
+    origin: int
+    order: int
+
+
+@dataclass(frozen=True)
+class Report:
+    """To the orchestrator after ``cycle``: when something must happen next, when the run
+    ends, what the node detected, its counters and how long the cycle's work took."""
+
+    cycle: int
+    next_time: float
+    end_time: float
+    detected: tuple[Disturbance, ...]
+    counts: dict[str, int]
+    busy_ms: float
+
+
+Out = Moves | FloodTo | EchoTo | Report
+
+
+@dataclass
+class _Flood:
+    parent: int | None
+    waiting: set[int] = field(default_factory=set)
+
+
+@dataclass
+class _Held:
+    """The cycle's report, held back until the node's own floods have echoed."""
+
+    cycle: int
+    next_time: float
+    end_time: float
+    detected: tuple[Disturbance, ...]
+    busy_ms: float
+
+
+class PatrolCore:
+    """The patrol half of node ``node``: ``owner[v]`` is the node owning vertex ``v``,
+    ``neighbours`` the node's 1-hop neighbours; ``clock`` times the cycle's work."""
+
+    def __init__(
+        self,
+        node: int,
+        area: AreaWorld,
+        *,
+        owner: npt.NDArray[np.int32] | Sequence[int],
+        neighbours: Sequence[int],
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        self.node = node
+        self.area = area
+        self.owner = owner
+        self.neighbours = tuple(neighbours)
+        self.clock = clock
+        self.schedule: Schedule | None = None
+        self.k = 0
+        self.prev: float | None = None
+        self.alive: set[int] = set()
+        self.ever_alive: set[int] = set()
+        self.lost: set[int] = set()  # robots whose loss is known (offered)
+        self.detected_events: set[int] = set()
+        self.mine = [i for i, e in enumerate(area.events) if self._owner_of(e.at) == node]
+        self.floods: dict[tuple[int, int], _Flood] = {}
+        self.done: set[tuple[int, int]] = set()
+        self.held: _Held | None = None
+        self.counts: dict[str, int] = {}
+
+    def count(self, what: str, n: int = 1) -> None:
+        self.counts[what] = self.counts.get(what, 0) + n
+
+    def _owner_of(self, cell: Cell) -> int:
+        return int(self.owner[self.area.ids[cell]])
+
+    # -- inputs ------------------------------------------------------------------------------
+
+    def liveliness(self, robot: int, alive: bool) -> None:
+        """Robot ``robot``'s liveliness token appeared (``alive``) or went."""
+        if alive:
+            self.alive.add(robot)
+            self.ever_alive.add(robot)
+        else:
+            self.alive.discard(robot)
+
+    def start(self, ready: Sequence[float]) -> None:
+        """The transit is over: robot ``r`` reached its start point at ``ready[r]``."""
+        area = self.area
+        self.k = len(ready)
+        transit = [[(float(ready[r]), area.init.start_of(r).cell)] for r in range(self.k)]
+        self.schedule = Schedule(area.grid, area.costs, area.cycle, area.init, transit=transit)
+
+    def tick(self, cycle: int, now: float) -> list[Out]:
+        """Patrol cycle ``cycle`` ends at ``now``: moves for the robots on my cells, floods of
+        what I detected, and my report once nothing of mine is still flooding."""
+        s = self.schedule
+        if s is None:
+            self.count("tick_before_start")
+            return []
+        began = self.clock()
+        s.advance(now)
+        out: list[Out] = self._moves(s, cycle, now)
+        detected = self._detect(s, now)
+        for d in detected:
+            self._offer(d)
+            key = (self.node, d.order)
+            self.floods[key] = _Flood(None, set(self.neighbours))
+            out += [FloodTo(nb, cycle, self.node, d) for nb in self.neighbours]
+            if not self.neighbours:
+                out += self._finish(key)
+        self.prev = now
+        self.held = _Held(
+            cycle,
+            self._next_time(s, now),
+            self._end_time(s),
+            tuple(detected),
+            1000.0 * (self.clock() - began),
+        )
+        if not self._flooding():
+            out += self.flush()
+        return out
+
+    def flood(self, nb: int, cycle: int, origin: int, d: Disturbance) -> list[Out]:
+        """Neighbour ``nb`` forwards the disturbance ``origin`` detected."""
+        key = (origin, d.order)
+        if key in self.floods or key in self.done:
+            return self.echo(nb, *key)  # a neighbour that has it already: as good as its echo
+        try:
+            self._offer(d)
+        except ValueError:
+            self.count("dropped_schema")
+            return []
+        waiting = set(self.neighbours) - {nb}
+        self.floods[key] = _Flood(nb, waiting)
+        out: list[Out] = [FloodTo(other, cycle, origin, d) for other in sorted(waiting)]
+        if not waiting:
+            out += self._finish(key)
+        return out
+
+    def echo(self, nb: int, origin: int, order: int) -> list[Out]:
+        """Neighbour ``nb``'s subtree has the disturbance ``(origin, order)``."""
+        key = (origin, order)
+        f = self.floods.get(key)
+        if f is None:
+            return []
+        f.waiting.discard(nb)
+        return self._finish(key) if not f.waiting else []
+
+    @property
+    def holding(self) -> bool:
+        """Whether a report waits for echoes."""
+        return self.held is not None
+
+    def flush(self) -> list[Out]:
+        """The held report, now (its echoes came back, or the shell stopped waiting)."""
+        h = self.held
+        if h is None:
+            return []
+        self.held = None
+        counts = dict(self.counts)
+        return [Report(h.cycle, h.next_time, h.end_time, h.detected, counts, h.busy_ms)]
+
+    # -- the patrol --------------------------------------------------------------------------
+
+    def _moves(self, s: Schedule, cycle: int, now: float) -> list[Out]:
+        out: list[Out] = []
+        for r in range(self.k):
+            if not s.working(r):
+                continue
+            here = s.cell_at(r, self.prev if self.prev is not None else now)
+            if here is None or self._owner_of(here) != self.node:
+                continue
+            arrivals = s.arrivals(r, self.prev, now) if self.prev is not None else []
+            ids = self.area.ids
+            out.append(Moves(r, cycle, tuple((t, ids[c]) for t, c in arrivals)))
+            self.count("itineraries")
+        return out
+
+    def _detect(self, s: Schedule, now: float) -> list[Disturbance]:
+        out: list[Disturbance] = []
+        for i in self.mine:
+            e = self.area.events[i]
+            if i not in self.detected_events and s.t0 + e.time <= now + EPS:
+                self.detected_events.add(i)
+                out.append(
+                    Disturbance(
+                        what="event",
+                        order=i,
+                        time=e.time,
+                        cell=[e.at[0], e.at[1]],
+                        handle=e.handle,
+                        deadline=e.deadline,
+                    )
+                )
+        for r in range(self.k):
+            if r in self.lost or r in self.alive or r not in self.ever_alive:
+                continue
+            if not s.working(r):
+                continue
+            here = s.cell_at(r, now)
+            if here is None or self._owner_of(here) != self.node:
+                continue
+            order = self.area.loss_order[r]
+            out.append(Disturbance(what="loss", order=order, time=now - s.t0, robot=r))
+        return out
+
+    def _next_time(self, s: Schedule, now: float) -> float:
+        nxt = now + self.area.tick
+        for i in self.mine:
+            if i not in self.detected_events:
+                nxt = min(nxt, max(now, s.t0 + self.area.events[i].time))
+        due = s.due()
+        if due is not None and due > now + EPS:
+            nxt = min(nxt, due)
+        return nxt
+
+    def _end_time(self, s: Schedule) -> float:
+        """When the run ends as far as this node knows: ``laps`` cycles after the last
+        disturbance settled, and at least that long after each event it has yet to see."""
+        end = s.end_time(self.area.laps)
+        tail = self.area.laps * self.area.cycle.length
+        for i in self.mine:
+            if i not in self.detected_events:
+                end = max(end, s.t0 + self.area.events[i].time + tail)
+        return end
+
+    def _offer(self, d: Disturbance) -> None:
+        if self.schedule is None:
+            return
+        what = to_disturbance(d)
+        if isinstance(what, RobotLoss):
+            self.lost.add(what.robot)
+        self.schedule.offer(what, d.order)
+        self.count("disturbances")
+
+    # -- the echo algorithm ------------------------------------------------------------------
+
+    def _flooding(self) -> bool:
+        """Whether a disturbance this node detected is still spreading."""
+        return any(f.parent is None for f in self.floods.values())
+
+    def _finish(self, key: tuple[int, int]) -> list[Out]:
+        f = self.floods.pop(key)
+        self.done.add(key)
+        if f.parent is not None:
+            return [EchoTo(f.parent, key[0], key[1])]
+        if self.held is not None and not self._flooding():
+            return self.flush()
+        return []
