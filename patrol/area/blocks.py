@@ -111,15 +111,16 @@ def _build(grid: Grid, source: str, offset: Cell, component: Component) -> Block
     return BlockGraph(tuple(blocks), tuple(edges), free, offset)
 
 
+def find_root(parent: dict[Block, Block], b: Block) -> Block:
+    """The root of ``b``'s set in the union-find forest ``parent`` (with path halving)."""
+    while parent[b] != b:
+        parent[b] = parent[parent[b]]
+        b = parent[b]
+    return b
+
+
 def _components(blocks: list[Block], edges: list[BlockEdge]) -> dict[Block, Block]:
     parent = {b: b for b in blocks}
-
-    def find(b: Block) -> Block:
-        while parent[b] != b:
-            parent[b] = parent[parent[b]]
-            b = parent[b]
-        return b
-
     for u, v in edges:
-        parent[find(u)] = find(v)
-    return {b: find(b) for b in blocks}
+        parent[find_root(parent, u)] = find_root(parent, v)
+    return {b: find_root(parent, b) for b in blocks}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -107,17 +107,6 @@ class _Flood:
     waiting: set[int] = field(default_factory=set)
 
 
-@dataclass
-class _Held:
-    """The cycle's report, held back until the node's own floods have echoed."""
-
-    cycle: int
-    next_time: float
-    end_time: float
-    detected: tuple[Disturbance, ...]
-    busy_ms: float
-
-
 class PatrolCore:
     """The patrol half of node ``node``: ``owner[v]`` is the node owning vertex ``v``,
     ``neighbours`` the node's 1-hop neighbours; ``clock`` times the cycle's work."""
@@ -146,7 +135,8 @@ class PatrolCore:
         self.mine = [i for i, e in enumerate(area.events) if self._owner_of(e.at) == node]
         self.floods: dict[tuple[int, int], _Flood] = {}
         self.done: set[tuple[int, int]] = set()
-        self.held: _Held | None = None
+        #: the cycle's report, held back until the node's own floods have echoed
+        self.held: Report | None = None
         self.counts: dict[str, int] = {}
 
     def count(self, what: str, n: int = 1) -> None:
@@ -191,11 +181,12 @@ class PatrolCore:
             if not self.neighbours:
                 out += self._finish(key)
         self.prev = now
-        self.held = _Held(
+        self.held = Report(
             cycle,
             self._next_time(s, now),
             self._end_time(s),
             tuple(detected),
+            {},
             1000.0 * (self.clock() - began),
         )
         if not self._flooding():
@@ -235,12 +226,11 @@ class PatrolCore:
 
     def flush(self) -> list[Out]:
         """The held report, now (its echoes came back, or the shell stopped waiting)."""
-        h = self.held
-        if h is None:
+        held = self.held
+        if held is None:
             return []
         self.held = None
-        counts = dict(self.counts)
-        return [Report(h.cycle, h.next_time, h.end_time, h.detected, counts, h.busy_ms)]
+        return [replace(held, counts=dict(self.counts))]
 
     # -- the patrol --------------------------------------------------------------------------
 

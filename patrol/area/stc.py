@@ -18,7 +18,14 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from netguide.patrol.area.blocks import Block, BlockEdge, BlockGraph, block_cells, block_of
+from netguide.patrol.area.blocks import (
+    Block,
+    BlockEdge,
+    BlockGraph,
+    block_cells,
+    block_of,
+    find_root,
+)
 from netguide.patrol.area.cycle import Cycle, World, make_cycle
 from netguide.patrol.area.errors import DisconnectedBlockGraphError, STPError
 from netguide.patrol.area.grid import Cell, CostLayers
@@ -89,16 +96,9 @@ def side_cost(
 def kruskal(nodes: Iterable[Block], weighted: list[tuple[float, BlockEdge]]) -> list[BlockEdge]:
     """Kruskal's minimum spanning tree (ties broken by the edge itself, so it is deterministic)."""
     parent = {n: n for n in nodes}
-
-    def find(n: Block) -> Block:
-        while parent[n] != n:
-            parent[n] = parent[parent[n]]
-            n = parent[n]
-        return n
-
     tree: list[BlockEdge] = []
     for _, (u, v) in sorted(weighted):
-        ru, rv = find(u), find(v)
+        ru, rv = find_root(parent, u), find_root(parent, v)
         if ru != rv:
             parent[ru] = rv
             tree.append((u, v))
