@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from netguide.runtime.wire import area as am
 from netguide.runtime.wire import fence as fm
 from netguide.runtime.wire import messages as m
 
@@ -110,6 +111,14 @@ SAMPLES += [
         pieces=[fm.PieceWire(index=0, stay=_STAY)],
         stats=fm.TeamStats(sent={"ready": 4}, retries={"ready": 1}, latencies_ms=[5.5]),
     ),
+    am.PatrolStart(**ENV, ready=[3.0, -1.0]),
+    am.PatrolTick(**ENV, time=12.5),
+    am.PatrolReady(**ENV),
+    am.Itinerary(**ENV, robot=1, times=[12.5, 13.0], vertices=[4, 5]),
+    am.PatrolState(**ENV, robot=1, vertex=5, times=[13.0], vertices=[5], refused=0),
+    am.Flood(**ENV, origin=2, disturbance=am.Disturbance(what="loss", order=4, time=9.0, robot=1)),
+    am.Echo(**ENV, origin=2, order=4),
+    am.PatrolMetrics(**ENV, end_time=80.0, counts={"itineraries": 2}),
 ]
 
 
