@@ -38,10 +38,12 @@ from typing import Any
 
 import numpy as np
 
-from netguide.launch.cli.area import Setup, SimConfig, prepare, summary_of
+from netguide.launch.config.area import AreaPatrolConfig
 from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError, RunFailed
+from netguide.launch.missions.area.plan import Setup, prepare
 from netguide.launch.missions.area.simulate import SECTION, area_config, roadmap_of, write_area_run
+from netguide.launch.missions.area.summary import summary_of
 from netguide.launch.missions.navigate.deploy import PRELOAD, Deployment
 from netguide.launch.missions.navigate.outputs import write_navigation
 from netguide.launch.missions.navigate.simulate import NavResult, build_network
@@ -96,7 +98,7 @@ class AreaDeployment(Deployment):
         cfg: Config,
         nav_cfg: Config,
         *,
-        sim: SimConfig,
+        sim: AreaPatrolConfig,
         setup: Setup,
         area: AreaWorld,
         problem: Problem,
@@ -187,7 +189,7 @@ class AreaDeployment(Deployment):
             keys.ctl("patrol"), self.make(PatrolStart, cycle=0, phase="ctl", ready=self.ready)
         )
         transit = [[(self.ready[r], area.init.start_of(r).cell)] for r in range(k)]
-        replica = Schedule(area.grid, area.costs, area.cycle, area.init, transit)
+        replica = Schedule(area.grid, area.costs, area.cycle, area.init, transit=transit)
         self.replica = replica
         t0 = replica.t0
         kills = sorted((t0 + x.time, x.robot) for x in self.setup.losses)
@@ -283,7 +285,12 @@ class AreaDeployment(Deployment):
             ),
         }
         events = event_impacts(
-            model.events, replica.state.windows, replica.state.settles, visits, cycle, t0
+            model.events,
+            windows=replica.state.windows,
+            settles=replica.state.settles,
+            visits=visits,
+            cycle=cycle,
+            t0=t0,
         )
         planned = {(round(v.time, 6), v.robot, v.cell) for v in model.visits}
         seen = {(round(v.time, 6), v.robot, v.cell) for v in visits}
@@ -370,10 +377,10 @@ class AreaDeployment(Deployment):
             self.root,
             self.area_cfg,
             self.sim,
-            result,
-            self.setup.plan,
-            summary,
-            time.perf_counter() - wall,  # wall_s: the whole run, writing included
+            result=result,
+            plan=self.setup.plan,
+            summary=summary,
+            start=time.perf_counter() - wall,  # wall_s: the whole run, writing included
         )
         if self.failure is not None:
             raise RunFailed(f"{self.failure} (run directory {self.root})")
@@ -404,7 +411,7 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         kills.append((f.cycle, int(ident)))
     cfg = cfg.model_copy(update={"faults": []})
     sim = area_config(cfg, where)
-    setup = prepare(sim, where, SECTION)
+    setup = prepare(sim, cfg.seed, where, SECTION)
     plan = setup.plan
     graph = FineGraph(plan.grid, plan.costs)
     init = initialize(graph, plan.cycle, list(setup.positions), sim.bw)
