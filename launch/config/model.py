@@ -149,3 +149,19 @@ def load_config(
 
 def dump_config(cfg: Config) -> str:
     return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
+
+
+def check_top_level(cfg: Config, section: str) -> None:
+    """Top-level sections a patrol mission cannot honour are an error, not silently ignored."""
+    if cfg.faults:
+        raise InputError(f"field 'faults': not supported by mission {cfg.mission} in simulate")
+    if getattr(cfg, section) is None:
+        raise InputError(
+            f"field '{section}': missing; mission {cfg.mission} needs this section "
+            f"(see launch/defaults/{cfg.mission}.yaml)"
+        )
+
+
+def top_level_robots(cfg: Config) -> int | None:
+    """``robots.count`` when the config (or ``--set``) gave a top-level ``robots`` section."""
+    return cfg.robots.count if "robots" in cfg.model_fields_set else None

@@ -22,7 +22,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from netguide.launch.config.area import AreaPatrolConfig, AreaRobots, StpSimulateHead
-from netguide.launch.config.model import Config, dump_config
+from netguide.launch.config.model import Config, check_top_level, dump_config, top_level_robots
 from netguide.launch.errors import InputError
 from netguide.launch.missions.area.plan import Plan, prepare
 from netguide.launch.missions.area.summary import summary_of
@@ -59,22 +59,6 @@ def validate_section(model: type[M], raw: dict[str, Any], section: str) -> M:
         where = f"{section}.{loc}" if loc else section
         msg = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
         raise InputError(f"field '{where}': {msg}") from None
-
-
-def check_top_level(cfg: Config, section: str) -> None:
-    """Top-level sections a patrol mission cannot honour are an error, not silently ignored."""
-    if cfg.faults:
-        raise InputError(f"field 'faults': not supported by mission {cfg.mission} in simulate")
-    if getattr(cfg, section) is None:
-        raise InputError(
-            f"field '{section}': missing; mission {cfg.mission} needs this section "
-            f"(see launch/defaults/{cfg.mission}.yaml)"
-        )
-
-
-def top_level_robots(cfg: Config) -> int | None:
-    """``robots.count`` when the config (or ``--set``) gave a top-level ``robots`` section."""
-    return cfg.robots.count if "robots" in cfg.model_fields_set else None
 
 
 def _absolute(path: str | None, base: Path) -> str | None:

@@ -38,9 +38,8 @@ from netguide.launch.config.fence import (
     FencePatrolConfig,
     NoiseConfig,
 )
-from netguide.launch.config.model import Config, dump_config
+from netguide.launch.config.model import Config, check_top_level, dump_config, top_level_robots
 from netguide.launch.errors import InputError
-from netguide.launch.missions.area.simulate import check_top_level, top_level_robots
 from netguide.launch.missions.fence.inputs import build_experiment
 from netguide.launch.output.rundir import RunDir
 from netguide.patrol.fence import experiment as fexp
