@@ -3,7 +3,7 @@ planning cycle").
 
 :class:`NodeShell` moves messages and enforces deadlines around the pure
 :class:`~netguide.nodes.planner.NodePlanner`; it hands the planner, phase by phase, exactly
-what :class:`~netguide.launch.missions.navigate.engine.InProcessNetwork` hands it in ``netguide simulate`` when
+what :class:`~netguide.launch.navigation.engine.InProcessNetwork` hands it in ``netguide simulate`` when
 nothing is lost or late, so both produce the same plans. One cycle::
 
     ping its robots  -> reports        (robots expected: see below; deadline)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from netguide.launch.config.model import Config, load_config
-from netguide.launch.missions.navigate.simulate import NavResult, build_network, simulate_navigation
+from netguide.launch.navigation.simulate import NavResult, build_network, simulate_navigation
 from netguide.launch.scenarios import Problem, build_problem
 from netguide.launch.validate import validate_plan
 from netguide.nodes.network import SensorNetwork

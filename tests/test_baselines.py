@@ -17,7 +17,7 @@ import pytest
 from netguide.launch.config.model import Config, load_config
 from netguide.launch.errors import InputError
 from netguide.launch.missions.navigate.baselines import paths_to_frames, run_baseline
-from netguide.launch.missions.navigate.outputs import metrics_rows
+from netguide.launch.navigation.outputs import metrics_rows
 from netguide.launch.output.metrics import summarize
 from netguide.launch.scenarios import Problem
 from netguide.launch.validate import validate_plan

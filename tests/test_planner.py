@@ -65,7 +65,7 @@ def test_without_acceleration_and_penalty_still_safe():
 def test_two_agents_that_must_let_each_other_pass():
     """The seed's Figure 2(c): prioritised planning fails here in either order (see
     tests/test_baselines.py); the network-guided planner lets one robot step into the pocket."""
-    from netguide.launch.missions.navigate.simulate import simulate_navigation
+    from netguide.launch.navigation.simulate import simulate_navigation
     from netguide.launch.scenarios import Problem
     from tests.fixtures_fig2c import fig2c
 
@@ -148,7 +148,7 @@ def test_enforcement_never_creates_a_conflict(seed):
 
 
 def _parked_in_corridor(sensors: int):
-    from netguide.launch.missions.navigate.simulate import simulate_navigation
+    from netguide.launch.navigation.simulate import simulate_navigation
     from netguide.launch.scenarios import Problem
     from tests.fixtures_fig2c import fig2c
 
@@ -241,7 +241,7 @@ def test_keep_right_leads_a_lone_robot_home_without_circling():
     """A robot alone follows the keep-right table: every move lowers it, so it arrives. (Here,
     choosing among the shortest-path candidates alone by their keep-right cost, the robot
     circled 141 - 28 - 42 for ever.)"""
-    from netguide.launch.missions.navigate.simulate import simulate_navigation
+    from netguide.launch.navigation.simulate import simulate_navigation
     from netguide.launch.roadmaps import sparse_random
     from netguide.launch.scenarios import Problem
 

@@ -8,7 +8,7 @@ import pytest
 from netguide.launch.config.model import Config, load_config
 from netguide.launch.config.navigate import PlannerConfig
 from netguide.launch.errors import InputError
-from netguide.launch.missions.navigate.simulate import planner_params
+from netguide.launch.navigation.simulate import planner_params
 from netguide.nodes.params import KNOB, PlannerParams
 
 HINTS = typing.get_type_hints(PlannerParams)

@@ -21,8 +21,8 @@ from netguide.launch.bench.navigate import PAPER_ENVS
 from netguide.launch.cli.run import simulate_to
 from netguide.launch.config.model import Config, load_config
 from netguide.launch.missions import run_deployment
-from netguide.launch.missions.navigate.deploy import Deployment
-from netguide.launch.missions.navigate.simulate import build_network
+from netguide.launch.navigation.deploy import Deployment
+from netguide.launch.navigation.simulate import build_network
 from netguide.launch.scenarios import build_problem
 from netguide.runtime.faults import parse_faults
 from netguide.runtime.wire.messages import Info, RobotReport, Selection

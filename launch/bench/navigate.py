@@ -209,7 +209,7 @@ def mapf_jobs(
 def run_job(job: Job) -> dict[str, Any]:
     """One simulate run; returns its row (never raises: a failure is a row with ``error``)."""
     from netguide.launch.config.model import load_config
-    from netguide.launch.missions.navigate.simulate import (
+    from netguide.launch.navigation.simulate import (
         build_network,
         monitor_collisions,
         simulate_navigation,

@@ -20,9 +20,9 @@ Entry = Callable[[Config, Path | None, Path], dict[str, Any]]
 
 
 def _simulate_navigate(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
-    from netguide.launch.missions.navigate.outputs import simulate_and_write
+    from netguide.launch.missions.navigate.simulate import simulate_mission
 
-    return simulate_and_write(cfg, base, out)
+    return simulate_mission(cfg, base, out)
 
 
 def _deploy_navigate(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:

@@ -44,9 +44,9 @@ from netguide.launch.errors import InputError, RunFailed
 from netguide.launch.missions.area.plan import Setup, prepare
 from netguide.launch.missions.area.simulate import SECTION, area_config, roadmap_of, write_area_run
 from netguide.launch.missions.area.summary import summary_of
-from netguide.launch.missions.navigate.deploy import PRELOAD, Deployment
-from netguide.launch.missions.navigate.outputs import write_navigation
-from netguide.launch.missions.navigate.simulate import NavResult, build_network
+from netguide.launch.navigation.deploy import PRELOAD, Deployment
+from netguide.launch.navigation.outputs import write_navigation
+from netguide.launch.navigation.simulate import NavResult, build_network
 from netguide.nodes.area_shell import AREA_KEY, AreaWorld, to_disturbance
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.problem import Problem

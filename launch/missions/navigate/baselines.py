@@ -9,7 +9,7 @@ with Standley's operator decomposition). They need every robot on its start at c
 The plan becomes the same frames a simulated run records (``frames[t][robot]`` = vertex, or
 ``None`` off the roadmap): with ``on_arrival: stay`` a robot stays on its goal to the last frame;
 with ``exit`` it is shown on its goal for one frame and is ``None`` afterwards. The planning
-happens once, so the first :class:`~netguide.launch.missions.navigate.engine.CycleRecord` carries the whole
+happens once, so the first :class:`~netguide.launch.navigation.engine.CycleRecord` carries the whole
 planning time and the others none. When the planner fails (a robot without a path, the time or
 node limit), the result has only the initial frame, no records, ``stuck=True``, and ``extra``
 says why (``baseline_failed``, ``stuck_reason``).
@@ -23,8 +23,8 @@ from typing import Any
 
 from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError
-from netguide.launch.missions.navigate.engine import CycleRecord
-from netguide.launch.missions.navigate.simulate import NavResult, max_cycles
+from netguide.launch.navigation.engine import CycleRecord
+from netguide.launch.navigation.simulate import NavResult, max_cycles
 from netguide.launch.scenarios import Problem
 from netguide.nodes.baselines.coupled import plan_coupled
 from netguide.nodes.baselines.prioritized import (

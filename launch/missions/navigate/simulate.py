@@ -1,165 +1,31 @@
-"""``netguide simulate``: a navigation mission in one process, deterministic.
-
-The robots are :class:`~netguide.robots.state.RobotState` values, the nodes run in an
-:class:`~netguide.launch.missions.navigate.engine.InProcessNetwork`; each cycle the robots report, the network
-plans, the robots execute, and a monitor records every robot's position from the robots' own
-state and checks them independently of the planner (:func:`~netguide.launch.validate.validate_plan`).
-"""
+"""``netguide simulate`` for the navigate mission: the network-guided planner in one process
+(or a one-process baseline), written as a run directory (docs/navigate.md)."""
 
 from __future__ import annotations
 
-import logging
-import sys
-import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from netguide.launch.config.model import Config
-from netguide.launch.missions.navigate.engine import CycleRecord, InProcessNetwork
-from netguide.launch.scenarios import Problem
-from netguide.launch.validate import validate_plan
-from netguide.nodes.network import SensorNetwork, lattice_layout
-from netguide.nodes.planner import PlannerParams
-from netguide.nodes.protocol import Status
-from netguide.robots.state import RobotState
-
-log = logging.getLogger(__name__)
-
-
-def planner_params(cfg: Config) -> PlannerParams:
-    return cfg.planner.params(on_arrival=cfg.robots.on_arrival, seed=cfg.seed)
+from netguide.launch.missions.navigate.baselines import run_baseline
+from netguide.launch.navigation.outputs import write_navigation
+from netguide.launch.navigation.simulate import (
+    build_network,
+    max_cycles,
+    simulate_navigation,
+    terminal_progress,
+)
+from netguide.launch.scenarios import build_problem
 
 
-def build_network(cfg: Config, problem: Problem) -> SensorNetwork:
-    from netguide.launch.errors import InputError
-    from netguide.nodes.network import DisconnectedNetwork
-
-    try:
-        return SensorNetwork.build(
-            problem.roadmap, lattice_layout(problem.roadmap, cfg.sensors.count)
-        )
-    except DisconnectedNetwork as err:
-        raise InputError(f"sensors.count {cfg.sensors.count}: {err}") from err
-
-
-def max_cycles(cfg: Config, problem: Problem) -> int:
-    if cfg.limits.max_cycles is not None:
-        return cfg.limits.max_cycles
-    return 10 * problem.roadmap.n + 10 * len(problem.starts)
-
-
-def initial_robots(problem: Problem) -> list[RobotState]:
-    robots = [
-        RobotState(robot=r, start=s, goal=g, on_arrival=problem.on_arrival)
-        for r, (s, g) in enumerate(zip(problem.starts, problem.goals, strict=True))
-    ]
-    if problem.queue:
-        # the head of every entry queue stands on its entry vertex in the first frame
-        taken: set[int] = set()
-        for rb in robots:
-            if rb.start not in taken:
-                rb.place()
-                taken.add(rb.start)
-    else:
-        for rb in robots:
-            rb.place()
-    return robots
-
-
-def finished(robots: list[RobotState], on_arrival: str) -> bool:
-    if on_arrival == "exit":
-        return all(rb.status is Status.DONE for rb in robots)
-    return all(rb.vertex == rb.goal for rb in robots)
-
-
-@dataclass
-class NavResult:
-    frames: list[dict[int, int | None]]
-    records: list[CycleRecord]
-    stuck: bool
-    stuck_robots: list[int] = field(default_factory=list)
-    wall_s: float = 0.0
-    refused: int = 0
-
-
-Progress = Callable[[int, int, int, float], None]
-
-
-def terminal_progress(total: int) -> Progress | None:
-    """A live progress line on a terminal (stderr), for runs longer than a moment."""
-    if not sys.stderr.isatty():
-        return None
-    t0 = time.monotonic()
-
-    def show(cycle: int, arrived: int, robots: int, ms: float) -> None:
-        if time.monotonic() - t0 < 2.0 and cycle < total:
-            return
-        sys.stderr.write(f"\rcycle {cycle}  arrived {arrived}/{robots}  planning {ms:7.1f} ms ")
-        sys.stderr.flush()
-
-    return show
-
-
-def simulate_navigation(
-    cfg: Config,
-    problem: Problem,
-    network: SensorNetwork,
-    *,
-    progress: Progress | None = None,
-    count_bytes: bool = True,
-) -> NavResult:
-    params = planner_params(cfg)
-    engine = InProcessNetwork(problem.roadmap, network, params, count_bytes=count_bytes)
-    robots = initial_robots(problem)
-    succ = problem.roadmap.succ
-    frames: list[dict[int, int | None]] = [{rb.robot: rb.vertex for rb in robots}]
-    records: list[CycleRecord] = []
-    limit = max_cycles(cfg, problem)
-    still = 0
-    stuck = False
-    t0 = time.perf_counter()
-    for cycle in range(limit):
-        if finished(robots, problem.on_arrival):
-            break
-        reports = [rb.report() for rb in robots if rb.status is not Status.DONE]
-        actions, rec = engine.plan(cycle, reports)
-        records.append(rec)
-        for rb in robots:
-            rb.apply(actions.get(rb.robot), succ)
-        frame = {rb.robot: rb.vertex for rb in robots}
-        changed = frame != frames[-1]
-        frames.append(frame)
-        still = 0 if changed else still + 1
-        if progress is not None:
-            arrived = sum(1 for rb in robots if rb.status is Status.DONE or rb.vertex == rb.goal)
-            progress(cycle + 1, arrived, len(robots), rec.planning_ms)
-        if still >= cfg.limits.stall_cycles:
-            stuck = True
-            break
-    else:
-        stuck = not finished(robots, problem.on_arrival)
-    if not stuck and not finished(robots, problem.on_arrival):
-        stuck = True
-    stuck_robots = [
-        rb.robot for rb in robots if rb.status is not Status.DONE and rb.vertex != rb.goal
-    ]
-    return NavResult(
-        frames=frames,
-        records=records,
-        stuck=stuck,
-        stuck_robots=stuck_robots if stuck else [],
-        wall_s=time.perf_counter() - t0,
-        refused=sum(rb.refused for rb in robots),
-    )
-
-
-def monitor_collisions(problem: Problem, frames: list[dict[int, int | None]]) -> tuple[int, Any]:
-    check = validate_plan(
-        problem.roadmap.edges(),
-        problem.roadmap.directed,
-        frames,
-        starts=dict(enumerate(problem.starts)),
-        goals=dict(enumerate(problem.goals)) if problem.on_arrival == "exit" else None,
-    )
-    return check.collisions, check
+def simulate_mission(
+    cfg: Config, base: Path | None, out: Path, quiet: bool = False
+) -> dict[str, Any]:
+    problem = build_problem(cfg, base)
+    if cfg.planner.kind != "maxplus":
+        result, extra = run_baseline(cfg, problem)
+        return write_navigation(cfg, problem, None, result, out, processes=1, extra=extra)
+    network = build_network(cfg, problem)
+    progress = None if quiet else terminal_progress(max_cycles(cfg, problem))
+    result = simulate_navigation(cfg, problem, network, progress=progress)
+    return write_navigation(cfg, problem, network, result, out, processes=1)

@@ -8,17 +8,14 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.config.model import Config, dump_config
-from netguide.launch.missions.navigate.simulate import (
+from netguide.launch.navigation.simulate import (
     NavResult,
-    build_network,
     max_cycles,
     monitor_collisions,
-    simulate_navigation,
-    terminal_progress,
 )
 from netguide.launch.output.metrics import summarize
 from netguide.launch.output.rundir import RunDir
-from netguide.launch.scenarios import Problem, build_problem
+from netguide.launch.scenarios import Problem
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.protocol import PHASES
 
@@ -118,18 +115,3 @@ def write_navigation(
 
     write_report(out)
     return summary
-
-
-def simulate_and_write(
-    cfg: Config, base: Path | None, out: Path, quiet: bool = False
-) -> dict[str, Any]:
-    problem = build_problem(cfg, base)
-    if cfg.planner.kind != "maxplus":
-        from netguide.launch.missions.navigate.baselines import run_baseline
-
-        result, extra = run_baseline(cfg, problem)
-        return write_navigation(cfg, problem, None, result, out, processes=1, extra=extra)
-    network = build_network(cfg, problem)
-    progress = None if quiet else terminal_progress(max_cycles(cfg, problem))
-    result = simulate_navigation(cfg, problem, network, progress=progress)
-    return write_navigation(cfg, problem, network, result, out, processes=1)

@@ -15,7 +15,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-from netguide.launch.missions.navigate.simulate import monitor_collisions
+from netguide.launch.navigation.simulate import monitor_collisions
 from netguide.launch.scenarios import Problem
 from netguide.runtime.wire.messages import State
 

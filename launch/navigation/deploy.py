@@ -1,0 +1,381 @@
+"""``netguide run`` of a navigation: one process per sensor node and per robot over Zenoh.
+
+The deployment (docs/runtime.md, "Navigation deployment") fills in the skeleton of
+:mod:`netguide.launch.deploy.skeleton`: it shares the :class:`~netguide.nodes.world.World`, forks
+the nodes, then the robots, waits for every robot's initial state, ticks cycles (``lockstep``)
+or starts the clock (``realtime``), stops as ``simulate_navigation`` does, and writes the run
+directory from the robots' own states and the nodes' metrics.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from netguide.launch.config.model import Config
+from netguide.launch.deploy.skeleton import READY_TIMEOUT_S, Child, MissionDeployment
+from netguide.launch.deploy.supervisor import ExitEvent
+from netguide.launch.errors import RunFailed
+from netguide.launch.navigation.engine import CycleRecord
+from netguide.launch.navigation.monitor import Monitor
+from netguide.launch.navigation.outputs import write_navigation
+from netguide.launch.navigation.simulate import (
+    NavResult,
+    initial_robots,
+    max_cycles,
+    planner_params,
+    terminal_progress,
+)
+from netguide.nodes.network import SensorNetwork
+from netguide.nodes.problem import Problem
+from netguide.nodes.protocol import PHASES, Status
+from netguide.nodes.world import WORLD_KEY, World
+from netguide.runtime.faults import FaultSpec, RestartFault
+from netguide.runtime.keys import parse_key
+from netguide.runtime.transport import Delivery, LivelinessEvent
+from netguide.runtime.wire.messages import Ack, Heartbeat, Metrics, Start, State
+from netguide.runtime.wire.messages import Tick as TickMsg
+
+log = logging.getLogger(__name__)
+
+NODE_TARGET = "netguide.nodes.shell:main"
+ROBOT_TARGET = "netguide.robots.shell:main"
+PRELOAD: tuple[str, ...] = (
+    "netguide.nodes.shell",
+    "netguide.robots.shell",
+    "netguide.nodes.planner",
+    "netguide.launch.scenarios",
+    "scipy.sparse.csgraph",
+)
+
+
+@dataclass
+class _Inbox:
+    acks: dict[int, set[int]] = field(default_factory=dict)
+    ack_t: dict[int, float] = field(default_factory=dict)
+    metrics: dict[int, dict[str, Metrics]] = field(default_factory=dict)
+    alive: set[str] = field(default_factory=set)
+    received: Counter[str] = field(default_factory=Counter)
+    exits: list[dict[str, Any]] = field(default_factory=list)
+
+
+def _aggregate(metrics: dict[str, Metrics], planning_ms: float) -> CycleRecord:
+    rec = CycleRecord()
+    rec.planning_ms = planning_ms
+    for m in metrics.values():
+        for ph in PHASES:
+            rec.phase_ms[ph] = max(rec.phase_ms[ph], m.phase_ms.get(ph, 0.0))
+            rec.messages[ph] += m.messages.get(ph, 0)
+            rec.bytes[ph] += m.bytes.get(ph, 0)
+        rec.iterations = max(rec.iterations, m.iterations)
+        rec.converged = rec.converged and m.converged
+        rec.settled = rec.settled and m.settled
+        rec.enforcements += m.counts.get("enforcements", 0)
+        rec.accelerations += m.counts.get("accelerations", 0)
+        rec.candidates += m.counts.get("candidates", 0)
+        rec.edges += m.counts.get("edges", 0)
+        rec.deadline_misses += sum(m.deadline_misses.values())
+    return rec
+
+
+class Deployment(MissionDeployment):
+    """One ``netguide run`` of a navigation (see the module docstring)."""
+
+    #: what the fork server runs for a node and for a robot (``module:function``)
+    node_target = NODE_TARGET
+    robot_target = ROBOT_TARGET
+    verbs: tuple[str, ...] = ("tick", "start", "stop")
+    preload: tuple[str, ...] = PRELOAD
+
+    def __init__(
+        self,
+        cfg: Config,
+        problem: Problem,
+        network: SensorNetwork,
+        faults: list[FaultSpec],
+        out: Path,
+        *,
+        logs: Path | None = None,
+    ) -> None:
+        super().__init__(faults, out, logs if logs is not None else out / "logs")
+        self.cfg = cfg
+        self.problem = problem
+        self.network = network
+        self.inbox = _Inbox()
+        robots = initial_robots(problem)
+        self.placed = {rb.robot: rb.status is Status.ACTIVE for rb in robots}
+        self.initial: dict[int, list[int]] = {n: [] for n in range(network.m)}
+        for rb in robots:
+            self.initial[int(network.owner[rb.home_vertex])].append(rb.robot)
+        self.monitor = Monitor(tuple(rb.robot for rb in robots))
+        self.nodes = [f"node/{n}" for n in range(network.m)]
+        self.robots = [f"robot/{rb.robot}" for rb in robots]
+        self.pings = 0
+        self.dropped: Counter[str] = Counter()
+        self.records: list[CycleRecord] = []
+        self.stuck = False
+        self.loop_s = 0.0
+        #: called once every process is ready, before the first cycle (tests inject here)
+        self.on_ready: Callable[[Deployment], None] | None = None
+
+    # -- children --------------------------------------------------------------------------
+
+    def shares(self) -> dict[str, Any]:
+        return {WORLD_KEY: World(self.problem, self.network, planner_params(self.cfg))}
+
+    def _base_cfg(self, ident: int) -> dict[str, Any]:
+        return {
+            "spec": self.spec,
+            "run": self.run_id,
+            "id": ident,
+            "world": WORLD_KEY,
+            "faults": list(self.cfg.faults),
+            "seed": self.cfg.seed,
+        }
+
+    def node_cfg(self, n: int, initial: list[int] | None) -> dict[str, Any]:
+        c = self._base_cfg(n)
+        c["timing"] = {
+            "phase_timeout_ms": self.cfg.runtime.phase_timeout_ms,
+            "budget_ms": self.cfg.planner.budget_ms,
+        }
+        c["initial"] = initial
+        return c
+
+    def robot_cfg(self, r: int, resume: dict[str, Any] | None = None) -> dict[str, Any]:
+        c = self._base_cfg(r)
+        c["placed"] = self.placed[r]
+        c["resume"] = resume
+        return c
+
+    def node(self, n: int, initial: list[int] | None) -> Child:
+        return Child(f"node/{n}", self.node_target, self.node_cfg(n, initial))
+
+    def robot(self, r: int, resume: dict[str, Any] | None = None) -> Child:
+        return Child(f"robot/{r}", self.robot_target, self.robot_cfg(r, resume))
+
+    def stages(self) -> list[list[Child]]:
+        return [
+            [self.node(n, self.initial[n]) for n in range(self.network.m)],
+            [self.robot(r) for r in self.monitor.robots],
+        ]
+
+    def describe(self) -> str:
+        return f"{len(self.nodes)} nodes, {len(self.robots)} robots"
+
+    def after_ready(self) -> None:
+        self.wait_for(
+            lambda: not self.monitor.initial_missing(),
+            "the initial state of every robot",
+            READY_TIMEOUT_S,
+        )
+        self.monitor.open()
+        if self.on_ready is not None:
+            self.on_ready(self)
+
+    # -- the queue -------------------------------------------------------------------------
+
+    def handle(self, item: Any) -> None:
+        ib = self.inbox
+        if isinstance(item, Delivery):
+            msg = item.msg
+            ib.received[msg.kind] += 1
+            if isinstance(msg, State):
+                self.monitor.take(msg)
+            elif isinstance(msg, Ack):
+                ib.acks.setdefault(msg.cycle, set()).add(msg.robot)
+                ib.ack_t[msg.cycle] = time.perf_counter()
+            elif isinstance(msg, Metrics) and msg.src.startswith("node/"):
+                ib.metrics.setdefault(msg.cycle, {})[msg.src] = msg
+            elif isinstance(msg, Heartbeat):
+                pass
+        elif isinstance(item, LivelinessEvent):
+            try:
+                name = parse_key(item.key).name
+            except ValueError:
+                return
+            if name is None:
+                return
+            if item.alive:
+                ib.alive.add(name)
+            else:
+                ib.alive.discard(name)
+        elif isinstance(item, ExitEvent):
+            ib.exits.append(
+                {"name": item.name, "returncode": item.returncode, "expected": item.expected}
+            )
+            if not item.expected:
+                self.fail(f"{item.name} (pid {item.pid}) exited with {item.returncode}")
+
+    # -- faults ----------------------------------------------------------------------------
+
+    def on_killed(self, target: str, cycle: int) -> None:
+        later = any(
+            isinstance(f, RestartFault) and f.target == target and f.cycle > cycle
+            for f in self.faults
+        )
+        if not later:
+            self.fail(f"{target} was killed (fault kill at cycle {cycle})")
+
+    def restart(self, target: str, cycle: int) -> None:
+        sup = self.sup
+        if sup is None:
+            return
+        if target in sup.running():
+            sup.kill(target)
+            if sup.wait_exit(target, 10.0) is None:
+                self.fail(f"{target} did not exit for its restart")
+        role, ident = target.split("/")
+        self.inbox.alive.discard(target)
+        if role == "node":
+            self.spawn(self.node(int(ident), None))
+        else:
+            r = int(ident)
+            self.spawn(self.robot(r, self.monitor.state_of(r)))
+        self.wait_for(
+            lambda: target in self.inbox.alive, f"{target} after its restart", READY_TIMEOUT_S
+        )
+
+    # -- running ---------------------------------------------------------------------------
+
+    def cycles(self) -> None:
+        try:
+            self.stuck, self.loop_s = self._cycles(self.records)
+            self.sample_memory()
+        finally:
+            if terminal_progress(1) is not None:
+                sys.stderr.write("\n")
+
+    def _cycles(self, records: list[CycleRecord]) -> tuple[bool, float]:
+        """Run cycles until done; returns (stuck, wall seconds of the loop)."""
+        cfg, mon = self.cfg, self.monitor
+        on_arrival = self.problem.on_arrival
+        limit = max_cycles(cfg, self.problem)
+        progress = terminal_progress(limit)
+        realtime = cfg.runtime.cycle == "realtime"
+        period = cfg.runtime.period_ms / 1000.0
+        budget = (cfg.planner.budget_ms + 8 * cfg.runtime.phase_timeout_ms) / 1000.0
+        still = 0
+        stuck = False
+        t_loop = time.perf_counter()
+        epoch = 0.0
+        if realtime:
+            lead = 0.25
+            epoch = time.perf_counter() + lead
+            self.orch.publish(
+                self.keys.ctl("start"),
+                self.make(
+                    Start,
+                    cycle=0,
+                    phase="ctl",
+                    epoch=time.time() + lead,
+                    period_ms=cfg.runtime.period_ms,
+                ),
+            )
+        for cycle in range(limit):
+            if mon.finished(on_arrival):
+                break
+            self.process_faults(cycle)
+            want_robots = mon.active()
+            sup = self.sup
+            running = sup.running() if sup is not None else {}
+            want_nodes = {n for n in self.nodes if n in running}
+            t0 = time.perf_counter()
+            if realtime:
+                t0 = epoch + cycle * period
+                end = epoch + (cycle + 1.5) * period
+            else:
+                self.orch.publish(
+                    self.keys.ctl("tick"),
+                    self.make(TickMsg, cycle=cycle, phase="ctl", budget_ms=1000.0 * budget),
+                )
+                end = t0 + budget
+            ib = self.inbox
+            while True:
+                acks = ib.acks.get(cycle, set())
+                robots_in = mon.has(cycle, want_robots) and (realtime or want_robots <= acks)
+                if robots_in and want_nodes <= ib.metrics.get(cycle, {}).keys():
+                    break
+                if not self.pump(end):
+                    break
+            got = ib.metrics.pop(cycle, {})
+            for m in got.values():
+                self.pings += m.messages.get("ping", 0)
+                self.dropped.update(m.dropped)
+            if realtime:
+                planning_ms = max((m.busy_ms for m in got.values()), default=0.0)
+            else:
+                last = ib.ack_t.pop(cycle, None)
+                planning_ms = 1000.0 * ((last if last is not None else time.perf_counter()) - t0)
+            ib.acks.pop(cycle, None)
+            frame = mon.close(cycle)
+            records.append(_aggregate(got, planning_ms))
+            changed = frame != mon.frames[-2]
+            still = 0 if changed else still + 1
+            if progress is not None:
+                progress(cycle + 1, mon.arrived(), len(mon.robots), planning_ms)
+            if cycle == 2:
+                self.sample_memory()
+            if still >= cfg.limits.stall_cycles:
+                stuck = True
+                break
+        else:
+            stuck = not mon.finished(on_arrival)
+        if not stuck and not mon.finished(on_arrival):
+            stuck = True
+        return stuck, time.perf_counter() - t_loop
+
+    # -- the run directory -----------------------------------------------------------------
+
+    def write(self, wall_s: float) -> dict[str, Any]:
+        records, stuck, loop_s = self.records, self.stuck, self.loop_s
+        mon = self.monitor
+        if not mon.frames:  # failed before the first frame
+            mon.frames = [{r: None for r in mon.robots}]
+        frames = mon.frames[: len(records) + 1]
+        protocol = sum(sum(r.messages.values()) for r in records)
+        ib = self.inbox
+        control = dict(ib.received)
+        result = NavResult(
+            frames=frames,
+            records=records,
+            stuck=stuck or self.failure is not None,
+            stuck_robots=mon.unfinished() if stuck else [],
+            wall_s=wall_s,
+            refused=mon.refused() if mon.last else 0,
+        )
+        extra: dict[str, Any] = {
+            "runtime": {
+                "cycle": self.cfg.runtime.cycle,
+                "run_id": self.run_id,
+                "nodes": len(self.nodes),
+                "robots": len(self.robots),
+            },
+            "startup_s": self.startup_s,
+            "cycles_wall_s": loop_s,
+            "messages_per_s": protocol / loop_s if loop_s > 0 else 0.0,
+            "received_by_orchestrator": control,
+            "missing_states": mon.missing,
+            "late_states": mon.late,
+            "process_exits": ib.exits,
+            "faults": dict(self.applied),
+            "dropped": dict(self.dropped),
+        }
+        extra["pings"] = self.pings
+        extra.update(self.memory)
+        if self.failure is not None:
+            extra["failed"] = True
+            extra["failure"] = self.failure
+        processes = self.processes or (2 + len(self.nodes) + len(self.robots))
+        summary = write_navigation(
+            self.cfg, self.problem, self.network, result, self.out, processes=processes, extra=extra
+        )
+        if self.failure is not None:
+            raise RunFailed(f"{self.failure} (run directory {self.out})")
+        return summary
