@@ -24,6 +24,18 @@ if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark each test by kind: ``processes`` (under tests/processes: real processes, a real
+    Zenoh router and sessions on 127.0.0.1) and ``property`` (driven by hypothesis), so
+    ``-m "not processes"`` is the quick in-process run and ``-m property`` the property tests."""
+    for item in items:
+        if "processes" in item.path.parts:
+            item.add_marker(pytest.mark.processes)
+        func = getattr(item, "function", None)
+        if getattr(func, "is_hypothesis_test", False):
+            item.add_marker(pytest.mark.property)
+
+
 def process_state(pid: int) -> str | None:
     """The state letter of ``pid`` from ``/proc`` (``R``, ``S``, ``Z``...), ``None`` if gone."""
     try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 from netguide.launch.config.model import Config, load_config
@@ -44,3 +45,15 @@ def check(problem: Problem, res: NavResult) -> None:
         goals=dict(enumerate(problem.goals)) if problem.on_arrival == "exit" else None,
     )
     assert chk.ok, chk.describe()
+
+
+def grid(width: int, height: int, blocked: Sequence[tuple[int, int]] = ()) -> Roadmap:
+    """A 4-connected grid roadmap; vertex ids row by row over the free cells."""
+    free = [(x, y) for y in range(height) for x in range(width) if (x, y) not in set(blocked)]
+    index = {c: i for i, c in enumerate(free)}
+    edges = []
+    for (x, y), i in index.items():
+        for nb in ((x + 1, y), (x, y + 1)):
+            if nb in index:
+                edges.append((i, index[nb]))
+    return Roadmap.from_edges([(float(x), float(y)) for x, y in free], edges, directed=False)

@@ -11,7 +11,7 @@ import pytest
 
 from netguide.launch.cli.main import main
 
-DATA = Path(__file__).parent / "data" / "stp"
+DATA = Path(__file__).parents[1] / "data" / "stp"
 MAP = str(DATA / "tiny-6-6.map")
 PLAN_FIELDS = {
     "world",

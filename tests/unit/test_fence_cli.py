@@ -10,7 +10,7 @@ import pytest
 
 from netguide.launch.cli.main import main
 
-DATA = Path(__file__).parent / "data" / "fence"
+DATA = Path(__file__).parents[1] / "data" / "fence"
 BASE = ["--length", "5.4", "--robots", "3", "--velocity", "0.1", "--turn", "6", "--samples", "6"]
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from netguide.nodes.area_shell import PatrolNode
+from netguide.nodes.world import World
 from netguide.patrol.area.blocks import build_block_graph
 from netguide.patrol.area.events import Event
 from netguide.patrol.area.finegraph import FineGraph
@@ -37,7 +38,6 @@ from netguide.runtime.wire.area import (
     PatrolTick,
 )
 from netguide.runtime.wire.messages import MessageFactory
-from netguide.runtime.world import World
 
 RUN = "t1"
 

@@ -17,7 +17,7 @@ import pytest
 
 pytest.importorskip("importlinter")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 FOLDERS = ("runtime", "nodes", "robots", "patrol", "launch")
 LINT = Path(sys.executable).with_name("lint-imports")
 

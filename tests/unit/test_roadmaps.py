@@ -18,7 +18,7 @@ from netguide.launch.roadmaps import (
 from netguide.launch.scenarios import build_problem, sides
 from tests.helpers_nav import config
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
 
 
 def test_dense_grid_is_the_seed_size():
