@@ -4,7 +4,7 @@ Source: seed 001, §3.3 (the three criteria: average frequency, minimum frequenc
 and ``spec/interfaces.md`` (``netguide fop predict --json``: the ``fence`` figures).
 
 Fence-wide figures are over points sampled densely and uniformly along the fence (``k``
-cells per segment); what each figure is and how it reads the seed: docs/notes/fence.md,
+cells per segment); what each figure is and how it reads the seed: docs/fence-patrol.md,
 "Fence-wide figures". All standard deviations are population ones (``ddof = 0``).
 """
 

@@ -6,7 +6,7 @@ neighbour, the leg and the turn) and the moment a robot leaving the fence end le
 one go (:func:`clear_time`). Pure, in patrol time: :func:`netguide.patrol.fence.simulate.simulate`
 drives a :class:`Walker` for every robot in one process, the robot process
 (:mod:`netguide.robots.fence.robot`) one for itself over the network. The decision's steps
-are described in docs/notes/fence.md, "Decisions".
+are described in docs/fence-patrol.md, "Decisions".
 """
 
 from __future__ import annotations

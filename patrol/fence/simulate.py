@@ -4,7 +4,7 @@ Algorithm 1; §3.2 ``T(x) = x / v + d(x)``, the error reset at every halt).
 Every robot runs the one FOP of :mod:`netguide.patrol.fence.fop`; this module only orders
 their events (departure, end of turn) in time from a heap, ties broken by a counter, and
 stands for the barrier. Nothing is sampled on a time grid; how visits are read and why the
-last cycle is the steady state: docs/notes/fence.md, "The exact simulation".
+last cycle is the steady state: docs/fence-patrol.md, "The exact simulation".
 """
 
 from __future__ import annotations

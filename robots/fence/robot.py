@@ -7,7 +7,7 @@ the gate, step 3's ``fop_clear`` hand-over, the team's barrier and the treatment
 teammates. The process shell (:mod:`netguide.robots.fence.shell`) feeds it messages,
 liveliness changes, ticks and timer calls, and sends what it puts in :attr:`FopRobot.out`.
 Wall time only paces retries and timeouts. The stages and the rules for dead teammates are
-described in docs/notes/fence.md, "The robot's stages".
+described in docs/fence-patrol.md, "The robot's stages".
 """
 
 from __future__ import annotations

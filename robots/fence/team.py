@@ -1,6 +1,6 @@
 """What every fence robot knows before the start, and the wire form of its record
 (docs/fence-patrol.md, "In the runtime"; the barrier and its decisions:
-:mod:`netguide.patrol.fence.fop`, docs/notes/fence.md, "The team's barrier").
+:mod:`netguide.patrol.fence.fop`, docs/fence-patrol.md, "The team's barrier").
 """
 
 from __future__ import annotations
