@@ -23,7 +23,8 @@ from netguide.runtime.session import Router, SessionSpec
 from netguide.runtime.wire.messages import Heartbeat, MessageFactory, Stop, Tick
 from netguide.runtime.zenoh_transport import ZenohTransport
 
-HERE = str(Path(__file__).parent)
+#: where the children's targets live: this module and tests/conftest.py
+HERE = [str(Path(__file__).parent), str(Path(__file__).parents[1])]
 PROBE = "netguide.runtime.probe:probe"
 
 
@@ -59,7 +60,7 @@ class Deployment:
         self.inbox: queue.Queue[Any] = queue.Queue()
         self.orch.subscribe_liveliness(self.keys.alive_expr(), self.inbox)
         self.metrics = self.orch.subscribe(self.keys.metrics_expr())
-        self.sup = Supervisor(sys_path=[HERE], **kw).start()
+        self.sup = Supervisor(sys_path=HERE, **kw).start()
         self.sup.watch_exits(self.inbox)
         self.make = MessageFactory(run, "orchestrator/0")
 
