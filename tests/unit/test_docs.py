@@ -14,9 +14,7 @@ space first):
 * a bare ``interfaces.md``: the file exists.
 
 ``spec/`` and ``docs/`` prefixes both resolve to ``docs/``; a path below them
-(``docs/notes/fence.md``) to that file in ``docs/``. Design notes under ``docs/notes/`` are
-merged into the documents: a section cited in a notes file that is gone must be a heading of
-one of ``docs/*.md``. Files named ``.md`` that are not
+(``docs/sub/x.md``) to that file in ``docs/``. Files named ``.md`` that are not
 documents of this repository (outputs the code writes, data notes outside it) are listed in
 :data:`NOT_DOCS`.
 """
@@ -121,13 +119,6 @@ def test_citation_resolves(source: str, name: str, kind: str, what: str) -> None
     if name.rsplit("/", 1)[-1] in NOT_DOCS:
         return
     doc = DOCS / f"{name}.md"
-    if name.startswith("notes/") and not doc.is_file():
-        # design notes merged into a document: the section is a heading of one of them
-        if kind == "section":
-            assert any(_norm(what) in _headings(d) for d in sorted(DOCS.glob("*.md"))), (
-                f'{source} cites {name}.md "{what}": no such heading in docs/'
-            )
-        return
     assert doc.is_file(), f"{source} cites {name}.md: no docs/{name}.md"
     if kind == "section":
         assert _norm(what) in _headings(doc), (
