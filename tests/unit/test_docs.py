@@ -4,7 +4,7 @@ Forms read in the sources (whitespace, line breaks and ``#`` comment markers col
 space first):
 
 * ``navigate.md "One planning cycle"``, ``runtime.md, "Keys"``, ``docs/area-patrol.md, "In the
-  runtime"``, ``spec/fence-patrol.md`` ``("Setting", "Motion model")``: a section; the doc must
+  runtime"``, ``spec/fence-patrol.md`` ``("Setting", "Motion model")``, ``"A" and "B"``: a section each; the doc must
   have a heading with that title (a trailing parenthesis in the heading, such as
   ``(`netguide run`)``, and backticks are ignored);
 * ``runtime.md: "A node drops ..."``, and any quoted string of more than five words: a
@@ -42,7 +42,7 @@ _QUOTE = r'"(?P<sec>[^"]{1,200})"'
 #: ``name.md "Section"``, ``name.md, "Section"``, ``name.md: "quote"``, ``name.md`` ``("A", "B")``
 CITE = re.compile(_NAME + r"(?:``)?(?P<sep>(?=[\s,:(])\s*[,:]?\s*\(?\s*)" + _QUOTE)
 #: further quoted sections in the same parenthesis: ``("A", "B")``
-MORE = re.compile(r'\s*[,;]\s*"(?P<sec>[^"]{1,200})"')
+MORE = re.compile(r'\s*(?:[,;]|,?\s+and)\s*"(?P<sec>[^"]{1,200})"')
 STEPS = re.compile(_NAME + r"(?:``)?\s+steps?\s+(?P<nums>\d+(?:\s*(?:-|and|,)\s*\d+)*)")
 BARE = re.compile(_NAME)
 
