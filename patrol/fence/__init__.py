@@ -1,6 +1,6 @@
 """Frequency-based Overlapping Patrol (fence patrol) with a realistic motion model.
 
-Pure algorithms (no I/O), after seed 001 and ``spec/fence-patrol.md``:
+Pure algorithms (no I/O), after seed 001 and ``docs/fence-patrol.md``:
 
 - :mod:`.model`: the fence (one speed or per-stretch speeds), ``T(x) = x / v + d(x)``, FOP
   parameters;

@@ -1,7 +1,7 @@
 """Point and fence-wide visit figures, from the exact model or from the seed's closed form.
 
 Source: seed 001, §3.3 (the three criteria: average frequency, minimum frequency, uniformity)
-and ``spec/interfaces.md`` (``netguide fop predict --json``: the ``fence`` figures).
+and ``docs/interfaces.md`` (``netguide fop predict --json``: the ``fence`` figures).
 
 Fence-wide figures are over points sampled densely and uniformly along the fence (``k``
 cells per segment); what each figure is and how it reads the seed: docs/fence-patrol.md,

@@ -2,7 +2,7 @@
 
 Source: seed 001 ("A Realistic Model of Frequency-Based Multi-Robot Polyline Patrolling"),
 §3.2 (notation ``l, r, o, v, t`` and the travel time ``T(x) = x / v + d(x)``) and the project's
-reading of it, ``spec/fence-patrol.md`` ("Setting", "Motion model").
+reading of it, ``docs/fence-patrol.md`` ("Setting", "Motion model").
 
 A fence is an open polyline of length ``l`` measured from its left end. It may give a speed per
 stretch; the ``r`` segments then have equal *travel time*, not equal length. The travel time of
