@@ -1,7 +1,7 @@
 """``report.html`` of a run directory (interfaces.md "Run directory"): one self-contained page.
 
 The page replays ``trace.jsonl`` over ``roadmap.json`` (the roadmap and the sensors' partitions
-are drawn in SVG here; inline JavaScript moves the robots frame by frame), and shows
+are drawn in SVG by :mod:`.plots`; inline JavaScript moves the robots frame by frame), and shows
 ``summary.json`` as tables and ``metrics.csv`` as small SVG line plots. Every input is optional;
 the page shows what the run directory holds. Nothing is loaded from the network: the CSS, the
 script and the data are inline, and the data travel as one JSON block in which ``<``, ``>`` and
@@ -15,26 +15,23 @@ what it read.
 from __future__ import annotations
 
 import csv
-import html
 import io
 import json
 import logging
-import math
 import statistics
 from collections import Counter, defaultdict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from netguide.launch.errors import InputError
+from netguide.launch.output.plots import Geometry, esc, fmt, map_svg, num, plots_html
 from netguide.launch.output.rundir import RunDir
 
 log = logging.getLogger(__name__)
 
-#: the map's viewBox is this many units on its longer side
-MAP_SIZE = 1000.0
 #: summary keys that hold one figure per phase; they go into the per-phase table
 PHASE_KEYS = ("phase_ms", "messages", "bytes")
 #: summary keys shown as headline figures above the tables, when present
@@ -50,14 +47,6 @@ HEADLINE = (
     "collisions",
     "stuck",
 )
-#: the plots: title and the metrics.csv columns drawn in it (a plot with no column is left out)
-PLOTS = (
-    ("planning ms per cycle", ("planning_ms",)),
-    ("max-plus iterations", ("iterations",)),
-    ("robots on the roadmap / moved", ("on_roadmap", "moved")),
-    ("enforcements", ("enforcements",)),
-)
-SERIES_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd")
 
 
 @dataclass
@@ -155,7 +144,7 @@ def render_html(run: Run) -> str:
         map_name = summary["roadmap"].get("name")
     mission = summary.get("mission")
     title = " - ".join(str(s) for s in (mission, map_name, run.name) if s not in (None, ""))
-    geo = _Geometry(run.roadmap, (run.header or {}).get("sensors"))
+    geo = Geometry(run.roadmap, (run.header or {}).get("sensors"))
     data, robot_count = _replay_data(run, geo)
     n = len(run.frames)
     sub = [f"{n} frames", f"{robot_count} robots"] if n else ["no trace.jsonl"]
@@ -166,13 +155,13 @@ def render_html(run: Run) -> str:
     parts = [
         "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>",
         "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-        f"<title>netguide run {_esc(title)}</title><style>{_CSS}</style></head><body>",
-        f"<header><h1>netguide run <span>{_esc(title)}</span></h1>",
-        f"<p class='sub'>{_esc(', '.join(sub))}</p></header>",
+        f"<title>netguide run {esc(title)}</title><style>{_CSS}</style></head><body>",
+        f"<header><h1>netguide run <span>{esc(title)}</span></h1>",
+        f"<p class='sub'>{esc(', '.join(sub))}</p></header>",
         _headline(summary),
         "<main>",
         _player_html(geo, n) if (n or run.roadmap is not None) else "",
-        _plots_html(run.metrics),
+        plots_html(run.metrics),
         _visits_html(run.visits),
         _summary_html(summary),
         "</main>",
@@ -183,190 +172,13 @@ def render_html(run: Run) -> str:
     return "".join(parts).encode("ascii", "xmlcharrefreplace").decode("ascii")
 
 
-def _esc(value: object) -> str:
-    return html.escape(str(value), quote=True)
-
-
 def _json_for_script(obj: object) -> str:
     """JSON that is safe inside a ``<script>`` element: no ``<``, ``>`` or ``&`` appear raw."""
     text = json.dumps(obj, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
-def _fmt(v: object) -> str:
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, int):
-        return f"{v:,}"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return str(v)
-        return f"{v:,.0f}" if abs(v) >= 1e4 else f"{v:.4g}"
-    if v is None:
-        return "-"
-    if isinstance(v, Mapping):
-        return " \u00b7 ".join(f"{k} {_fmt(x)}" for k, x in v.items()) or "-"
-    if isinstance(v, list | tuple):
-        if not v:
-            return "none"
-        head = ", ".join(
-            _fmt(x) if not isinstance(x, Mapping | list) else json.dumps(x) for x in v[:8]
-        )
-        return head + (f", ... ({len(v)} in all)" if len(v) > 8 else "")
-    return str(v)
-
-
-def _num(s: object) -> float | None:
-    try:
-        x = float(str(s))
-    except ValueError:
-        return None
-    return x if math.isfinite(x) else None
-
-
-def _sensor_colour(i: int, light: bool = False) -> str:
-    """Sensor ``i``'s hue: the golden-angle sequence of the robots' colours, turned by 200 deg."""
-    hue = (i * 137.508 + 200.0) % 360.0
-    return f"hsl({hue:.1f},{'65%,82' if light else '55%,36'}%)"
-
-
-class _Geometry:
-    """The roadmap in map units (``MAP_SIZE`` on the longer side, y up), and the sizes to draw."""
-
-    def __init__(self, roadmap: Mapping[str, Any] | None, sensors: object) -> None:
-        rm = roadmap or {}
-        nodes = [nd for nd in rm.get("nodes", []) if isinstance(nd, Mapping) and "id" in nd]
-        raw_edges = rm.get("edges", rm.get("links", []))
-        self.directed = bool(rm.get("directed", False))
-        self.ids: list[Any] = [nd["id"] for nd in nodes]
-        self.index: dict[str, int] = {str(v): i for i, v in enumerate(self.ids)}
-        pts = [_node_xy(nd) for nd in nodes]
-        if any(p is None for p in pts):
-            log.warning("roadmap.json: nodes without x, y; drawing them on a circle")
-            k = max(len(nodes), 1)
-            pts = [(math.cos(2 * math.pi * i / k), math.sin(2 * math.pi * i / k)) for i in range(k)]
-        xy: list[tuple[float, float]] = [p for p in pts if p is not None][: len(nodes)]
-        self.sensors: list[tuple[str, tuple[float, float] | None, list[int]]] = []
-        if isinstance(sensors, Mapping):
-            for sid, s in sensors.items():
-                s = s if isinstance(s, Mapping) else {}
-                x, y = _num(s.get("x")), _num(s.get("y"))
-                verts = [self.index[str(v)] for v in s.get("vertices", []) if str(v) in self.index]
-                self.sensors.append(
-                    (str(sid), (x, y) if x is not None and y is not None else None, verts)
-                )
-        edges: list[tuple[int, int]] = []
-        seen: set[tuple[int, int]] = set()
-        for e in raw_edges if isinstance(raw_edges, list) else []:
-            if not isinstance(e, Mapping):
-                continue
-            a, b = self.index.get(str(e.get("source"))), self.index.get(str(e.get("target")))
-            if a is None or b is None or a == b:
-                continue
-            key = (a, b) if self.directed else (min(a, b), max(a, b))
-            if key not in seen:
-                seen.add(key)
-                edges.append(key)
-        self.edges = edges
-        allpts = xy + [p for _, p, _ in self.sensors if p is not None]
-        lengths = sorted(math.dist(xy[a], xy[b]) for a, b in edges)
-        unit = lengths[len(lengths) // 2] if lengths else 0.0
-        if allpts:
-            x0, x1 = min(p[0] for p in allpts), max(p[0] for p in allpts)
-            y0, y1 = min(p[1] for p in allpts), max(p[1] for p in allpts)
-        else:
-            x0 = y0 = 0.0
-            x1 = y1 = 1.0
-        if unit <= 0.0:
-            unit = max(x1 - x0, y1 - y0, 1e-9) / max(math.sqrt(len(xy)), 1.0)
-        pad = 0.7 * unit
-        span = max(x1 - x0, y1 - y0) + 2 * pad
-        self.scale = MAP_SIZE / span
-        self.width = round((x1 - x0 + 2 * pad) * self.scale, 1)
-        self.height = round((y1 - y0 + 2 * pad) * self.scale, 1)
-        self._x0, self._y1, self._pad = x0, y1, pad
-        self.unit = unit * self.scale
-        self.xy = [self.to_map(p) for p in xy]
-
-    def to_map(self, p: tuple[float, float]) -> tuple[float, float]:
-        return (
-            round((p[0] - self._x0 + self._pad) * self.scale, 2),
-            round((self._y1 - p[1] + self._pad) * self.scale, 2),
-        )
-
-
-def _node_xy(nd: Mapping[str, Any]) -> tuple[float, float] | None:
-    x, y = _num(nd.get("x")), _num(nd.get("y"))
-    if (x is None or y is None) and isinstance(nd.get("pos"), list | tuple) and len(nd["pos"]) >= 2:
-        x, y = _num(nd["pos"][0]), _num(nd["pos"][1])
-    return (x, y) if x is not None and y is not None else None
-
-
-def _dots(points: Iterable[tuple[float, float]], r: float) -> str:
-    """Path data for a circle of radius ``r`` around each point (one element for many)."""
-    return "".join(
-        f"M{x - r:.2f} {y:.2f}a{r:.2f} {r:.2f} 0 1 0 {2 * r:.2f} 0a{r:.2f} {r:.2f} 0 1 0 {-2 * r:.2f} 0"
-        for x, y in points
-    )
-
-
-def _map_svg(geo: _Geometry) -> str:
-    u = geo.unit
-    sw = max(u * 0.045, 0.4)
-    out = [
-        f"<svg id='map' viewBox='0 0 {geo.width} {geo.height}' preserveAspectRatio='xMidYMid meet'>",
-        "<defs><marker id='arrow' viewBox='0 0 10 10' refX='10' refY='5' markerWidth='5'",
-        " markerHeight='5' orient='auto'><path d='M0 0L10 5L0 10z' fill='#8a8f98'/></marker></defs>",
-        "<g id='partitions'>",
-    ]
-    for i, (sid, _, verts) in enumerate(geo.sensors):
-        if verts:
-            d = _dots((geo.xy[v] for v in verts), 0.5 * u)
-            out.append(
-                f"<path fill='{_sensor_colour(i, light=True)}' d='{d}'><title>sensor {_esc(sid)}</title></path>"
-            )
-    out.append("</g><g id='edges' stroke='#9aa0a8' fill='none'>")
-    if geo.directed:
-        pairs = set(geo.edges)
-        shift, gap = 0.07 * u, 0.14 * u
-        for a, b in geo.edges:
-            (xa, ya), (xb, yb) = geo.xy[a], geo.xy[b]
-            length = math.hypot(xb - xa, yb - ya) or 1.0
-            ux, uy = (xb - xa) / length, (yb - ya) / length
-            off = shift if (b, a) in pairs else 0.0
-            xa, ya, xb, yb = xa - uy * off, ya + ux * off, xb - uy * off, yb + ux * off
-            xb, yb = xb - ux * gap, yb - uy * gap
-            out.append(
-                f"<line x1='{xa:.2f}' y1='{ya:.2f}' x2='{xb:.2f}' y2='{yb:.2f}'"
-                f" stroke-width='{sw:.2f}' marker-end='url(#arrow)'/>"
-            )
-    elif geo.edges:
-        d = "".join(
-            f"M{geo.xy[a][0]:.2f} {geo.xy[a][1]:.2f}L{geo.xy[b][0]:.2f} {geo.xy[b][1]:.2f}"
-            for a, b in geo.edges
-        )
-        out.append(f"<path stroke-width='{sw:.2f}' d='{d}'/>")
-    out.append("</g>")
-    if geo.xy:
-        out.append(f"<path id='vertices' fill='#5b6069' d='{_dots(geo.xy, max(0.09 * u, 0.6))}'/>")
-    out.append("<g id='sensors'>")
-    s = 0.36 * u
-    for i, (sid, p, verts) in enumerate(geo.sensors):
-        if p is None:
-            continue
-        x, y = geo.to_map(p)
-        out.append(
-            f"<path class='sensor' fill='{_sensor_colour(i)}' stroke-width='{sw:.2f}'"
-            f" d='M{x:.2f} {y - s:.2f}L{x + s:.2f} {y:.2f}L{x:.2f} {y + s:.2f}L{x - s:.2f} {y:.2f}z'>"
-            f"<title>sensor {_esc(sid)}: {len(verts)} vertices</title></path>"
-        )
-    out.append(
-        "</g><g id='trail'></g><g id='goals'></g><g id='robots'></g><g id='marks'></g></svg>"
-    )
-    return "".join(out)
-
-
-def _player_html(geo: _Geometry, n: int) -> str:
+def _player_html(geo: Geometry, n: int) -> str:
     controls = ""
     if n:
         controls = (
@@ -389,12 +201,12 @@ def _player_html(geo: _Geometry, n: int) -> str:
     hint = "wheel: zoom, drag: pan, double click: whole map"
     return (
         "<section id='replay'><h2>Replay</h2><div id='mapbox'>"
-        + _map_svg(geo)
+        + map_svg(geo)
         + f"</div>{controls}<p class='hint'>{hint}</p></section>"
     )
 
 
-def _replay_data(run: Run, geo: _Geometry) -> tuple[dict[str, Any], int]:
+def _replay_data(run: Run, geo: Geometry) -> tuple[dict[str, Any], int]:
     """The trace as compact arrays: ``frames[f][i]`` is robot ``i``'s vertex index or -1."""
     header = run.header or {}
     robots: Mapping[str, Any] = (
@@ -438,7 +250,7 @@ def _replay_data(run: Run, geo: _Geometry) -> tuple[dict[str, Any], int]:
         log.warning(
             "trace.jsonl: %d vertices not in roadmap.json, e.g. %s", len(unknown), min(unknown)
         )
-    metric_cycles = [c for c in (_num(r.get("cycle")) for r in run.metrics) if c is not None]
+    metric_cycles = [c for c in (num(r.get("cycle")) for r in run.metrics) if c is not None]
     data = {
         "ids": ids,
         "cycles": [c for c, _ in run.frames],
@@ -460,73 +272,11 @@ def _replay_data(run: Run, geo: _Geometry) -> tuple[dict[str, Any], int]:
 
 def _headline(summary: Mapping[str, Any]) -> str:
     cells = [
-        f"<div><b>{_esc(_fmt(summary[k]))}</b><span>{_esc(k)}</span></div>"
+        f"<div><b>{esc(fmt(summary[k]))}</b><span>{esc(k)}</span></div>"
         for k in HEADLINE
         if k in summary and not isinstance(summary[k], Mapping | list)
     ]
     return f"<div id='headline'>{''.join(cells)}</div>" if cells else ""
-
-
-def _plot_svg(
-    title: str, xs: Sequence[float], series: Sequence[tuple[str, list[float | None]]]
-) -> str:
-    w, h, left, right, top, bottom = 360, 130, 46, 8, 20, 20
-    pw, ph = w - left - right, h - top - bottom
-    vals = [v for _, ys in series for v in ys if v is not None]
-    lo, hi = min(min(vals), 0.0), max(vals)
-    if hi <= lo:
-        hi = lo + 1.0
-    c0, c1 = xs[0], xs[-1] if xs[-1] > xs[0] else xs[0] + 1.0
-
-    def px(x: float) -> float:
-        return left + (x - c0) / (c1 - c0) * pw
-
-    def py(y: float) -> float:
-        return top + ph - (y - lo) / (hi - lo) * ph
-
-    out = [
-        f"<svg class='plot' viewBox='0 0 {w} {h}' data-c0='{c0:g}' data-c1='{c1:g}'"
-        f" data-left='{left}' data-width='{pw}' data-vw='{w}'>",
-        f"<text x='{left}' y='13' class='ptitle'>{_esc(title)}</text>",
-        f"<rect x='{left}' y='{top}' width='{pw}' height='{ph}' class='frame'/>",
-        f"<text x='{left - 4}' y='{top + 4}' class='tick' text-anchor='end'>{_esc(_fmt(hi))}</text>",
-        f"<text x='{left - 4}' y='{top + ph}' class='tick' text-anchor='end'>{_esc(_fmt(lo))}</text>",
-        f"<text x='{left}' y='{h - 6}' class='tick'>{_esc(_fmt(c0))}</text>",
-        f"<text x='{left + pw}' y='{h - 6}' class='tick' text-anchor='end'>cycle {_esc(_fmt(c1))}</text>",
-    ]
-    for k, (name, ys) in enumerate(series):
-        colour = SERIES_COLOURS[k % len(SERIES_COLOURS)]
-        pts = " ".join(
-            f"{px(x):.1f},{py(y):.1f}" for x, y in zip(xs, ys, strict=True) if y is not None
-        )
-        out.append(f"<polyline fill='none' stroke='{colour}' stroke-width='1.3' points='{pts}'/>")
-        if len(series) > 1:
-            out.append(
-                f"<text x='{left + pw - 4}' y='{top + 12 + 11 * k}' class='tick' text-anchor='end'"
-                f" style='fill:{colour}'>{_esc(name)}</text>"
-            )
-    out.append(f"<line class='cursor' x1='{left}' x2='{left}' y1='{top}' y2='{top + ph}'/></svg>")
-    return "".join(out)
-
-
-def _plots_html(metrics: Sequence[Mapping[str, str]]) -> str:
-    if not metrics:
-        return ""
-    xs = [_num(r.get("cycle")) for r in metrics]
-    cycles: list[float] = [x if x is not None else float(i) for i, x in enumerate(xs)]
-    plots = []
-    for title, cols in PLOTS:
-        series = [(c, [_num(r.get(c)) for r in metrics]) for c in cols if c in metrics[0]]
-        series = [(c, ys) for c, ys in series if any(y is not None for y in ys)]
-        if series:
-            plots.append(_plot_svg(title, cycles, series))
-    if not plots:
-        return ""
-    return (
-        "<section id='plots'><h2>Per cycle</h2><div class='plots'>"
-        + "".join(plots)
-        + "</div><p class='hint'>from metrics.csv; click a plot to jump to that cycle</p></section>"
-    )
 
 
 def _visits_html(visits: Sequence[Mapping[str, str]]) -> str:
@@ -536,7 +286,7 @@ def _visits_html(visits: Sequence[Mapping[str, str]]) -> str:
     cells_of: defaultdict[str, set[str]] = defaultdict(set)
     times_of: defaultdict[str, list[float]] = defaultdict(list)
     for v in visits:
-        robot, cell, t = str(v.get("robot")), str(v.get("cell_or_point")), _num(v.get("time"))
+        robot, cell, t = str(v.get("robot")), str(v.get("cell_or_point")), num(v.get("time"))
         per_robot[robot] += 1
         cells_of[robot].add(cell)
         if t is not None:
@@ -552,7 +302,7 @@ def _visits_html(visits: Sequence[Mapping[str, str]]) -> str:
         "max revisit interval": max(gaps) if gaps else None,
     }
     rows = "".join(
-        f"<tr><td>{_esc(r)}</td><td>{per_robot[r]:,}</td><td>{len(cells_of[r]):,}</td></tr>"
+        f"<tr><td>{esc(r)}</td><td>{per_robot[r]:,}</td><td>{len(cells_of[r]):,}</td></tr>"
         for r in sorted(per_robot, key=lambda s: (len(s), s))
     )
     return (
@@ -564,7 +314,7 @@ def _visits_html(visits: Sequence[Mapping[str, str]]) -> str:
 
 
 def _kv_table(items: Mapping[str, Any]) -> str:
-    rows = "".join(f"<tr><th>{_esc(k)}</th><td>{_esc(_fmt(v))}</td></tr>" for k, v in items.items())
+    rows = "".join(f"<tr><th>{esc(k)}</th><td>{esc(fmt(v))}</td></tr>" for k, v in items.items())
     return f"<table class='kv'>{rows}</table>"
 
 
@@ -586,7 +336,7 @@ def _summary_html(summary: Mapping[str, Any]) -> str:
                     subs += [str(s) for s in v if str(s) not in subs]
             label = "ms" if key == "phase_ms" else key
             cols += [(f"{label} {s}", key, s) for s in subs] if subs else [(label, key, None)]
-        head = "".join(f"<th>{_esc(h)}</th>" for h, _, _ in cols)
+        head = "".join(f"<th>{esc(h)}</th>" for h, _, _ in cols)
         body = []
         for p in phases:
             cells = []
@@ -594,8 +344,8 @@ def _summary_html(summary: Mapping[str, Any]) -> str:
                 v = tables[key].get(p)
                 if sub is not None:
                     v = v.get(sub) if isinstance(v, Mapping) else None
-                cells.append(f"<td>{_esc(_fmt(v))}</td>")
-            body.append(f"<tr><th>{_esc(p)}</th>{''.join(cells)}</tr>")
+                cells.append(f"<td>{esc(fmt(v))}</td>")
+            body.append(f"<tr><th>{esc(p)}</th>{''.join(cells)}</tr>")
         out.append(
             f"<h3>Per phase</h3><table class='grid'><thead><tr><th>phase</th>{head}</tr></thead>"
             f"<tbody>{''.join(body)}</tbody></table>"
