@@ -146,7 +146,7 @@ def test_bench_job_and_tables(tmp_path):
     bad = Job("quick", "dense-grid", dict(job.label, seed=2), {"robots": {"count": -1}})
     err = run_job(bad)
     assert err["solved"] is False and "robots.count" in err["error"]
-    write_outputs(tmp_path, "quick", [row, err], Options(seeds=1, jobs=1), 1.0)
+    write_outputs(tmp_path, "quick", [row, err], opt=Options(seeds=1, jobs=1), wall=1.0)
     md = (tmp_path / "bench.md").read_text()
     assert "| dense-grid | 9 | 10 | on |" in md and "## Errors" in md
     assert (tmp_path / "bench.csv").read_text().count("\n") == 3

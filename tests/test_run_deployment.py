@@ -110,7 +110,9 @@ def test_a_node_never_acts_on_a_non_neighbours_message(tmp_path: Path) -> None:
     dst = next(n for n in range(network.m) if len(network.neighbours[n]) < network.m - 1)
     stranger = next(n for n in range(network.m) if n != dst and n not in network.neighbours[dst])
     friend = network.neighbours[dst][0]
-    dep = Deployment(cfg, problem, network, parse_faults(cfg.faults), tmp_path / "run")
+    dep = Deployment(
+        cfg, problem, network=network, faults=parse_faults(cfg.faults), out=tmp_path / "run"
+    )
 
     def inject(d: Deployment) -> None:
         k = d.keys

@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from netguide.launch.errors import InputError
+
 log = logging.getLogger(__name__)
 
 PAPER_ENVS: dict[str, dict[str, Any]] = {
@@ -134,6 +136,7 @@ def _merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
 def paper_jobs(
     opt: Options,
     envs: Iterable[str],
+    *,
     sensors: Iterable[int],
     robots: Iterable[int],
     penalties: Iterable[bool] = (True, False),
@@ -163,8 +166,6 @@ def mapf_jobs(
     ``scens`` scenarios, and the paper-analog instances (``--instances`` of each)."""
     data = shared_data(opt.data)
     if data is None:
-        from netguide.launch.errors import InputError
-
         raise InputError("bench --suite mapf: cannot find shared/data (give --data DIR)")
     out = []
     mp_dir = data / "movingai"
@@ -392,7 +393,7 @@ def mapf_table(rows: Sequence[dict[str, Any]]) -> list[str]:
 
 
 def write_outputs(
-    out: Path, suite: str, rows: list[dict[str, Any]], opt: Options, wall: float
+    out: Path, suite: str, rows: list[dict[str, Any]], *, opt: Options, wall: float
 ) -> None:
     out.mkdir(parents=True, exist_ok=True)
     keys: list[str] = []
@@ -455,25 +456,34 @@ def navigate(suite: str, out: Path, opt: Options, progress: bool = True) -> list
         jobs = paper_jobs(
             opt,
             opt.envs or tuple(PAPER_ENVS),
-            opt.sensors or (16, 25, 36, 49, 64),
-            opt.robots or (25, 50, 75, 100),
-            opt.penalty or (True, False),
+            sensors=opt.sensors or (16, 25, 36, 49, 64),
+            robots=opt.robots or (25, 50, 75, 100),
+            penalties=opt.penalty or (True, False),
         )
     elif suite == "scale":
-        jobs = paper_jobs(opt, ["dense-grid"], (25,), (100, 150, 200, 250), (True,), suite="scale")
+        jobs = paper_jobs(
+            opt,
+            ["dense-grid"],
+            sensors=(25,),
+            robots=(100, 150, 200, 250),
+            penalties=(True,),
+            suite="scale",
+        )
     elif suite == "mapf":
         jobs = mapf_jobs(opt)
     elif suite == "quick":
         q = Options(
             seeds=min(opt.seeds, 2), jobs=opt.jobs, planner=opt.planner, data=opt.data, instances=1
         )
-        jobs = paper_jobs(q, ["dense-grid"], (25,), (25, 50), (True,), suite="quick")
+        jobs = paper_jobs(
+            q, ["dense-grid"], sensors=(25,), robots=(25, 50), penalties=(True,), suite="quick"
+        )
         jobs += paper_jobs(
             Options(seeds=1, planner=opt.planner),
             ["sparse-urban"],
-            (16,),
-            (25,),
-            (True,),
+            sensors=(16,),
+            robots=(25,),
+            penalties=(True,),
             suite="quick",
         )
         try:
@@ -481,11 +491,9 @@ def navigate(suite: str, out: Path, opt: Options, progress: bool = True) -> list
         except Exception:  # no shared data: the quick suite still runs the generated parts
             log.info("no shared data for the mapf part of the quick suite")
     else:
-        from netguide.launch.errors import InputError
-
         raise InputError(f"bench navigate --suite: unknown suite '{suite}'")
     t0 = time.monotonic()
     out.mkdir(parents=True, exist_ok=True)
     rows = run_jobs(jobs, opt.jobs, progress, out / "bench-rows.jsonl")
-    write_outputs(out, suite, rows, opt, time.monotonic() - t0)
+    write_outputs(out, suite, rows, opt=opt, wall=time.monotonic() - t0)
     return rows

@@ -97,10 +97,10 @@ class Deployment(MissionDeployment):
         self,
         cfg: Config,
         problem: Problem,
+        *,
         network: SensorNetwork,
         faults: list[FaultSpec],
         out: Path,
-        *,
         logs: Path | None = None,
     ) -> None:
         super().__init__(faults, out, logs if logs is not None else out / "logs")
@@ -374,7 +374,13 @@ class Deployment(MissionDeployment):
             extra["failure"] = self.failure
         processes = self.processes or (2 + len(self.nodes) + len(self.robots))
         summary = write_navigation(
-            self.cfg, self.problem, self.network, result, self.out, processes=processes, extra=extra
+            self.cfg,
+            self.problem,
+            network=self.network,
+            result=result,
+            out=self.out,
+            processes=processes,
+            extra=extra,
         )
         if self.failure is not None:
             raise RunFailed(f"{self.failure} (run directory {self.out})")

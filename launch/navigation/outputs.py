@@ -52,10 +52,10 @@ def metrics_rows(result: NavResult) -> list[dict[str, Any]]:
 def write_navigation(
     cfg: Config,
     problem: Problem,
+    *,
     network: SensorNetwork | None,
     result: NavResult,
     out: Path,
-    *,
     processes: int,
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:

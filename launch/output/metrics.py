@@ -35,6 +35,7 @@ def robot_figures(
     starts: Sequence[int],
     goals: Sequence[int],
     roadmap: Roadmap,
+    *,
     prevs: Sequence[int | None] | None = None,
 ) -> list[dict[str, Any]]:
     """Per robot: first frame on the roadmap, last arrival, steps, moves, stops, backtracks."""

@@ -1,30 +1,12 @@
 """``mission: area-patrol`` under ``netguide run``: the patrol as real processes over Zenoh
 (docs/area-patrol.md, "In the runtime").
 
-One deployment, two stages, the same processes throughout:
-
-1. **Transit.** The fine grid's free cells are the roadmap; the sensor nodes partition it
-   (``sensors.count``, lattice layout) and guide every robot from its cell to the start point
-   Initialization assigned it, with the network-guided planner (max-plus over candidate paths,
-   exactly as ``mission: navigate``, ``on_arrival: stay``). Its run directory is
-   ``<out>/transit/`` (trace, summary, metrics of a navigation run).
-2. **Patrol.** ``ctl/stop`` switches every node and robot to its patrol half
-   (:mod:`netguide.nodes.area_shell`, :mod:`netguide.robots.area.shell`). The orchestrator
-   announces when each robot reached its start point (``PatrolStart``) and ticks patrol
-   cycles (``PatrolTick``: cycle ``n`` ends at patrol time ``time``, every ``area_patrol.tick``
-   and exactly at every event and deferred disturbance the nodes announce). Nodes send robots
-   their moves, detect events on their cells and robot losses, and spread them to each other.
-   A loss in ``area_patrol.losses`` is a real ``SIGKILL`` of that robot's process at that
-   patrol time; the node owning its cell notices the liveliness token go and the survivors
-   re-space.
-
-The orchestrator's monitor records every robot's arrivals from the robots' own
-``PatrolState`` telemetry; the figures (intervals, frequencies, idleness, before / after the
-first disturbance) are computed from those *measured* visits. It also keeps a replica of the
-schedule fed only with what the nodes reported detecting, for the event and loss reports and
-to count ``plan_deviations`` (measured visits the schedule does not have, or the reverse).
-``collisions`` is the independent check of the measured paths (no two robots on a cell, no
-swap, no illegal move).
+One deployment, two stages, the same processes throughout: the **transit**, a navigation run
+(``<out>/transit/``) that guides every robot to its start point, then, after ``ctl/stop``, the
+**patrol** (:mod:`netguide.nodes.area_shell`, :mod:`netguide.robots.area.shell`), in which the
+orchestrator announces the starts (``PatrolStart``), ticks patrol cycles (``PatrolTick``) and
+kills the robots of ``area_patrol.losses``. Its monitor records the robots' own ``PatrolState``
+telemetry: the figures come from those measured visits, and ``collisions`` checks their paths.
 """
 
 from __future__ import annotations
@@ -106,7 +88,9 @@ class AreaDeployment(Deployment):
         faults: list[FaultSpec],
         out: Path,
     ) -> None:
-        super().__init__(nav_cfg, problem, network, faults, out / "transit", logs=out / "logs")
+        super().__init__(
+            nav_cfg, problem, network=network, faults=faults, out=out / "transit", logs=out / "logs"
+        )
         self.area_cfg = cfg
         self.sim = sim
         self.setup = setup
@@ -327,9 +311,9 @@ class AreaDeployment(Deployment):
         transit = write_navigation(
             self.cfg,
             self.problem,
-            self.network,
-            nav,
-            self.out,
+            network=self.network,
+            result=nav,
+            out=self.out,
             processes=processes,
             extra={"stage": "transit"},
         )

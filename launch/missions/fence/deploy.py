@@ -1,32 +1,13 @@
 """``mission: fence-patrol`` under ``netguide run``: every robot its own process running FOP
 (docs/fence-patrol.md, "In the runtime").
 
-:func:`run_mission` validates the ``fence_patrol:`` section and the faults, draws the motion
-noise once (the table ``netguide simulate`` uses, continued for the extra legs a
-re-segmentation needs), then:
-
-1. opens the deployment's router here (``tcp/127.0.0.1:<free port>``) and subscribes to the
-   robots' tokens, telemetry (``r/*/state``) and reports (``metrics/*``);
-2. starts the fork server, shares the :class:`~netguide.robots.fence.team.FenceTeam` with it,
-   forks ``robot/1..r`` (:mod:`netguide.robots.fence.shell`) and waits for their tokens;
-3. paces the cycles: cycle ``c`` is ticked (``ctl/tick``) once every robot the decision into
-   ``c`` lists, and still alive, waits at its gate (or ``2 * timeout`` after the first got
-   there); just before, the process faults of cycle
-   ``c`` are applied (``kill``: SIGKILL and wait for the exit; ``pause``: SIGSTOP, SIGCONT after
-   its window). The robots run the barriers among themselves;
-4. stops once every robot of the final decision sent its record (``ctl/stop``), and writes the
-   run directory from the monitor's record (:mod:`netguide.launch.missions.fence.monitor`), scored by
-   :mod:`netguide.launch.missions.fence.score`.
-
-A killed robot is expected and the team goes on without it; a robot that leaves the fence
-exits 0. Any other exit of a robot fails the run (exit status 1, the reason in
-``summary.json``), as does a run that makes no progress for ``stall_s`` (no new decision, piece
-or tick), or a team with nobody left. Every wait is bounded; the supervisor leaves no process
-behind.
-
-Files: ``config.yaml``, ``visits.csv``, ``metrics.csv`` (per cycle: start, period, robots,
-wall seconds from its tick to the next), ``trajectory.json`` (the assembled legs, stays,
-releases, decisions and when robots left the line), ``summary.json`` and ``report.html``.
+:func:`run_mission` validates the ``fence_patrol:`` section and the faults and draws the motion
+noise once (the table ``netguide simulate`` uses, continued for the legs a re-segmentation
+adds). :class:`FenceDeployment` forks ``robot/1..r`` (:mod:`netguide.robots.fence.shell`) with
+the shared :class:`~netguide.robots.fence.team.FenceTeam`, ticks the cycles (the process faults
+of a cycle applied just before its tick), stops once every robot sent its record, and writes
+the run directory from the monitor's record (:mod:`netguide.launch.missions.fence.monitor`),
+scored by :mod:`netguide.launch.missions.fence.score`.
 """
 
 from __future__ import annotations
@@ -118,7 +99,7 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         raise InputError(str(err)) from err
     team = _team(sec, exp)
     _check_faults(faults, team.patrol.robots)
-    return FenceDeployment(cfg, base, sec, exp, team, faults, out).run()
+    return FenceDeployment(cfg, base, sec=sec, exp=exp, team=team, faults=faults, out=out).run()
 
 
 class FenceDeployment(MissionDeployment):
@@ -131,6 +112,7 @@ class FenceDeployment(MissionDeployment):
         self,
         cfg: Config,
         base: Path | None,
+        *,
         sec: FencePatrolConfig,
         exp: fexp.Experiment,
         team: FenceTeam,

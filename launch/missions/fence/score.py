@@ -156,9 +156,9 @@ def _fence_wide(
     pe: Patrol,
     points: Sequence[float],
     dense: np.ndarray,
+    *,
     observed: list[list[float]],
     periods: list[float],
-    *,
     per_segment: int,
 ) -> dict[str, Any]:
     """An epoch's fence-wide figures, measured over the ``dense`` points and predicted by
@@ -249,7 +249,8 @@ def score_epoch(
         rows.append(entry)
     row["points"] = rows
     periods = [cycles[c].end - cycles[c].start for c in measured]
-    row.update(
-        _fence_wide(pe, points, dense, observed[len(asked) :], periods, per_segment=per_segment)
+    wide = _fence_wide(
+        pe, points, dense, observed=observed[len(asked) :], periods=periods, per_segment=per_segment
     )
+    row.update(wide)
     return row

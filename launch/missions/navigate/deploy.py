@@ -28,4 +28,4 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         raise InputError(str(err)) from err
     problem = build_problem(cfg, base)
     network = build_network(cfg, problem)
-    return Deployment(cfg, problem, network, faults, out).run()
+    return Deployment(cfg, problem, network=network, faults=faults, out=out).run()

@@ -24,8 +24,10 @@ def simulate_mission(
     problem = build_problem(cfg, base)
     if cfg.planner.kind != "maxplus":
         result, extra = run_baseline(cfg, problem)
-        return write_navigation(cfg, problem, None, result, out, processes=1, extra=extra)
+        return write_navigation(
+            cfg, problem, network=None, result=result, out=out, processes=1, extra=extra
+        )
     network = build_network(cfg, problem)
     progress = None if quiet else terminal_progress(max_cycles(cfg, problem))
     result = simulate_navigation(cfg, problem, network, progress=progress)
-    return write_navigation(cfg, problem, network, result, out, processes=1)
+    return write_navigation(cfg, problem, network=network, result=result, out=out, processes=1)
