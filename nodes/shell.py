@@ -1,45 +1,12 @@
-"""The sensor node's process shell (runtime.md "Cycles and deadlines"; navigate.md "One
+"""The sensor node's process shell (runtime.md, "One cycle, per node"; navigate.md "One
 planning cycle").
 
 :class:`NodeShell` moves messages and enforces deadlines around the pure
 :class:`~netguide.nodes.planner.NodePlanner`; it hands the planner, phase by phase, exactly
-what :class:`~netguide.launch.navigation.engine.InProcessNetwork` hands it in ``netguide simulate`` when
-nothing is lost or late, so both produce the same plans. One cycle::
-
-    ping its robots  -> reports        (robots expected: see below; deadline)
-    start_cycle      -> info           to every neighbour, then wait for theirs
-    on_info          -> candidates     "
-    on_candidates    -> max-plus round 1, then on_maxplus per round until maxplus_done
-    select           -> selections     "
-    on_selections    -> verdicts       (phase ``check``)
-    on_verdicts      -> grants         (phase ``accel``)
-    on_grants        -> actions        to the robots (a robot that reported and gets no
-                                        planner action, e.g. queued, is told to stay)
-    metrics and a heartbeat to the orchestrator
-
-Keys: a node subscribes only to its own inbox ``ng/<run>/n/<me>/from/*/*`` (screened: a
-message from a non-neighbour, or whose envelope lies about its sender, is dropped and counted,
-never seen by the planner), its reports ``ng/<run>/n/<me>/report/*`` and ``ng/<run>/ctl/**``;
-it publishes on its neighbours' inboxes, its ping, its robots' action keys and its metrics key.
-
-*Deadlines.* Each phase waits at most ``runtime.phase_timeout_ms`` for what it expects, then
-goes on with what arrived (counted as a deadline miss). Max-plus also stops at the cycle's
-optimisation deadline, ``planner.budget_ms`` after the cycle started: the anytime cut-off
-(``stop_maxplus``). Max-plus batches carry the exchange round; in round ``q`` a node waits for
-the round ``q - 1`` batch of every neighbour that has not said ``done`` (a late batch of an
-earlier round is ignored, a ``done`` one taken).
-
-*Which robots report.* A node pings; the robots on its vertices (and those queued at its
-entries) answer. To know when all have answered without waiting out a deadline, the node
-predicts them from its own last cycle, which it fully knows: its own robots that stay or move
-within its region, the neighbours' robots it allowed onto its vertices (its verdicts and
-acceleration grants), the robots it let enter, and the ones still queued; at the first cycle,
-the robots the deployment put there. A robot it did not expect is accepted too; one that does
-not answer costs the report deadline.
-
-*Cycles.* ``lockstep``: a cycle starts on the orchestrator's ``ctl/tick``. ``realtime``: cycle
-``c`` starts at ``epoch + c * period`` on the node's own clock and every deadline is capped
-by the cycle's end.
+what :class:`~netguide.launch.navigation.engine.InProcessNetwork` hands it in ``netguide
+simulate`` when nothing is lost or late, so both produce the same plans. Its robots' reports
+are taken by :class:`~netguide.nodes.reports.ReportDesk`. Deadlines and the lockstep and
+realtime cycles: runtime.md, "Cycles and deadlines".
 """
 
 from __future__ import annotations
@@ -57,12 +24,13 @@ from typing import Any
 from netguide.nodes import wire as convert
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
+from netguide.nodes.reports import ReportDesk
 from netguide.nodes.world import World, load_world
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
 from netguide.runtime.faults import child_transport
 from netguide.runtime.keys import Keys, proc_name
-from netguide.runtime.screen import ScreenedQueue, Whereabouts, inbox_check, report_check
-from netguide.runtime.transport import Delivery, Transport
+from netguide.runtime.screen import ScreenedQueue, inbox_check
+from netguide.runtime.transport import Transport
 from netguide.runtime.wire.messages import (
     Heartbeat,
     MaxPlus,
@@ -73,7 +41,6 @@ from netguide.runtime.wire.messages import (
     Stop,
     Tick,
 )
-from netguide.runtime.wire.messages import Report as WireReport
 
 log = logging.getLogger(__name__)
 
@@ -110,6 +77,7 @@ class NodeShell:
         node: int,
         world: World,
         transport: Transport,
+        *,
         run: str,
         timing: Timing,
         initial: Iterable[int] | None,
@@ -128,14 +96,10 @@ class NodeShell:
         self.planner = NodePlanner(node, world.problem.roadmap, net, world.params)
         self.neighbours: tuple[int, ...] = tuple(int(n) for n in net.neighbours[node])
         self.own = frozenset(int(v) for v in net.vertices[node])
-        #: robots expected to report next cycle (None: unknown, wait for the deadline)
-        self.expect: set[int] | None = None if initial is None else {int(r) for r in initial}
         self.inbox = ScreenedQueue(inbox_check(node, self.neighbours))
-        self.reports = ScreenedQueue(report_check(node))
+        succ = world.problem.roadmap.succ
+        self.reports = ReportDesk(node, self.own, succ, clock=self.clock, initial=initial)
         self.box = Mailbox(self.inbox, self.clock)
-        self._later_reports: list[Delivery] = []
-        self.report_drops: Counter[str] = Counter()
-        self.whereabouts = Whereabouts(world.problem.roadmap.succ)
         self._dropped_before: dict[str, int] = {}
         self.ctl: Any = None
 
@@ -146,7 +110,7 @@ class NodeShell:
         the liveliness token."""
         k, t = self.keys, self.t
         t.subscribe(k.inbox_expr(self.node), self.inbox)
-        t.subscribe(k.report_expr(self.node), self.reports)
+        t.subscribe(k.report_expr(self.node), self.reports.queue)
         self.ctl = t.subscribe(k.ctl_expr())
         t.declare_publisher(k.ping(self.node))
         t.declare_publisher(k.metrics(self.name))
@@ -195,69 +159,6 @@ class NodeShell:
                 cyc.drops["phase_kind"] += 1
         return out
 
-    def _collect_reports(self, cyc: _Cycle, cycle: int, end: float | None) -> list[Report]:
-        """The reports of ``cycle``: one per robot, each about a robot on (or queued at) one
-        of this node's vertices; until every expected robot answered or the deadline."""
-        got: dict[int, Report] = {}
-        dl = self._deadline(end)
-        pending, self._later_reports = self._later_reports, []
-
-        def take(d: Delivery) -> None:
-            m = d.msg
-            if not isinstance(m, WireReport):
-                self.report_drops["kind"] += 1
-                return
-            if m.cycle < cycle:
-                self.report_drops["stale"] += 1
-                return
-            if m.cycle > cycle:
-                self._later_reports.append(d)
-                return
-            try:
-                r = convert.report_value(m)
-            except ValueError:
-                self.report_drops["schema"] += 1
-                return
-            home = r.vertex if r.vertex is not None else r.start
-            mine = (r.status is Status.QUEUED and r.start in self.own) or (
-                r.status is Status.ACTIVE and r.vertex is not None and r.vertex in self.own
-            )
-            if not mine or home not in self.own:
-                self.report_drops["not_ours"] += 1
-                return
-            if r.robot in got:
-                self.report_drops["duplicate"] += 1
-                return
-            if not self.whereabouts.plausible(r.robot, cycle, r.vertex):
-                self.report_drops["teleport"] += 1
-                return
-            self.whereabouts.saw(r.robot, cycle, r.vertex)
-            got[r.robot] = r
-            cyc.reports += 1
-            cyc.report_bytes += d.size
-
-        for d in pending:
-            take(d)
-
-        def complete() -> bool:
-            return self.expect is not None and self.expect <= got.keys()
-
-        while not complete():
-            try:
-                take(self.reports.get_nowait())
-                continue
-            except queue.Empty:
-                pass
-            left = dl.remaining()
-            if left <= 0:
-                cyc.misses["report"] += 1
-                break
-            try:
-                take(self.clock.get(self.reports, left))
-            except queue.Empty:  # the loop re-checks the deadline
-                continue
-        return [got[r] for r in sorted(got)]
-
     # -- one cycle -------------------------------------------------------------------------
 
     def cycle(self, cycle: int, t0: float, end: float | None = None) -> None:
@@ -277,7 +178,12 @@ class NodeShell:
             mark = now
 
         self.t.publish(k.ping(self.node), self.make(Ping, cycle=cycle, phase="ping"))
-        reports = self._collect_reports(cyc, cycle, end)
+        got = self.reports.collect(cycle, self._deadline(end))
+        reports = got.reports
+        cyc.reports += len(reports)
+        cyc.report_bytes += got.size
+        if got.missed:
+            cyc.misses["report"] += 1
         lap("report")
         self._send("info", p.start_cycle(cycle, reports), cycle)
         lap("info")
@@ -285,7 +191,7 @@ class NodeShell:
         self._send("candidates", p.on_info(infos), cycle)
         lap("candidates")
         sets = self._collect(cyc, cycle, "candidates", end)
-        self._maxplus(cyc, cycle, p.on_candidates(sets), opt_at, end)
+        self._maxplus(cyc, cycle, p.on_candidates(sets), opt_at=opt_at, end=end)
         lap("maxplus")
         self._send("select", p.select(), cycle)
         lap("select")
@@ -301,7 +207,8 @@ class NodeShell:
         actions = p.on_grants(gts)
         self._act(cycle, reports, actions)
         lap("action")
-        self.expect = self._next_expected(reports, verdicts, grants, actions)
+        leaves_at_goal = self.world.params.on_arrival == "exit"
+        self.reports.predict(reports, verdicts, grants, actions, leaves_at_goal=leaves_at_goal)
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
 
     def _maxplus(
@@ -309,6 +216,7 @@ class NodeShell:
         cyc: _Cycle,
         cycle: int,
         first: Mapping[int, MaxPlusBatch],
+        *,
         opt_at: float,
         end: float | None,
     ) -> None:
@@ -354,39 +262,13 @@ class NodeShell:
             msg = convert.action_wire(todo[rid], self.make, cycle)
             self.t.publish(self.keys.action(rid), msg)
 
-    def _next_expected(
-        self,
-        reports: list[Report],
-        verdicts: Mapping[int, Mapping[int, bool]],
-        grants: Mapping[int, Iterable[int]],
-        actions: Mapping[int, Action],
-    ) -> set[int]:
-        own = self.own
-        leaves_at_goal = self.world.params.on_arrival == "exit"
-        nxt: set[int] = set()
-        for r in reports:
-            if r.status is Status.QUEUED:
-                nxt.add(r.robot)  # still queued, or entering onto its (our) entry vertex
-                continue
-            if leaves_at_goal and r.vertex == r.goal:
-                continue
-            a = actions.get(r.robot)
-            target = a.target if a is not None else None
-            if target is None or target in own:
-                nxt.add(r.robot)
-        for vd in verdicts.values():
-            nxt.update(rid for rid, ok in vd.items() if ok)
-        for g in grants.values():
-            nxt.update(g)
-        return nxt
-
     def _dropped(self, cyc: _Cycle) -> dict[str, int]:
         total: Counter[str] = Counter()
         total.update(self.t.stats.snapshot()["dropped"])
         total.update(self.inbox.rejected_snapshot())
-        total.update(self.reports.rejected_snapshot())
+        total.update(self.reports.queue.rejected_snapshot())
         total.update({f"mailbox_{c}": n for c, n in self.box.dropped.items()})
-        total.update({f"report_{c}": n for c, n in self.report_drops.items()})
+        total.update({f"report_{c}": n for c, n in self.reports.drops.items()})
         total.update(cyc.drops)
         out = {c: n - self._dropped_before.get(c, 0) for c, n in total.items()}
         self._dropped_before = dict(total)
@@ -456,7 +338,7 @@ class NodeShell:
                 return
             if isinstance(msg, Tick) and msg.cycle > last:
                 if msg.cycle != last + 1:
-                    self.expect = None  # skipped cycles: the prediction is void
+                    self.reports.expect = None  # skipped cycles: the prediction is void
                 last = msg.cycle
                 self.cycle(msg.cycle, self.clock.now())
             elif isinstance(msg, Start) and msg.epoch is not None and msg.period_ms:
@@ -481,7 +363,7 @@ class NodeShell:
             late = self.clock.now() - start
             if late >= period:  # overran whole periods: skip to the current cycle
                 c += int(math.floor(late / period))
-                self.expect = None
+                self.reports.expect = None
                 continue
             self.cycle(c, start, end=start + 0.9 * period)
             c += 1
@@ -500,7 +382,9 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[NodeShell, Transport]]:
     )
     transport = child_transport(cfg, proc_name("node", node))
     try:
-        shell = NodeShell(node, world, transport, run, timing, cfg.get("initial"))
+        shell = NodeShell(
+            node, world, transport, run=run, timing=timing, initial=cfg.get("initial")
+        )
         shell.open()
         yield shell, transport
     finally:
