@@ -1,34 +1,12 @@
-"""Seeded, deterministic fault injection (runtime.md and interfaces.md, ``faults:``).
+"""Seeded, deterministic fault injection (runtime.md, "Fault injection"; the
+``faults:`` grammar: interfaces.md, "Faults").
 
-The config grammar, one mapping per fault::
-
-    {kind: drop,      links: L, probability: p}
-    {kind: delay,     links: L, ms: 50}            # or ms: {uniform: [10, 200]}
-    {kind: duplicate, links: L, probability: p}
-    {kind: reorder,   links: L, probability: p}
-    {kind: garbage,   links: L, rate_hz: 200}
-    {kind: partition, groups: [[node/0, node/1], [node/2]], cycles: [20, 40]}
-    {kind: kill,      target: node/5, cycle: 10}
-    {kind: pause,     target: node/2, cycles: [10, 30]}
-    {kind: restart,   target: node/5, cycle: 30}
-
-``L`` is ``"*"`` (every link) or ``"<src>-><dst>"`` with shell-style globs over process names
-(``node/3->node/4``, ``node/3->*``, ``robot/*->*``). Link faults also take ``cycles: [from,
-to]`` (inclusive) and ``phases: [...]``.
-
-Link faults are applied on the sending side by :class:`FaultyTransport`, which wraps a
-process's transport: the link of a message is ``(this process, link_of(key))``; broadcasts
-(ping, ctl) have destination ``*``, so only a ``->*`` pattern reaches them, and a partition
-cuts only links whose both ends it names. Each message's fate is drawn from a generator seeded
-by ``(seed, fault index, key, cycle, phase, seq)``, so it does not depend on thread timing or
-on what else was sent: the same seed gives the same faults. Delayed and held-back (reordered)
-messages are released by :meth:`FaultyTransport.pump` (called on every publish, and by a
-background thread on the real clock). ``garbage`` sends malformed payloads on keys this
-process publishes on, at ``rate_hz`` of clock time. Applied faults are counted in
-:attr:`FaultyTransport.applied`.
-
-``kill``, ``pause`` and ``restart`` act on processes: :func:`process_actions` tells the
-orchestrator what to do at a cycle (the supervisor's ``kill``/``pause``/``resume``/``restart``).
+:func:`parse_faults` reads a config's ``faults:`` list into typed specs. Link faults (``drop``,
+``delay``, ``duplicate``, ``reorder``, ``garbage``, ``partition``) are applied on the sending
+side by :class:`FaultyTransport`, which wraps a process's transport; each message's fate is
+drawn from a generator seeded by ``(seed, fault index, key, cycle, phase, seq)``, so the same
+seed gives the same faults. Process faults (``kill``, ``pause``, ``restart``) are the
+orchestrator's: :func:`process_actions` tells it what to do at a cycle.
 """
 
 from __future__ import annotations

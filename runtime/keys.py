@@ -1,29 +1,9 @@
 """The key scheme of a deployment (runtime.md, "Keys").
 
-Every key lives under one deployment prefix ``ng/<run>``, so two deployments on one machine
-never see each other's traffic even if they shared a router:
-
-========================================  =====================  ==========================
-key                                       writer                 reader
-========================================  =====================  ==========================
-``ng/<run>/n/<dst>/from/<src>/<phase>``   node ``src``           neighbour node ``dst``
-``ng/<run>/n/<node>/ping``                node                   its robots
-``ng/<run>/n/<node>/report/<robot>``      robot                  that node
-``ng/<run>/r/<robot>/action``             owning node            that robot
-``ng/<run>/r/<robot>/state``              robot (telemetry)      monitor only
-``ng/<run>/r/<dst>/from/<src>/<phase>``   robot ``src``          robot ``dst`` (patrol teams)
-``ng/<run>/ctl/<verb>``                   orchestrator           all
-``ng/<run>/metrics/<proc>``               every process          orchestrator
-``@ng/<run>/alive/<role>/<id>``           liveliness token       orchestrator, neighbours
-========================================  =====================  ==========================
-
-``<proc>`` in ``metrics`` is a process name with its ``/`` replaced by ``.`` (``node.3``), so it
-stays one key chunk. Process names are ``<role>/<id>`` (``node/3``, ``robot/12``,
-``orchestrator/0``); :func:`proc_name` builds them.
-
-:class:`Keys` builds keys and key expressions for one run; :func:`parse_key` turns a concrete
-key back into a :class:`ParsedKey`; :func:`link_of` names the destination process of a key (for
-per-link fault injection).
+Every key lives under one deployment prefix ``ng/<run>``; process names are ``<role>/<id>``
+(:func:`proc_name`). :class:`Keys` builds keys and key expressions for one run;
+:func:`parse_key` turns a concrete key back into a :class:`ParsedKey`; :func:`link_of` names
+the destination process of a key (for per-link fault injection).
 """
 
 from __future__ import annotations
