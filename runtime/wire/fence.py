@@ -1,35 +1,12 @@
 """Wire messages of the fence-patrol team (docs/fence-patrol.md, "In the runtime").
 
-Robot to robot, on ``ng/<run>/r/<dst>/from/<src>/<phase>`` (so per-link faults such as
-``robot/*->robot/*`` apply); the phase chunk is the message's ``phase``:
-
-==============  ============  =============================================================
-kind            phase         meaning
-==============  ============  =============================================================
-``fop_ready``   ``ready``     ``barrier``: the sender finished the step before it, is ready
-                              at patrol time ``time`` at ``position`` (m)
-``fop_go``      ``go``        ``decision``: the leader's release of a barrier
-``fop_clear_req`` ``clearreq`` a robot waiting at the fence end asks its left neighbour for
-                              its ``fop_clear`` of the back step ``step``
-``fop_clear``   ``clear``     ``time``: when the sender reaches the last segment's left
-                              boundary in the back step ``step`` (FOP step 3)
-``fop_clear_ack`` ``clearack`` the follower got it; ``via``: whose ``fop_clear`` it departed
-                              on (``None``: it departed at the release)
-==============  ============  =============================================================
-
-Every robot-to-robot message but ``fop_go`` also carries ``last``, the last decision its
-sender acted on, so a robot that missed a decision adopts it from whoever saw it; and every one
-carries ``dead``, the teammates its sender holds dead (a vanished token, or silent past the
-barrier's timeout), so one robot's finding becomes the team's.
-
-Robot to monitor (``ng/<run>/r/<robot>/state``): ``fop_track``, the robot's newest pieces of
-trajectory (each piece a leg, a stay or a decision acted on, numbered per robot, so a lost
-message is made up by the next ones). Robot to orchestrator (``ng/<run>/metrics/robot.<id>``):
-``fop_gate`` (waiting for the tick of the decision's cycle) and ``fop_log`` (everything, at
-the end). The orchestrator ticks cycles with the existing ``tick`` and stops with ``stop``.
-
-A *step* is numbered by the barrier of the decision that started it; barrier ``-1`` is the
-start of the run. Times are seconds of patrol time (the model's clock), not wall time.
+Robot to robot, on ``ng/<run>/r/<dst>/from/<src>/<phase>``: ``fop_ready`` (ready at a
+barrier), ``fop_go`` (the leader's decision), ``fop_clear_req``, ``fop_clear`` and
+``fop_clear_ack`` (FOP step 3 between neighbours at the fence end); each but ``fop_go`` carries
+its sender's last decision, and each its dead set. Robot to monitor: ``fop_track`` (the newest
+trajectory pieces); robot to orchestrator: ``fop_gate`` and ``fop_log``. Times are seconds of
+patrol time; a step is numbered by the barrier of the decision that started it (``-1``: the
+start of the run).
 """
 
 from __future__ import annotations
