@@ -45,6 +45,7 @@ class RobotShell:
         robot: int,
         world: World,
         transport: Transport,
+        *,
         run: str,
         state: RobotState,
         ready_timeout: float = 60.0,
@@ -238,7 +239,7 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[RobotShell, Transport]]:
     run = str(cfg["run"])
     transport = child_transport(cfg, proc_name("robot", robot))
     try:
-        shell = RobotShell(robot, world, transport, run, initial_state(cfg, world))
+        shell = RobotShell(robot, world, transport, run=run, state=initial_state(cfg, world))
         shell.open()
         yield shell, transport
     finally:

@@ -169,6 +169,7 @@ class Mailbox:
         phase: str,
         expected: Collection[str],
         deadline: Deadline,
+        *,
         where: Callable[[Envelope], bool] | None = None,
     ) -> Collected:
         want = set(expected)

@@ -135,6 +135,7 @@ def _child_main(
     closing: Sequence[int],
     target: Callable[[Any], Any],
     cfg: Any,
+    *,
     log_path: str | None,
     env: dict[str, str] | None,
 ) -> None:
@@ -229,8 +230,8 @@ class _Server:
                 (self.sock.fileno(), self.wake_r, self.wake_w, self.sel_fd),
                 target,
                 req.get("cfg"),
-                req.get("log"),
-                req.get("env"),
+                log_path=req.get("log"),
+                env=req.get("env"),
             )
         self.children[pid] = str(req.get("name", pid))
         return {"ok": True, "pid": pid}
