@@ -6,8 +6,11 @@ robots to their start points; on ``ctl/stop`` it switches to the patrol on the s
 The patrol's logic is :class:`~netguide.patrol.area.flood.PatrolCore`; this shell subscribes,
 screens what arrives (messages from non-neighbours or with a spoofed source are dropped and
 counted), feeds the core and publishes what it returns: ``Itinerary`` to robots, ``Flood`` /
-``Echo`` to neighbours, ``PatrolMetrics`` to the orchestrator (sent anyway when the echoes do
-not come back within ``ECHO_TIMEOUT_S``).
+``Echo`` / ``FloodAck`` to neighbours, ``PatrolMetrics`` to the orchestrator (sent anyway when
+the echoes do not come back within ``ECHO_TIMEOUT_S``). It sends the core's overdue floods and
+echoes again when their retry falls due (docs/area-patrol.md, "A flood that survives loss") and
+tells the core when a neighbour's liveliness token goes. Messages to neighbours go through
+``links``: the transport the patrol's link faults are applied on.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from typing import Any
 
 from netguide.nodes.world import World
 from netguide.patrol.area.flood import (
+    AckTo,
     AreaWorld,
     EchoTo,
     FloodTo,
@@ -28,11 +32,13 @@ from netguide.patrol.area.flood import (
     Report,
     to_disturbance,
 )
+from netguide.runtime.faults import FaultyTransport, parse_faults
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name, token_of
 from netguide.runtime.transport import Delivery, LivelinessEvent, Transport
 from netguide.runtime.wire.area import (
     Echo,
     Flood,
+    FloodAck,
     Itinerary,
     PatrolMetrics,
     PatrolReady,
@@ -50,14 +56,24 @@ AREA_KEY = "area-world"
 #: a patrol process with nothing to do for this long leaves (its orchestrator is gone)
 IDLE_TIMEOUT_S = 300.0
 #: how long a detecting node waits for its echoes before reporting anyway
-ECHO_TIMEOUT_S = 30.0
+ECHO_TIMEOUT_S = 10.0
+#: the neighbour-link phases of the patrol
+LINK_PHASES = ("flood", "echo", "ack")
 
 
 class PatrolNode:
     """The patrol half of a node process: the transport around its :class:`PatrolCore`."""
 
     def __init__(
-        self, node: int, world: World, area: AreaWorld, transport: Transport, *, run: str
+        self,
+        node: int,
+        world: World,
+        area: AreaWorld,
+        transport: Transport,
+        *,
+        run: str,
+        links: Transport | None = None,
+        hold_s: float = ECHO_TIMEOUT_S,
     ) -> None:
         self.node = node
         self.name = proc_name("node", node)
@@ -69,6 +85,8 @@ class PatrolNode:
         )
         self.neighbours = self.core.neighbours
         self.t = transport
+        self.links = links if links is not None else transport
+        self.hold_s = hold_s
         self.keys = Keys(run)
         self.make = MessageFactory(run, self.name)
         self.q: queue.Queue[Any] = queue.Queue()
@@ -80,31 +98,45 @@ class PatrolNode:
         k, t = self.keys, self.t
         t.subscribe(k.ctl("patrol"), self.q)
         t.subscribe(k.ctl("end"), self.q)
-        t.subscribe(k.inbox_expr(self.node, phase="flood"), self.q)
-        t.subscribe(k.inbox_expr(self.node, phase="echo"), self.q)
+        for phase in LINK_PHASES:
+            t.subscribe(k.inbox_expr(self.node, phase=phase), self.q)
         t.subscribe_liveliness(k.alive_expr("robot"), self.q)
+        t.subscribe_liveliness(k.alive_expr("node"), self.q)
         for nb in self.neighbours:
-            t.declare_publisher(k.inbox(nb, self.node, "flood"))
-            t.declare_publisher(k.inbox(nb, self.node, "echo"))
+            for phase in LINK_PHASES:
+                t.declare_publisher(k.inbox(nb, self.node, phase))
         t.declare_publisher(k.metrics(self.name))
         t.publish(k.metrics(self.name), self.make(PatrolReady, cycle=0, phase="ready"))
 
     def serve(self) -> None:
+        idle_since = time.monotonic()
         while True:
-            wait = IDLE_TIMEOUT_S
+            now = time.monotonic()
+            wait = idle_since + IDLE_TIMEOUT_S - now
             if self.core.holding:
-                wait = max(0.0, self.report_by - time.monotonic())
+                wait = min(wait, self.report_by - now)
+            retry = self.core.next_resend()
+            if retry is not None:
+                wait = min(wait, retry - now)
             try:
-                item = self.q.get(timeout=wait)
+                item = self.q.get(timeout=max(0.0, wait))
             except queue.Empty:
-                if not self.core.holding:
-                    log.warning("%s: no patrol traffic for %.0f s, leaving", self.name, wait)
+                item = None
+            if item is not None:
+                idle_since = time.monotonic()
+                if not self.handle(item):
                     return
-                self.core.count("echo_timeouts")
-                self._send(self.core.flush())
-                continue
-            if not self.handle(item):
+            self.pending()
+            if item is None and time.monotonic() >= idle_since + IDLE_TIMEOUT_S:
+                log.warning("%s: no patrol traffic for %.0f s, leaving", self.name, IDLE_TIMEOUT_S)
                 return
+
+    def pending(self) -> None:
+        """Send what fell due: overdue floods and echoes, a report whose echoes are late."""
+        self._send(self.core.resend())
+        if self.core.holding and time.monotonic() >= self.report_by:
+            self.core.count("echo_timeouts")
+            self._send(self.core.flush())
 
     def handle(self, item: Any) -> bool:
         """Feed one received item to the core and send what it returns; False on ``Stop``."""
@@ -113,6 +145,9 @@ class PatrolNode:
             r = token_of(item.key, "robot")
             if r is not None:
                 core.liveliness(r, item.alive)
+            n = token_of(item.key, "node")
+            if n is not None:
+                self._send(core.peer(n, item.alive))
             return True
         if not isinstance(item, Delivery):
             return True
@@ -122,17 +157,27 @@ class PatrolNode:
         if isinstance(msg, PatrolStart):
             core.start(msg.ready)
         elif isinstance(msg, PatrolTick):
-            self.report_by = time.monotonic() + ECHO_TIMEOUT_S
+            self.report_by = time.monotonic() + self.hold_s
             self._send(core.tick(msg.cycle, msg.time))
-        elif isinstance(msg, Flood | Echo):
+        elif isinstance(msg, Flood | Echo | FloodAck):
             nb = self._neighbour(item)
             if nb is None:
                 return True
             if isinstance(msg, Flood):
-                self._send(core.flood(nb, msg.cycle, msg.origin, msg.disturbance))
-            else:
+                self._send(
+                    core.flood(nb, msg.cycle, msg.origin, msg.disturbance, detected=msg.detected)
+                )
+            elif isinstance(msg, Echo):
                 self._send(core.echo(nb, msg.origin, msg.order))
+            else:
+                self._send(core.ack(nb, msg.what, msg.origin, msg.order))
         return True
+
+    def _fault_counts(self) -> dict[str, int]:
+        """The link faults applied so far to what this node sent its neighbours."""
+        if not isinstance(self.links, FaultyTransport):
+            return {}
+        return {f"fault_{kind}": n for kind, n in sorted(self.links.applied.items())}
 
     def _neighbour(self, d: Delivery) -> int | None:
         try:
@@ -150,6 +195,7 @@ class PatrolNode:
 
     def _send(self, outs: list[Out]) -> None:
         k, t, make = self.keys, self.t, self.make
+        links = self.links
         for o in outs:
             if isinstance(o, Moves):
                 msg = make(
@@ -163,12 +209,27 @@ class PatrolNode:
                 t.publish(k.action(o.robot), msg)
             elif isinstance(o, FloodTo):
                 flood = make(
-                    Flood, cycle=o.cycle, phase="flood", origin=o.origin, disturbance=o.disturbance
+                    Flood,
+                    cycle=o.cycle,
+                    phase="flood",
+                    origin=o.origin,
+                    disturbance=o.disturbance,
+                    detected=o.detected,
                 )
-                t.publish(k.inbox(o.dst, self.node, "flood"), flood)
+                links.publish(k.inbox(o.dst, self.node, "flood"), flood)
             elif isinstance(o, EchoTo):
-                echo = make(Echo, cycle=0, phase="echo", origin=o.origin, order=o.order)
-                t.publish(k.inbox(o.dst, self.node, "echo"), echo)
+                echo = make(Echo, cycle=o.cycle, phase="echo", origin=o.origin, order=o.order)
+                links.publish(k.inbox(o.dst, self.node, "echo"), echo)
+            elif isinstance(o, AckTo):
+                ack = make(
+                    FloodAck,
+                    cycle=o.cycle,
+                    phase="ack",
+                    what=o.what,
+                    origin=o.origin,
+                    order=o.order,
+                )
+                links.publish(k.inbox(o.dst, self.node, "ack"), ack)
             elif isinstance(o, Report):
                 report = make(
                     PatrolMetrics,
@@ -177,22 +238,32 @@ class PatrolNode:
                     next_time=o.next_time,
                     end_time=o.end_time,
                     detected=list(o.detected),
-                    counts=o.counts,
+                    counts={**o.counts, **self._fault_counts()},
+                    learned=[list(x) for x in o.learned],
                     busy_ms=o.busy_ms,
                 )
                 t.publish(k.metrics(self.name), report)
 
 
 def main(cfg: dict[str, Any]) -> None:
-    """The node process of an area patrol: navigation to the start points, then the patrol."""
+    """The node process of an area patrol: navigation to the start points, then the patrol;
+    ``cfg["patrol_faults"]``: the link faults applied to what it sends its neighbours then."""
     from netguide.nodes import shell
     from netguide.runtime.shared import shared
 
     area = shared(AREA_KEY)
     if not isinstance(area, AreaWorld):
         raise RuntimeError("an area-patrol node needs the shared patrol data")
+    faults = parse_faults(cfg.get("patrol_faults") or [])
     with shell.opened(cfg) as (node_shell, transport):
         node_shell.serve()
-        patrol = PatrolNode(node_shell.node, node_shell.world, area, transport, run=str(cfg["run"]))
-        patrol.open()
-        patrol.serve()
+        links = FaultyTransport(transport, faults, int(cfg.get("seed", 0))) if faults else None
+        try:
+            patrol = PatrolNode(
+                node_shell.node, node_shell.world, area, transport, run=str(cfg["run"]), links=links
+            )
+            patrol.open()
+            patrol.serve()
+        finally:
+            if links is not None:
+                links.close()

@@ -4,6 +4,12 @@ detection of events and robot losses, and their spread to every node by an echo 
 (Chang's echo algorithm over the 1-hop links: a flood forwarded once by each node, an echo
 back along the tree it builds). It takes what the node received and returns what to send; the
 transport shell (:mod:`netguide.nodes.area_shell`) moves the messages.
+
+The flood survives loss (docs/area-patrol.md, "A flood that survives loss"): a flood is named
+by ``(origin, order)``; every ``Flood`` and ``Echo`` is acknowledged (``AckTo``) and sent
+again with bounded back-off (:class:`~netguide.patrol.area.reliable.Outbox`) until it is, or
+until the peer's liveliness token is gone; a duplicate, reordered or stale message is
+acknowledged again and changes nothing.
 """
 
 from __future__ import annotations
@@ -11,6 +17,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -19,6 +26,7 @@ from netguide.patrol.area.cycle import Cycle
 from netguide.patrol.area.events import Event
 from netguide.patrol.area.grid import Cell, CostLayers, Grid
 from netguide.patrol.area.initialization import Initialization
+from netguide.patrol.area.reliable import Outbox
 from netguide.patrol.area.simulate import RobotLoss, Schedule
 from netguide.patrol.area.timeline import EPS
 from netguide.runtime.wire.area import Disturbance
@@ -68,21 +76,40 @@ class Moves:
 
 @dataclass(frozen=True)
 class FloodTo:
-    """To neighbour ``dst``: the disturbance ``origin`` detected."""
+    """To neighbour ``dst``, sent in ``cycle``: the disturbance ``origin`` detected in cycle
+    ``detected``."""
 
     dst: int
     cycle: int
     origin: int
     disturbance: Disturbance
+    detected: int
 
 
 @dataclass(frozen=True)
 class EchoTo:
-    """To neighbour ``dst`` (the one the flood came from first): my subtree has it."""
+    """To neighbour ``dst`` (the one the flood came from first), sent in ``cycle``: my
+    subtree has it."""
 
     dst: int
     origin: int
     order: int
+    cycle: int = 0
+
+
+@dataclass(frozen=True)
+class AckTo:
+    """To neighbour ``dst``: its ``what`` message of flood ``(origin, order)`` arrived."""
+
+    dst: int
+    what: Literal["flood", "echo"]
+    origin: int
+    order: int
+    cycle: int = 0
+
+
+#: (origin, order, cycle detected, cycle learned): when a node learned a flooded disturbance
+Learned = tuple[int, int, int, int]
 
 
 @dataclass(frozen=True)
@@ -96,9 +123,12 @@ class Report:
     detected: tuple[Disturbance, ...]
     counts: dict[str, int]
     busy_ms: float
+    #: the disturbances learned from floods since the last report
+    learned: tuple[Learned, ...] = ()
 
 
-Out = Moves | FloodTo | EchoTo | Report
+Out = Moves | FloodTo | EchoTo | AckTo | Report
+Reliable = FloodTo | EchoTo
 
 
 @dataclass
@@ -109,7 +139,8 @@ class _Flood:
 
 class PatrolCore:
     """The patrol half of node ``node``: ``owner[v]`` is the node owning vertex ``v``,
-    ``neighbours`` the node's 1-hop neighbours; ``clock`` times the cycle's work."""
+    ``neighbours`` the node's 1-hop neighbours; ``clock`` times the cycle's work, ``wall``
+    the retries of unacknowledged messages (``outbox``)."""
 
     def __init__(
         self,
@@ -119,6 +150,8 @@ class PatrolCore:
         owner: npt.NDArray[np.int32] | Sequence[int],
         neighbours: Sequence[int],
         clock: Callable[[], float] = time.perf_counter,
+        wall: Callable[[], float] = time.monotonic,
+        outbox: Outbox[Reliable] | None = None,
     ) -> None:
         self.node = node
         self.area = area
@@ -138,6 +171,16 @@ class PatrolCore:
         #: the cycle's report, held back until the node's own floods have echoed
         self.held: Report | None = None
         self.counts: dict[str, int] = {}
+        self.wall = wall
+        self.outbox: Outbox[Reliable] = outbox if outbox is not None else Outbox()
+        #: the last cycle ticked
+        self.cycle = 0
+        #: neighbours whose liveliness token was seen, and those whose token went since
+        self.seen: set[int] = set()
+        self.dead: set[int] = set()
+        #: (what, flood, neighbour) of every flood and echo received, for duplicates
+        self.heard: set[tuple[str, tuple[int, int], int]] = set()
+        self.learned: list[Learned] = []
 
     def count(self, what: str, n: int = 1) -> None:
         self.counts[what] = self.counts.get(what, 0) + n
@@ -170,15 +213,17 @@ class PatrolCore:
             self.count("tick_before_start")
             return []
         began = self.clock()
+        self.cycle = cycle
         s.advance(now)
         out: list[Out] = self._moves(s, cycle, now)
         detected = self._detect(s, now)
+        live = self._live()
         for d in detected:
             self._offer(d)
             key = (self.node, d.order)
-            self.floods[key] = _Flood(None, set(self.neighbours))
-            out += [FloodTo(nb, cycle, self.node, d) for nb in self.neighbours]
-            if not self.neighbours:
+            self.floods[key] = _Flood(None, set(live))
+            out += [FloodTo(nb, cycle, self.node, d, cycle) for nb in live]
+            if not live:
                 out += self._finish(key)
         self.prev = now
         self.held = Report(
@@ -191,33 +236,79 @@ class PatrolCore:
         )
         if not self._flooding():
             out += self.flush()
-        return out
+        return self._track(out)
 
-    def flood(self, nb: int, cycle: int, origin: int, d: Disturbance) -> list[Out]:
-        """Neighbour ``nb`` forwards the disturbance ``origin`` detected."""
+    def flood(
+        self, nb: int, cycle: int, origin: int, d: Disturbance, *, detected: int | None = None
+    ) -> list[Out]:
+        """Neighbour ``nb`` forwards, in ``cycle``, the disturbance ``origin`` detected in
+        cycle ``detected`` (``cycle`` when not given)."""
         key = (origin, d.order)
-        if key in self.floods or key in self.done:
-            return self.echo(nb, *key)  # a neighbour that has it already: as good as its echo
+        if self.schedule is None:  # not acknowledged: the sender tries again after the start
+            self.count("flood_before_start")
+            return []
+        ack: list[Out] = [AckTo(nb, "flood", origin, d.order, self.cycle)]
+        if self._heard("flood", key, nb) or key in self.floods or key in self.done:
+            # a neighbour that has it already: as good as its echo
+            return ack + self._track(self._echoed(nb, key))
         try:
             self._offer(d)
         except ValueError:
             self.count("dropped_schema")
-            return []
-        waiting = set(self.neighbours) - {nb}
+            return ack
+        found = cycle if detected is None else detected
+        self.learned.append((origin, d.order, found, self.cycle))
+        waiting = set(self._live()) - {nb}
         self.floods[key] = _Flood(nb, waiting)
-        out: list[Out] = [FloodTo(other, cycle, origin, d) for other in sorted(waiting)]
+        sent = max(cycle, self.cycle)
+        out: list[Out] = [FloodTo(other, sent, origin, d, found) for other in sorted(waiting)]
         if not waiting:
             out += self._finish(key)
-        return out
+        return ack + self._track(out)
 
     def echo(self, nb: int, origin: int, order: int) -> list[Out]:
         """Neighbour ``nb``'s subtree has the disturbance ``(origin, order)``."""
         key = (origin, order)
-        f = self.floods.get(key)
-        if f is None:
+        self._heard("echo", key, nb)
+        ack: list[Out] = [AckTo(nb, "echo", origin, order, self.cycle)]
+        return ack + self._track(self._echoed(nb, key))
+
+    def ack(self, nb: int, what: str, origin: int, order: int) -> list[Out]:
+        """Neighbour ``nb`` acknowledged my ``what`` message of flood ``(origin, order)``."""
+        if not self.outbox.acked((nb, what, origin, order)):
+            self.count("acks_stale")
+        return []
+
+    def resend(self) -> list[Out]:
+        """The floods and echoes whose acknowledgement is overdue, sent again in this cycle."""
+        out: list[Out] = []
+        for m in self.outbox.due(self.wall()):
+            out.append(replace(m, cycle=max(m.cycle, self.cycle)))
+            self.count("retransmissions")
+        return out
+
+    def next_resend(self) -> float | None:
+        """When :meth:`resend` has something to send next (on the ``wall`` clock), or None."""
+        return self.outbox.next_due()
+
+    def peer(self, nb: int, alive: bool) -> list[Out]:
+        """Neighbour node ``nb``'s liveliness token appeared (``alive``) or went: a neighbour
+        seen alive and then gone is dead, so nothing is sent to it or waited for from it."""
+        if nb not in self.neighbours:
             return []
-        f.waiting.discard(nb)
-        return self._finish(key) if not f.waiting else []
+        if alive:
+            self.seen.add(nb)
+            self.dead.discard(nb)
+            return []
+        if nb not in self.seen or nb in self.dead:
+            return []
+        self.dead.add(nb)
+        self.count("peers_dead")
+        self.count("unacked_to_dead", self.outbox.forget(nb))
+        out: list[Out] = []
+        for key in sorted(self.floods):
+            out += self._echoed(nb, key)
+        return self._track(out)
 
     @property
     def holding(self) -> bool:
@@ -230,7 +321,8 @@ class PatrolCore:
         if held is None:
             return []
         self.held = None
-        return [replace(held, counts=dict(self.counts))]
+        learned, self.learned = tuple(self.learned), []
+        return [replace(held, counts=dict(self.counts), learned=learned)]
 
     # -- the patrol --------------------------------------------------------------------------
 
@@ -311,11 +403,44 @@ class PatrolCore:
         """Whether a disturbance this node detected is still spreading."""
         return any(f.parent is None for f in self.floods.values())
 
+    def _live(self) -> list[int]:
+        return [nb for nb in self.neighbours if nb not in self.dead]
+
+    def _heard(self, what: str, key: tuple[int, int], nb: int) -> bool:
+        """Record that ``nb``'s ``what`` of flood ``key`` arrived; whether it had before."""
+        if (what, key, nb) in self.heard:
+            self.count("duplicates")
+            return True
+        self.heard.add((what, key, nb))
+        return False
+
+    def _echoed(self, nb: int, key: tuple[int, int]) -> list[Out]:
+        """``nb`` has flood ``key`` (its echo, its own flood, or it died)."""
+        f = self.floods.get(key)
+        if f is None or nb not in f.waiting:
+            return []
+        f.waiting.discard(nb)
+        return self._finish(key) if not f.waiting else []
+
+    def _track(self, outs: list[Out]) -> list[Out]:
+        """Record every flood and echo of ``outs`` for retries; nothing goes to a dead peer."""
+        now = self.wall()
+        kept: list[Out] = []
+        for o in outs:
+            if isinstance(o, FloodTo | EchoTo):
+                if o.dst in self.dead:
+                    continue
+                what = "flood" if isinstance(o, FloodTo) else "echo"
+                order = o.disturbance.order if isinstance(o, FloodTo) else o.order
+                self.outbox.sent((o.dst, what, o.origin, order), o, now)
+            kept.append(o)
+        return kept
+
     def _finish(self, key: tuple[int, int]) -> list[Out]:
         f = self.floods.pop(key)
         self.done.add(key)
         if f.parent is not None:
-            return [EchoTo(f.parent, key[0], key[1])]
+            return [EchoTo(f.parent, key[0], key[1], self.cycle)]
         if self.held is not None and not self._flooding():
             return self.flush()
         return []

@@ -4,8 +4,8 @@ the runtime"); the envelope, codec and validation are those of :mod:`netguide.ru
 Times are on the deployment's absolute clock (transit cycles, then patrol time); cells travel
 as roadmap vertex ids. Keys: ``PatrolTick``, ``PatrolStart`` on ``ctl/patrol``, ``Stop`` on
 ``ctl/end``; ``Itinerary`` on a robot's action key; ``PatrolState`` on its state key;
-``Flood`` / ``Echo`` on node inboxes (phases ``flood`` / ``echo``); ``PatrolReady`` and
-``PatrolMetrics`` on metrics keys.
+``Flood`` / ``Echo`` / ``FloodAck`` on node inboxes (phases ``flood`` / ``echo`` / ``ack``);
+``PatrolReady`` and ``PatrolMetrics`` on metrics keys.
 """
 
 from __future__ import annotations
@@ -101,12 +101,15 @@ class Disturbance(_Model):
 
 @register
 class Flood(Envelope):
-    """Node -> neighbour node: a disturbance detected by node ``origin``, spread to every node
-    (echo algorithm: a node forwards it once and answers with an echo when its subtree has it)."""
+    """Node -> neighbour node: a disturbance detected by node ``origin`` in patrol cycle
+    ``detected``, spread to every node (echo algorithm: a node forwards it once and answers
+    with an echo when its subtree has it). ``cycle`` is the cycle it is (re)sent in; the flood
+    is named by ``(origin, disturbance.order)``."""
 
     kind: Literal["flood"] = "flood"
     origin: Count
     disturbance: Disturbance
+    detected: Count
 
 
 @register
@@ -114,6 +117,17 @@ class Echo(Envelope):
     """Node -> the neighbour it first heard a flood from: everyone behind me has it."""
 
     kind: Literal["echo"] = "echo"
+    origin: Count
+    order: Count
+
+
+@register
+class FloodAck(Envelope):
+    """Node -> neighbour node: your ``what`` message (``flood`` or ``echo``) of flood
+    ``(origin, order)`` arrived; sent for every copy received, so the sender stops retrying."""
+
+    kind: Literal["flood_ack"] = "flood_ack"
+    what: Literal["flood", "echo"]
     origin: Count
     order: Count
 
@@ -129,4 +143,9 @@ class PatrolMetrics(Envelope):
     end_time: Finite
     detected: list[Disturbance] = Field(default_factory=list, max_length=1000)
     counts: dict[str, Count] = Field(default_factory=dict)
+    #: ``[origin, order, cycle detected, cycle learned]`` of each flood learned since the last
+    #: report (learned after the detection cycle: the node applied it late)
+    learned: list[Annotated[list[Count], Field(min_length=4, max_length=4)]] = Field(
+        default_factory=list, max_length=1000
+    )
     busy_ms: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0

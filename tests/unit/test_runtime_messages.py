@@ -116,9 +116,15 @@ SAMPLES += [
     am.PatrolReady(**ENV),
     am.Itinerary(**ENV, robot=1, times=[12.5, 13.0], vertices=[4, 5]),
     am.PatrolState(**ENV, robot=1, vertex=5, times=[13.0], vertices=[5], refused=0),
-    am.Flood(**ENV, origin=2, disturbance=am.Disturbance(what="loss", order=4, time=9.0, robot=1)),
+    am.Flood(
+        **ENV,
+        origin=2,
+        disturbance=am.Disturbance(what="loss", order=4, time=9.0, robot=1),
+        detected=3,
+    ),
     am.Echo(**ENV, origin=2, order=4),
-    am.PatrolMetrics(**ENV, end_time=80.0, counts={"itineraries": 2}),
+    am.FloodAck(**ENV, what="echo", origin=2, order=4),
+    am.PatrolMetrics(**ENV, end_time=80.0, counts={"itineraries": 2}, learned=[[2, 4, 3, 5]]),
 ]
 
 

@@ -17,6 +17,7 @@ from netguide.patrol.area.blocks import build_block_graph
 from netguide.patrol.area.events import Event
 from netguide.patrol.area.finegraph import FineGraph
 from netguide.patrol.area.flood import (
+    AckTo,
     AreaWorld,
     EchoTo,
     FloodTo,
@@ -171,7 +172,7 @@ def test_a_bad_flooded_disturbance_is_dropped() -> None:
     from netguide.runtime.wire.area import Disturbance
 
     bad = Disturbance(what="event", order=3, time=0.0)  # an event without a cell
-    assert cores[1].flood(0, 0, 0, bad) == []
+    assert cores[1].flood(0, 0, 0, bad) == [AckTo(0, "flood", 0, 3)]  # no retries of it
     assert cores[1].counts == {"dropped_schema": 1}
 
 

@@ -7,6 +7,8 @@ One deployment, two stages, the same processes throughout: the **transit**, a na
 orchestrator announces the starts (``PatrolStart``), ticks patrol cycles (``PatrolTick``) and
 kills the robots of ``area_patrol.losses``. Its monitor records the robots' own ``PatrolState``
 telemetry: the figures come from those measured visits, and ``collisions`` checks their paths.
+The config's link faults apply to the patrol's node links (docs/area-patrol.md, "A flood that
+survives loss"); kill faults on robots are losses at a patrol cycle.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 from netguide.launch.config.area import AreaPatrolConfig
 from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError, RunFailed
+from netguide.launch.missions.area.faults import PatrolFaults, flood_figures, patrol_faults
 from netguide.launch.missions.area.plan import Setup, prepare
 from netguide.launch.missions.area.simulate import SECTION, area_config, roadmap_of, write_area_run
 from netguide.launch.missions.area.summary import summary_of
@@ -39,7 +42,7 @@ from netguide.patrol.area.initialization import initialize
 from netguide.patrol.area.metrics import Visit, cell_intervals, frequency_figures
 from netguide.patrol.area.simulate import Schedule, SimulationResult, event_impacts
 from netguide.patrol.area.timeline import EPS
-from netguide.runtime.faults import FaultSpec, KillFault, parse_faults
+from netguide.runtime.faults import FaultSpec, parse_faults
 from netguide.runtime.transport import Delivery
 from netguide.runtime.wire.area import (
     PatrolMetrics,
@@ -112,9 +115,20 @@ class AreaDeployment(Deployment):
         self.patrol_s = 0.0
         #: (patrol cycle, robot): kill faults of the config
         self.kill_at: list[tuple[int, int]] = []
+        #: the link faults every node applies to what it sends its neighbours in the patrol
+        self.link_faults: list[dict[str, Any]] = []
+        #: the patrol time of each patrol cycle's tick
+        self.tick_times: list[float] = []
+        #: (node, origin, order, cycle detected, cycle learned) of every flood learned
+        self.learned: list[tuple[str, int, int, int, int]] = []
 
     def shares(self) -> dict[str, Any]:
         return {**super().shares(), AREA_KEY: self.area}
+
+    def node_cfg(self, n: int, initial: list[int] | None) -> dict[str, Any]:
+        c = super().node_cfg(n, initial)
+        c["patrol_faults"] = list(self.link_faults)
+        return c
 
     # -- messages --------------------------------------------------------------------------
 
@@ -186,6 +200,7 @@ class AreaDeployment(Deployment):
             for _, r in [x for x in self.kill_at if x[0] == n]:
                 self._kill(r, now)
             replica.advance(now)
+            self.tick_times.append(now - t0)
             began = time.perf_counter()
             orch.publish(keys.ctl("patrol"), self.make(PatrolTick, cycle=n, phase="ctl", time=now))
             want = {r for r in range(k) if replica.working(r) and r not in self.killed}
@@ -214,6 +229,7 @@ class AreaDeployment(Deployment):
             for m in got.values():
                 for c, v in m.counts.items():
                     self.node_counts[f"{m.src}:{c}"] = v
+                self.learned += [(m.src, x[0], x[1], x[2], x[3]) for x in m.learned]
             self.ticks = n + 1
             if kills:  # a loss still to come: the run lasts until laps cycles after it
                 end_time = max(end_time, kills[-1][0] + area.laps * area.cycle.length)
@@ -351,9 +367,11 @@ class AreaDeployment(Deployment):
                 "killed": {str(r): t for r, t in self.killed.items()},
                 "refused_moves": sum(self.refused.values()),
                 "plan_deviations": deviations,
+                "flood": flood_figures(self.node_counts, self.learned, self.tick_times),
                 **self.memory,
             },
         )
+        summary["faults"] = dict(self.applied) | summary["runtime"]["flood"]["faults"]
         if self.failure is not None:
             summary["failed"] = True
             summary["failure"] = self.failure
@@ -379,20 +397,9 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         )
     where = base or Path.cwd()
     try:
-        faults = parse_faults(cfg.faults)
+        faults: list[FaultSpec] = parse_faults(cfg.faults)
     except ValueError as err:
         raise InputError(str(err)) from err
-    kills: list[tuple[int, int]] = []  # (patrol cycle, robot)
-    for f in faults:
-        if not isinstance(f, KillFault) or not f.target.startswith("robot/"):
-            raise InputError(
-                f"field 'faults': mission area-patrol under netguide run takes kill faults on "
-                f"robots only (got a {f.kind} fault)"
-            )
-        ident = f.target.split("/", 1)[1]
-        if not ident.isdigit():
-            raise InputError(f"field 'faults': {f.target} is not a robot")
-        kills.append((f.cycle, int(ident)))
     cfg = cfg.model_copy(update={"faults": []})
     sim = area_config(cfg, where)
     setup = prepare(sim, cfg.seed, where, SECTION)
@@ -416,6 +423,7 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         }
     )
     network = build_network(nav_cfg, problem)
+    chosen: PatrolFaults = patrol_faults(faults, nodes=network.m, robots=len(setup.positions))
     events = len(setup.events)
     loss_order: dict[int, int] = {}
     for i, x in enumerate(setup.losses):
@@ -434,9 +442,6 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         cells,
         ids,
     )
-    for _, r in kills:
-        if r >= k:
-            raise InputError(f"field 'faults': no robot/{r} (k = {k})")
     deployment = AreaDeployment(
         cfg,
         nav_cfg,
@@ -448,5 +453,6 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         faults=[],
         out=out,
     )
-    deployment.kill_at = sorted(kills)
+    deployment.kill_at = sorted(chosen.kills)
+    deployment.link_faults = chosen.links
     return deployment.run()
