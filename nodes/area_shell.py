@@ -18,6 +18,7 @@ from __future__ import annotations
 import logging
 import queue
 import time
+from collections.abc import Callable
 from typing import Any
 
 from netguide.nodes.world import World
@@ -62,7 +63,10 @@ LINK_PHASES = ("flood", "echo", "ack")
 
 
 class PatrolNode:
-    """The patrol half of a node process: the transport around its :class:`PatrolCore`."""
+    """The patrol half of a node process: the transport around its :class:`PatrolCore`.
+
+    ``links`` carries what it sends its neighbours (default: ``transport``); ``hold_s`` bounds
+    how long a report waits for its echoes; ``wall`` is the clock of retries and waits."""
 
     def __init__(
         self,
@@ -74,6 +78,7 @@ class PatrolNode:
         run: str,
         links: Transport | None = None,
         hold_s: float = ECHO_TIMEOUT_S,
+        wall: Callable[[], float] = time.monotonic,
     ) -> None:
         self.node = node
         self.name = proc_name("node", node)
@@ -82,7 +87,9 @@ class PatrolNode:
             area,
             owner=world.network.owner,
             neighbours=[int(n) for n in world.network.neighbours[node]],
+            wall=wall,
         )
+        self.wall = wall
         self.neighbours = self.core.neighbours
         self.t = transport
         self.links = links if links is not None else transport
@@ -109,9 +116,9 @@ class PatrolNode:
         t.publish(k.metrics(self.name), self.make(PatrolReady, cycle=0, phase="ready"))
 
     def serve(self) -> None:
-        idle_since = time.monotonic()
+        idle_since = self.wall()
         while True:
-            now = time.monotonic()
+            now = self.wall()
             wait = idle_since + IDLE_TIMEOUT_S - now
             if self.core.holding:
                 wait = min(wait, self.report_by - now)
@@ -123,18 +130,18 @@ class PatrolNode:
             except queue.Empty:
                 item = None
             if item is not None:
-                idle_since = time.monotonic()
+                idle_since = self.wall()
                 if not self.handle(item):
                     return
             self.pending()
-            if item is None and time.monotonic() >= idle_since + IDLE_TIMEOUT_S:
+            if item is None and self.wall() >= idle_since + IDLE_TIMEOUT_S:
                 log.warning("%s: no patrol traffic for %.0f s, leaving", self.name, IDLE_TIMEOUT_S)
                 return
 
     def pending(self) -> None:
         """Send what fell due: overdue floods and echoes, a report whose echoes are late."""
         self._send(self.core.resend())
-        if self.core.holding and time.monotonic() >= self.report_by:
+        if self.core.holding and self.wall() >= self.report_by:
             self.core.count("echo_timeouts")
             self._send(self.core.flush())
 
@@ -157,7 +164,7 @@ class PatrolNode:
         if isinstance(msg, PatrolStart):
             core.start(msg.ready)
         elif isinstance(msg, PatrolTick):
-            self.report_by = time.monotonic() + self.hold_s
+            self.report_by = self.wall() + self.hold_s
             self._send(core.tick(msg.cycle, msg.time))
         elif isinstance(msg, Flood | Echo | FloodAck):
             nb = self._neighbour(item)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Generic, TypeVar
 
 #: first wait before a retry, in seconds of the injected clock
-FIRST_RETRY_S = 0.05
+FIRST_RETRY_S = 0.1
 #: the longest wait between two retries
 MAX_RETRY_S = 0.8
 
