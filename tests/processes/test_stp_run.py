@@ -92,6 +92,42 @@ def test_the_patrol_as_processes_is_the_simulated_patrol(tmp_path: Path) -> None
     assert not children_of(os.getpid())
 
 
+LINK_FAULTS = {
+    "drop": [{"kind": "drop", "links": "node/*->node/*", "probability": 0.1}],
+    "delay-duplicate-reorder": [
+        {"kind": "delay", "links": "*", "ms": 50},
+        {"kind": "duplicate", "links": "*", "probability": 0.3},
+        {"kind": "reorder", "links": "*", "probability": 0.3},
+    ],
+}
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("name", sorted(LINK_FAULTS))
+def test_under_loss_on_node_links_the_patrol_visits_are_the_fault_free_ones(
+    tmp_path: Path, name: str
+) -> None:
+    cfg = load_config(None, [], None, defaults=EVENTS)
+    faulty = load_config(None, [], None, defaults={**EVENTS, "faults": LINK_FAULTS[name]})
+    run = run_deployment(faulty, None, tmp_path / "run")
+    sim = simulate_to(cfg, None, tmp_path / "sim")
+    rt = run["runtime"]
+    flood = rt["flood"]
+    assert sum(flood["faults"].values()) > 0 and run["faults"] == flood["faults"]
+    assert flood["echo_timeouts"] == 0 and flood["late"] == []
+    if name == "drop":
+        assert flood["retransmissions"] > 0
+    assert rt["disturbances_known_by_nodes"] == 2 * 4 and flood["learned"] == 2 * 3
+    assert run["collisions"] == 0 and rt["plan_deviations"] == 0
+    assert _visits(tmp_path / "run", run["transit_time"]) == _visits(
+        tmp_path / "sim", sim["transit_time"]
+    )
+    assert [e["handled_on_time"] for e in run["events"]] == [
+        e["handled_on_time"] for e in sim["events"]
+    ]
+    assert not children_of(os.getpid())
+
+
 KILL_FAULT: dict[str, Any] = {
     **LOSS,
     "area_patrol": {k: v for k, v in LOSS["area_patrol"].items() if k != "losses"},
@@ -130,10 +166,11 @@ def test_a_killed_robot_is_detected_by_its_node_and_the_survivors_respace(
     ("over", "named"),
     [
         ({"area_patrol": {**EVENTS["area_patrol"], "tick": 0}}, "tick"),
-        ({"faults": [{"kind": "drop", "links": "*", "probability": 0.1}]}, "faults"),
+        ({"faults": [{"kind": "kill", "target": "node/1", "cycle": 3}]}, "faults[0] (kill)"),
+        ({"faults": [{"kind": "drop", "links": "robot/*->*", "probability": 0.1}]}, "robot/*"),
         ({"faults": [{"kind": "kill", "target": "robot/7", "cycle": 3}]}, "robot/7"),
     ],
-    ids=["tick", "link-fault", "no-such-robot"],
+    ids=["tick", "node-kill", "robot-link", "no-such-robot"],
 )
 def test_a_bad_area_patrol_config_is_one_line(
     tmp_path: Path, over: dict[str, Any], named: str
