@@ -135,8 +135,6 @@ Reliable = FloodTo | EchoTo
 class _Flood:
     parent: int | None
     waiting: set[int] = field(default_factory=set)
-    #: the cycle it was detected in
-    cycle: int = 0
 
 
 class PatrolCore:
@@ -223,7 +221,7 @@ class PatrolCore:
         for d in detected:
             self._offer(d)
             key = (self.node, d.order)
-            self.floods[key] = _Flood(None, set(live), cycle)
+            self.floods[key] = _Flood(None, set(live))
             out += [FloodTo(nb, cycle, self.node, d, cycle) for nb in live]
             if not live:
                 out += self._finish(key)
@@ -402,9 +400,9 @@ class PatrolCore:
     # -- the echo algorithm ------------------------------------------------------------------
 
     def _flooding(self) -> bool:
-        """Whether a disturbance this node detected in this cycle is still spreading (one the
-        shell stopped waiting for keeps spreading, but later reports do not wait for it)."""
-        return any(f.parent is None and f.cycle == self.cycle for f in self.floods.values())
+        """Whether a disturbance this node detected is still spreading: each report waits
+        for it (up to the shell's bound), so the cycles after a cut stay cut short."""
+        return any(f.parent is None for f in self.floods.values())
 
     def _live(self) -> list[int]:
         return [nb for nb in self.neighbours if nb not in self.dead]

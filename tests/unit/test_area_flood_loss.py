@@ -122,7 +122,7 @@ def test_a_dead_neighbour_is_no_longer_retried_nor_waited_for() -> None:
     assert len(cs[0].outbox) == 0 and cs[0].dead == {1, 2}
 
 
-def test_a_flood_late_past_its_cycle_is_learned_late_and_the_next_report_does_not_wait() -> None:
+def test_a_flood_held_past_its_cycle_is_learned_late_and_holds_the_next_report() -> None:
     cs, clock, outs = _detect(LINE)
     assert cs[0].holding
     (held,) = cs[0].flush()  # the shell stopped waiting (a partition)
@@ -134,11 +134,12 @@ def test_a_flood_late_past_its_cycle_is_learned_late_and_the_next_report_does_no
         cs[n].tick(1, s.t0 + 1.0)
     s0 = cs[0].schedule
     assert s0 is not None
-    nxt = cs[0].tick(1, s0.t0 + 1.0)  # the flood of cycle 0 still spreads: no waiting
-    assert any(isinstance(o, Report) for o in nxt)
+    nxt = cs[0].tick(1, s0.t0 + 1.0)  # the flood of cycle 0 still spreads: wait for it again
+    assert not any(isinstance(o, Report) for o in nxt) and cs[0].holding
     net = Net(cs, clock)
     net.run()  # the partition is over: retries get through
     assert all(c.counts.get("disturbances") == 1 for c in cs.values())
+    assert not cs[0].holding and [r.cycle for r in net.reports[0]] == [1]
     learned = [x for n in (1, 2) for x in cs[n].learned]
     assert sorted(learned) == [(0, 0, 0, 1), (0, 0, 0, 1)]  # detected in 0, learned in 1
 
