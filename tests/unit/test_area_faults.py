@@ -24,7 +24,7 @@ def test_link_faults_on_node_links_and_robot_kills_are_taken() -> None:
             {"kind": "duplicate", "links": "*", "probability": 0.2, "phases": ["flood"]},
             {"kind": "reorder", "probability": 0.2},
             {"kind": "garbage", "rate_hz": 10},
-            {"kind": "partition", "groups": [["node/0"], ["node/1", "node/2"]]},
+            {"kind": "partition", "groups": [["node/0"], ["node/1", "node/2"]], "cycles": [1, 5]},
             {"kind": "kill", "target": "robot/2", "cycle": 40},
         ]
     )
@@ -51,7 +51,12 @@ def test_link_faults_on_node_links_and_robot_kills_are_taken() -> None:
         ({"kind": "drop", "links": "robot/*->*", "probability": 0.1}, "no node-to-node link"),
         ({"kind": "drop", "links": "node/9->*", "probability": 0.1}, "no node-to-node link"),
         ({"kind": "drop", "probability": 0.1, "phases": ["info"]}, "phases ['info']"),
-        ({"kind": "partition", "groups": [["node/0"], ["robot/1"]]}, "robot/1 is not a node"),
+        (
+            {"kind": "partition", "groups": [["node/0"], ["robot/1"]], "cycles": [1, 5]},
+            "robot/1 is not a node",
+        ),
+        ({"kind": "partition", "groups": [["node/0"], ["node/1"]]}, "needs a 'cycles' window"),
+        ({"kind": "drop", "probability": 1.0}, "needs a 'cycles' window"),
     ],
 )
 def test_a_fault_the_patrol_cannot_apply_is_one_clear_error(

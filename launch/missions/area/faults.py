@@ -4,7 +4,8 @@ flood (docs/area-patrol.md, "A flood that survives loss").
 :func:`patrol_faults` checks the config's faults against the deployment. Link faults (``drop``,
 ``delay``, ``duplicate``, ``reorder``, ``garbage``, ``partition``) apply to what the nodes
 send their neighbours during the patrol (``Flood``, ``Echo``, ``FloodAck``; cycles are patrol
-cycles). ``kill`` faults on robots are robot losses at a patrol cycle. Faults on node
+cycles; a partition, or a certain drop, needs a window). ``kill`` faults on robots are robot
+losses at a patrol cycle. Faults on node
 processes, and pauses and restarts, are refused with one line: no node adopts a dead node's
 cells in this mission. :func:`flood_figures` sums what the nodes reported.
 """
@@ -17,8 +18,10 @@ from fnmatch import fnmatchcase
 from typing import Any
 
 from netguide.launch.errors import InputError
+from netguide.nodes.area_shell import ECHO_TIMEOUT_S
 from netguide.runtime.faults import (
     LINK_KINDS,
+    DropFault,
     FaultSpec,
     KillFault,
     PartitionFault,
@@ -52,6 +55,12 @@ def _where(i: int, f: FaultSpec) -> str:
 
 
 def _check_link(i: int, f: FaultSpec, names: list[str]) -> None:
+    forever = isinstance(f, PartitionFault) or (isinstance(f, DropFault) and f.probability >= 1)
+    if forever and getattr(f, "cycles", None) is None:
+        raise InputError(
+            f"{_where(i, f)}: a link that never delivers needs a 'cycles' window (each patrol "
+            f"cycle waits up to {ECHO_TIMEOUT_S:.0f} s for a flood across it)"
+        )
     if isinstance(f, PartitionFault):
         for g in f.groups:
             for p in g:
