@@ -27,7 +27,7 @@ from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
 from netguide.nodes.reports import ReportDesk
 from netguide.nodes.world import World, load_world
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
-from netguide.runtime.faults import child_transport
+from netguide.runtime.faults import child_transport, fault_account, unfaulted
 from netguide.runtime.keys import Keys, proc_name
 from netguide.runtime.screen import ScreenedQueue, inbox_check
 from netguide.runtime.transport import Transport
@@ -101,6 +101,9 @@ class NodeShell:
         self.reports = ReportDesk(node, self.own, succ, clock=self.clock, initial=initial)
         self.box = Mailbox(self.inbox, self.clock)
         self._dropped_before: dict[str, int] = {}
+        self._phase_drops: Counter[str] = Counter()
+        #: the metrics of the last finished cycle (sent again on a repeated tick)
+        self.last_metrics: Metrics | None = None
         self.ctl: Any = None
 
     # -- set-up ----------------------------------------------------------------------------
@@ -262,17 +265,29 @@ class NodeShell:
             msg = convert.action_wire(todo[rid], self.make, cycle)
             self.t.publish(self.keys.action(rid), msg)
 
-    def _dropped(self, cyc: _Cycle) -> dict[str, int]:
+    def _drop_totals(self) -> Counter[str]:
+        """Every message dropped on receipt since the start, by cause."""
         total: Counter[str] = Counter()
         total.update(self.t.stats.snapshot()["dropped"])
         total.update(self.inbox.rejected_snapshot())
         total.update(self.reports.queue.rejected_snapshot())
         total.update({f"mailbox_{c}": n for c, n in self.box.dropped.items()})
         total.update({f"report_{c}": n for c, n in self.reports.drops.items()})
-        total.update(cyc.drops)
+        total.update(self._phase_drops)
+        return total
+
+    def _dropped(self, cyc: _Cycle) -> dict[str, int]:
+        self._phase_drops.update(cyc.drops)
+        total = self._drop_totals()
         out = {c: n - self._dropped_before.get(c, 0) for c, n in total.items()}
         self._dropped_before = dict(total)
         return {c: n for c, n in out.items() if n}
+
+    def account(self) -> dict[str, int]:
+        """The running totals the orchestrator adds up (``Metrics.account``)."""
+        out = fault_account(self.t)
+        out.update({f"dropped.{c}": n for c, n in self._drop_totals().items() if n})
+        return out
 
     def _publish_metrics(
         self, cycle: int, cyc: _Cycle, sent0: dict[str, dict[str, int]], busy_s: float
@@ -310,7 +325,9 @@ class NodeShell:
                 "edges": int(st.edges),
             },
             busy_ms=max(0.0, 1000.0 * busy_s),
+            account=self.account(),
         )
+        self.last_metrics = metrics
         key = self.keys.metrics(self.name)
         self.t.publish(key, metrics)
         self.t.publish(
@@ -319,30 +336,67 @@ class NodeShell:
 
     # -- main loops ------------------------------------------------------------------------
 
+    def _for_me(self, msg: Any) -> bool:
+        return not isinstance(msg, Tick) or msg.nodes is None or self.node in msg.nodes
+
+    def _next_ctl(self) -> Any:
+        """The next control message for this node; of queued ticks only the newest counts
+        (behind: paused, slow)."""
+        msg = self.ctl.get().msg
+        while not self._for_me(msg):
+            msg = self.ctl.get().msg
+        while isinstance(msg, Tick):
+            try:
+                nxt = self.ctl.get_nowait().msg
+            except queue.Empty:
+                break
+            if not self._for_me(nxt):
+                continue
+            if isinstance(nxt, Stop | Start) or (isinstance(nxt, Tick) and nxt.cycle > msg.cycle):
+                msg = nxt
+        return msg
+
+    def _answer(self, cycle: int, phase: str) -> None:
+        """Acknowledge a control message (a ``heartbeat`` of phase ``tick`` or ``start``)."""
+        self.t.publish(self.keys.metrics(self.name), self.make(Heartbeat, cycle=cycle, phase=phase))
+
+    def _repeat(self, cycle: int) -> None:
+        """A tick of a cycle already run: acknowledge it, and send that cycle's metrics again
+        if they are the last (they may have been lost)."""
+        self._answer(cycle, "tick")
+        m = self.last_metrics
+        if m is not None and m.cycle == cycle:
+            self.t.publish(self.keys.metrics(self.name), self.make.again(m))
+
+    def farewell(self) -> None:
+        """The last running totals, as the node stops (past the fault injector: they are the
+        measurement; runtime.md "Fault injection")."""
+        final = self.make(Metrics, cycle=0, phase="final", account=self.account())
+        with contextlib.suppress(Exception):
+            unfaulted(self.t).publish(self.keys.metrics(self.name), final)
+
     def serve(self) -> None:
         """Run cycles until ``ctl/stop``: on each tick (lockstep), or on the clock after
-        ``ctl/start`` names an epoch and a period (realtime)."""
+        ``ctl/start`` names an epoch and a period (realtime). Ticks and starts are answered
+        and may come more than once (the orchestrator repeats what was not answered)."""
         last = -1
         while True:
-            msg = self.ctl.get().msg
-            while isinstance(msg, Tick):  # behind (paused, slow): only the newest tick counts
-                try:
-                    nxt = self.ctl.get_nowait().msg
-                except queue.Empty:
-                    break
-                if isinstance(nxt, Stop | Start) or (
-                    isinstance(nxt, Tick) and nxt.cycle > msg.cycle
-                ):
-                    msg = nxt
+            msg = self._next_ctl()
             if isinstance(msg, Stop):
+                self.farewell()
                 return
             if isinstance(msg, Tick) and msg.cycle > last:
                 if msg.cycle != last + 1:
                     self.reports.expect = None  # skipped cycles: the prediction is void
                 last = msg.cycle
+                self._answer(msg.cycle, "tick")
                 self.cycle(msg.cycle, self.clock.now())
+            elif isinstance(msg, Tick):
+                self._repeat(msg.cycle)
             elif isinstance(msg, Start) and msg.epoch is not None and msg.period_ms:
+                self._answer(msg.cycle, "start")
                 self._realtime(msg.epoch, msg.period_ms / 1000.0, msg.cycle)
+                self.farewell()
                 return
 
     def _realtime(self, epoch_wall: float, period: float, first: int) -> None:
@@ -360,6 +414,8 @@ class NodeShell:
                     break
                 if isinstance(msg, Stop):
                     return
+                if isinstance(msg, Start):  # a repeated start: its answer was lost
+                    self._answer(msg.cycle, "start")
             late = self.clock.now() - start
             if late >= period:  # overran whole periods: skip to the current cycle
                 c += int(math.floor(late / period))

@@ -11,7 +11,10 @@ and:
   counted), and stays put without one;
 - publishes its own state on ``ng/<run>/r/<robot>/state`` (telemetry for the monitor, never
   read by the planner) and acknowledges the cycle to the orchestrator (``Ack`` on its metrics
-  key).
+  key);
+- answers the orchestrator's ``ctl/query`` (docs/runtime.md, "Loss-tolerant control"): the
+  initial state again, or, for a cycle that is over, its state and ack of that cycle (ending
+  it without an action if the action never came); answers ``ctl/start`` with a heartbeat.
 
 ``lockstep``: a cycle ends when the action arrives; a ping of a later cycle while an action
 is still missing ends the earlier cycle without one. ``realtime`` (after ``ctl/start``): cycle
@@ -31,10 +34,21 @@ from netguide.nodes import wire as convert
 from netguide.nodes.protocol import Status
 from netguide.nodes.world import World, load_world
 from netguide.robots.state import RobotState
-from netguide.runtime.faults import child_transport
+from netguide.runtime.faults import child_transport, fault_account, unfaulted
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
 from netguide.runtime.transport import Delivery, Transport
-from netguide.runtime.wire.messages import Ack, Action, MessageFactory, Ping, Start, State, Stop
+from netguide.runtime.wire.messages import (
+    Ack,
+    Action,
+    Heartbeat,
+    MessageFactory,
+    Metrics,
+    Ping,
+    Query,
+    Start,
+    State,
+    Stop,
+)
 
 log = logging.getLogger(__name__)
 
@@ -69,6 +83,9 @@ class RobotShell:
         self.reported_to: int | None = None
         self.pending: dict[int, Action] = {}
         self.dropped: dict[str, int] = {}
+        #: what was sent for the last few cycles (state, ack), and the initial state
+        self.sent: dict[int, tuple[State, Ack]] = {}
+        self.init_state: State | None = None
 
     def _drop(self, cause: str) -> None:
         self.dropped[cause] = self.dropped.get(cause, 0) + 1
@@ -95,6 +112,7 @@ class RobotShell:
         t.subscribe(k.action(self.robot), self.q)
         t.subscribe(k.ctl("stop"), self.q)
         t.subscribe(k.ctl("start"), self.q)
+        t.subscribe(k.ctl("query"), self.q)
         self._listen()
         t.declare_publisher(k.state(self.robot))
         t.declare_publisher(k.metrics(self.name))
@@ -103,24 +121,32 @@ class RobotShell:
             if not t.wait_matching(key, self.ready_timeout):
                 raise RuntimeError(f"{self.name}: node/{self.home_owner()} never subscribed")
         t.declare_token(k.alive("robot", self.robot))
-        self._publish_state(0, "init")
+        self.init_state = self._publish_state(0, "init")
 
-    def _publish_state(self, cycle: int, phase: str) -> None:
+    def account(self) -> dict[str, int]:
+        """The running totals the orchestrator adds up (``Ack.account``)."""
+        out = fault_account(self.t)
+        drops = dict(self.t.stats.snapshot()["dropped"])
+        for c, n in self.dropped.items():
+            drops[c] = drops.get(c, 0) + n
+        out.update({f"dropped.{c}": n for c, n in drops.items() if n})
+        return out
+
+    def _publish_state(self, cycle: int, phase: str) -> State:
         s = self.state
-        self.t.publish(
-            self.keys.state(self.robot),
-            self.make(
-                State,
-                cycle=cycle,
-                phase=phase,
-                robot=self.robot,
-                vertex=s.vertex,
-                prev=s.prev,
-                goal=s.goal,
-                status=s.status.value,
-                refused=s.refused,
-            ),
+        msg = self.make(
+            State,
+            cycle=cycle,
+            phase=phase,
+            robot=self.robot,
+            vertex=s.vertex,
+            prev=s.prev,
+            goal=s.goal,
+            status=s.status.value,
+            refused=s.refused,
         )
+        self.t.publish(self.keys.state(self.robot), msg)
+        return msg
 
     def finish(self, cycle: int, action: Action | None) -> None:
         """End ``cycle``: execute ``action`` (or stay), publish the state, acknowledge."""
@@ -129,12 +155,52 @@ class RobotShell:
         self.state.apply(convert.action_value(action) if action is not None else None, self.succ)
         self.finished = cycle
         self.pending.pop(cycle, None)
-        self._publish_state(cycle, "state")
-        self.t.publish(
-            self.keys.metrics(self.name),
-            self.make(Ack, cycle=cycle, phase="ack", robot=self.robot, vertex=self.state.vertex),
+        state = self._publish_state(cycle, "state")
+        ack = self.make(
+            Ack,
+            cycle=cycle,
+            phase="ack",
+            robot=self.robot,
+            vertex=self.state.vertex,
+            account=self.account(),
         )
+        self.t.publish(self.keys.metrics(self.name), ack)
+        self.sent[cycle] = (state, ack)
+        self.sent.pop(cycle - 4, None)
         self._listen()
+
+    def on_query(self, msg: Query, realtime: bool) -> None:
+        """Answer ``ctl/query`` (module docstring); repeated queries are answered again."""
+        if self.robot not in msg.robots:
+            return
+        if msg.init:
+            if self.init_state is not None:
+                self.t.publish(self.keys.state(self.robot), self.make.again(self.init_state))
+            return
+        c = msg.cycle
+        if realtime or c < self.finished:
+            return
+        if self.finished < c:  # the cycle is over: no action will come for it any more
+            if self.finished < self.current < c:
+                self.finish(self.current, None)
+            self.finish(c, None)
+            return
+        state, ack = self.sent.get(c, (None, None))
+        if state is not None and ack is not None:
+            self.t.publish(self.keys.state(self.robot), self.make.again(state))
+            self.t.publish(self.keys.metrics(self.name), self.make.again(ack))
+
+    def _answer_start(self, msg: Start) -> None:
+        self.t.publish(
+            self.keys.metrics(self.name), self.make(Heartbeat, cycle=msg.cycle, phase="start")
+        )
+
+    def farewell(self) -> None:
+        """The last running totals, as the robot stops (past the fault injector: they are the
+        measurement; runtime.md "Fault injection")."""
+        final = self.make(Metrics, cycle=0, phase="final", account=self.account())
+        with contextlib.suppress(Exception):
+            unfaulted(self.t).publish(self.keys.metrics(self.name), final)
 
     def on_ping(self, d: Delivery, msg: Ping, realtime: bool) -> None:
         try:
@@ -182,13 +248,18 @@ class RobotShell:
             d = self.q.get()
             msg = d.msg
             if isinstance(msg, Stop):
+                self.farewell()
                 return
             if isinstance(msg, Ping):
                 self.on_ping(d, msg, realtime=False)
             elif isinstance(msg, Action):
                 self.on_action(msg, realtime=False)
+            elif isinstance(msg, Query):
+                self.on_query(msg, realtime=False)
             elif isinstance(msg, Start) and msg.epoch is not None and msg.period_ms:
+                self._answer_start(msg)
                 self._realtime(msg.epoch, msg.period_ms / 1000.0, msg.cycle)
+                self.farewell()
                 return
 
     def _realtime(self, epoch_wall: float, period: float, first: int) -> None:
@@ -212,6 +283,10 @@ class RobotShell:
                 self.on_ping(d, msg, realtime=True)
             elif isinstance(msg, Action):
                 self.on_action(msg, realtime=True)
+            elif isinstance(msg, Query):
+                self.on_query(msg, realtime=True)
+            elif isinstance(msg, Start):  # a repeated start: its answer was lost
+                self._answer_start(msg)
 
 
 def initial_state(cfg: dict[str, Any], world: World) -> RobotState:

@@ -265,6 +265,8 @@ class FaultyTransport(Transport):
             f for f in faults if isinstance(f, _LinkFault | PartitionFault)
         ]
         self.applied: Counter[str] = Counter()
+        #: link faults applied, by ``(kind, phase)`` of the message
+        self.by_phase: Counter[tuple[str, str]] = Counter()
         self._lock = threading.RLock()
         self._heap: list[tuple[float, int, bytes, str, int, bool]] = []
         self._order = itertools.count()
@@ -298,7 +300,7 @@ class FaultyTransport(Transport):
             for i, f in enumerate(self.faults):
                 if isinstance(f, PartitionFault):
                     if f.separates(self.name, dst, msg.cycle):
-                        self.applied["partition"] += 1
+                        self._count("partition", msg.phase)
                         return len(payload)
                     continue
                 if isinstance(f, GarbageFault) or not f.applies(
@@ -308,7 +310,7 @@ class FaultyTransport(Transport):
                 rng = _rng(self.seed, i, key, msg.cycle, msg.phase, msg.seq, msg.src)
                 if rng.random() >= getattr(f, "probability", 1.0):
                     continue
-                self.applied[f.kind] += 1
+                self._count(f.kind, msg.phase)
                 if isinstance(f, DropFault):
                     return len(payload)
                 if isinstance(f, DuplicateFault):
@@ -325,6 +327,18 @@ class FaultyTransport(Transport):
                 self._send_copies(key, payload, copies)
                 self._release_held()
         return len(payload)
+
+    def _count(self, kind: str, phase: str) -> None:
+        self.applied[kind] += 1
+        self.by_phase[(kind, phase)] += 1
+
+    def account(self) -> dict[str, int]:
+        """The faults applied so far as ``fault.<kind>`` and ``fault.<kind>.<phase>`` counts
+        (``garbage`` and ``lost_on_close`` have no phase)."""
+        with self._lock:
+            out = {f"fault.{k}": n for k, n in self.applied.items() if n}
+            out.update({f"fault.{k}.{ph}": n for (k, ph), n in self.by_phase.items() if n})
+            return out
 
     def _send_copies(self, key: str, payload: bytes, copies: int) -> None:
         for _ in range(copies):
@@ -438,6 +452,18 @@ class FaultyTransport(Transport):
         if self._thread is not None:
             self._thread.join(timeout=5)
         self.inner.close()
+
+
+def fault_account(transport: Transport) -> dict[str, int]:
+    """The ``fault.*`` counts of ``transport`` (empty unless it is a :class:`FaultyTransport`)."""
+    return transport.account() if isinstance(transport, FaultyTransport) else {}
+
+
+def unfaulted(transport: Transport) -> Transport:
+    """The transport under the fault injector, if any: for the accounting a process sends as
+    it stops, which is the measurement and not part of the protocol (runtime.md,
+    "Fault injection")."""
+    return transport.inner if isinstance(transport, FaultyTransport) else transport
 
 
 def child_transport(cfg: dict[str, Any], name: str) -> Transport:

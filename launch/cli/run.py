@@ -77,7 +77,36 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     summary = simulate_to(cfg, base, out)
     _report(summary, out, time.monotonic() - t0)
-    return 1 if summary.get("stuck") else 0
+    return _status(summary, out)
+
+
+def unsafe(summary: dict[str, Any]) -> str | None:
+    """What the independent monitor saw that must never happen (collisions, illegal moves),
+    as one phrase; ``None`` when it saw neither."""
+    bits = []
+    for key, what in (("collisions", "collision"), ("illegal_moves", "illegal move")):
+        n = summary.get(key) or 0
+        if isinstance(n, int) and n > 0:
+            bits.append(f"{n} {what}{'s' if n != 1 else ''}")
+    return " and ".join(bits) if bits else None
+
+
+def _status(summary: dict[str, Any], out: Path) -> int:
+    """The exit status of a run: 1 when it got stuck or the monitor saw a collision or an
+    illegal move (one line on stderr; the run directory is written either way)."""
+    bad = unsafe(summary)
+    stuck = f"stuck ({summary.get('stuck_reason', 'no progress')})" if summary.get("stuck") else ""
+    if bad is not None:
+        also = f"; also {stuck}" if stuck else ""
+        print(
+            f"netguide: run failed: the monitor saw {bad}{also} (run directory {out})",
+            file=sys.stderr,
+        )
+        return 1
+    if stuck:
+        print(f"netguide: run failed: {stuck}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _report(summary: dict[str, Any], out: Path, wall: float) -> None:
@@ -97,11 +126,6 @@ def _report(summary: dict[str, Any], out: Path, wall: float) -> None:
         if k in summary
     ]
     print(f"{out}: " + " ".join(bits) + f" wall={wall:.1f}s")
-    if summary.get("stuck"):
-        print(
-            f"netguide: run failed: stuck ({summary.get('stuck_reason', 'no progress')})",
-            file=sys.stderr,
-        )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -110,7 +134,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     summary = run_deployment(cfg, base, out)
     _report(summary, out, time.monotonic() - t0)
-    return 1 if summary.get("stuck") else 0
+    return _status(summary, out)
 
 
 __all__ = ["register", "simulate_to", "dump_config", "RunDir", "build_problem"]

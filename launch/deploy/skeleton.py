@@ -28,8 +28,9 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.deploy.memory import memory_kib
+from netguide.launch.deploy.retry import Backoff
 from netguide.launch.deploy.supervisor import ChildExited, NotReady, Supervisor
-from netguide.runtime.faults import FaultSpec, process_actions
+from netguide.runtime.faults import LINK_KINDS, FaultSpec, FaultyTransport, process_actions
 from netguide.runtime.keys import Keys
 from netguide.runtime.session import Router
 from netguide.runtime.wire.messages import MessageFactory, Stop
@@ -79,14 +80,19 @@ def control_session(
     ready_q: queue.Queue[Any],
     verbs: Sequence[str],
     alive_role: str | None = None,
+    faults: Sequence[FaultSpec] = (),
+    seed: int = 0,
 ) -> Iterator[tuple[dict[str, Any], Any]]:
     """The deployment's router on 127.0.0.1 and the orchestrator's session on it: liveliness
     tokens (of ``alive_role``, or every role) to ``ready_q`` (with history) and ``q``, robot
-    states and metrics to ``q``, a publisher for each ``ctl/<verb>``. Yields the clients'
+    states and metrics to ``q``, a publisher for each ``ctl/<verb>``. The link faults of
+    ``faults`` apply to what the orchestrator sends, as to every process. Yields the clients'
     session spec and the orchestrator's transport; both are closed on the way out."""
     with Router() as router:
         spec = router.client_spec().to_dict()
-        orch = ZenohTransport.on_router(router, "orchestrator/0", run_id)
+        orch: Any = ZenohTransport.on_router(router, "orchestrator/0", run_id)
+        if any(f.kind in LINK_KINDS for f in faults):
+            orch = FaultyTransport(orch, faults, seed)
         try:
             orch.subscribe_liveliness(keys.alive_expr(alive_role), ready_q)
             orch.subscribe_liveliness(keys.alive_expr(alive_role), q, history=False)
@@ -107,14 +113,21 @@ def stop_children(
     sup: Supervisor,
     verbs: Sequence[str] = ("stop",),
 ) -> None:
-    """Publish ``Stop`` on each ``ctl/<verb>`` and wait (up to ``STOP_TIMEOUT_S`` in all) for
-    the children to exit; the supervisor's shutdown deals with any that do not."""
-    for verb in verbs:
-        orch.publish(keys.ctl(verb), make(Stop, cycle=0, phase="ctl"))
-    end = time.monotonic() + STOP_TIMEOUT_S
-    for name in list(sup.running()):
-        if sup.wait_exit(name, max(0.0, end - time.monotonic())) is None:
+    """Publish ``Stop`` on each ``ctl/<verb>``, again with a bounded back-off while children
+    are running (a stop may be lost), for up to ``STOP_TIMEOUT_S`` in all; the supervisor's
+    shutdown deals with any child left."""
+    end = time.perf_counter() + STOP_TIMEOUT_S
+    backoff = Backoff()
+    while sup.running():
+        for verb in verbs:
+            orch.publish(keys.ctl(verb), make(Stop, cycle=0, phase="ctl"))
+        for name in list(sup.running()):
+            left = min(backoff.due(), end) - time.perf_counter()
+            if left <= 0 or sup.wait_exit(name, left) is None:
+                break
+        if time.perf_counter() >= end:
             break
+        backoff.fired()
 
 
 def tidy_logs(logs: Path) -> None:
@@ -148,6 +161,11 @@ class MissionDeployment(ABC):
     alive_role: str | None = None
     #: modules the fork server imports before the first fork
     preload: tuple[str, ...] = ()
+    #: whether the config's link faults apply to the orchestrator's own messages too (a
+    #: mission whose control survives their loss)
+    faulty_control: bool = False
+    #: the seed of the faults drawn on the orchestrator's messages
+    seed: int = 0
 
     def __init__(self, faults: list[FaultSpec], out: Path, logs: Path) -> None:
         self.faults = faults
@@ -309,6 +327,8 @@ class MissionDeployment(ABC):
             ready_q=self.ready_q,
             verbs=self.verbs,
             alive_role=self.alive_role,
+            faults=self.faults if self.faulty_control else (),
+            seed=self.seed,
         ) as session:
             self.spec, self.orch = session
             with Supervisor(preload=self.preload) as sup:

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.config.model import Config
+from netguide.launch.deploy.retry import Backoff
 from netguide.launch.deploy.skeleton import READY_TIMEOUT_S, Child, MissionDeployment
 from netguide.launch.deploy.supervisor import ExitEvent
 from netguide.launch.errors import RunFailed
@@ -32,14 +33,15 @@ from netguide.launch.navigation.simulate import (
     planner_params,
     terminal_progress,
 )
+from netguide.launch.output.account import Accounts, summary_counts
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import PHASES, Status
 from netguide.nodes.world import WORLD_KEY, World
-from netguide.runtime.faults import FaultSpec, RestartFault
+from netguide.runtime.faults import FaultSpec, FaultyTransport, RestartFault
 from netguide.runtime.keys import parse_key
 from netguide.runtime.transport import Delivery, LivelinessEvent
-from netguide.runtime.wire.messages import Ack, Heartbeat, Metrics, Start, State
+from netguide.runtime.wire.messages import Ack, Heartbeat, Metrics, Query, Start, State
 from netguide.runtime.wire.messages import Tick as TickMsg
 
 log = logging.getLogger(__name__)
@@ -63,6 +65,11 @@ class _Inbox:
     alive: set[str] = field(default_factory=set)
     received: Counter[str] = field(default_factory=Counter)
     exits: list[dict[str, Any]] = field(default_factory=list)
+    #: cycle -> the nodes that answered its tick (or sent its metrics)
+    ticked: dict[int, set[str]] = field(default_factory=dict)
+    #: the processes that answered ``ctl/start`` (or showed a realtime cycle)
+    started: set[str] = field(default_factory=set)
+    accounts: Accounts = field(default_factory=Accounts)
 
 
 def _aggregate(metrics: dict[str, Metrics], planning_ms: float) -> CycleRecord:
@@ -90,8 +97,9 @@ class Deployment(MissionDeployment):
     #: what the fork server runs for a node and for a robot (``module:function``)
     node_target = NODE_TARGET
     robot_target = ROBOT_TARGET
-    verbs: tuple[str, ...] = ("tick", "start", "stop")
+    verbs: tuple[str, ...] = ("tick", "start", "stop", "query")
     preload: tuple[str, ...] = PRELOAD
+    faulty_control = True
 
     def __init__(
         self,
@@ -105,6 +113,7 @@ class Deployment(MissionDeployment):
     ) -> None:
         super().__init__(faults, out, logs if logs is not None else out / "logs")
         self.cfg = cfg
+        self.seed = cfg.seed
         self.problem = problem
         self.network = network
         self.inbox = _Inbox()
@@ -117,7 +126,8 @@ class Deployment(MissionDeployment):
         self.nodes = [f"node/{n}" for n in range(network.m)]
         self.robots = [f"robot/{rb.robot}" for rb in robots]
         self.pings = 0
-        self.dropped: Counter[str] = Counter()
+        #: the realtime ``ctl/start`` (``None``: lockstep)
+        self.start_msg: Start | None = None
         self.records: list[CycleRecord] = []
         self.stuck = False
         self.loop_s = 0.0
@@ -170,11 +180,23 @@ class Deployment(MissionDeployment):
         return f"{len(self.nodes)} nodes, {len(self.robots)} robots"
 
     def after_ready(self) -> None:
-        self.wait_for(
-            lambda: not self.monitor.initial_missing(),
-            "the initial state of every robot",
-            READY_TIMEOUT_S,
-        )
+        """Wait for every robot's initial state, asking the missing ones again with a bounded
+        back-off (docs/runtime.md, "Loss-tolerant control")."""
+        end = time.perf_counter() + READY_TIMEOUT_S
+        backoff = Backoff()
+        while self.monitor.initial_missing():
+            if not self.pump(min(backoff.due(), end)):
+                if time.perf_counter() >= end:
+                    self.fail(
+                        f"no initial state from robots {sorted(self.monitor.initial_missing())}"
+                        f" within {READY_TIMEOUT_S:.0f} s"
+                    )
+                missing = sorted(self.monitor.initial_missing())
+                self.orch.publish(
+                    self.keys.ctl("query"),
+                    self.make(Query, cycle=0, phase="ctl", robots=missing, init=True),
+                )
+                backoff.fired()
         self.monitor.open()
         if self.on_ready is not None:
             self.on_ready(self)
@@ -188,13 +210,24 @@ class Deployment(MissionDeployment):
             ib.received[msg.kind] += 1
             if isinstance(msg, State):
                 self.monitor.take(msg)
+                if msg.phase != "init":
+                    ib.started.add(msg.src)
             elif isinstance(msg, Ack):
-                ib.acks.setdefault(msg.cycle, set()).add(msg.robot)
-                ib.ack_t[msg.cycle] = time.perf_counter()
-            elif isinstance(msg, Metrics) and msg.src.startswith("node/"):
-                ib.metrics.setdefault(msg.cycle, {})[msg.src] = msg
+                ib.accounts.take(msg.src, msg.account)
+                if msg.robot not in ib.acks.setdefault(msg.cycle, set()):
+                    ib.acks[msg.cycle].add(msg.robot)
+                    ib.ack_t[msg.cycle] = time.perf_counter()
+            elif isinstance(msg, Metrics):
+                ib.accounts.take(msg.src, msg.account)
+                if msg.phase != "final" and msg.src.startswith("node/"):
+                    ib.metrics.setdefault(msg.cycle, {})[msg.src] = msg
+                    ib.ticked.setdefault(msg.cycle, set()).add(msg.src)
+                    ib.started.add(msg.src)
             elif isinstance(msg, Heartbeat):
-                pass
+                if msg.phase == "tick":
+                    ib.ticked.setdefault(msg.cycle, set()).add(msg.src)
+                elif msg.phase == "start":
+                    ib.started.add(msg.src)
         elif isinstance(item, LivelinessEvent):
             try:
                 name = parse_key(item.key).name
@@ -268,16 +301,14 @@ class Deployment(MissionDeployment):
         if realtime:
             lead = 0.25
             epoch = time.perf_counter() + lead
-            self.orch.publish(
-                self.keys.ctl("start"),
-                self.make(
-                    Start,
-                    cycle=0,
-                    phase="ctl",
-                    epoch=time.time() + lead,
-                    period_ms=cfg.runtime.period_ms,
-                ),
+            self.start_msg = self.make(
+                Start,
+                cycle=0,
+                phase="ctl",
+                epoch=time.time() + lead,
+                period_ms=cfg.runtime.period_ms,
             )
+            self.orch.publish(self.keys.ctl("start"), self.start_msg)
         for cycle in range(limit):
             if mon.finished(on_arrival):
                 break
@@ -297,17 +328,10 @@ class Deployment(MissionDeployment):
                 )
                 end = t0 + budget
             ib = self.inbox
-            while True:
-                acks = ib.acks.get(cycle, set())
-                robots_in = mon.has(cycle, want_robots) and (realtime or want_robots <= acks)
-                if robots_in and want_nodes <= ib.metrics.get(cycle, {}).keys():
-                    break
-                if not self.pump(end):
-                    break
+            self._await(cycle, want_robots, want_nodes, end=end, budget=budget)
             got = ib.metrics.pop(cycle, {})
             for m in got.values():
                 self.pings += m.messages.get("ping", 0)
-                self.dropped.update(m.dropped)
             if realtime:
                 planning_ms = max((m.busy_ms for m in got.values()), default=0.0)
             else:
@@ -330,6 +354,71 @@ class Deployment(MissionDeployment):
         if not stuck and not mon.finished(on_arrival):
             stuck = True
         return stuck, time.perf_counter() - t_loop
+
+    def _await(
+        self, cycle: int, robots: set[int], nodes: set[str], *, end: float, budget: float
+    ) -> None:
+        """Handle what comes in until cycle ``cycle`` is in (every robot's state and, in
+        lockstep, ack; every node's metrics) or ``end``; what is missing is asked for again
+        with a bounded back-off, which starts over when the cycle ends at a first node and
+        when it has ended at every node (docs/runtime.md, "Loss-tolerant control")."""
+        ib, mon = self.inbox, self.monitor
+        realtime = self.start_msg is not None
+        backoff = Backoff()
+        stage = 0
+        while True:
+            got = ib.metrics.get(cycle, {}).keys()
+            robots_in = mon.has(cycle, robots) and (realtime or robots <= ib.acks.get(cycle, set()))
+            if robots_in and nodes <= got:
+                return
+            now_stage = 2 if nodes <= got else int(bool(got))
+            if now_stage != stage:
+                stage = now_stage
+                backoff.reset()
+            if self.pump(min(backoff.due(), end)):
+                continue
+            if time.perf_counter() >= end:
+                return
+            self._repeat(cycle, robots, nodes, budget=budget)
+            backoff.fired()
+
+    def _repeat(self, cycle: int, robots: set[int], nodes: set[str], *, budget: float) -> None:
+        """Send again what was not answered: the start (realtime), the tick to the nodes that
+        did not answer it or (once the cycle ended somewhere) did not send their metrics, and,
+        once every node is done, the query to the robots whose state or ack is missing."""
+        ib, mon, k = self.inbox, self.monitor, self.keys
+        if self.start_msg is not None:
+            late = sorted(n for n in nodes | {f"robot/{r}" for r in robots} if n not in ib.started)
+            if late:
+                self.orch.publish(k.ctl("start"), self.make.again(self.start_msg))
+            return
+        got = ib.metrics.get(cycle, {}).keys()
+        again = {n for n in nodes if n not in ib.ticked.get(cycle, set())}
+        if got:
+            again |= nodes - got
+        if again:
+            ids = sorted(int(n.split("/")[1]) for n in again)
+            tick = self.make(
+                TickMsg, cycle=cycle, phase="ctl", budget_ms=1000.0 * budget, nodes=ids
+            )
+            self.orch.publish(k.ctl("tick"), tick)
+        if nodes <= got:
+            acks = ib.acks.get(cycle, set())
+            missing = sorted(r for r in robots if r not in acks or not mon.has(cycle, (r,)))
+            if missing:
+                self.orch.publish(
+                    k.ctl("query"), self.make(Query, cycle=cycle, phase="ctl", robots=missing)
+                )
+
+    def accounting(self) -> dict[str, Any]:
+        """``faults``, ``faults_by_phase`` and ``dropped`` of the whole deployment."""
+        accounts = self.inbox.accounts
+        orch = self.orch
+        if isinstance(orch, FaultyTransport):
+            accounts.take("orchestrator/0", orch.account())
+        drops = orch.stats.snapshot()["dropped"] if orch is not None else {}
+        accounts.take("orchestrator/0", {f"dropped.{c}": n for c, n in drops.items()})
+        return summary_counts(accounts, process_faults=self.applied)
 
     # -- the run directory -----------------------------------------------------------------
 
@@ -363,9 +452,9 @@ class Deployment(MissionDeployment):
             "received_by_orchestrator": control,
             "missing_states": mon.missing,
             "late_states": mon.late,
+            "repeated_states": mon.repeated,
             "process_exits": ib.exits,
-            "faults": dict(self.applied),
-            "dropped": dict(self.dropped),
+            **self.accounting(),
         }
         extra["pings"] = self.pings
         extra.update(self.memory)

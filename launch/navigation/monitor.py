@@ -4,8 +4,9 @@ counted independently of the planner (navigate.md "Metrics"; interfaces.md ``tra
 The monitor reads nothing but :class:`~netguide.runtime.wire.messages.State` messages (each robot's
 telemetry on ``ng/<run>/r/<robot>/state``): the ``init`` state of every robot gives the first
 frame, then each cycle's states the next one. A robot whose state of a cycle did not come is
-shown where it was last seen (and counted in :attr:`Monitor.missing`); a robot that has left
-the roadmap stays ``null``. Collisions, illegal moves and appearances are counted by
+shown where it was last seen (and counted in :attr:`Monitor.missing`) until that state comes
+after all (:attr:`Monitor.late`: the frames are mended, so a state lost on the way is never
+mistaken for a jump); a robot that has left the roadmap stays ``null``. Collisions, illegal moves and appearances are counted by
 :func:`~netguide.launch.validate.validate_plan` over those frames only.
 """
 
@@ -36,8 +37,12 @@ class Monitor:
     last: dict[int, Seen] = field(default_factory=dict)
     missing: int = 0
     late: int = 0
+    #: states of a closed cycle that were in already (repeated)
+    repeated: int = 0
     _init: dict[int, Seen] = field(default_factory=dict)
     _by_cycle: dict[int, dict[int, Seen]] = field(default_factory=dict)
+    #: cycle -> robots shown where last seen because their state had not come
+    _carried: dict[int, set[int]] = field(default_factory=dict)
 
     def take(self, msg: State) -> None:
         """File one state message."""
@@ -45,10 +50,25 @@ class Monitor:
         if msg.phase == "init":
             self._init[msg.robot] = seen
             return
-        if msg.cycle < len(self.frames) - 1:
-            self.late += 1  # its cycle is closed already
+        if msg.cycle < len(self.frames) - 1:  # its cycle is closed already
+            self._mend(msg.cycle, msg.robot, seen)
             return
         self._by_cycle.setdefault(msg.cycle, {})[msg.robot] = seen
+
+    def _mend(self, cycle: int, robot: int, seen: Seen) -> None:
+        """A state of closed ``cycle``: put it into the frames it was missing from (that
+        cycle's and the later ones that carried it)."""
+        if robot not in self._carried.get(cycle, set()):
+            self.repeated += 1
+            return
+        self.late += 1
+        c = cycle
+        while robot in self._carried.get(c, set()):
+            self._carried[c].discard(robot)
+            self.frames[c + 1][robot] = seen.vertex
+            c += 1
+        if c >= len(self.frames) - 1:  # no later state came: this is the last known one
+            self.last[robot] = seen
 
     # -- first frame -----------------------------------------------------------------------
 
@@ -79,6 +99,7 @@ class Monitor:
                 self.last[r] = s
             elif self.last[r].status != "done":
                 self.missing += 1
+                self._carried.setdefault(cycle, set()).add(r)
         frame = {r: self.last[r].vertex for r in self.robots}
         self.frames.append(frame)
         return frame

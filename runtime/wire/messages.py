@@ -198,13 +198,20 @@ class Action(Envelope):
     mode: Literal["move", "stay", "enter", "accel"] = "move"
 
 
+#: a process's running totals: ``fault.<kind>``, ``fault.<kind>.<phase>`` (link faults its
+#: sends suffered) and ``dropped.<cause>`` (what it dropped on receipt), since it started
+Account = dict[Chunk, Count]
+
+
 @register
 class Ack(Envelope):
-    """Robot -> orchestrator (ctl): ``robot: int, vertex: int|None`` after executing ``cycle``."""
+    """Robot -> orchestrator (ctl): ``robot: int, vertex: int|None`` after executing ``cycle``;
+    ``account``: the robot's running totals (:data:`Account`)."""
 
     kind: Literal["ack"] = "ack"
     robot: RobotId
     vertex: Vertex | None
+    account: Account = Field(default_factory=dict)
 
 
 @register
@@ -219,10 +226,26 @@ class Start(Envelope):
 
 @register
 class Tick(Envelope):
-    """Orchestrator -> all: start cycle ``cycle``; ``budget_ms: float|None`` for the cycle."""
+    """Orchestrator -> all: start cycle ``cycle``; ``budget_ms: float|None`` for the cycle;
+    ``nodes: [int, ...]|None``: the nodes it is for (``None``: every node). A node answers a
+    tick with a ``heartbeat`` of phase ``tick``; a repeated tick of a cycle it has finished
+    with that cycle's ``metrics`` again."""
 
     kind: Literal["tick"] = "tick"
     budget_ms: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+    nodes: list[Count] | None = None
+
+
+@register
+class Query(Envelope):
+    """Orchestrator -> robots (``ctl/query``): ``robots: [int, ...]`` to answer for ``cycle``.
+    ``init: true``: send the initial ``state`` again. Otherwise the cycle is over: a robot still
+    in it (or never pinged for it) ends it without an action, and sends its ``state`` and
+    ``ack`` of the cycle (again)."""
+
+    kind: Literal["query"] = "query"
+    robots: list[RobotId]
+    init: bool = False
 
 
 @register
@@ -250,7 +273,8 @@ class Metrics(Envelope):
     the robots' reports it received under ``report``), ``deadline_misses: {phase: int}``,
     ``dropped: {cause: int}`` (this cycle), ``counts: {name: int}`` (planner figures:
     ``enforcements``, ``accelerations``, ``candidates``, ``edges``), ``busy_ms: float`` (wall
-    time of the process's cycle).
+    time of the process's cycle), ``account`` (the running totals, :data:`Account`; phase
+    ``final``: the last totals, sent as the process stops).
     """
 
     kind: Literal["metrics"] = "metrics"
@@ -266,6 +290,7 @@ class Metrics(Envelope):
     dropped: dict[Chunk, Count] = Field(default_factory=dict)
     counts: dict[Chunk, Count] = Field(default_factory=dict)
     busy_ms: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    account: Account = Field(default_factory=dict)
 
 
 @register
@@ -434,6 +459,11 @@ class MessageFactory:
 
     def __call__(self, cls: type[E], /, **fields: Any) -> E:
         return cls(run=self.run, src=self.src, seq=next(self._seq), **fields)
+
+    def again(self, msg: E) -> E:
+        """``msg`` with a fresh ``seq``: a re-sent message is a new one on the wire (a fault
+        drawn for the first copy does not doom the next)."""
+        return msg.model_copy(update={"seq": next(self._seq), "src": self.src})
 
     def prepared(
         self, cls: type[Envelope], /, *, cycle: int, phase: str, **fields: Any
