@@ -38,6 +38,7 @@ from netguide.runtime.faults import child_transport, fault_account, unfaulted
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
 from netguide.runtime.transport import Delivery, Transport
 from netguide.runtime.wire.messages import (
+    QUERY_WINDOW,
     Ack,
     Action,
     Heartbeat,
@@ -155,6 +156,11 @@ class RobotShell:
         self.state.apply(convert.action_value(action) if action is not None else None, self.succ)
         self.finished = cycle
         self.pending.pop(cycle, None)
+        self._tell(cycle)
+        self._listen()
+
+    def _tell(self, cycle: int) -> None:
+        """Publish the state and the ack of ``cycle`` (and keep them to send again)."""
         state = self._publish_state(cycle, "state")
         ack = self.make(
             Ack,
@@ -166,8 +172,7 @@ class RobotShell:
         )
         self.t.publish(self.keys.metrics(self.name), ack)
         self.sent[cycle] = (state, ack)
-        self.sent.pop(cycle - 4, None)
-        self._listen()
+        self.sent.pop(cycle - QUERY_WINDOW, None)
 
     def on_query(self, msg: Query, realtime: bool) -> None:
         """Answer ``ctl/query`` (module docstring); repeated queries are answered again."""
@@ -178,17 +183,18 @@ class RobotShell:
                 self.t.publish(self.keys.state(self.robot), self.make.again(self.init_state))
             return
         c = msg.cycle
-        if realtime or c < self.finished:
+        kept = self.sent.get(c)
+        if kept is not None:
+            self.t.publish(self.keys.state(self.robot), self.make.again(kept[0]))
+            self.t.publish(self.keys.metrics(self.name), self.make.again(kept[1]))
+        elif realtime or c <= self.finished:
             return
-        if self.finished < c:  # the cycle is over: no action will come for it any more
+        elif c < self.current:  # a cycle it was never pinged in, and has not moved since
+            self._tell(c)
+        else:  # the cycle is over: no action will come for it any more
             if self.finished < self.current < c:
                 self.finish(self.current, None)
             self.finish(c, None)
-            return
-        state, ack = self.sent.get(c, (None, None))
-        if state is not None and ack is not None:
-            self.t.publish(self.keys.state(self.robot), self.make.again(state))
-            self.t.publish(self.keys.metrics(self.name), self.make.again(ack))
 
     def _answer_start(self, msg: Start) -> None:
         self.t.publish(

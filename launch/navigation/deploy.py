@@ -12,9 +12,7 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +22,7 @@ from netguide.launch.deploy.skeleton import READY_TIMEOUT_S, Child, MissionDeplo
 from netguide.launch.deploy.supervisor import ExitEvent
 from netguide.launch.errors import RunFailed
 from netguide.launch.navigation.engine import CycleRecord
+from netguide.launch.navigation.inbox import Inbox, aggregate
 from netguide.launch.navigation.monitor import Monitor
 from netguide.launch.navigation.outputs import write_navigation
 from netguide.launch.navigation.simulate import (
@@ -33,15 +32,23 @@ from netguide.launch.navigation.simulate import (
     planner_params,
     terminal_progress,
 )
-from netguide.launch.output.account import Accounts, summary_counts
+from netguide.launch.output.account import summary_counts
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.problem import Problem
-from netguide.nodes.protocol import PHASES, Status
+from netguide.nodes.protocol import Status
 from netguide.nodes.world import WORLD_KEY, World
 from netguide.runtime.faults import FaultSpec, FaultyTransport, RestartFault
 from netguide.runtime.keys import parse_key
 from netguide.runtime.transport import Delivery, LivelinessEvent
-from netguide.runtime.wire.messages import Ack, Heartbeat, Metrics, Query, Start, State
+from netguide.runtime.wire.messages import (
+    QUERY_WINDOW,
+    Ack,
+    Heartbeat,
+    Metrics,
+    Query,
+    Start,
+    State,
+)
 from netguide.runtime.wire.messages import Tick as TickMsg
 
 log = logging.getLogger(__name__)
@@ -55,40 +62,6 @@ PRELOAD: tuple[str, ...] = (
     "netguide.launch.scenarios",
     "scipy.sparse.csgraph",
 )
-
-
-@dataclass
-class _Inbox:
-    acks: dict[int, set[int]] = field(default_factory=dict)
-    ack_t: dict[int, float] = field(default_factory=dict)
-    metrics: dict[int, dict[str, Metrics]] = field(default_factory=dict)
-    alive: set[str] = field(default_factory=set)
-    received: Counter[str] = field(default_factory=Counter)
-    exits: list[dict[str, Any]] = field(default_factory=list)
-    #: cycle -> the nodes that answered its tick (or sent its metrics)
-    ticked: dict[int, set[str]] = field(default_factory=dict)
-    #: the processes that answered ``ctl/start`` (or showed a realtime cycle)
-    started: set[str] = field(default_factory=set)
-    accounts: Accounts = field(default_factory=Accounts)
-
-
-def _aggregate(metrics: dict[str, Metrics], planning_ms: float) -> CycleRecord:
-    rec = CycleRecord()
-    rec.planning_ms = planning_ms
-    for m in metrics.values():
-        for ph in PHASES:
-            rec.phase_ms[ph] = max(rec.phase_ms[ph], m.phase_ms.get(ph, 0.0))
-            rec.messages[ph] += m.messages.get(ph, 0)
-            rec.bytes[ph] += m.bytes.get(ph, 0)
-        rec.iterations = max(rec.iterations, m.iterations)
-        rec.converged = rec.converged and m.converged
-        rec.settled = rec.settled and m.settled
-        rec.enforcements += m.counts.get("enforcements", 0)
-        rec.accelerations += m.counts.get("accelerations", 0)
-        rec.candidates += m.counts.get("candidates", 0)
-        rec.edges += m.counts.get("edges", 0)
-        rec.deadline_misses += sum(m.deadline_misses.values())
-    return rec
 
 
 class Deployment(MissionDeployment):
@@ -116,7 +89,7 @@ class Deployment(MissionDeployment):
         self.seed = cfg.seed
         self.problem = problem
         self.network = network
-        self.inbox = _Inbox()
+        self.inbox = Inbox()
         robots = initial_robots(problem)
         self.placed = {rb.robot: rb.status is Status.ACTIVE for rb in robots}
         self.initial: dict[int, list[int]] = {n: [] for n in range(network.m)}
@@ -281,6 +254,8 @@ class Deployment(MissionDeployment):
         try:
             self.stuck, self.loop_s = self._cycles(self.records)
             self.sample_memory()
+            if self.start_msg is None:
+                self._mend_gaps(len(self.records))
         finally:
             if terminal_progress(1) is not None:
                 sys.stderr.write("\n")
@@ -327,6 +302,7 @@ class Deployment(MissionDeployment):
                     self.make(TickMsg, cycle=cycle, phase="ctl", budget_ms=1000.0 * budget),
                 )
                 end = t0 + budget
+                self._ask_gaps(cycle)
             ib = self.inbox
             self._await(cycle, want_robots, want_nodes, end=end, budget=budget)
             got = ib.metrics.pop(cycle, {})
@@ -339,7 +315,7 @@ class Deployment(MissionDeployment):
                 planning_ms = 1000.0 * ((last if last is not None else time.perf_counter()) - t0)
             ib.acks.pop(cycle, None)
             frame = mon.close(cycle)
-            records.append(_aggregate(got, planning_ms))
+            records.append(aggregate(got, planning_ms))
             changed = frame != mon.frames[-2]
             still = 0 if changed else still + 1
             if progress is not None:
@@ -409,6 +385,26 @@ class Deployment(MissionDeployment):
                 self.orch.publish(
                     k.ctl("query"), self.make(Query, cycle=cycle, phase="ctl", robots=missing)
                 )
+
+    def _ask_gaps(self, cycle: int) -> int:
+        """Ask again for the states of closed cycles still missing (within the robots'
+        memory); returns how many cycles were asked for."""
+        gaps = self.monitor.gaps(cycle - QUERY_WINDOW + 1)
+        for c, robots in gaps.items():
+            q = self.make(Query, cycle=c, phase="ctl", robots=robots)
+            self.orch.publish(self.keys.ctl("query"), q)
+        return len(gaps)
+
+    def _mend_gaps(self, cycle: int) -> None:
+        """After the last cycle: ask for the missing states until they came, with a bounded
+        back-off, for at most the budget of one cycle."""
+        cfg = self.cfg
+        end = time.perf_counter() + (cfg.planner.budget_ms + 8 * cfg.runtime.phase_timeout_ms) / 1e3
+        backoff = Backoff()
+        while self.monitor.gaps(cycle - QUERY_WINDOW + 1) and time.perf_counter() < end:
+            if not self.pump(min(backoff.due(), end)):
+                self._ask_gaps(cycle)
+                backoff.fired()
 
     def accounting(self) -> dict[str, Any]:
         """``faults``, ``faults_by_phase`` and ``dropped`` of the whole deployment."""

@@ -55,6 +55,10 @@ class Monitor:
             return
         self._by_cycle.setdefault(msg.cycle, {})[msg.robot] = seen
 
+    def gaps(self, since: int) -> dict[int, list[int]]:
+        """Closed cycles from ``since`` on whose state is still missing, and for which robots."""
+        return {c: sorted(rs) for c, rs in sorted(self._carried.items()) if rs and c >= since}
+
     def _mend(self, cycle: int, robot: int, seen: Seen) -> None:
         """A state of closed ``cycle``: put it into the frames it was missing from (that
         cycle's and the later ones that carried it)."""

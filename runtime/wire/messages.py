@@ -198,8 +198,7 @@ class Action(Envelope):
     mode: Literal["move", "stay", "enter", "accel"] = "move"
 
 
-#: a process's running totals: ``fault.<kind>``, ``fault.<kind>.<phase>`` (link faults its
-#: sends suffered) and ``dropped.<cause>`` (what it dropped on receipt), since it started
+#: a process's running totals (``fault.<kind>[.<phase>]``, ``dropped.<cause>``) since it started
 Account = dict[Chunk, Count]
 
 
@@ -227,21 +226,21 @@ class Start(Envelope):
 @register
 class Tick(Envelope):
     """Orchestrator -> all: start cycle ``cycle``; ``budget_ms: float|None`` for the cycle;
-    ``nodes: [int, ...]|None``: the nodes it is for (``None``: every node). A node answers a
-    tick with a ``heartbeat`` of phase ``tick``; a repeated tick of a cycle it has finished
-    with that cycle's ``metrics`` again."""
+    ``nodes: [int, ...]|None``: the nodes it is for (``None``: every node)."""
 
     kind: Literal["tick"] = "tick"
     budget_ms: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
     nodes: list[Count] | None = None
 
 
+QUERY_WINDOW = 16  #: a robot keeps its state and ack of this many cycles for a ``Query``
+
+
 @register
 class Query(Envelope):
-    """Orchestrator -> robots (``ctl/query``): ``robots: [int, ...]`` to answer for ``cycle``.
-    ``init: true``: send the initial ``state`` again. Otherwise the cycle is over: a robot still
-    in it (or never pinged for it) ends it without an action, and sends its ``state`` and
-    ``ack`` of the cycle (again)."""
+    """Orchestrator -> robots (``ctl/query``): ``robots: [int, ...]`` to answer for ``cycle``;
+    ``init``: the initial ``state`` again. Else the cycle is over: a robot still in it ends it
+    without an action; it sends its ``state`` and ``ack`` of the cycle (again)."""
 
     kind: Literal["query"] = "query"
     robots: list[RobotId]

@@ -25,8 +25,12 @@ SAMPLES: list[m.Envelope] = [
     m.Action(**ENV, robot=4, next=None),
     m.Action(**ENV, robot=4, next=11, mode="accel"),
     m.Ack(**ENV, robot=4, vertex=11),
+    m.Ack(**ENV, robot=4, vertex=None, account={"fault.drop": 2, "dropped.stale": 1}),
     m.Start(**ENV, epoch=12.5, period_ms=200.0),
     m.Tick(**ENV, budget_ms=500.0),
+    m.Tick(**ENV, budget_ms=500.0, nodes=[0, 3]),
+    m.Query(**ENV, robots=[1, 4]),
+    m.Query(**ENV, robots=[2], init=True),
     m.Stop(**ENV, reason="done"),
     m.Heartbeat(**ENV, busy_ms=1.5),
     m.Metrics(

@@ -1,0 +1,67 @@
+"""``netguide run`` with loss on every link from the first message on (the orchestrator's
+control messages and the robots' initial states included): start-up, ticks, queries and the
+stop are repeated until answered, the run starts and finishes, and ``summary.json`` counts
+the faults by kind and phase and the drops by cause.
+
+Collisions are not asserted here: keeping the plan safe under loss is the planner's part.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+from conftest import children_of
+
+LOSSY: dict[str, Any] = {
+    "mission": "navigate",
+    "seed": 2,
+    "roadmap": {"generator": "grid", "width": 6, "height": 6},
+    "sensors": {"count": 4},
+    "robots": {"count": 6, "scenario": "random", "on_arrival": "stay"},
+    "planner": {"budget_ms": 200},
+    "runtime": {"phase_timeout_ms": 100},
+    "limits": {"max_cycles": 12},
+    "faults": [
+        {"kind": "drop", "links": "*", "probability": 0.3},
+        {"kind": "delay", "links": "*", "ms": 20},
+        # more loss on the initial states, so that (almost surely) some must be asked again
+        {"kind": "drop", "links": "robot/*->*", "phases": ["init"], "probability": 0.6},
+    ],
+}
+
+
+@pytest.mark.timeout(240)
+def test_a_run_with_loss_on_every_link_starts_finishes_and_counts(tmp_path: Path) -> None:
+    config = tmp_path / "lossy.yaml"
+    config.write_text(yaml.safe_dump(LOSSY))
+    out = tmp_path / "run"
+    before = children_of(os.getpid())
+    p = subprocess.run(
+        [sys.executable, "-m", "netguide.launch.cli.main", "run", str(config), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=200,
+    )
+    s = json.loads((out / "summary.json").read_text())
+    assert not s.get("failed"), s.get("failure")
+    assert s["cycles"] >= 1  # every initial state came, the cycles ran
+    # exit 1 only with a line saying why (a collision seen, or stuck)
+    if p.returncode != 0:
+        assert p.returncode == 1
+        assert p.stderr.strip().splitlines()[-1].startswith("netguide: run failed: ")
+    faults, phases, dropped = s["faults"], s["faults_by_phase"], s["dropped"]
+    assert faults["drop"] > 0 and faults["delay"] > 0
+    assert sum(phases["drop"].values()) == faults["drop"]
+    # the loss reached the control messages and the start-up, which survived it
+    assert phases["drop"].get("ctl", 0) > 0
+    assert phases["drop"].get("init", 0) > 0
+    assert {"info", "report", "tick", "state"} <= phases["drop"].keys()
+    assert dropped["fault_drop"] == faults["drop"]
+    assert children_of(os.getpid()) <= before  # nothing of the deployment is left
