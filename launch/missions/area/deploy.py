@@ -77,6 +77,9 @@ class AreaDeployment(Deployment):
     # the navigation halves stop on ctl/stop, the patrol halves on ctl/end
     stop_verbs = ("stop", "end")
     preload = (*PRELOAD, "netguide.nodes.area_shell", "netguide.robots.area.shell")
+    # link faults reach the patrol's node links only (docs/area-patrol.md): the transit and
+    # the orchestrator's control are not retried in this mission
+    faulty_control = False
 
     def __init__(
         self,
