@@ -32,7 +32,7 @@ LOSSY: dict[str, Any] = {
         {"kind": "drop", "links": "*", "probability": 0.3},
         {"kind": "delay", "links": "*", "ms": 20},
         # more loss on the initial states, so that (almost surely) some must be asked again
-        {"kind": "drop", "links": "robot/*->*", "phases": ["init"], "probability": 0.6},
+        {"kind": "drop", "links": "robot/*->*", "phases": ["init"], "probability": 0.8},
     ],
 }
 
