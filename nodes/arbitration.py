@@ -51,16 +51,22 @@ def by_priority(sels: Iterable[Selection]) -> list[Selection]:
     return sorted(sels, key=lambda x: x.priority, reverse=True)
 
 
-def check_claims(selections: Iterable[Selection], vertices: Collection[int]) -> Verdicts:
-    """Arbitrate every move into one of ``vertices``: the claim of highest priority wins."""
+def check_claims(
+    selections: Iterable[Selection],
+    vertices: Collection[int],
+    deny: Collection[int] = (),
+) -> Verdicts:
+    """Arbitrate every move into one of ``vertices``: the claim of highest priority wins;
+    every claim on a vertex of ``deny`` (one a robot may hold: navigate.md "Fail-safe under
+    loss") loses."""
     claims: dict[int, list[Selection]] = {}
     for sel in selections:
         if sel.target is not None and sel.target in vertices:
             claims.setdefault(sel.target, []).append(sel)
     ok: dict[int, bool] = {}
-    for _v, lst in sorted(claims.items()):
+    for v, lst in sorted(claims.items()):
         first, *rest = by_priority(lst)
-        ok[first.robot] = True
+        ok[first.robot] = v not in deny
         for loser in rest:
             ok[loser.robot] = False
     return Verdicts(ok=ok, claimed=frozenset(claims))

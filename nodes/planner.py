@@ -39,6 +39,7 @@ from netguide.nodes.arbitration import (
     wanted,
 )
 from netguide.nodes.candidates import Lane, Offer, candidate_paths
+from netguide.nodes.failsafe import Whereabouts
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.params import PlannerParams
@@ -76,6 +77,7 @@ class _CycleState:
     queued: list[Report] = field(default_factory=list)
     known: dict[int, _Known] = field(default_factory=dict)
     occupied: dict[int, int] = field(default_factory=dict)  # vertex -> robot
+    blocked: set[int] = field(default_factory=set)  # own vertices a robot unheard of may hold
     cands: dict[int, tuple[Candidate, ...]] = field(default_factory=dict)
     mp: LocalMaxPlus | None = None
     active_nbrs: set[int] = field(default_factory=set)
@@ -90,12 +92,22 @@ class _CycleState:
 
 
 class NodePlanner:
-    """The planning logic of sensor node ``node``."""
+    """The planning logic of sensor node ``node``.
+
+    ``failsafe`` (on; off only in the tests that show what it prevents) enforces the fail-safe
+    rule of :mod:`netguide.nodes.failsafe` (navigate.md "Fail-safe under loss")."""
 
     def __init__(
-        self, node: int, roadmap: Roadmap, network: SensorNetwork, params: PlannerParams
+        self,
+        node: int,
+        roadmap: Roadmap,
+        network: SensorNetwork,
+        params: PlannerParams,
+        *,
+        failsafe: bool = True,
     ) -> None:
         self.node = node
+        self.failsafe = failsafe
         self.roadmap = roadmap
         self.network = network
         self.params = params
@@ -110,6 +122,7 @@ class NodePlanner:
         )
         self.bound = payoff_bound(roadmap.n)
         self.s = _CycleState()
+        self.mem = Whereabouts(self.own_vertices)
 
     # -- what the node knows about its robots ------------------------------------------------
 
@@ -168,8 +181,12 @@ class NodePlanner:
                     s.own.append(r)
             elif r.status is Status.QUEUED and r.start in self.own_vertices:
                 s.queued.append(r)
+        self.mem.begin()
         for r in s.own:
             s.known[r.robot] = _Known(r, self.node)
+            self.mem.seen(r.robot, r.vertex)
+        for r in s.queued:
+            self.mem.seen(r.robot, None)
         self.s = s
         own = tuple(s.own)
         return {n: own for n in self.neighbours}
@@ -183,6 +200,9 @@ class NodePlanner:
                 if r.vertex is None or self.owner(r.vertex) != src:
                     continue
                 s.known.setdefault(r.robot, _Known(r, src))
+                self.mem.seen(r.robot, r.vertex)
+        if self.failsafe:
+            s.blocked = self.mem.blocked()
         for k in s.known.values():
             here = k.report.vertex
             if here is not None:
@@ -228,7 +248,7 @@ class NodePlanner:
             leaves=self.leaves,
             leaf_dists=self.leaf_dists,
             goal_in_lng=r.goal in self.network.lng[self.node],
-            occupied={u for u in self.s.occupied if u != v},
+            occupied={u for u in (*self.s.occupied, *self.s.blocked) if u != v},
             offer=self._offer(r, v, parked_all, lane),
         )
         dg = self.roadmap.dist_to(r.goal)
@@ -388,14 +408,24 @@ class NodePlanner:
         s = self.s
         for src, lst in sorted(selections.items()):
             for sel in lst:
+                if src in self.neighbours and self.owner(sel.vertex) == src:
+                    self.mem.seen(sel.robot, sel.vertex)
                 if self._take(src, sel.robot):
                     s.selections[sel.robot] = sel
-        verdicts = check_claims(s.selections.values(), self.own_vertices)
+        deny: set[int] = set()
+        if self.failsafe:
+            s.blocked = self.mem.blocked()
+            deny = s.blocked | set(s.occupied)
+        verdicts = check_claims(s.selections.values(), self.own_vertices, deny=deny)
         s.stats.enforcements += verdicts.losers
         for v, q in sorted(queue_heads(s.queued).items()):
             if v not in verdicts.claimed and self._may_enter(v):
                 s.entering[q.robot] = v
+                self.mem.grant(q.robot, v)
         for rid, ok in verdicts.ok.items():
+            target = s.selections[rid].target
+            if ok and target is not None:
+                self.mem.grant(rid, target)
             if self._owned_by(self.node, rid):
                 s.granted[rid] = ok
         return {
@@ -408,7 +438,7 @@ class NodePlanner:
         and ``entry_yield``); ``v`` is claimed by no move."""
         s = self.s
         p = self.params
-        if v in s.occupied:
+        if v in s.occupied or v in s.blocked:
             return False
         if p.entry_clearance:
             near = ring(self.roadmap, v, p.entry_clearance, self.network.lng[self.node])
@@ -424,10 +454,12 @@ class NodePlanner:
         target, :data:`EXIT`, or ``None`` (it stays, or ``w`` is free or not ours to tell)."""
         s = self.s
         holder = s.occupied.get(w)
-        if holder is None or not self._owned_by(self.node, holder):
+        if holder is None or not self._owned_by(self.node, holder) or w in s.blocked:
             return None
         if self._exiting(s.known[holder].report):
             return EXIT
+        if self.failsafe:  # a move's departure is never certain: its action may be lost
+            return None
         hsel = s.selections.get(holder)
         if hsel is not None and hsel.target is not None and s.granted.get(holder):
             return hsel.target
@@ -448,6 +480,7 @@ class NodePlanner:
         if self.params.acceleration:
             grants = acceleration_grants(s.selections.values(), self.own_vertices, self._leaving_to)
         for rid, w in grants:
+            self.mem.grant(rid, w)
             if self._owned_by(self.node, rid):
                 s.accel[rid] = w
                 s.stats.accelerations += 1
@@ -484,4 +517,27 @@ class NodePlanner:
                 actions[r.robot] = Action(r.robot, None, "stay")
         for rid, v in sorted(s.entering.items()):
             actions[rid] = Action(rid, v, "enter")
+        self._remember(actions)
         return actions
+
+    def _remember(self, actions: Mapping[int, Action]) -> None:
+        """Where this node's robots may stand next cycle (navigate.md "Fail-safe under loss"):
+        on their vertex, or on the target of the action they may or may not receive."""
+        planned: dict[int, set[int]] = {}
+        gone: list[int] = []
+        for r in self.s.own:
+            if r.vertex is None:
+                continue
+            if self._exiting(r):
+                gone.append(r.robot)
+                continue
+            act = actions.get(r.robot)
+            planned[r.robot] = (
+                {r.vertex}
+                if act is None or act.target is None
+                else {
+                    r.vertex,
+                    act.target,
+                }
+            )
+        self.mem.project(planned, gone)

@@ -3,7 +3,9 @@
 :class:`InProcessNetwork` runs every node's :class:`~netguide.nodes.planner.NodePlanner`
 phase by phase and hands each node exactly the messages its neighbours addressed to it, as the
 runtime does over Zenoh when nothing is lost or late. It counts messages and their msgpack
-sizes per phase, so the figures compare with a real deployment's.
+sizes per phase, so the figures compare with a real deployment's. With link faults
+(:class:`~netguide.launch.navigation.linkfaults.SimFaults`) a message lost or late for its
+phase is not handed over (navigate.md "Fault simulation").
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any, TypeVar
 
 import msgpack
 
+from netguide.launch.navigation.linkfaults import SimFaults
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.planner import NodePlanner, PlannerParams
 from netguide.nodes.protocol import PHASES, Action, NodeCycleStats, Report
@@ -93,18 +96,41 @@ class CycleRecord(NodeCycleStats):
 
 
 class InProcessNetwork:
+    """Every node of ``network`` in one process; ``faults`` applies link faults, ``failsafe``
+    (off only in tests) is the planners' fail-safe rule."""
+
     def __init__(
         self,
         roadmap: Roadmap,
         network: SensorNetwork,
         params: PlannerParams,
         count_bytes: bool = True,
+        *,
+        faults: SimFaults | None = None,
+        failsafe: bool = True,
     ) -> None:
         self.roadmap = roadmap
         self.network = network
         self.params = params
         self.count_bytes = count_bytes
-        self.nodes = [NodePlanner(n, roadmap, network, params) for n in range(network.m)]
+        self.faults = faults
+        self.nodes = [
+            NodePlanner(n, roadmap, network, params, failsafe=failsafe) for n in range(network.m)
+        ]
+        self._cycle = 0
+        self._seq = 0
+
+    def assume(self, frame: Mapping[int, int | None]) -> None:
+        """Tell every node where its robots stand before the first cycle."""
+        owner = self.network.owner
+        for rid, v in sorted(frame.items()):
+            if v is not None:
+                self.nodes[int(owner[v])].mem.assume(rid, v)
+
+    def _arrives(self, src: str, dst: str, phase: str, *, last: bool = True) -> bool:
+        """Whether one message arrives on time (always, without faults)."""
+        f = self.faults
+        return f is None or f.copies(src, dst, self._cycle, phase, self._seq, last) > 0
 
     def _exchange(
         self,
@@ -121,8 +147,12 @@ class InProcessNetwork:
         for node in self.nodes if only is None else [self.nodes[k] for k in only]:
             out = fn(node, inbox.get(node.node, {}))
             sizes: dict[int, int] = {}
+            dsts = sorted(out)
             for dst, msg in out.items():
-                nxt[dst][node.node] = msg
+                if self.faults is None or self._arrives(
+                    f"node/{node.node}", f"node/{dst}", phase, last=dst == dsts[-1]
+                ):
+                    nxt[dst][node.node] = msg
                 rec.messages[phase] += 1
                 if self.count_bytes:
                     rec.bytes[phase] += _packed_size(msg, sizes)
@@ -132,11 +162,15 @@ class InProcessNetwork:
     def plan(self, cycle: int, reports: Sequence[Report]) -> tuple[dict[int, Action], CycleRecord]:
         rec = CycleRecord()
         t_start = time.perf_counter()
+        self._cycle, self._seq = cycle, 0
         by_node: dict[int, list[Report]] = {n: [] for n in range(len(self.nodes))}
         owner = self.network.owner
+        pinged = [self._arrives(f"node/{n}", "*", "ping") for n in range(len(self.nodes))]
         for r in reports:
             home = r.vertex if r.vertex is not None else r.start
-            by_node[int(owner[home])].append(r)
+            n = int(owner[home])
+            if pinged[n] and self._arrives(f"robot/{r.robot}", f"node/{n}", "report"):
+                by_node[n].append(r)
             rec.messages["report"] += 1
             if self.count_bytes:
                 rec.bytes["report"] += len(msgpack.packb(to_plain(r)))
@@ -144,19 +178,24 @@ class InProcessNetwork:
         inbox: dict[int, dict[int, Any]] = {n: {} for n in range(len(self.nodes))}
         for node in self.nodes:
             sizes: dict[int, int] = {}
-            for dst, msg in node.start_cycle(cycle, by_node[node.node]).items():
-                inbox[dst][node.node] = msg
+            out = node.start_cycle(cycle, by_node[node.node])
+            dsts = sorted(out)
+            for dst, msg in out.items():
+                if self._arrives(f"node/{node.node}", f"node/{dst}", "info", last=dst == dsts[-1]):
+                    inbox[dst][node.node] = msg
                 rec.messages["info"] += 1
                 if self.count_bytes:
                     rec.bytes["info"] += _packed_size(msg, sizes)
         rec.phase_ms["info"] += 1000.0 * (time.perf_counter() - t0)
         inbox = self._exchange(rec, "candidates", lambda n, m: n.on_info(m), inbox)
         inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_candidates(m), inbox)
-        for _ in range(self.params.max_iterations + 2):
+        for rnd in range(self.params.max_iterations + 2):
             active = [k for k, node in enumerate(self.nodes) if not node.maxplus_done]
             if not active:
                 break
+            self._seq = rnd + 1
             inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_maxplus(m), inbox, only=active)
+        self._seq = 0
         inbox = self._exchange(rec, "select", lambda n, m: n.select(), {})
         inbox = self._exchange(rec, "check", lambda n, m: n.on_selections(m), inbox)
         inbox = self._exchange(rec, "accel", lambda n, m: n.on_verdicts(m), inbox)
@@ -164,7 +203,9 @@ class InProcessNetwork:
         t0 = time.perf_counter()
         for node in self.nodes:
             acts = node.on_grants(inbox.get(node.node, {}))
-            actions.update(acts)
+            for rid in sorted(acts):
+                if self._arrives(f"node/{node.node}", f"robot/{rid}", "action"):
+                    actions[rid] = acts[rid]
             rec.messages["action"] += len(acts)
             if self.count_bytes:
                 rec.bytes["action"] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())

@@ -87,6 +87,8 @@ def write_navigation(
             if len(result.frames) - 1 < max_cycles(cfg, problem)
             else f"not finished after {max_cycles(cfg, problem)} cycles"
         )
+    if result.faults is not None:
+        more.update(result.faults)
     if extra:
         more.update(extra)
     summary, figs = summarize(

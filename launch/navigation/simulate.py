@@ -4,6 +4,8 @@ The robots are :class:`~netguide.robots.state.RobotState` values, the nodes run 
 :class:`~netguide.launch.navigation.engine.InProcessNetwork`; each cycle the robots report, the network
 plans, the robots execute, and a monitor records every robot's position from the robots' own
 state and checks them independently of the planner (:func:`~netguide.launch.validate.validate_plan`).
+The config's ``faults:`` are applied to the engine's messages, seeded by the run's seed
+(navigate.md "Fault simulation").
 """
 
 from __future__ import annotations
@@ -16,7 +18,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from netguide.launch.config.model import Config
+from netguide.launch.errors import InputError
 from netguide.launch.navigation.engine import CycleRecord, InProcessNetwork
+from netguide.launch.navigation.linkfaults import SimFaults
 from netguide.launch.scenarios import Problem
 from netguide.launch.validate import validate_plan
 from netguide.nodes.network import SensorNetwork, lattice_layout
@@ -81,6 +85,7 @@ class NavResult:
     stuck_robots: list[int] = field(default_factory=list)
     wall_s: float = 0.0
     refused: int = 0
+    faults: dict[str, Any] | None = None
 
 
 Progress = Callable[[int, int, int, float], None]
@@ -108,12 +113,19 @@ def simulate_navigation(
     *,
     progress: Progress | None = None,
     count_bytes: bool = True,
+    failsafe: bool = True,
 ) -> NavResult:
+    """Run ``cfg`` on the in-process engine; ``failsafe=False`` (tests only) switches the
+    planners' fail-safe rule off."""
     params = planner_params(cfg)
-    engine = InProcessNetwork(problem.roadmap, network, params, count_bytes=count_bytes)
+    faults = sim_faults(cfg)
+    engine = InProcessNetwork(
+        problem.roadmap, network, params, count_bytes=count_bytes, faults=faults, failsafe=failsafe
+    )
     robots = initial_robots(problem)
     succ = problem.roadmap.succ
     frames: list[dict[int, int | None]] = [{rb.robot: rb.vertex for rb in robots}]
+    engine.assume(frames[0])
     records: list[CycleRecord] = []
     limit = max_cycles(cfg, problem)
     still = 0
@@ -151,7 +163,16 @@ def simulate_navigation(
         stuck_robots=stuck_robots if stuck else [],
         wall_s=time.perf_counter() - t0,
         refused=sum(rb.refused for rb in robots),
+        faults=faults.summary() if faults is not None else None,
     )
+
+
+def sim_faults(cfg: Config) -> SimFaults | None:
+    """The link faults of ``cfg`` for the in-process engine; one clear line when bad."""
+    try:
+        return SimFaults.from_config(cfg.faults, cfg.seed, cfg.runtime.phase_timeout_ms)
+    except ValueError as err:
+        raise InputError(f"field 'faults': {err}") from None
 
 
 def monitor_collisions(problem: Problem, frames: list[dict[int, int | None]]) -> tuple[int, Any]:

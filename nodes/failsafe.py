@@ -1,0 +1,82 @@
+"""The fail-safe rule (navigate.md "Fail-safe under loss"): what the owner of a vertex
+remembers about who may stand on it, so that no lost, late, duplicated or reordered message can
+make it grant a move that meets another robot.
+
+Every way onto a vertex goes through its owner: a move needs the owner's verdict, an
+acceleration its grant, an entry its admission, and a robot that receives no action stays. So
+the owner alone can tell, without any message from its neighbours, every robot that may stand
+on one of its vertices. :class:`Whereabouts` keeps, per robot, those of the node's vertices
+where it may stand at the start of the current cycle:
+
+* a fresh sighting of this cycle (the robot's own report, or a neighbour's info or selection
+  about a robot it owns) pins the robot to its vertex;
+* an own robot the node planned may, next cycle, stand on its vertex or on its action's target
+  (the action may be lost); a robot leaving the roadmap at its goal (an exit) is gone;
+* a robot the node let into one of its vertices (a won claim, an acceleration, an entry) may
+  stand there next cycle;
+* a robot not heard from keeps its vertices.
+
+A vertex where a robot not heard from this cycle may stand is *blocked*: no claim on it is
+granted, no queued robot enters it, nobody accelerates into it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Whereabouts:
+    """Of the node's vertices ``own``, those where each robot may stand at the start of the
+    current cycle."""
+
+    own: frozenset[int]
+    may: dict[int, set[int]] = field(default_factory=dict)
+    fresh: set[int] = field(default_factory=set)
+    #: robots this node let into one of its vertices this cycle, with the vertices
+    let_in: dict[int, set[int]] = field(default_factory=dict)
+
+    def begin(self) -> None:
+        """A new cycle: nobody is heard from yet."""
+        self.fresh = set()
+        self.let_in = {}
+
+    def seen(self, robot: int, vertex: int | None) -> None:
+        """A sighting of this cycle: ``robot`` stands on ``vertex`` (``None``: off the roadmap,
+        queued)."""
+        self.fresh.add(robot)
+        if vertex is not None and vertex in self.own:
+            self.may[robot] = {vertex}
+        else:
+            self.may.pop(robot, None)
+
+    def assume(self, robot: int, vertex: int) -> None:
+        """What the node is told before the first cycle: ``robot`` stands on ``vertex``."""
+        if vertex in self.own:
+            self.may[robot] = {vertex}
+
+    def blocked(self) -> set[int]:
+        """The node's vertices where a robot not heard from this cycle may stand."""
+        return {v for rid, vs in self.may.items() if rid not in self.fresh for v in vs}
+
+    def grant(self, robot: int, vertex: int) -> None:
+        """This node let ``robot`` into ``vertex``, one of its own, this cycle."""
+        if vertex in self.own:
+            self.let_in.setdefault(robot, set()).add(vertex)
+
+    def project(self, planned: Mapping[int, Collection[int]], gone: Collection[int]) -> None:
+        """The end of the cycle: where every robot may stand at the start of the next.
+
+        ``planned``: own robots and the vertices their action may leave them on (their vertex
+        and the action's target); ``gone``: robots certainly off the roadmap (exits)."""
+        nxt: dict[int, set[int]] = {}
+        for rid, vs in self.may.items():
+            nxt[rid] = set(vs)
+        for rid, vs in planned.items():
+            nxt[rid] = {v for v in vs if v in self.own}
+        for rid, vs in self.let_in.items():
+            nxt.setdefault(rid, set()).update(vs)
+        for rid in gone:
+            nxt.pop(rid, None)
+        self.may = {rid: vs for rid, vs in nxt.items() if vs}
