@@ -71,12 +71,12 @@ class Whereabouts:
         ``planned``: own robots and the vertices their action may leave them on (their vertex
         and the action's target); ``gone``: robots certainly off the roadmap (exits)."""
         nxt: dict[int, set[int]] = {}
-        for rid, vs in self.may.items():
-            nxt[rid] = set(vs)
-        for rid, vs in planned.items():
-            nxt[rid] = {v for v in vs if v in self.own}
-        for rid, vs in self.let_in.items():
-            nxt.setdefault(rid, set()).update(vs)
+        for rid, held in self.may.items():
+            nxt[rid] = set(held)
+        for rid, targets in planned.items():
+            nxt[rid] = {v for v in targets if v in self.own}
+        for rid, entered in self.let_in.items():
+            nxt.setdefault(rid, set()).update(entered)
         for rid in gone:
             nxt.pop(rid, None)
         self.may = {rid: vs for rid, vs in nxt.items() if vs}

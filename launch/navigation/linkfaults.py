@@ -64,7 +64,14 @@ class SimFaults:
         for i, f in enumerate(specs):
             if f.kind in REFUSED:
                 raise ValueError(f"faults[{i}]: kind {f.kind!r}: {REFUSED[f.kind]}")
-        self.specs = list(specs)
+        self.specs: list[DropFault | DelayFault | DuplicateFault | ReorderFault | PartitionFault]
+        self.specs = [
+            f
+            for f in specs
+            if isinstance(
+                f, DropFault | DelayFault | DuplicateFault | ReorderFault | PartitionFault
+            )
+        ]
         self.seed = seed
         self.phase_timeout_ms = phase_timeout_ms
         self.applied: Counter[str] = Counter()
