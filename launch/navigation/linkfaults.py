@@ -50,8 +50,9 @@ REFUSED = {
 
 
 def _draw(*parts: object) -> float:
+    """A uniform number in ``[0, 1)`` that depends on ``parts`` alone."""
     digest = hashlib.blake2b(repr(parts).encode(), digest_size=8).digest()
-    return random.Random(int.from_bytes(digest, "big")).random()
+    return int.from_bytes(digest, "big") / 2.0**64
 
 
 class SimFaults:

@@ -1,0 +1,133 @@
+"""Random fault schedules on small deployments never make the planners collide
+(docs/navigate.md "Fail-safe under loss", "Fault simulation").
+
+Each example is a config: a small grid, a few nodes and robots, and a random list of link
+faults (drop, delay, duplicate, reorder, partition on random links, phases, probabilities and
+windows). It runs on the in-process engine and its frames go through the independent
+``validate_plan()``. A failing example is written out as a config that replays it with
+``netguide simulate``; the assertion names the file.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from hypothesis import HealthCheck, find, given, settings
+from hypothesis import strategies as st
+
+from netguide.launch.config.model import Config, dump_config, load_config
+from netguide.launch.navigation.simulate import (
+    NavResult,
+    build_network,
+    monitor_collisions,
+    simulate_navigation,
+)
+from netguide.launch.scenarios import Problem, build_problem
+from netguide.launch.validate import PlanCheck
+
+PHASES = ["ping", "report", "info", "candidates", "maxplus", "select", "check", "accel", "action"]
+LINKS = ["*", "node/*->node/*", "robot/*->*", "node/*->robot/*", "node/*->*"]
+
+
+@st.composite
+def link_fault(draw: st.DrawFn, nodes: int, cycles: int) -> dict[str, Any]:
+    kind = draw(st.sampled_from(["drop", "drop", "delay", "duplicate", "reorder", "partition"]))
+    window = draw(
+        st.none()
+        | st.tuples(st.integers(0, cycles), st.integers(0, cycles)).map(lambda t: sorted(t))
+    )
+    if kind == "partition":
+        split = draw(st.integers(1, nodes - 1))
+        names = [f"node/{n}" for n in draw(st.permutations(range(nodes)))]
+        f: dict[str, Any] = {"kind": kind, "groups": [names[:split], names[split:]]}
+    else:
+        a, b = draw(st.integers(0, nodes - 1)), draw(st.integers(0, nodes - 1))
+        links = draw(st.sampled_from([*LINKS, f"node/{a}->node/{b}", f"node/{a}->*"]))
+        f = {"kind": kind, "links": links, "probability": draw(st.floats(0.05, 0.6))}
+        phases = draw(st.none() | st.lists(st.sampled_from(PHASES), min_size=1, max_size=3))
+        if phases is not None:
+            f["phases"] = sorted(set(phases))
+        if kind == "delay":
+            f["ms"] = draw(st.sampled_from([100.0, 300.0, 900.0]))
+    if window is not None:
+        f["cycles"] = window
+    return f
+
+
+@st.composite
+def schedules(draw: st.DrawFn) -> dict[str, Any]:
+    """One small deployment with a random fault schedule, as config data."""
+    side = draw(st.integers(6, 8))
+    nodes = draw(st.integers(4, 9).filter(lambda n: (side, n) != (6, 7)))  # 6x6: a node empty
+    cycles = 25
+    return {
+        "seed": draw(st.integers(1, 10_000)),
+        "roadmap": {"generator": "grid", "width": side, "height": side, "obstacles": 0.0},
+        "sensors": {"count": nodes},
+        "robots": {
+            "count": draw(st.integers(6, 12)),
+            "scenario": "random",
+            "on_arrival": draw(st.sampled_from(["stay", "exit"])),
+        },
+        "planner": {"max_iterations": 8},
+        "runtime": {"phase_timeout_ms": 300.0},
+        "limits": {"max_cycles": cycles, "stall_cycles": 15},
+        "faults": draw(st.lists(link_fault(nodes, cycles), min_size=1, max_size=3)),
+    }
+
+
+def run(data: dict[str, Any], *, failsafe: bool) -> tuple[Config, Problem, NavResult, PlanCheck]:
+    cfg = load_config(None, defaults=data)
+    problem = build_problem(cfg, None)
+    net = build_network(cfg, problem)
+    res = simulate_navigation(cfg, problem, net, count_bytes=False, failsafe=failsafe)
+    _, check = monitor_collisions(problem, res.frames)
+    return cfg, problem, res, check
+
+
+def replay_file(cfg: Config) -> Path:
+    """The config that replays ``cfg`` with ``netguide simulate`` (in a fresh temp dir)."""
+    path = Path(tempfile.mkdtemp(prefix="failsafe-")) / "replay.yaml"
+    path.write_text(dump_config(cfg))
+    return path
+
+
+def arrived(problem: Problem, res: NavResult) -> set[int]:
+    """Robots on their goal, or (``exit``) off the roadmap, in the last frame (every robot of
+    these scenarios starts on the roadmap)."""
+    last = res.frames[-1]
+    gone_ok = problem.on_arrival == "exit"
+    return {r for r, v in last.items() if v == problem.goals[r] or (gone_ok and v is None)}
+
+
+@settings(
+    max_examples=200,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(schedules())
+def test_no_fault_schedule_makes_robots_meet(data: dict[str, Any]) -> None:
+    cfg, problem, res, check = run(data, failsafe=True)
+    if not check.ok:
+        raise AssertionError(f"{check.describe()}; replay: netguide simulate {replay_file(cfg)}")
+    short = set(range(len(problem.starts))) - arrived(problem, res)
+    # every robot arrives, or the run is reported stuck naming exactly those that did not
+    assert res.stuck or not short, replay_file(cfg)
+    assert set(res.stuck_robots) == (short if res.stuck else set()), replay_file(cfg)
+
+
+def test_the_same_schedules_collide_without_the_rule() -> None:
+    """The generator finds a collision once the rule is off: the property can fail."""
+
+    def collides(data: dict[str, Any]) -> bool:
+        return run(data, failsafe=False)[3].collisions > 0
+
+    found = find(
+        schedules(),
+        collides,
+        settings=settings(max_examples=150, deadline=None, derandomize=True, database=None),
+    )
+    assert run(found, failsafe=False)[3].collisions > 0
+    assert run(found, failsafe=True)[3].ok
