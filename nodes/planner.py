@@ -95,6 +95,11 @@ class NodePlanner(Offers):
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
 
+    def assume(self, frame: Mapping[int, int]) -> None:
+        """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
+        for rid, v in sorted(frame.items()):
+            self.mem.assume(rid, v)
+
     @property
     def maxplus_done(self) -> bool:
         return self.s.done

@@ -30,3 +30,14 @@ class Problem:
     queue: bool  # True: robots enter through entry queues; False: all present at cycle 0
     on_arrival: str
     grid: GridMap | None = None
+
+    def first_frame(self) -> dict[int, int]:
+        """Robot -> vertex, for the robots on the roadmap in the first frame: every robot on
+        its start, or with entry queues the first robot (by id) of each queue."""
+        out: dict[int, int] = {}
+        taken: set[int] = set()
+        for rid, s in enumerate(self.starts):
+            if not self.queue or s not in taken:
+                out[rid] = s
+                taken.add(s)
+        return out

@@ -94,6 +94,7 @@ class NodeShell:
         self.make = MessageFactory(run, self.name)
         net = world.network
         self.planner = NodePlanner(node, world.problem.roadmap, net, world.params)
+        self.planner.assume(world.problem.first_frame())
         self.neighbours: tuple[int, ...] = tuple(int(n) for n in net.neighbours[node])
         self.own = frozenset(int(v) for v in net.vertices[node])
         self.inbox = ScreenedQueue(inbox_check(node, self.neighbours))

@@ -120,12 +120,10 @@ class InProcessNetwork:
         self._cycle = 0
         self._seq = 0
 
-    def assume(self, frame: Mapping[int, int | None]) -> None:
-        """Tell every node where its robots stand before the first cycle."""
-        owner = self.network.owner
-        for rid, v in sorted(frame.items()):
-            if v is not None:
-                self.nodes[int(owner[v])].mem.assume(rid, v)
+    def assume(self, frame: Mapping[int, int]) -> None:
+        """Tell every node where the robots stand before the first cycle."""
+        for node in self.nodes:
+            node.assume(frame)
 
     def _arrives(self, src: str, dst: str, phase: str, *, last: bool = True) -> bool:
         """Whether one message arrives on time (always, without faults)."""

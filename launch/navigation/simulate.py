@@ -58,15 +58,10 @@ def initial_robots(problem: Problem) -> list[RobotState]:
         RobotState(robot=r, start=s, goal=g, on_arrival=problem.on_arrival)
         for r, (s, g) in enumerate(zip(problem.starts, problem.goals, strict=True))
     ]
-    if problem.queue:
-        # the head of every entry queue stands on its entry vertex in the first frame
-        taken: set[int] = set()
-        for rb in robots:
-            if rb.start not in taken:
-                rb.place()
-                taken.add(rb.start)
-    else:
-        for rb in robots:
+    # the head of every entry queue stands on its entry vertex in the first frame
+    first = problem.first_frame()
+    for rb in robots:
+        if rb.robot in first:
             rb.place()
     return robots
 
@@ -125,7 +120,7 @@ def simulate_navigation(
     robots = initial_robots(problem)
     succ = problem.roadmap.succ
     frames: list[dict[int, int | None]] = [{rb.robot: rb.vertex for rb in robots}]
-    engine.assume(frames[0])
+    engine.assume(problem.first_frame())
     records: list[CycleRecord] = []
     limit = max_cycles(cfg, problem)
     still = 0
