@@ -1,4 +1,5 @@
-"""``netguide bench navigate`` and ``netguide bench runtime`` (interfaces.md "netguide bench")."""
+"""``netguide bench navigate``, ``netguide bench runtime`` and ``netguide bench faults``
+(interfaces.md "netguide bench"; navigate.md "Fault simulation")."""
 
 from __future__ import annotations
 
@@ -80,6 +81,24 @@ def register(sub: Any) -> None:
     rt.add_argument("--out", type=Path, default=Path("bench-runtime"))
     rt.add_argument("--children", type=int, nargs="*", default=[25, 75, 125])
     rt.set_defaults(func=cmd_runtime)
+    fl = bsub.add_parser(
+        "faults",
+        help="navigation under link faults in simulate: fault kind x intensity",
+        description="Runs every deployment under loss, per-phase loss, duplicates, reordering, "
+        "delays and a partition, a few seeds a cell, and writes bench.csv, bench.md and loss.svg "
+        "(cycles to finish against the loss rate).",
+    )
+    fl.add_argument("--out", type=Path, default=Path("bench-faults"), help="output directory")
+    fl.add_argument("--seeds", type=int, default=3, help="seeds per cell")
+    fl.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs in parallel")
+    fl.add_argument(
+        "--deployment",
+        action="append",
+        default=[],
+        choices=["grid8-9-16", "dense-25-50"],
+        help="only these deployments (repeatable; default: all)",
+    )
+    fl.set_defaults(func=cmd_faults)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
@@ -125,6 +144,18 @@ def cmd_navigate(args: argparse.Namespace) -> int:
     bad = sum(r.get("collisions", 0) or 0 for r in rows)
     print(f"{args.out}/bench.md: {len(rows)} runs, {bad} collisions")
     return 0
+
+
+def cmd_faults(args: argparse.Namespace) -> int:
+    from netguide.launch.bench.faults import DEPLOYMENTS, bench_faults
+
+    if args.seeds < 1 or args.jobs < 1:
+        raise InputError("--seeds and --jobs must be at least 1")
+    deps = args.deployment or list(DEPLOYMENTS)
+    rows = bench_faults(args.out, deployments=deps, seeds=args.seeds, jobs=args.jobs, progress=True)
+    bad = sum(r["collisions"] + r["illegal"] for r in rows)
+    print(f"{args.out}/bench.md: {len(rows)} runs, {bad} collisions or illegal moves")
+    return 1 if bad else 0
 
 
 def cmd_runtime(args: argparse.Namespace) -> int:
