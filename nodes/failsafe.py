@@ -5,7 +5,7 @@ make it grant a move that meets another robot.
 Every way onto a vertex goes through its owner: a move needs the owner's verdict, an
 acceleration its grant, an entry its admission, and a robot that receives no action stays. So
 the owner alone can tell, without any message from its neighbours, every robot that may stand
-on one of its vertices. :class:`Whereabouts` keeps, per robot, those of the node's vertices
+on one of its vertices. :class:`Occupancy` keeps, per robot, those of the node's vertices
 where it may stand at the start of the current cycle:
 
 * a fresh sighting of this cycle (the robot's own report, or a neighbour's info or selection
@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 
 @dataclass
-class Whereabouts:
+class Occupancy:
     """Of the node's vertices ``own``, those where each robot may stand at the start of the
     current cycle."""
 

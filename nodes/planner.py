@@ -37,7 +37,7 @@ from netguide.nodes.arbitration import (
     ring,
     wanted,
 )
-from netguide.nodes.failsafe import Whereabouts
+from netguide.nodes.failsafe import Occupancy
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.offers import CycleState, Known, Offers
@@ -90,7 +90,7 @@ class NodePlanner(Offers):
         )
         self.bound = payoff_bound(roadmap.n)
         self.s = CycleState()
-        self.mem = Whereabouts(self.own_vertices)
+        self.mem = Occupancy(self.own_vertices)
 
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])

@@ -108,13 +108,17 @@ def bench_faults(
     deployments: Sequence[str],
     seeds: int,
     jobs: int,
+    only: Sequence[str] = (),
     progress: bool = False,
 ) -> list[dict[str, Any]]:
-    """Run the matrix and write ``bench.csv``, ``bench.md`` and ``loss.svg`` into ``out``."""
+    """Run the matrix (``only``: the cells whose name starts with one of these, and the
+    fault-free run) and write ``bench.csv``, ``bench.md`` and ``loss.svg`` into ``out``."""
     todo = []
     for dep in deployments:
         nodes = int(DEPLOYMENTS[dep]["sensors"]["count"])
         for cell, faults in cells(nodes):
+            if only and cell != "none" and not any(cell.startswith(o) for o in only):
+                continue
             todo += [(dep, cell, faults, s) for s in range(1, seeds + 1)]
     rows: list[dict[str, Any]] = []
     with mp.get_context("spawn").Pool(jobs) as pool:

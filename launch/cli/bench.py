@@ -98,6 +98,13 @@ def register(sub: Any) -> None:
         choices=["grid8-9-16", "dense-25-50"],
         help="only these deployments (repeatable; default: all)",
     )
+    fl.add_argument(
+        "--cell",
+        action="append",
+        default=[],
+        metavar="PREFIX",
+        help="only the cells whose name starts with PREFIX, e.g. 'loss 10%%' (repeatable)",
+    )
     fl.set_defaults(func=cmd_faults)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -152,7 +159,9 @@ def cmd_faults(args: argparse.Namespace) -> int:
     if args.seeds < 1 or args.jobs < 1:
         raise InputError("--seeds and --jobs must be at least 1")
     deps = args.deployment or list(DEPLOYMENTS)
-    rows = bench_faults(args.out, deployments=deps, seeds=args.seeds, jobs=args.jobs, progress=True)
+    rows = bench_faults(
+        args.out, deployments=deps, seeds=args.seeds, jobs=args.jobs, only=args.cell, progress=True
+    )
     bad = sum(r["collisions"] + r["illegal"] for r in rows)
     print(f"{args.out}/bench.md: {len(rows)} runs, {bad} collisions or illegal moves")
     return 1 if bad else 0

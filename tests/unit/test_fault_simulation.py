@@ -3,11 +3,16 @@ simulation", "Fail-safe under loss")."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 from helpers_nav import config
 
+from netguide.launch.bench.faults import LOSS, cells, loss_svg, markdown
+from netguide.launch.cli.main import main
 from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError
 from netguide.launch.navigation.linkfaults import SimFaults
@@ -18,7 +23,7 @@ from netguide.launch.navigation.simulate import (
     simulate_navigation,
 )
 from netguide.launch.scenarios import build_problem
-from netguide.nodes.failsafe import Whereabouts
+from netguide.nodes.failsafe import Occupancy
 from netguide.runtime.faults import parse_faults
 
 #: the issue's case: 8x8 grid, 9 nodes, 16 robots that stay on their goals
@@ -131,7 +136,7 @@ def test_a_bad_fault_is_one_line() -> None:
 
 
 def test_the_owner_keeps_an_unheard_robot_where_it_may_stand() -> None:
-    w = Whereabouts(frozenset({1, 2, 3}))
+    w = Occupancy(frozenset({1, 2, 3}))
     w.assume(7, 1)
     w.assume(8, 9)  # not ours: nothing to remember
     w.begin()
@@ -148,3 +153,47 @@ def test_the_owner_keeps_an_unheard_robot_where_it_may_stand() -> None:
     w.project({}, gone=[7])  # robot 7 left the roadmap
     w.begin()
     assert w.may == {}
+
+
+def test_simulate_writes_the_fault_counts_and_refuses_a_kill(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = tmp_path / "faults.yaml"
+    data = {**CASE, "limits": {"max_cycles": 8}, "faults": INFO_DROP}
+    cfg.write_text(yaml.safe_dump(data))
+    main(["simulate", str(cfg), "--out", str(tmp_path / "run")])
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["faults"]["drop"] == summary["faults_by_phase"]["drop/info"] > 0
+    assert summary["collisions"] == 0
+    data["faults"] = [{"kind": "kill", "target": "node/1", "cycle": 2}]
+    cfg.write_text(yaml.safe_dump(data))
+    capsys.readouterr()
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "run2")]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "kind 'kill'" in err[0]
+
+
+def test_the_bench_matrix_and_its_tables() -> None:
+    names = [name for name, _ in cells(9)]
+    assert names[0] == "none" and "partition 20 cycles" in names
+    assert {"loss 1%", "loss 30%", "loss 10% action", "duplicate 10%"} <= set(names)
+    rows = [
+        {
+            "deployment": "d",
+            "cell": c,
+            "seed": 1,
+            "robots": 4,
+            "arrived": 4,
+            "stuck": 0,
+            "cycles": 10 + i,
+            "cycles_ratio": 1.0,
+            "collisions": 0,
+            "illegal": 0,
+            "lost": i,
+        }
+        for i, c in enumerate(["none", *[f"loss {p:.0%}" for p in LOSS]])
+    ]
+    md = markdown(rows, ["d"])
+    assert "| loss 30% | 1 | 4.0 / 4 | 0 | 1.00 | 0 | 0 | 5 |" in md
+    assert "| 30% | 15.0 |" in md
+    assert loss_svg(rows, ["d"]).startswith("<svg")
