@@ -296,7 +296,11 @@ class NodePlanner(Offers):
         s = self.s
         for src, lst in sorted(selections.items()):
             for sel in lst:
-                if src in self.neighbours and self.owner(sel.vertex) == src:
+                if (
+                    src in self.neighbours
+                    and 0 <= sel.vertex < self.roadmap.n
+                    and self.owner(sel.vertex) == src
+                ):
                     self.mem.seen(sel.robot, sel.vertex)
                 if self._take(src, sel.robot):
                     s.selections[sel.robot] = sel
