@@ -14,7 +14,9 @@ where it may stand at the start of the current cycle:
   (the action may be lost); a robot leaving the roadmap at its goal (an exit) is gone;
 * a robot the node let into one of its vertices (a won claim, an acceleration, an entry) may
   stand there next cycle;
-* a robot not heard from keeps its vertices.
+* a robot not heard from keeps its vertices, except its goal when robots leave the roadmap at
+  their goal (``on_arrival: exit``): a robot on its goal at the start of a cycle is off the
+  roadmap from the next, whatever it hears.
 
 A vertex where a robot not heard from this cycle may stand is *blocked*: no claim on it is
 granted, no queued robot enters it, nobody accelerates into it.
@@ -32,7 +34,10 @@ class Occupancy:
     current cycle."""
 
     own: frozenset[int]
+    #: robots leave the roadmap at their goal (``on_arrival: exit``)
+    exits: bool = False
     may: dict[int, set[int]] = field(default_factory=dict)
+    goals: dict[int, int] = field(default_factory=dict)
     fresh: set[int] = field(default_factory=set)
     #: robots this node let into one of its vertices this cycle, with the vertices
     let_in: dict[int, set[int]] = field(default_factory=dict)
@@ -42,10 +47,12 @@ class Occupancy:
         self.fresh = set()
         self.let_in = {}
 
-    def seen(self, robot: int, vertex: int | None) -> None:
+    def seen(self, robot: int, vertex: int | None, goal: int | None = None) -> None:
         """A sighting of this cycle: ``robot`` stands on ``vertex`` (``None``: off the roadmap,
-        queued)."""
+        queued); ``goal``, when the sighting tells it."""
         self.fresh.add(robot)
+        if goal is not None:
+            self.goals[robot] = goal
         if vertex is not None and vertex in self.own:
             self.may[robot] = {vertex}
         else:
@@ -72,7 +79,8 @@ class Occupancy:
         and the action's target); ``gone``: robots certainly off the roadmap (exits)."""
         nxt: dict[int, set[int]] = {}
         for rid, held in self.may.items():
-            nxt[rid] = set(held)
+            goal = self.goals.get(rid) if self.exits else None
+            nxt[rid] = {v for v in held if v != goal}
         for rid, targets in planned.items():
             nxt[rid] = {v for v in targets if v in self.own}
         for rid, entered in self.let_in.items():
@@ -80,3 +88,4 @@ class Occupancy:
         for rid in gone:
             nxt.pop(rid, None)
         self.may = {rid: vs for rid, vs in nxt.items() if vs}
+        self.goals = {rid: g for rid, g in self.goals.items() if rid in self.may}

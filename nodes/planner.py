@@ -90,7 +90,7 @@ class NodePlanner(Offers):
         )
         self.bound = payoff_bound(roadmap.n)
         self.s = CycleState()
-        self.mem = Occupancy(self.own_vertices)
+        self.mem = Occupancy(self.own_vertices, exits=params.on_arrival == "exit")
 
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
@@ -122,7 +122,7 @@ class NodePlanner(Offers):
         self.mem.begin()
         for r in s.own:
             s.known[r.robot] = Known(r, self.node)
-            self.mem.seen(r.robot, r.vertex)
+            self.mem.seen(r.robot, r.vertex, r.goal)
         for r in s.queued:
             self.mem.seen(r.robot, None)
         self.s = s
@@ -138,7 +138,7 @@ class NodePlanner(Offers):
                 if r.vertex is None or self.owner(r.vertex) != src:
                     continue
                 s.known.setdefault(r.robot, Known(r, src))
-                self.mem.seen(r.robot, r.vertex)
+                self.mem.seen(r.robot, r.vertex, r.goal)
         if self.failsafe:
             s.blocked = self.mem.blocked()
         for k in s.known.values():

@@ -197,3 +197,15 @@ def test_the_bench_matrix_and_its_tables() -> None:
     assert "| loss 30% | 1 | 4.0 / 4 | 0 | 1.00 | 0 | 0 | 5 |" in md
     assert "| 30% | 15.0 |" in md
     assert loss_svg(rows, ["d"]).startswith("<svg")
+
+
+def test_a_robot_on_its_goal_is_gone_a_cycle_later_when_robots_exit() -> None:
+    w = Occupancy(frozenset({1, 2}), exits=True)
+    w.begin()
+    w.seen(7, 1, goal=2)
+    w.project({7: {1, 2}}, gone=())  # sent onto its goal; the action may be lost
+    w.begin()
+    assert w.blocked() == {1, 2}  # not heard from: on 1, or on its goal 2
+    w.project({}, gone=())
+    w.begin()
+    assert w.blocked() == {1}  # had it reached 2, it left the roadmap at the cycle's end
