@@ -24,7 +24,6 @@ The collision check and the acceleration (steps 7-8) are :mod:`netguide.nodes.ar
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -38,21 +37,18 @@ from netguide.nodes.arbitration import (
     ring,
     wanted,
 )
-from netguide.nodes.candidates import Lane, Offer, candidate_paths
+from netguide.nodes.failsafe import Occupancy
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
+from netguide.nodes.offers import CycleState, Known, Offers
 from netguide.nodes.params import PlannerParams
 from netguide.nodes.payoffs import (
-    keep_right_costs,
     pairwise_factors,
     payoff_bound,
     prefixes,
-    stay_value,
-    unary_payoffs,
 )
 from netguide.nodes.protocol import (
     Action,
-    Candidate,
     CandidateSet,
     MaxPlusBatch,
     NodeCycleStats,
@@ -63,39 +59,23 @@ from netguide.nodes.protocol import (
 from netguide.nodes.roadmap import Roadmap
 
 
-@dataclass
-class _Known:
-    report: Report
-    owner: int
+class NodePlanner(Offers):
+    """The planning logic of sensor node ``node``.
 
-
-@dataclass
-class _CycleState:
-    cycle: int = 0
-    own: list[Report] = field(default_factory=list)
-    queued: list[Report] = field(default_factory=list)
-    known: dict[int, _Known] = field(default_factory=dict)
-    occupied: dict[int, int] = field(default_factory=dict)  # vertex -> robot
-    cands: dict[int, tuple[Candidate, ...]] = field(default_factory=dict)
-    mp: LocalMaxPlus | None = None
-    active_nbrs: set[int] = field(default_factory=set)
-    receivers: dict[int, frozenset[int]] = field(default_factory=dict)  # neighbour -> its robots
-    received_delta: float = 0.0
-    done: bool = False
-    selections: dict[int, Selection] = field(default_factory=dict)
-    granted: dict[int, bool] = field(default_factory=dict)  # own robot -> its move stands
-    entering: dict[int, int] = field(default_factory=dict)  # robot -> entry vertex
-    accel: dict[int, int] = field(default_factory=dict)  # own robot -> vertex it follows into
-    stats: NodeCycleStats = field(default_factory=NodeCycleStats)
-
-
-class NodePlanner:
-    """The planning logic of sensor node ``node``."""
+    ``failsafe`` (on; off only in the tests that show what it prevents) enforces the fail-safe
+    rule of :mod:`netguide.nodes.failsafe` (navigate.md "Fail-safe under loss")."""
 
     def __init__(
-        self, node: int, roadmap: Roadmap, network: SensorNetwork, params: PlannerParams
+        self,
+        node: int,
+        roadmap: Roadmap,
+        network: SensorNetwork,
+        params: PlannerParams,
+        *,
+        failsafe: bool = True,
     ) -> None:
         self.node = node
+        self.failsafe = failsafe
         self.roadmap = roadmap
         self.network = network
         self.params = params
@@ -109,45 +89,16 @@ class NodePlanner:
             else np.zeros((0, roadmap.n), dtype=np.int32)
         )
         self.bound = payoff_bound(roadmap.n)
-        self.s = _CycleState()
-
-    # -- what the node knows about its robots ------------------------------------------------
-
-    def _parked(self) -> set[int]:
-        """The vertices where a known robot stands parked on its goal (``on_arrival: stay``).
-
-        A robot held up by one keeps its wait paths into that vertex for as long as it waits:
-        they are how it tells the parked robot to step aside, and a parked robot never waits for
-        it in turn. With ``detours`` a robot is also offered the shortest path around them."""
-        if self.params.on_arrival != "stay":
-            return set()
-        return {v for v, rid in self.s.occupied.items() if self.s.known[rid].report.goal == v}
-
-    def _flowing(self, r: Report) -> set[int]:
-        """The successors of ``r``'s vertex on a shortest path to its goal whose robot moved in
-        the last cycle or leaves the roadmap now (``follow_waits``): a robot that is likely to
-        move on, so that waiting to follow it is worth offering again although ``r`` has
-        waited already. A robot held up by robots that wait themselves gets no such path, so
-        a chain of robots cannot put a conflict off for ever by waiting for each other."""
-        v = r.vertex
-        if v is None:
-            return set()
-        dg = self.roadmap.dist_to(r.goal)
-        out: set[int] = set()
-        for u in self.roadmap.succ[v]:
-            rid = self.s.occupied.get(u)
-            if rid is None or dg[u] >= dg[v]:
-                continue
-            rep = self.s.known[rid].report
-            if rep.waited == 0 or self._exiting(rep):
-                out.add(u)
-        return out
+        self.s = CycleState()
+        self.mem = Occupancy(self.own_vertices, exits=params.on_arrival == "exit")
 
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
 
-    def _exiting(self, r: Report) -> bool:
-        return self.params.on_arrival == "exit" and r.vertex == r.goal
+    def assume(self, frame: Mapping[int, int]) -> None:
+        """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
+        for rid, v in sorted(frame.items()):
+            self.mem.assume(rid, v)
 
     @property
     def maxplus_done(self) -> bool:
@@ -161,15 +112,19 @@ class NodePlanner:
 
     def start_cycle(self, cycle: int, reports: Sequence[Report]) -> dict[int, tuple[Report, ...]]:
         """Take the reports of the robots that answered this node's ping."""
-        s = _CycleState(cycle=cycle)
+        s = CycleState(cycle=cycle)
         for r in sorted(reports, key=lambda r: r.robot):
             if r.status is Status.ACTIVE and r.vertex is not None:
                 if r.vertex in self.own_vertices:
                     s.own.append(r)
             elif r.status is Status.QUEUED and r.start in self.own_vertices:
                 s.queued.append(r)
+        self.mem.begin()
         for r in s.own:
-            s.known[r.robot] = _Known(r, self.node)
+            s.known[r.robot] = Known(r, self.node)
+            self.mem.seen(r.robot, r.vertex, r.goal)
+        for r in s.queued:
+            self.mem.seen(r.robot, None)
         self.s = s
         own = tuple(s.own)
         return {n: own for n in self.neighbours}
@@ -182,7 +137,10 @@ class NodePlanner:
             for r in reps:
                 if r.vertex is None or self.owner(r.vertex) != src:
                     continue
-                s.known.setdefault(r.robot, _Known(r, src))
+                s.known.setdefault(r.robot, Known(r, src))
+                self.mem.seen(r.robot, r.vertex, r.goal)
+        if self.failsafe:
+            s.blocked = self.mem.blocked()
         for k in s.known.values():
             here = k.report.vertex
             if here is not None:
@@ -198,56 +156,6 @@ class NodePlanner:
             s.stats.candidates += len(cands)
         sets = tuple(out)
         return {n: sets for n in self.neighbours}
-
-    def _offer(self, r: Report, v: int, parked_all: set[int], lane: Lane | None) -> Offer:
-        """The candidates ``r``, at ``v``, is offered besides its shortest paths."""
-        p = self.params
-        wait_into = {u for u in self.roadmap.succ[v] if u in parked_all}
-        if p.follow_waits and r.waited > 0:
-            wait_into |= self._flowing(r)
-        return Offer(
-            horizon=p.horizon,
-            sidesteps=p.sidesteps,
-            waits=p.waits and (r.waited == 0 or bool(wait_into)),
-            park_radius=p.park_radius if r.waited >= p.park_after else 0,
-            ties=p.ties,
-            wait_into=None if r.waited == 0 else wait_into,
-            parked=parked_all - {v} if p.detours else (),
-            lane=lane,
-        )
-
-    def _candidates(self, r: Report, v: int, parked_all: set[int]) -> tuple[Candidate, ...]:
-        """The candidate paths of own robot ``r`` at ``v``, with their unary payoffs."""
-        p = self.params
-        k = self.params.keep_right
-        lane = Lane.keep_right(self.roadmap, r.start, r.goal, k) if k > 0 else None
-        raw = candidate_paths(
-            self.roadmap,
-            v,
-            r.goal,
-            leaves=self.leaves,
-            leaf_dists=self.leaf_dists,
-            goal_in_lng=r.goal in self.network.lng[self.node],
-            occupied={u for u in self.s.occupied if u != v},
-            offer=self._offer(r, v, parked_all, lane),
-        )
-        dg = self.roadmap.dist_to(r.goal)
-        extra = keep_right_costs(raw, lane, dg) if lane is not None else None
-        return tuple(
-            unary_payoffs(
-                raw,
-                prev=r.prev,
-                at_goal_stays=(v == r.goal),
-                stay_value=stay_value(r, p, bound=self.bound, dist_goal=dg, lane=lane),
-                bound=self.bound,
-                backtrack_factor=p.backtrack_factor,
-                noise=p.noise,
-                seed=p.seed,
-                cycle=self.s.cycle,
-                robot=r.robot,
-                extra=extra,
-            )
-        )
 
     # -- phase 3/4: candidates and max-plus --------------------------------------------------
 
@@ -388,14 +296,28 @@ class NodePlanner:
         s = self.s
         for src, lst in sorted(selections.items()):
             for sel in lst:
+                if (
+                    src in self.neighbours
+                    and 0 <= sel.vertex < self.roadmap.n
+                    and self.owner(sel.vertex) == src
+                ):
+                    self.mem.seen(sel.robot, sel.vertex)
                 if self._take(src, sel.robot):
                     s.selections[sel.robot] = sel
-        verdicts = check_claims(s.selections.values(), self.own_vertices)
+        deny: set[int] = set()
+        if self.failsafe:
+            s.blocked = self.mem.blocked()
+            deny = s.blocked | set(s.occupied)
+        verdicts = check_claims(s.selections.values(), self.own_vertices, deny=deny)
         s.stats.enforcements += verdicts.losers
         for v, q in sorted(queue_heads(s.queued).items()):
             if v not in verdicts.claimed and self._may_enter(v):
                 s.entering[q.robot] = v
+                self.mem.grant(q.robot, v)
         for rid, ok in verdicts.ok.items():
+            target = s.selections[rid].target
+            if ok and target is not None:
+                self.mem.grant(rid, target)
             if self._owned_by(self.node, rid):
                 s.granted[rid] = ok
         return {
@@ -408,7 +330,7 @@ class NodePlanner:
         and ``entry_yield``); ``v`` is claimed by no move."""
         s = self.s
         p = self.params
-        if v in s.occupied:
+        if v in s.occupied or v in s.blocked:
             return False
         if p.entry_clearance:
             near = ring(self.roadmap, v, p.entry_clearance, self.network.lng[self.node])
@@ -424,10 +346,12 @@ class NodePlanner:
         target, :data:`EXIT`, or ``None`` (it stays, or ``w`` is free or not ours to tell)."""
         s = self.s
         holder = s.occupied.get(w)
-        if holder is None or not self._owned_by(self.node, holder):
+        if holder is None or not self._owned_by(self.node, holder) or w in s.blocked:
             return None
         if self._exiting(s.known[holder].report):
             return EXIT
+        if self.failsafe:  # a move's departure is never certain: its action may be lost
+            return None
         hsel = s.selections.get(holder)
         if hsel is not None and hsel.target is not None and s.granted.get(holder):
             return hsel.target
@@ -448,6 +372,7 @@ class NodePlanner:
         if self.params.acceleration:
             grants = acceleration_grants(s.selections.values(), self.own_vertices, self._leaving_to)
         for rid, w in grants:
+            self.mem.grant(rid, w)
             if self._owned_by(self.node, rid):
                 s.accel[rid] = w
                 s.stats.accelerations += 1
@@ -484,4 +409,27 @@ class NodePlanner:
                 actions[r.robot] = Action(r.robot, None, "stay")
         for rid, v in sorted(s.entering.items()):
             actions[rid] = Action(rid, v, "enter")
+        self._remember(actions)
         return actions
+
+    def _remember(self, actions: Mapping[int, Action]) -> None:
+        """Where this node's robots may stand next cycle (navigate.md "Fail-safe under loss"):
+        on their vertex, or on the target of the action they may or may not receive."""
+        planned: dict[int, set[int]] = {}
+        gone: list[int] = []
+        for r in self.s.own:
+            if r.vertex is None:
+                continue
+            if self._exiting(r):
+                gone.append(r.robot)
+                continue
+            act = actions.get(r.robot)
+            planned[r.robot] = (
+                {r.vertex}
+                if act is None or act.target is None
+                else {
+                    r.vertex,
+                    act.target,
+                }
+            )
+        self.mem.project(planned, gone)
