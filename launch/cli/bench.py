@@ -27,6 +27,29 @@ def register(sub: Any) -> None:
         "writes bench.csv (one row per run) and bench.md (tables with the seed's and the "
         "anchor solvers' figures beside ours).",
     )
+    _navigate_args(nav)
+    nav.set_defaults(func=cmd_navigate)
+    rt = bsub.add_parser(
+        "runtime",
+        help="profile the multi-process runtime as the number of processes grows",
+        description="Start-up time, cycle latency, messages/s and memory per process.",
+    )
+    rt.add_argument("--out", type=Path, default=Path("bench-runtime"))
+    rt.add_argument("--children", type=int, nargs="*", default=[25, 75, 125])
+    rt.set_defaults(func=cmd_runtime)
+    fl = bsub.add_parser(
+        "faults",
+        help="navigation under link faults in simulate: fault kind x intensity",
+        description="Runs every deployment under loss, per-phase loss, duplicates, reordering, "
+        "delays and a partition, a few seeds a cell, and writes bench.csv, bench.md and loss.svg "
+        "(cycles to finish against the loss rate).",
+    )
+    _faults_args(fl)
+    fl.set_defaults(func=cmd_faults)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def _navigate_args(nav: argparse.ArgumentParser) -> None:
     nav.add_argument("--suite", default="quick", choices=["paper", "mapf", "scale", "quick"])
     nav.add_argument("--out", type=Path, default=Path("bench-navigate"), help="output directory")
     nav.add_argument("--seeds", type=int, default=10, help="seeds per cell (paper, scale)")
@@ -72,22 +95,9 @@ def register(sub: Any) -> None:
         metavar="KEY=VALUE",
         help="planner override for every run, e.g. --planner horizon=2 (repeatable)",
     )
-    nav.set_defaults(func=cmd_navigate)
-    rt = bsub.add_parser(
-        "runtime",
-        help="profile the multi-process runtime as the number of processes grows",
-        description="Start-up time, cycle latency, messages/s and memory per process.",
-    )
-    rt.add_argument("--out", type=Path, default=Path("bench-runtime"))
-    rt.add_argument("--children", type=int, nargs="*", default=[25, 75, 125])
-    rt.set_defaults(func=cmd_runtime)
-    fl = bsub.add_parser(
-        "faults",
-        help="navigation under link faults in simulate: fault kind x intensity",
-        description="Runs every deployment under loss, per-phase loss, duplicates, reordering, "
-        "delays and a partition, a few seeds a cell, and writes bench.csv, bench.md and loss.svg "
-        "(cycles to finish against the loss rate).",
-    )
+
+
+def _faults_args(fl: argparse.ArgumentParser) -> None:
     fl.add_argument("--out", type=Path, default=Path("bench-faults"), help="output directory")
     fl.add_argument("--seeds", type=int, default=3, help="seeds per cell")
     fl.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs in parallel")
@@ -105,8 +115,6 @@ def register(sub: Any) -> None:
         metavar="PREFIX",
         help="only the cells whose name starts with PREFIX, e.g. 'loss 10%%' (repeatable)",
     )
-    fl.set_defaults(func=cmd_faults)
-    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
 def _planner(items: list[str]) -> dict[str, Any]:

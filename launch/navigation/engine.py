@@ -128,7 +128,10 @@ class InProcessNetwork:
     def _arrives(self, src: str, dst: str, phase: str, *, last: bool = True) -> bool:
         """Whether one message arrives on time (always, without faults)."""
         f = self.faults
-        return f is None or f.copies(src, dst, self._cycle, phase, self._seq, last) > 0
+        return (
+            f is None
+            or f.copies(src, dst, cycle=self._cycle, phase=phase, seq=self._seq, last=last) > 0
+        )
 
     def _exchange(
         self,

@@ -93,7 +93,7 @@ class SimFaults:
         self.applied[kind] += 1
         self.by_phase[f"{kind}/{phase}"] += 1
 
-    def copies(self, src: str, dst: str, cycle: int, phase: str, seq: int, last: bool) -> int:
+    def copies(self, src: str, dst: str, *, cycle: int, phase: str, seq: int, last: bool) -> int:
         """How many copies of one message arrive on time (0: lost for its phase).
 
         ``last``: the sender sends nothing more in this phase (a held-back message is then

@@ -94,8 +94,8 @@ def test_a_delay_past_the_phase_timeout_is_late() -> None:
 
 def test_reordered_messages_are_late_only_when_nothing_overtakes_them() -> None:
     f = SimFaults(parse_faults([{"kind": "reorder", "links": "*", "probability": 1.0}]), 1, 300)
-    assert f.copies("node/0", "node/1", 3, "info", 0, last=False) == 1
-    assert f.copies("node/0", "node/2", 3, "info", 0, last=True) == 0
+    assert f.copies("node/0", "node/1", cycle=3, phase="info", seq=0, last=False) == 1
+    assert f.copies("node/0", "node/2", cycle=3, phase="info", seq=0, last=True) == 0
     assert f.lost == {"late": 1}
     assert f.applied == {"reorder": 2}
 
@@ -103,9 +103,9 @@ def test_reordered_messages_are_late_only_when_nothing_overtakes_them() -> None:
 def test_a_partition_cuts_only_between_its_groups_in_its_window() -> None:
     spec = {"kind": "partition", "groups": [["node/0"], ["node/1", "node/2"]], "cycles": [2, 4]}
     f = SimFaults(parse_faults([spec]), 1, 300)
-    assert f.copies("node/0", "node/1", 3, "info", 0, last=True) == 0
-    assert f.copies("node/1", "node/2", 3, "info", 0, last=True) == 1
-    assert f.copies("node/0", "node/1", 5, "info", 0, last=True) == 1
+    assert f.copies("node/0", "node/1", cycle=3, phase="info", seq=0, last=True) == 0
+    assert f.copies("node/1", "node/2", cycle=3, phase="info", seq=0, last=True) == 1
+    assert f.copies("node/0", "node/1", cycle=5, phase="info", seq=0, last=True) == 1
     assert f.by_phase == {"partition/info": 1}
 
 
