@@ -28,8 +28,8 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.deploy.memory import memory_kib
-from netguide.launch.deploy.retry import Backoff
 from netguide.launch.deploy.supervisor import ChildExited, NotReady, Supervisor
+from netguide.runtime.backoff import Backoff
 from netguide.runtime.faults import LINK_KINDS, FaultSpec, FaultyTransport, process_actions
 from netguide.runtime.keys import Keys
 from netguide.runtime.session import Router

@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.config.model import Config
-from netguide.launch.deploy.retry import Backoff
 from netguide.launch.deploy.skeleton import READY_TIMEOUT_S, Child, MissionDeployment
 from netguide.launch.deploy.supervisor import ExitEvent
 from netguide.launch.errors import RunFailed
@@ -37,6 +36,7 @@ from netguide.nodes.network import SensorNetwork
 from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import Status
 from netguide.nodes.world import WORLD_KEY, World
+from netguide.runtime.backoff import Backoff
 from netguide.runtime.faults import FaultSpec, FaultyTransport, RestartFault
 from netguide.runtime.keys import parse_key
 from netguide.runtime.transport import Delivery, LivelinessEvent

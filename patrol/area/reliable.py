@@ -14,6 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
+from netguide.runtime.backoff import Backoff
+
 #: first wait before a retry, in seconds of the injected clock
 FIRST_RETRY_S = 0.1
 #: the longest wait between two retries
@@ -26,9 +28,7 @@ Name = tuple[int, str, int, int]
 @dataclass
 class _Pending(Generic[M]):
     msg: M
-    due: float
-    gap: float
-    tries: int = 0
+    wait: Backoff
 
 
 class Outbox(Generic[M]):
@@ -47,7 +47,9 @@ class Outbox(Generic[M]):
     def sent(self, name: Name, msg: M, now: float) -> None:
         """``msg`` (named ``name``) went out at ``now``: retry it until acknowledged."""
         if name not in self.table:
-            self.table[name] = _Pending(msg, now + self.first_s, self.first_s)
+            wait = Backoff(base=self.first_s, cap=self.max_s)
+            wait.reset(now)
+            self.table[name] = _Pending(msg, wait)
 
     def acked(self, name: Name) -> bool:
         """The peer acknowledged ``name``; whether it was still waiting (False: a duplicate
@@ -59,16 +61,14 @@ class Outbox(Generic[M]):
         twice as long as the last, at most ``max_s``."""
         out: list[M] = []
         for _, p in sorted(self.table.items(), key=lambda kv: kv[0]):
-            if p.due <= now:
-                p.gap = min(2.0 * p.gap, self.max_s)
-                p.due = now + p.gap
-                p.tries += 1
+            if p.wait.due() <= now:
+                p.wait.fired(now)
                 out.append(p.msg)
         return out
 
     def next_due(self) -> float | None:
         """When the next retry falls due, or None when nothing waits for an acknowledgement."""
-        return min((p.due for p in self.table.values()), default=None)
+        return min((p.wait.due() for p in self.table.values()), default=None)
 
     def forget(self, peer: int) -> int:
         """``peer`` is known dead: stop retrying to it; how many messages were dropped."""

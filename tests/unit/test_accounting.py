@@ -11,12 +11,12 @@ import pytest
 
 from netguide.launch.cli import run as cli_run
 from netguide.launch.config.model import load_config
-from netguide.launch.deploy.retry import Backoff
 from netguide.launch.navigation.monitor import Monitor
 from netguide.launch.navigation.outputs import write_navigation
 from netguide.launch.navigation.simulate import NavResult, build_network
 from netguide.launch.output.account import Accounts, summary_counts
 from netguide.launch.scenarios import build_problem
+from netguide.runtime.backoff import Backoff
 from netguide.runtime.deadlines import ManualClock
 from netguide.runtime.faults import FaultyTransport, fault_account, parse_faults, unfaulted
 from netguide.runtime.keys import Keys

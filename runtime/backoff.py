@@ -1,5 +1,5 @@
-"""Bounded exponential back-off for the orchestrator's control messages (docs/runtime.md,
-"Loss-tolerant control").
+"""Bounded exponential back-off (docs/runtime.md, "Loss-tolerant control"): the orchestrator's
+control messages and the area patrol's flood retries both wait by it.
 
 A control message that may be lost is sent again until it is answered: after ``base`` s, then
 after twice as long each time, never more than ``cap`` s apart. :meth:`Backoff.reset` starts
