@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.config.model import Config, dump_config, load_config
-from netguide.launch.missions import run_deployment, simulate_mission
+from netguide.launch.missions import Entry, run_deployment, simulate_mission
 from netguide.launch.output.rundir import RunDir, default_out
 from netguide.launch.scenarios import build_problem
 
@@ -71,13 +71,18 @@ def simulate_to(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     return simulate_mission(cfg, base, out)
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
+def _execute(args: argparse.Namespace, entry: Entry) -> int:
+    """Load the config, run ``entry`` on it, print the one-line report; the exit status."""
     cfg, base = _load(args, DEFAULT_RUN)
     out = args.out or default_out(cfg.mission)
     t0 = time.monotonic()
-    summary = simulate_to(cfg, base, out)
+    summary = entry(cfg, base, out)
     _report(summary, out, time.monotonic() - t0)
     return _status(summary, out)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    return _execute(args, simulate_to)
 
 
 def unsafe(summary: dict[str, Any]) -> str | None:
@@ -129,12 +134,7 @@ def _report(summary: dict[str, Any], out: Path, wall: float) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    cfg, base = _load(args, DEFAULT_RUN)
-    out = args.out or default_out(cfg.mission)
-    t0 = time.monotonic()
-    summary = run_deployment(cfg, base, out)
-    _report(summary, out, time.monotonic() - t0)
-    return _status(summary, out)
+    return _execute(args, run_deployment)
 
 
 __all__ = ["register", "simulate_to", "dump_config", "RunDir", "build_problem"]
