@@ -220,9 +220,13 @@ def process_actions(
     return out
 
 
+def digest(*parts: object) -> int:
+    """A 64-bit number that depends on ``parts`` alone (the seed of every fault draw)."""
+    return int.from_bytes(hashlib.blake2b(repr(parts).encode(), digest_size=8).digest(), "big")
+
+
 def _rng(*parts: object) -> random.Random:
-    digest = hashlib.blake2b(repr(parts).encode(), digest_size=8).digest()
-    return random.Random(int.from_bytes(digest, "big"))
+    return random.Random(digest(*parts))
 
 
 def garbage_payload(rng: random.Random) -> bytes:

@@ -24,7 +24,6 @@ failover) and ``garbage`` (a wire-level fault: simulate hands typed values) are 
 
 from __future__ import annotations
 
-import hashlib
 import random
 from collections import Counter
 from collections.abc import Sequence
@@ -37,6 +36,7 @@ from netguide.runtime.faults import (
     FaultSpec,
     PartitionFault,
     ReorderFault,
+    digest,
     parse_faults,
 )
 
@@ -51,8 +51,7 @@ REFUSED = {
 
 def _draw(*parts: object) -> float:
     """A uniform number in ``[0, 1)`` that depends on ``parts`` alone."""
-    digest = hashlib.blake2b(repr(parts).encode(), digest_size=8).digest()
-    return int.from_bytes(digest, "big") / 2.0**64
+    return digest(*parts) / 2.0**64
 
 
 class SimFaults:
