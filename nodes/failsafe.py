@@ -12,14 +12,16 @@ where it may stand at the start of the current cycle:
   about a robot it owns) pins the robot to its vertex;
 * an own robot the node planned may, next cycle, stand on its vertex or on its action's target
   (the action may be lost); a robot leaving the roadmap at its goal (an exit) is gone;
-* a robot the node let into one of its vertices (a won claim, an acceleration, an entry) may
-  stand there next cycle;
+* a robot the node let into one of its vertices (a won claim, an acceleration, an entry, a
+  follow) may stand there next cycle;
+* a robot's confirmation of the action it carries out pins it to the action's target for the
+  next cycle (certain), or, for a confirmed exit, removes it;
 * a robot not heard from keeps its vertices, except its goal when robots leave the roadmap at
   their goal (``on_arrival: exit``): a robot on its goal at the start of a cycle is off the
   roadmap from the next, whatever it hears.
 
 A vertex where a robot not heard from this cycle may stand is *blocked*: no claim on it is
-granted, no queued robot enters it, nobody accelerates into it.
+granted, no queued robot enters it, nobody accelerates or follows into it.
 """
 
 from __future__ import annotations
@@ -67,10 +69,30 @@ class Occupancy:
         """The node's vertices where a robot not heard from this cycle may stand."""
         return {v for rid, vs in self.may.items() if rid not in self.fresh for v in vs}
 
-    def grant(self, robot: int, vertex: int) -> None:
-        """This node let ``robot`` into ``vertex``, one of its own, this cycle."""
+    def grant(self, robot: int, vertex: int, goal: int | None = None) -> None:
+        """This node let ``robot`` into ``vertex``, one of its own, this cycle (``goal``: the
+        robot's, when known, so that an exit from ``vertex`` is known to free it)."""
         if vertex in self.own:
             self.let_in.setdefault(robot, set()).add(vertex)
+            if goal is not None:
+                self.goals.setdefault(robot, goal)
+
+    def settle(self, robot: int, vertex: int | None) -> None:
+        """After :meth:`project`: ``robot`` confirmed it carries out its action and stands on
+        ``vertex`` next cycle (``None``: it left the roadmap). Certain: its other vertices are
+        free."""
+        if vertex is not None and vertex in self.own:
+            self.may[robot] = {vertex}
+        else:
+            self.may.pop(robot, None)
+
+    def admit(self, robot: int, vertex: int, goal: int | None = None) -> None:
+        """After :meth:`project`: this node let ``robot`` follow into ``vertex``, one of its
+        own; it may stand there next cycle (or where it was, if the follow action is lost)."""
+        if vertex in self.own:
+            self.may.setdefault(robot, set()).add(vertex)
+            if goal is not None:
+                self.goals.setdefault(robot, goal)
 
     def project(self, planned: Mapping[int, Collection[int]], gone: Collection[int]) -> None:
         """The end of the cycle: where every robot may stand at the start of the next.

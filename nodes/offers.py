@@ -18,7 +18,7 @@ from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.params import PlannerParams
 from netguide.nodes.payoffs import keep_right_costs, stay_value, unary_payoffs
-from netguide.nodes.protocol import Candidate, NodeCycleStats, Report, Selection
+from netguide.nodes.protocol import Action, Candidate, NodeCycleStats, Report, Selection
 from netguide.nodes.roadmap import Roadmap
 
 
@@ -50,6 +50,9 @@ class CycleState:
     granted: dict[int, bool] = field(default_factory=dict)  # own robot -> its move stands
     entering: dict[int, int] = field(default_factory=dict)  # robot -> entry vertex
     accel: dict[int, int] = field(default_factory=dict)  # own robot -> vertex it follows into
+    actions: dict[int, Action] = field(default_factory=dict)  # own robot -> its action
+    waiting: set[int] = field(default_factory=set)  # own robots told to wait for a follow
+    released: dict[int, int] = field(default_factory=dict)  # own robot -> vertex released to it
     stats: NodeCycleStats = field(default_factory=NodeCycleStats)
 
 

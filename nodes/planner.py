@@ -17,8 +17,11 @@ Phase order per cycle::
     on_selections(selections)     -> verdicts to neighbours   (the collision check)
     on_verdicts(verdicts)         -> acceleration grants to neighbours
     on_grants(grants)             -> actions for own robots
+    on_confirms(confirms)         -> releases to neighbours   (confirmed acceleration)
+    on_release(releases)          -> follow actions for own robots told to wait
 
-The collision check and the acceleration (steps 7-8) are :mod:`netguide.nodes.arbitration`.
+The collision check and the acceleration (steps 7-8) are :mod:`netguide.nodes.arbitration`;
+the confirmed acceleration behind a moving robot is :mod:`netguide.nodes.follow`.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from netguide.nodes.arbitration import (
     wanted,
 )
 from netguide.nodes.failsafe import Occupancy
+from netguide.nodes.follow import Follow
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.offers import CycleState, Known, Offers
@@ -59,7 +63,7 @@ from netguide.nodes.protocol import (
 from netguide.nodes.roadmap import Roadmap
 
 
-class NodePlanner(Offers):
+class NodePlanner(Offers, Follow):
     """The planning logic of sensor node ``node``.
 
     ``failsafe`` (on; off only in the tests that show what it prevents) enforces the fail-safe
@@ -91,9 +95,6 @@ class NodePlanner(Offers):
         self.bound = payoff_bound(roadmap.n)
         self.s = CycleState()
         self.mem = Occupancy(self.own_vertices, exits=params.on_arrival == "exit")
-
-    def owner(self, v: int) -> int:
-        return int(self.network.owner[v])
 
     def assume(self, frame: Mapping[int, int]) -> None:
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
@@ -313,11 +314,11 @@ class NodePlanner(Offers):
         for v, q in sorted(queue_heads(s.queued).items()):
             if v not in verdicts.claimed and self._may_enter(v):
                 s.entering[q.robot] = v
-                self.mem.grant(q.robot, v)
+                self.mem.grant(q.robot, v, q.goal)
         for rid, ok in verdicts.ok.items():
             target = s.selections[rid].target
             if ok and target is not None:
-                self.mem.grant(rid, target)
+                self.mem.grant(rid, target, s.known[rid].report.goal)
             if self._owned_by(self.node, rid):
                 s.granted[rid] = ok
         return {
@@ -350,7 +351,7 @@ class NodePlanner(Offers):
             return None
         if self._exiting(s.known[holder].report):
             return EXIT
-        if self.failsafe:  # a move's departure is never certain: its action may be lost
+        if self.failsafe:  # a move's departure is certain only once confirmed (on_confirms)
             return None
         hsel = s.selections.get(holder)
         if hsel is not None and hsel.target is not None and s.granted.get(holder):
@@ -372,7 +373,7 @@ class NodePlanner(Offers):
         if self.params.acceleration:
             grants = acceleration_grants(s.selections.values(), self.own_vertices, self._leaving_to)
         for rid, w in grants:
-            self.mem.grant(rid, w)
+            self.mem.grant(rid, w, s.known[rid].report.goal)
             if self._owned_by(self.node, rid):
                 s.accel[rid] = w
                 s.stats.accelerations += 1
@@ -405,12 +406,25 @@ class NodePlanner(Offers):
                 actions[r.robot] = Action(r.robot, sel.target, "move")
             elif r.robot in s.accel:
                 actions[r.robot] = Action(r.robot, s.accel[r.robot], "accel")
+            elif self._may_follow(sel):
+                actions[r.robot] = Action(r.robot, None, "wait")
+                s.waiting.add(r.robot)
             else:
                 actions[r.robot] = Action(r.robot, None, "stay")
         for rid, v in sorted(s.entering.items()):
             actions[rid] = Action(rid, v, "enter")
+        s.actions = dict(actions)
         self._remember(actions)
         return actions
+
+    def _may_follow(self, sel: Selection) -> bool:
+        """Whether a staying robot may be released into ``sel.follow`` this cycle: its robot
+        was selected to move, and not onto the follower's vertex (on_confirms decides)."""
+        if not (self.failsafe and self.params.acceleration) or sel.follow is None:
+            return False
+        holder = self.s.occupied.get(sel.follow)
+        hsel = None if holder is None else self.s.selections.get(holder)
+        return hsel is not None and hsel.target is not None and hsel.target != sel.vertex
 
     def _remember(self, actions: Mapping[int, Action]) -> None:
         """Where this node's robots may stand next cycle (navigate.md "Fail-safe under loss"):

@@ -30,6 +30,9 @@ PHASES: tuple[str, ...] = (
     "check",  # verdicts of the vertex owners on contested moves
     "accel",  # acceleration grants of the vertex owners
     "action",  # each robot's action for the next cycle
+    "confirm",  # robots confirm the move they carry out to the node that sent it
+    "release",  # vertex owners release a confirmed-vacated vertex to a follower's node
+    "follow",  # the follower's node sends it its second action: follow
 )
 
 
@@ -155,11 +158,25 @@ class Selection:
 
 @dataclass(frozen=True)
 class Action:
-    """What a robot does next cycle: move to ``target`` (or enter at it), or stay (``None``)."""
+    """What a robot does next cycle: move to ``target`` (or enter at it), or stay (``None``).
+
+    ``wait``: stay, unless a ``follow`` action (an acceleration, kind ``accel``) comes in the
+    same cycle's ``follow`` phase."""
 
     robot: RobotId
     target: Vertex | None
-    kind: str = "move"  # move | stay | enter | accel
+    kind: str = "move"  # move | stay | enter | accel | wait
+
+
+@dataclass(frozen=True)
+class Confirm:
+    """A robot's confirmation of the action it carries out this cycle, to the node that sent
+    it: it goes from ``source`` to ``target`` (``None``: off the roadmap, ``done``;
+    ``target == source``: it stays, e.g. a refused move)."""
+
+    robot: RobotId
+    source: Vertex | None
+    target: Vertex | None
 
 
 @dataclass

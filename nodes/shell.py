@@ -17,11 +17,12 @@ import math
 import queue
 import time
 from collections import Counter
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from netguide.nodes import wire as convert
+from netguide.nodes.confirms import ConfirmDesk
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
 from netguide.nodes.reports import ReportDesk
@@ -45,7 +46,7 @@ from netguide.runtime.wire.messages import (
 log = logging.getLogger(__name__)
 
 #: the node-to-node phases (the inbox key's last chunk)
-NODE_PHASES = ("info", "candidates", "maxplus", "select", "check", "accel")
+NODE_PHASES = ("info", "candidates", "maxplus", "select", "check", "accel", "release")
 
 
 @dataclass
@@ -66,6 +67,8 @@ class _Cycle:
     drops: Counter[str] = field(default_factory=Counter)
     reports: int = 0
     report_bytes: int = 0
+    #: messages robots sent this node, by phase, other than reports (``confirm``)
+    reports_by: Counter[str] = field(default_factory=Counter)
     cut: bool = False
 
 
@@ -101,6 +104,7 @@ class NodeShell:
         succ = world.problem.roadmap.succ
         self.reports = ReportDesk(node, self.own, succ, clock=self.clock, initial=initial)
         self.box = Mailbox(self.inbox, self.clock)
+        self.confirms = ConfirmDesk(node, self.clock)
         self._dropped_before: dict[str, int] = {}
         self._phase_drops: Counter[str] = Counter()
         #: the metrics of the last finished cycle (sent again on a repeated tick)
@@ -115,6 +119,7 @@ class NodeShell:
         k, t = self.keys, self.t
         t.subscribe(k.inbox_expr(self.node), self.inbox)
         t.subscribe(k.report_expr(self.node), self.reports.queue)
+        t.subscribe(k.confirm_expr(self.node), self.confirms.queue)
         self.ctl = t.subscribe(k.ctl_expr())
         t.declare_publisher(k.ping(self.node))
         t.declare_publisher(k.metrics(self.name))
@@ -211,8 +216,11 @@ class NodeShell:
         actions = p.on_grants(gts)
         self._act(cycle, reports, actions)
         lap("action")
+        releases, follows = self._follow(cyc, cycle, end, lap)
         leaves_at_goal = self.world.params.on_arrival == "exit"
-        self.reports.predict(reports, verdicts, grants, actions, leaves_at_goal=leaves_at_goal)
+        let_in = {n: (*grants.get(n, ()), *releases.get(n, ())) for n in self.neighbours}
+        acted = {**actions, **follows}
+        self.reports.predict(reports, verdicts, let_in, acted, leaves_at_goal=leaves_at_goal)
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
 
     def _maxplus(
@@ -255,6 +263,29 @@ class NodeShell:
             out = p.on_maxplus(batches)
             rnd += 1
             self._send("maxplus", out, cycle, rnd)
+
+    def _follow(
+        self, cyc: _Cycle, cycle: int, end: float | None, lap: Callable[[str], None]
+    ) -> tuple[dict[int, tuple[int, ...]], dict[int, Action]]:
+        """The confirm, release and follow phases (navigate.md "Confirmed acceleration"):
+        the releases sent to neighbours and the follow actions sent to own robots."""
+        p = self.planner
+        robots, needed = p.awaited()
+        before = self.confirms.received
+        confirms, missed = self.confirms.collect(cycle, robots, needed, self._deadline(end))
+        cyc.reports_by["confirm"] += self.confirms.received - before
+        if missed:
+            cyc.misses["confirm"] += 1
+        lap("confirm")
+        releases = p.on_confirms(confirms)
+        self._send("release", releases, cycle)
+        lap("release")
+        follows = p.on_release(self._collect(cyc, cycle, "release", end))
+        for rid in sorted(follows):
+            msg = convert.action_wire(follows[rid], self.make, cycle, "follow")
+            self.t.publish(self.keys.action(rid), msg)
+        lap("follow")
+        return releases, follows
 
     def _act(self, cycle: int, reports: list[Report], actions: Mapping[int, Action]) -> None:
         """Send every robot its action; a robot that reported and got none stays."""
@@ -306,6 +337,7 @@ class NodeShell:
         byts = {ph: n for ph, n in byts.items() if ph in PHASES or ph == "ping"}
         msgs["report"] = cyc.reports
         byts["report"] = cyc.report_bytes
+        msgs.update(cyc.reports_by)
         st = self.planner.stats
         metrics = self.make(
             Metrics,

@@ -12,6 +12,9 @@ One function pair per planner phase (navigate.md "One planning cycle")::
     check       dict[robot, bool]                     messages.Verdicts
     accel       tuple[robot, ...]                     messages.Grants
     action      protocol.Action                       messages.Action
+    confirm     protocol.Confirm                      messages.Confirm
+    release     tuple[robot, ...]                     messages.Grants
+    follow      protocol.Action                       messages.Action
 
 ``*_wire(value, make, cycle)`` builds the message with a
 :class:`~netguide.runtime.wire.messages.MessageFactory` (which fills ``run``, ``src``, ``seq``);
@@ -38,6 +41,9 @@ PHASE_KINDS: dict[str, type[m.Envelope]] = {
     "check": m.Verdicts,
     "accel": m.Grants,
     "action": m.Action,
+    "confirm": m.Confirm,
+    "release": m.Grants,
+    "follow": m.Action,
 }
 
 
@@ -210,8 +216,10 @@ def verdicts_value(msg: m.Verdicts) -> dict[int, bool]:
     return dict(msg.verdicts)
 
 
-def grants_wire(robots: Sequence[int], make: m.MessageFactory, cycle: int) -> m.Grants:
-    return make(m.Grants, cycle=cycle, phase="accel", robots=[int(r) for r in robots])
+def grants_wire(
+    robots: Sequence[int], make: m.MessageFactory, cycle: int, phase: str = "accel"
+) -> m.Grants:
+    return make(m.Grants, cycle=cycle, phase=phase, robots=[int(r) for r in robots])
 
 
 def grants_value(msg: m.Grants) -> tuple[int, ...]:
@@ -221,10 +229,11 @@ def grants_value(msg: m.Grants) -> tuple[int, ...]:
 # -- action ----------------------------------------------------------------------------------
 
 
-def action_wire(a: p.Action, make: m.MessageFactory, cycle: int) -> m.Action:
-    mode = a.kind if a.kind in ("move", "stay", "enter", "accel") else "move"
+def action_wire(a: p.Action, make: m.MessageFactory, cycle: int, phase: str = "action") -> m.Action:
+    """The action (phase ``action``) or follow action (phase ``follow``) of one robot."""
+    mode = a.kind if a.kind in ("move", "stay", "enter", "accel", "wait") else "move"
     return make(
-        m.Action, cycle=cycle, phase="action", robot=int(a.robot), next=_opt(a.target), mode=mode
+        m.Action, cycle=cycle, phase=phase, robot=int(a.robot), next=_opt(a.target), mode=mode
     )
 
 
@@ -232,11 +241,27 @@ def action_value(msg: m.Action) -> p.Action:
     return p.Action(robot=msg.robot, target=msg.next, kind=msg.mode)
 
 
+def confirm_wire(c: p.Confirm, make: m.MessageFactory, cycle: int) -> m.Confirm:
+    return make(
+        m.Confirm,
+        cycle=cycle,
+        phase="confirm",
+        robot=int(c.robot),
+        source=_opt(c.source),
+        target=_opt(c.target),
+    )
+
+
+def confirm_value(msg: m.Confirm) -> p.Confirm:
+    return p.Confirm(robot=msg.robot, source=msg.source, target=msg.target)
+
+
 # -- by phase ---------------------------------------------------------------------------------
 
 
 def phase_wire(phase: str, value: object, make: m.MessageFactory, cycle: int) -> m.Envelope:
-    """The wire message of a node-to-node phase value (``info`` .. ``accel``, not maxplus)."""
+    """The wire message of a node-to-node phase value (``info`` .. ``accel``, ``release``; not
+    maxplus)."""
     if phase == "info":
         return info_wire(value, make, cycle)  # type: ignore[arg-type]
     if phase == "candidates":
@@ -245,8 +270,8 @@ def phase_wire(phase: str, value: object, make: m.MessageFactory, cycle: int) ->
         return selection_wire(value, make, cycle)  # type: ignore[arg-type]
     if phase == "check":
         return verdicts_wire(value, make, cycle)  # type: ignore[arg-type]
-    if phase == "accel":
-        return grants_wire(value, make, cycle)  # type: ignore[arg-type]
+    if phase in ("accel", "release"):
+        return grants_wire(value, make, cycle, phase)  # type: ignore[arg-type]
     raise ValueError(f"phase {phase!r} has no node-to-node converter")
 
 

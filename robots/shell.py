@@ -8,7 +8,10 @@ and:
   is static (the sensor network), so the robot listens to the pings of that node and of its
   neighbours only: after one move its new owner is one of them, already listened to;
 - executes the action of that cycle (:meth:`RobotState.apply`: an illegal move is refused and
-  counted), and stays put without one;
+  counted), and stays put without one; an action that moves it (a move, an entry, its exit) it
+  first confirms to the node that sent it (``ng/<run>/n/<node>/confirm/<robot>``); told to
+  ``wait``, it waits for the cycle's ``follow`` action (an acceleration, or stay) before it
+  ends the cycle (navigate.md "Confirmed acceleration");
 - publishes its own state on ``ng/<run>/r/<robot>/state`` (telemetry for the monitor, never
   read by the planner) and acknowledges the cycle to the orchestrator (``Ack`` on its metrics
   key);
@@ -104,6 +107,7 @@ class RobotShell:
         for n in sorted(want - self._pings):
             self.t.subscribe(self.keys.ping(n), self.q)
             self.t.declare_publisher(self.keys.report(n, self.robot))
+            self.t.declare_publisher(self.keys.confirm(n, self.robot))
         for n in sorted(self._pings - want):
             self.t.unsubscribe(self.keys.ping(n), self.q)
         self._pings = want
@@ -240,13 +244,36 @@ class RobotShell:
         if msg.robot != self.robot or self.reported_to is None:
             self._drop("foreign")
             return
-        if msg.src != proc_name("node", self.reported_to) or msg.cycle != self.current:
+        if (
+            msg.src != proc_name("node", self.reported_to)
+            or msg.cycle != self.current
+            or msg.cycle <= self.finished
+        ):
             self._drop("stale")
             return
-        if realtime:
+        held = self.pending.get(msg.cycle)
+        if msg.phase == "follow":
+            if held is not None and held.mode != "wait":
+                self._drop("foreign")  # a follow for a robot that was not told to wait
+                return
+        elif held is not None:
+            self._drop("duplicate")
+            return
+        else:
+            self._confirm(msg)
+        if realtime or msg.mode == "wait":
             self.pending[msg.cycle] = msg
         else:
             self.finish(msg.cycle, msg)
+
+    def _confirm(self, msg: Action) -> None:
+        """Confirm an action that moves the robot to the node that sent it, before it is
+        carried out (navigate.md "Confirmed acceleration")."""
+        conf = self.state.confirmation(convert.action_value(msg), self.succ)
+        if conf is None or self.reported_to is None:
+            return
+        out = convert.confirm_wire(conf, self.make, msg.cycle)
+        self.t.publish(self.keys.confirm(self.reported_to, self.robot), out)
 
     def serve(self) -> None:
         """Lockstep until ``ctl/start`` switches to realtime; leave on ``ctl/stop``."""

@@ -6,15 +6,18 @@ every ping with a :class:`~netguide.nodes.protocol.Report`; it executes the acti
 and stays where it is without one. On reaching its goal it leaves the roadmap one cycle later
 (``on_arrival: exit``) or stays there as an obstacle (``on_arrival: stay``). A move to a vertex
 that is not a successor of the current one is refused (the robot stays), so a corrupted action
-cannot make it jump.
+cannot make it jump. An action that moves it (a move, an entry, its exit at its goal) it
+confirms to the node that sent it (:meth:`RobotState.confirmation`; navigate.md "Confirmed
+acceleration").
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from netguide.nodes.protocol import Action, Report, Status
+from netguide.nodes.protocol import Action, Confirm, Report, Status
 
 
 @dataclass
@@ -51,6 +54,18 @@ class RobotState:
     def home_vertex(self) -> int:
         """The vertex whose owner this robot answers: where it is, or its entry."""
         return self.vertex if self.vertex is not None else self.start
+
+    def confirmation(self, action: Action, succ: Sequence[Sequence[int]]) -> Confirm | None:
+        """What the robot confirms on receiving ``action`` of the action phase, before it
+        carries it out: where it goes (``None``: off the roadmap), when the action moves it;
+        ``None`` for a stay, a wait or an acceleration (which nobody follows)."""
+        if action.kind in ("wait", "accel"):
+            return None
+        after = dataclasses.replace(self)
+        after.apply(action, succ)
+        if after.vertex == self.vertex and after.status is self.status:
+            return None
+        return Confirm(self.robot, self.vertex, after.vertex)
 
     def apply(self, action: Action | None, succ: Sequence[Sequence[int]]) -> None:
         """Execute one cycle's action (``None``: no action arrived, stay)."""

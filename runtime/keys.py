@@ -19,7 +19,9 @@ ALIVE_ROOT = "@ng"
 _CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 Ident: TypeAlias = int | str
-KeyKind = Literal["inbox", "ping", "report", "action", "state", "peer", "ctl", "metrics", "alive"]
+KeyKind = Literal[
+    "inbox", "ping", "report", "confirm", "action", "state", "peer", "ctl", "metrics", "alive"
+]
 
 
 class KeySchemeError(ValueError):
@@ -89,6 +91,14 @@ class Keys:
     def report_expr(self, node: Ident) -> str:
         """All reports addressed to ``node``."""
         return f"{self.prefix}/n/{chunk(node, 'node')}/report/*"
+
+    def confirm(self, node: Ident, robot: Ident) -> str:
+        """``ng/<run>/n/<node>/confirm/<robot>``: the robot's confirmation of its action."""
+        return f"{self.prefix}/n/{chunk(node, 'node')}/confirm/{chunk(robot, 'robot')}"
+
+    def confirm_expr(self, node: Ident) -> str:
+        """All confirmations addressed to ``node``."""
+        return f"{self.prefix}/n/{chunk(node, 'node')}/confirm/*"
 
     def action(self, robot: Ident) -> str:
         return f"{self.prefix}/r/{chunk(robot, 'robot')}/action"
@@ -182,6 +192,8 @@ def parse_key(key: str) -> ParsedKey:
             return ParsedKey("ping", run, node=node)
         if len(rest) == 3 and rest[1] == "report":
             return ParsedKey("report", run, node=node, robot=rest[2])
+        if len(rest) == 3 and rest[1] == "confirm":
+            return ParsedKey("confirm", run, node=node, robot=rest[2])
     elif area == "r" and len(rest) == 4 and rest[1] == "from":
         return ParsedKey("peer", run, robot=rest[0], peer=rest[2], name=rest[3])
     elif area == "r" and len(rest) == 2 and rest[1] in ("action", "state"):
@@ -212,12 +224,12 @@ def token_of(key: str, role: str) -> int | None:
 def link_of(key: str) -> str:
     """The destination process of a key, for per-link faults.
 
-    ``node/<dst>`` for inbox and report keys, ``robot/<id>`` for action and peer keys,
+    ``node/<dst>`` for inbox, report and confirm keys, ``robot/<id>`` for action and peer keys,
     ``monitor/*`` for state, ``orchestrator/*`` for metrics, and ``*`` for the broadcasts
     (ping, ctl) whose receivers the sender does not know.
     """
     p = parse_key(key)
-    if p.kind in ("inbox", "report"):
+    if p.kind in ("inbox", "report", "confirm"):
         return f"node/{p.node}"
     if p.kind in ("action", "peer"):
         return f"robot/{p.robot}"

@@ -18,7 +18,7 @@ from collections.abc import Callable, Collection, Sequence
 
 from netguide.runtime.keys import KeySchemeError, parse_key, proc_name
 from netguide.runtime.transport import Delivery
-from netguide.runtime.wire.messages import Report
+from netguide.runtime.wire.messages import Confirm, Report
 
 #: a check returns ``None`` to accept a delivery, or the cause it is dropped for
 Check = Callable[[Delivery], str | None]
@@ -84,6 +84,28 @@ def report_check(node: int | str) -> Check:
             return "misrouted"
         m = d.msg
         if not isinstance(m, Report) or str(m.robot) != k.robot:
+            return "spoofed"
+        if m.src != proc_name("robot", k.robot):
+            return "spoofed"
+        return None
+
+    return check
+
+
+def confirm_check(node: int | str) -> Check:
+    """Accept on ``ng/<run>/n/<node>/confirm/<robot>`` only a :class:`Confirm` sent by
+    ``robot/<robot>`` about robot ``<robot>``."""
+    me = str(node)
+
+    def check(d: Delivery) -> str | None:
+        try:
+            k = parse_key(d.key)
+        except KeySchemeError:
+            return "misrouted"
+        if k.kind != "confirm" or k.node != me or k.robot is None:
+            return "misrouted"
+        m = d.msg
+        if not isinstance(m, Confirm) or str(m.robot) != k.robot:
             return "spoofed"
         if m.src != proc_name("robot", k.robot):
             return "spoofed"

@@ -21,8 +21,9 @@ import msgpack
 from netguide.launch.navigation.linkfaults import SimFaults
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.planner import NodePlanner, PlannerParams
-from netguide.nodes.protocol import PHASES, Action, NodeCycleStats, Report
+from netguide.nodes.protocol import PHASES, Action, Confirm, NodeCycleStats, Report
 from netguide.nodes.roadmap import Roadmap
+from netguide.robots.state import RobotState
 
 T = TypeVar("T")
 
@@ -160,7 +161,14 @@ class InProcessNetwork:
         rec.phase_ms[phase] += 1000.0 * (time.perf_counter() - t0)
         return nxt
 
-    def plan(self, cycle: int, reports: Sequence[Report]) -> tuple[dict[int, Action], CycleRecord]:
+    def plan(
+        self,
+        cycle: int,
+        reports: Sequence[Report],
+        robots: Mapping[int, RobotState] | None = None,
+    ) -> tuple[dict[int, Action], CycleRecord]:
+        """One planning cycle: every robot's action (those that arrive). ``robots``, the
+        robots' own states, model their confirmations (without them, nobody confirms)."""
         rec = CycleRecord()
         t_start = time.perf_counter()
         self._cycle, self._seq = cycle, 0
@@ -200,18 +208,65 @@ class InProcessNetwork:
         inbox = self._exchange(rec, "select", lambda n, m: n.select(), {})
         inbox = self._exchange(rec, "check", lambda n, m: n.on_selections(m), inbox)
         inbox = self._exchange(rec, "accel", lambda n, m: n.on_verdicts(m), inbox)
+        actions, sender = self._actions(rec, inbox)
+        self._follow(rec, actions, sender, robots)
+        for node in self.nodes:
+            rec.add(node.stats)
+        rec.planning_ms = 1000.0 * (time.perf_counter() - t_start)
+        return actions, rec
+
+    def _actions(
+        self, rec: CycleRecord, inbox: Mapping[int, Mapping[int, Any]]
+    ) -> tuple[dict[int, Action], dict[int, int]]:
+        """The action phase: the actions that arrive, and the node that sent each robot's."""
         actions: dict[int, Action] = {}
+        sender: dict[int, int] = {}
         t0 = time.perf_counter()
         for node in self.nodes:
             acts = node.on_grants(inbox.get(node.node, {}))
             for rid in sorted(acts):
                 if self._arrives(f"node/{node.node}", f"robot/{rid}", "action"):
                     actions[rid] = acts[rid]
+                    sender[rid] = node.node
             rec.messages["action"] += len(acts)
             if self.count_bytes:
                 rec.bytes["action"] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
         rec.phase_ms["action"] += 1000.0 * (time.perf_counter() - t0)
+        return actions, sender
+
+    def _follow(
+        self,
+        rec: CycleRecord,
+        actions: dict[int, Action],
+        sender: Mapping[int, int],
+        robots: Mapping[int, RobotState] | None,
+    ) -> None:
+        """The confirm, release and follow phases (navigate.md "Confirmed acceleration"):
+        the robots confirm the actions that move them, the vertex owners release vacated
+        vertices, the followers' nodes send follow actions (into ``actions``)."""
+        t0 = time.perf_counter()
+        confirms: dict[int, list[Confirm]] = {n: [] for n in range(len(self.nodes))}
+        succ = self.roadmap.succ
+        for rid in sorted(actions):
+            rb = None if robots is None else robots.get(rid)
+            c = None if rb is None else rb.confirmation(actions[rid], succ)
+            if c is None:
+                continue
+            n = sender[rid]
+            if self._arrives(f"robot/{rid}", f"node/{n}", "confirm"):
+                confirms[n].append(c)
+            rec.messages["confirm"] += 1
+            if self.count_bytes:
+                rec.bytes["confirm"] += len(msgpack.packb(to_plain(c)))
+        rec.phase_ms["confirm"] += 1000.0 * (time.perf_counter() - t0)
+        inbox = self._exchange(rec, "release", lambda n, m: n.on_confirms(confirms[n.node]), {})
+        t0 = time.perf_counter()
         for node in self.nodes:
-            rec.add(node.stats)
-        rec.planning_ms = 1000.0 * (time.perf_counter() - t_start)
-        return actions, rec
+            acts = node.on_release(inbox.get(node.node, {}))
+            for rid in sorted(acts):
+                if self._arrives(f"node/{node.node}", f"robot/{rid}", "follow"):
+                    actions[rid] = acts[rid]
+            rec.messages["follow"] += len(acts)
+            if self.count_bytes:
+                rec.bytes["follow"] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
+        rec.phase_ms["follow"] += 1000.0 * (time.perf_counter() - t0)

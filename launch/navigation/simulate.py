@@ -130,7 +130,7 @@ def simulate_navigation(
         if finished(robots, problem.on_arrival):
             break
         reports = [rb.report() for rb in robots if rb.status is not Status.DONE]
-        actions, rec = engine.plan(cycle, reports)
+        actions, rec = engine.plan(cycle, reports, {rb.robot: rb for rb in robots})
         records.append(rec)
         for rb in robots:
             rb.apply(actions.get(rb.robot), succ)

@@ -189,13 +189,13 @@ class Report(Envelope):
 
 @register
 class Action(Envelope):
-    """Node -> robot: ``robot: int, next: int|None`` (``None``: stay), ``mode: str`` (``move``,
-    ``stay``, ``enter``, ``accel``)."""
+    """Node -> robot: ``robot, next: int|None`` (``None``: stay), ``mode`` (``wait``: stay
+    unless a phase ``follow`` action comes)."""
 
     kind: Literal["action"] = "action"
     robot: RobotId
     next: Vertex | None
-    mode: Literal["move", "stay", "enter", "accel"] = "move"
+    mode: Literal["move", "stay", "enter", "accel", "wait"] = "move"
 
 
 #: a process's running totals (``fault.<kind>[.<phase>]``, ``dropped.<cause>``) since it started
@@ -204,8 +204,7 @@ Account = dict[Chunk, Count]
 
 @register
 class Ack(Envelope):
-    """Robot -> orchestrator (ctl): ``robot: int, vertex: int|None`` after executing ``cycle``;
-    ``account``: the robot's running totals (:data:`Account`)."""
+    """Robot -> orchestrator: ``robot, vertex`` after ``cycle``; ``account`` (:data:`Account`)."""
 
     kind: Literal["ack"] = "ack"
     robot: RobotId
@@ -377,19 +376,20 @@ class Verdicts(Envelope):
 
 @register
 class Grants(Envelope):
-    """Node -> neighbour node (phase ``accel``): ``robots: [int, ...]``, the receiver's robots
-    allowed to follow into a vertex of the sender now (acceleration)."""
+    """Node -> neighbour (phase ``accel``, ``release``): the receiver's ``robots`` to follow."""
 
     kind: Literal["grants"] = "grants"
     robots: list[RobotId]
 
 
 @register
-class Finals(Envelope):
-    """Node -> neighbour nodes: ``moves: {robot: next vertex | None (stay)}``."""
+class Confirm(Envelope):
+    """Robot -> its action's sender: ``robot, source, target`` of the move it carries out."""
 
-    kind: Literal["finals"] = "finals"
-    moves: dict[RobotId, Vertex | None]
+    kind: Literal["confirm"] = "confirm"
+    robot: RobotId
+    source: Vertex | None
+    target: Vertex | None
 
 
 @register

@@ -68,7 +68,7 @@ SAMPLES: list[m.Envelope] = [
     m.Selection(**ENV, moves=[m.SelectedMove(robot=2, vertex=5, target=None, follow=6)]),
     m.Verdicts(**ENV, verdicts={1: True, 9: False}),
     m.Grants(**ENV, robots=[3, 4]),
-    m.Finals(**ENV, moves={1: 3, 9: None}),
+    m.Confirm(**ENV, robot=1, source=3, target=None),
     m.State(**ENV, robot=4, vertex=None, prev=10, goal=20, status="done"),
 ]
 

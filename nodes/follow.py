@@ -1,0 +1,161 @@
+"""Confirmed acceleration (navigate.md "Fail-safe under loss", "Confirmed acceleration"): the
+phases after the actions, in which a robot that waits behind a leaving one follows it into
+the vertex it vacated, once the vacating is certain.
+
+The action phase becomes *action → confirm → release → follow*:
+
+* every robot that receives an action that moves it (a move, an entry, or its exit at its
+  goal) confirms it to the node that sent it (:class:`~netguide.nodes.protocol.Confirm`: from,
+  to) as it carries it out;
+* the owner of a vertex ``w`` that holds the confirmation that ``w``'s robot leaves ``w`` on a
+  granted move (not an acceleration: no chaining), and not towards the follower's vertex (no
+  swap), releases ``w`` to the follower of highest priority, to the follower's node (its own
+  or a neighbour) — never when ``w`` is blocked;
+* that node sends the follower, which was told to ``wait``, its second action of the cycle:
+  ``accel`` into ``w``; every other waiting robot is told to ``stay``.
+
+A lost confirmation, release or follow action leaves the follower where it is: safe. A
+confirmation also feeds the fail-safe memory: the confirmed robot is pinned to its target
+(:meth:`~netguide.nodes.failsafe.Occupancy.settle`), a confirmed exit is gone.
+:class:`Follow` is mixed into :class:`~netguide.nodes.planner.NodePlanner`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from netguide.nodes.arbitration import acceleration_grants
+from netguide.nodes.failsafe import Occupancy
+from netguide.nodes.network import SensorNetwork
+from netguide.nodes.offers import CycleState
+from netguide.nodes.params import PlannerParams
+from netguide.nodes.protocol import Action, Confirm, Report
+
+
+class Follow:
+    """The confirm, release and follow phases of one node (the planner sets the fields)."""
+
+    node: int
+    s: CycleState
+    mem: Occupancy
+    params: PlannerParams
+    network: SensorNetwork
+    neighbours: tuple[int, ...]
+    own_vertices: frozenset[int]
+    failsafe: bool
+
+    def owner(self, v: int) -> int:
+        return int(self.network.owner[v])
+
+    def _own_report(self, robot: int) -> Report | None:
+        k = self.s.known.get(robot)
+        if k is None or k.owner != self.node:
+            return None
+        return k.report
+
+    def _goal(self, robot: int) -> int | None:
+        k = self.s.known.get(robot)
+        return None if k is None else k.report.goal
+
+    def _confirmed(self, c: Confirm) -> tuple[int, int] | None:
+        """Take one confirmation into the fail-safe memory; ``(w, to)`` when it confirms that
+        an own robot leaves ``w`` on a granted move to ``to``."""
+        act = self.s.actions.get(c.robot)
+        if act is None or act.kind in ("wait", "accel"):
+            return None
+        if act.kind == "enter":
+            if c.source is None and c.target == act.target:
+                self.mem.settle(c.robot, c.target)
+            return None
+        r = self._own_report(c.robot)
+        if r is None or r.vertex is None or c.source != r.vertex:
+            return None
+        if c.target is None:
+            if self.params.on_arrival == "exit" and r.vertex == r.goal:
+                self.mem.settle(c.robot, None)
+            return None
+        if c.target not in (r.vertex, act.target):
+            return None
+        self.mem.settle(c.robot, c.target)
+        if act.kind == "move" and c.target == act.target != r.vertex:
+            return r.vertex, c.target
+        return None
+
+    def awaited(self) -> tuple[set[int], set[int]]:
+        """The own robots that confirm this cycle's action (it moves them, or they exit), and
+        of them those a follower waits on (``on_confirms`` may release their vertex)."""
+        s = self.s
+        exits = self.params.on_arrival == "exit"
+        wanted = {
+            (sel.follow, sel.vertex)
+            for sel in s.selections.values()
+            if sel.target is None and sel.follow is not None and sel.follow not in s.blocked
+        }
+        confirmers: set[int] = set()
+        needed: set[int] = set()
+        for rid, act in s.actions.items():
+            r = self._own_report(rid)
+            if act.kind == "enter":
+                confirmers.add(rid)
+            if r is None:
+                continue
+            if act.kind == "move" or (exits and r.vertex == r.goal):
+                confirmers.add(rid)
+            if act.kind == "move" and any(w == r.vertex and u != act.target for w, u in wanted):
+                needed.add(rid)
+        if not (self.params.acceleration and self.failsafe):
+            needed = set()
+        return confirmers, needed
+
+    def on_confirms(self, confirms: Sequence[Confirm]) -> dict[int, tuple[int, ...]]:
+        """Take the confirmations of this node's robots; release each vertex a robot
+        certainly vacates to its best follower. Returns each neighbour's followers."""
+        s = self.s
+        vacated: dict[int, int] = {}
+        for c in sorted(confirms, key=lambda c: c.robot):
+            left = self._confirmed(c)
+            if left is not None:
+                vacated[left[0]] = left[1]
+        grants: list[tuple[int, int]] = []
+        if self.params.acceleration and self.failsafe and vacated:
+
+            def leaving_to(w: int) -> int | None:
+                return None if w in s.blocked else vacated.get(w)
+
+            grants = acceleration_grants(s.selections.values(), self.own_vertices, leaving_to)
+        for rid, w in grants:
+            self.mem.admit(rid, w, self._goal(rid))
+            if rid in s.waiting and self._own_report(rid) is not None:
+                s.released[rid] = w
+                s.stats.accelerations += 1
+        return {
+            n: tuple(rid for rid, _w in grants if s.known[rid].owner == n) for n in self.neighbours
+        }
+
+    def on_release(self, releases: Mapping[int, Sequence[int]]) -> dict[int, Action]:
+        """The second action of every own robot told to ``wait``: follow into the vertex a
+        neighbour (or this node) released to it, or stay."""
+        s = self.s
+        for src, lst in sorted(releases.items()):
+            if src not in self.neighbours:
+                continue
+            for rid in lst:
+                sel = s.selections.get(rid)
+                if (
+                    rid in s.waiting
+                    and rid not in s.released
+                    and sel is not None
+                    and sel.follow is not None
+                    and self.owner(sel.follow) == src
+                ):
+                    s.released[rid] = sel.follow
+                    s.stats.accelerations += 1
+        out: dict[int, Action] = {}
+        for rid in sorted(s.waiting):
+            w = s.released.get(rid)
+            if w is None:
+                out[rid] = Action(rid, None, "stay")
+            else:
+                self.mem.admit(rid, w, self._goal(rid))
+                out[rid] = Action(rid, w, "accel")
+        return out
