@@ -99,6 +99,8 @@ def test_run_writes_the_same_trace_as_simulate(tmp_path: Path, data: dict[str, A
     # the same planner figures: iterations per cycle are the planner's, not the transport's
     assert summary["maxplus_iterations"] == sim["maxplus_iterations"]
     assert summary["enforcements"] == sim["enforcements"]
+    # confirmed accelerations (behind moving robots: random-stay has no exits) happen alike
+    assert summary["accelerations"] == sim["accelerations"] > 0
     assert children_of(os.getpid()) <= before  # nothing of the deployment is left
 
 

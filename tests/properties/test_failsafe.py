@@ -27,7 +27,10 @@ from netguide.launch.navigation.simulate import (
 from netguide.launch.scenarios import Problem, build_problem
 from netguide.launch.validate import PlanCheck
 
-PHASES = ["ping", "report", "info", "candidates", "maxplus", "select", "check", "accel", "action"]
+PHASES = [
+    *("ping", "report", "info", "candidates", "maxplus", "select", "check", "accel", "action"),
+    *("confirm", "release", "follow"),  # confirmed acceleration
+]
 LINKS = ["*", "node/*->node/*", "robot/*->*", "node/*->robot/*", "node/*->*"]
 
 
