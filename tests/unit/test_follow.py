@@ -1,0 +1,119 @@
+"""Confirmed acceleration (docs/navigate.md "Confirmed acceleration"): a follower moves into a
+vertex only behind a confirmed move; a lost confirmation, release or follow action leaves it
+where it is, and confirmations free the fail-safe memory."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from helpers_nav import config
+
+from netguide.launch.config.model import Config
+from netguide.launch.navigation.simulate import (
+    NavResult,
+    build_network,
+    monitor_collisions,
+    simulate_navigation,
+)
+from netguide.launch.scenarios import build_problem
+from netguide.nodes.failsafe import Occupancy
+from netguide.nodes.protocol import Action, Confirm, Status
+from netguide.robots.state import RobotState
+
+#: a small deployment whose robots stay on their goals: every acceleration is behind a move
+STAY: dict[str, Any] = {
+    "seed": 3,
+    "roadmap": {"generator": "grid", "width": 8, "height": 8},
+    "sensors": {"count": 6},
+    "robots": {"count": 12, "scenario": "random", "on_arrival": "stay"},
+    "limits": {"max_cycles": 80, "stall_cycles": 30},
+}
+
+
+def sim(cfg: Config, *, failsafe: bool = True) -> tuple[NavResult, int, int]:
+    """The run's result, its collisions and its accelerations."""
+    problem = build_problem(cfg, None)
+    res = simulate_navigation(
+        cfg, problem, build_network(cfg, problem), count_bytes=False, failsafe=failsafe
+    )
+    accel = sum(r.accelerations for r in res.records)
+    return res, monitor_collisions(problem, res.frames)[0], accel
+
+
+def test_followers_accelerate_behind_confirmed_moves_as_without_the_rule() -> None:
+    res, collisions, accel = sim(config(**STAY))
+    old, _, old_accel = sim(config(**STAY), failsafe=False)
+    assert collisions == 0 and not res.stuck
+    assert accel > 0
+    # without loss the decisions are those of the seed's rule (granted in phase accel)
+    assert (res.frames, accel) == (old.frames, old_accel)
+
+
+def test_without_confirmations_nobody_follows() -> None:
+    drop = [{"kind": "drop", "links": "robot/*->*", "phases": ["confirm"], "probability": 1.0}]
+    res, collisions, accel = sim(config(**STAY, faults=drop))
+    assert collisions == 0
+    assert accel == 0
+
+
+@pytest.mark.parametrize("phase", ["confirm", "release", "follow"])
+def test_lost_confirmations_releases_and_follow_actions_meet_nobody(phase: str) -> None:
+    drop = [{"kind": "drop", "links": "*", "phases": [phase], "probability": 0.5}]
+    for seed in (1, 2, 3):
+        res, collisions, _ = sim(config(**{**STAY, "seed": seed}, faults=drop))
+        assert collisions == 0, (phase, seed)
+        assert res.faults is not None and res.faults["faults"]["drop"] > 0
+
+
+def test_a_confirmation_frees_the_vertex_the_robot_left() -> None:
+    w = Occupancy(frozenset({1, 2}))
+    w.assume(7, 1)
+    w.begin()
+    w.seen(7, 1)
+    w.project({7: {1}}, gone=())  # sent to 3, a neighbour's: it may still be on 1
+    w.begin()
+    assert w.blocked() == {1}  # nothing heard of it since: 1 stays blocked
+    w.project({}, gone=())
+    w.settle(7, 3)  # its confirmation (a cycle late is as good): it is on 3
+    w.begin()
+    assert w.blocked() == set()
+
+
+def test_an_exit_from_a_vertex_entered_from_a_neighbour_frees_it() -> None:
+    w = Occupancy(frozenset({1, 2}), exits=True)
+    w.begin()
+    w.grant(5, 2, goal=2)  # a neighbour's robot let onto its goal, 2
+    w.project({}, gone=())
+    w.begin()
+    assert w.blocked() == {2}  # its report from 2 was lost: it may be there
+    w.project({}, gone=())  # on its goal at the start of the cycle: gone by the next
+    w.begin()
+    assert w.blocked() == set()
+
+
+def test_a_follower_admitted_may_stand_on_either_vertex() -> None:
+    w = Occupancy(frozenset({1, 2}))
+    w.begin()
+    w.seen(4, 1)
+    w.project({4: {1}}, gone=())
+    w.admit(4, 2)  # released into 2; the follow action may be lost
+    w.begin()
+    assert w.blocked() == {1, 2}
+
+
+def test_a_robot_confirms_what_it_will_do() -> None:
+    succ = [[1], [0, 2], [1]]
+    rb = RobotState(robot=3, start=0, goal=2, on_arrival="exit")
+    rb.place()
+    assert rb.confirmation(Action(3, 1, "move"), succ) == Confirm(3, 0, 1)
+    assert rb.confirmation(Action(3, 2, "move"), succ) is None  # refused: not an edge
+    assert rb.confirmation(Action(3, None, "stay"), succ) is None
+    assert rb.confirmation(Action(3, None, "wait"), succ) is None
+    assert rb.confirmation(Action(3, 1, "accel"), succ) is None  # nobody follows it
+    assert rb.vertex == 0  # confirming does not move it
+    rb.vertex = 2
+    assert rb.confirmation(Action(3, None, "stay"), succ) == Confirm(3, 2, None)  # exit
+    q = RobotState(robot=4, start=1, goal=2)
+    assert q.status is Status.QUEUED
+    assert q.confirmation(Action(4, 1, "enter"), succ) == Confirm(4, None, 1)
