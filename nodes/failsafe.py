@@ -65,6 +65,11 @@ class Occupancy:
         if vertex in self.own:
             self.may[robot] = {vertex}
 
+    def unheard(self) -> set[int]:
+        """The robots that may stand on one of the node's vertices but were not heard from
+        this cycle (the node waits for their reports next cycle)."""
+        return {rid for rid in self.may if rid not in self.fresh}
+
     def blocked(self) -> set[int]:
         """The node's vertices where a robot not heard from this cycle may stand."""
         return {v for rid, vs in self.may.items() if rid not in self.fresh for v in vs}

@@ -221,6 +221,8 @@ class NodeShell:
         let_in = {n: (*grants.get(n, ()), *releases.get(n, ())) for n in self.neighbours}
         acted = {**actions, **follows}
         self.reports.predict(reports, verdicts, let_in, acted, leaves_at_goal=leaves_at_goal)
+        if self.reports.expect is not None:  # and those it did not hear from, but may hold
+            self.reports.expect |= p.mem.unheard()
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
 
     def _maxplus(

@@ -268,7 +268,7 @@ class Deployment(MissionDeployment):
         progress = terminal_progress(limit)
         realtime = cfg.runtime.cycle == "realtime"
         period = cfg.runtime.period_ms / 1000.0
-        budget = (cfg.planner.budget_ms + 8 * cfg.runtime.phase_timeout_ms) / 1000.0
+        budget = (cfg.planner.budget_ms + 10 * cfg.runtime.phase_timeout_ms) / 1000.0
         still = 0
         stuck = False
         t_loop = time.perf_counter()
@@ -399,7 +399,9 @@ class Deployment(MissionDeployment):
         """After the last cycle: ask for the missing states until they came, with a bounded
         back-off, for at most the budget of one cycle."""
         cfg = self.cfg
-        end = time.perf_counter() + (cfg.planner.budget_ms + 8 * cfg.runtime.phase_timeout_ms) / 1e3
+        end = (
+            time.perf_counter() + (cfg.planner.budget_ms + 10 * cfg.runtime.phase_timeout_ms) / 1e3
+        )
         backoff = Backoff()
         while self.monitor.gaps(cycle - QUERY_WINDOW + 1) and time.perf_counter() < end:
             if not self.pump(min(backoff.due(), end)):
