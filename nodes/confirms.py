@@ -3,8 +3,8 @@ acceleration"; runtime.md "One cycle, per node").
 
 :class:`ConfirmDesk` takes a cycle's confirmations off the node's screened confirm
 subscription (``ng/<run>/n/<node>/confirm/*``): one per robot, of the robots the node's
-actions move. It waits, until the phase deadline, only for those a follower waits on (a
-leader whose vertex is wanted); the others are taken if they are in by then.
+actions move, until all are in or the phase deadline. Every one counts: besides releasing a
+vertex to a follower, a confirmation frees the fail-safe memory of the vertex the robot left.
 """
 
 from __future__ import annotations
@@ -30,17 +30,12 @@ class ConfirmDesk:
         self.size = 0
 
     def collect(
-        self,
-        cycle: int,
-        robots: Collection[int],
-        needed: Collection[int],
-        deadline: Deadline,
+        self, cycle: int, robots: Collection[int], deadline: Deadline
     ) -> tuple[list[Confirm], bool]:
-        """The confirmations of ``cycle`` from ``robots``, waiting for those of ``needed``
-        until ``deadline``; and whether the deadline passed first."""
+        """The confirmations of ``cycle`` from ``robots``, until ``deadline``; and whether
+        the deadline passed first."""
         names = {proc_name("robot", r): r for r in robots}
-        want = [proc_name("robot", r) for r in needed if r in robots]
-        got = self.box.collect(cycle, "confirm", names, deadline, enough=want)
+        got = self.box.collect(cycle, "confirm", names, deadline)
         out: list[Confirm] = []
         for src, msg in sorted(got.messages.items()):
             if isinstance(msg, WireConfirm) and msg.robot == names[src]:

@@ -81,31 +81,18 @@ class Follow:
             return r.vertex, c.target
         return None
 
-    def awaited(self) -> tuple[set[int], set[int]]:
-        """The own robots that confirm this cycle's action (it moves them, or they exit), and
-        of them those a follower waits on (``on_confirms`` may release their vertex)."""
-        s = self.s
+    def confirmers(self) -> set[int]:
+        """The robots that confirm this cycle's action: those it moves (a move, an entry) and
+        those that exit."""
         exits = self.params.on_arrival == "exit"
-        wanted = {
-            (sel.follow, sel.vertex)
-            for sel in s.selections.values()
-            if sel.target is None and sel.follow is not None and sel.follow not in s.blocked
-        }
-        confirmers: set[int] = set()
-        needed: set[int] = set()
-        for rid, act in s.actions.items():
+        out: set[int] = set()
+        for rid, act in self.s.actions.items():
             r = self._own_report(rid)
-            if act.kind == "enter":
-                confirmers.add(rid)
-            if r is None:
-                continue
-            if act.kind == "move" or (exits and r.vertex == r.goal):
-                confirmers.add(rid)
-            if act.kind == "move" and any(w == r.vertex and u != act.target for w, u in wanted):
-                needed.add(rid)
-        if not (self.params.acceleration and self.failsafe):
-            needed = set()
-        return confirmers, needed
+            if act.kind == "enter" or (
+                r is not None and (act.kind == "move" or (exits and r.vertex == r.goal))
+            ):
+                out.add(rid)
+        return out
 
     def on_confirms(self, confirms: Sequence[Confirm]) -> dict[int, tuple[int, ...]]:
         """Take the confirmations of this node's robots; release each vertex a robot

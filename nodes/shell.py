@@ -272,9 +272,8 @@ class NodeShell:
         """The confirm, release and follow phases (navigate.md "Confirmed acceleration"):
         the releases sent to neighbours and the follow actions sent to own robots."""
         p = self.planner
-        robots, needed = p.awaited()
         before = self.confirms.received
-        confirms, missed = self.confirms.collect(cycle, robots, needed, self._deadline(end))
+        confirms, missed = self.confirms.collect(cycle, p.confirmers(), self._deadline(end))
         cyc.reports_by["confirm"] += self.confirms.received - before
         if missed:
             cyc.misses["confirm"] += 1

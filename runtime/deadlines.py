@@ -154,8 +154,7 @@ class Mailbox:
     the same cycle in another phase, or of a later cycle, are kept for the ``collect`` that
     wants them; messages of an earlier cycle are dropped (``dropped["stale"]``); a second
     message from the same sender for the same phase is dropped (``dropped["duplicate"]``),
-    as is a message from a sender not in ``expected`` (``dropped["unexpected"]``). With
-    ``enough``, the wait ends once those senders are in.
+    as is a message from a sender not in ``expected`` (``dropped["unexpected"]``).
     """
 
     def __init__(self, q: queue.Queue[Delivery], clock: Clock) -> None:
@@ -172,12 +171,8 @@ class Mailbox:
         deadline: Deadline,
         *,
         where: Callable[[Envelope], bool] | None = None,
-        enough: Collection[str] | None = None,
     ) -> Collected:
-        """``enough`` (of ``expected``): stop waiting once these are in, taking the others
-        only if they are already queued."""
         want = set(expected)
-        need = want if enough is None else set(enough) & want
         got: dict[str, Envelope] = {}
         sizes: dict[str, int] = {}
         seen: set[tuple[str, int, str]] = set()
@@ -208,14 +203,7 @@ class Mailbox:
                 d = items.pop(0)
                 if take(d):
                     self._kept.append(d)
-            return need <= got.keys()
+            return want <= got.keys()
 
         result = drain(self.queue, deadline, done)
-        while enough is not None and not want <= got.keys():
-            try:
-                d = self.queue.get_nowait()
-            except queue.Empty:
-                break
-            if take(d):
-                self._kept.append(d)
         return Collected(got, want - got.keys(), result.missed, sizes)
