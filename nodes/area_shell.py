@@ -213,7 +213,7 @@ class PatrolNode:
                     times=[a[0] for a in o.arrivals],
                     vertices=[a[1] for a in o.arrivals],
                 )
-                t.publish(k.action(o.robot), msg)
+                t.publish(k.action(o.robot, self.node), msg)
             elif isinstance(o, FloodTo):
                 flood = make(
                     Flood,

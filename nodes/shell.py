@@ -264,7 +264,7 @@ class NodeShell:
                 todo[r.robot] = Action(r.robot, None, "stay")
         for rid in sorted(todo):
             msg = convert.action_wire(todo[rid], self.make, cycle)
-            self.t.publish(self.keys.action(rid), msg)
+            self.t.publish(self.keys.action(rid, self.node), msg)
 
     def _drop_totals(self) -> Counter[str]:
         """Every message dropped on receipt since the start, by cause."""

@@ -110,7 +110,7 @@ class RobotShell:
 
     def open(self) -> None:
         k, t = self.keys, self.t
-        t.subscribe(k.action(self.robot), self.q)
+        t.subscribe(k.action_expr(self.robot), self.q)
         t.subscribe(k.ctl("stop"), self.q)
         t.subscribe(k.ctl("start"), self.q)
         t.subscribe(k.ctl("query"), self.q)

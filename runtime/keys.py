@@ -90,8 +90,14 @@ class Keys:
         """All reports addressed to ``node``."""
         return f"{self.prefix}/n/{chunk(node, 'node')}/report/*"
 
-    def action(self, robot: Ident) -> str:
-        return f"{self.prefix}/r/{chunk(robot, 'robot')}/action"
+    def action(self, robot: Ident, node: Ident) -> str:
+        """``ng/<run>/r/<robot>/action/<node>``: node ``node``'s action for ``robot`` (the
+        writer is in the key, so the router's rules hold whoever owns the robot)."""
+        return f"{self.prefix}/r/{chunk(robot, 'robot')}/action/{chunk(node, 'node')}"
+
+    def action_expr(self, robot: Ident) -> str:
+        """Every node's actions for ``robot`` (the robot checks the writer is its owner)."""
+        return f"{self.prefix}/r/{chunk(robot, 'robot')}/action/*"
 
     def state(self, robot: Ident) -> str:
         return f"{self.prefix}/r/{chunk(robot, 'robot')}/state"
@@ -137,12 +143,41 @@ class Keys:
         """Every data key of the run (not liveliness)."""
         return f"{self.prefix}/**"
 
+    def alive_root_expr(self) -> str:
+        """Every liveliness key of the run."""
+        return f"{ALIVE_ROOT}/{self.run}/**"
+
+    # -- who may write what (the router's access rules) ------------------------------------
+    def writes(self, proc: str) -> tuple[str, ...]:
+        """The key expressions process ``proc`` (``<role>/<id>``) may put on: only keys that
+        carry its own name (runtime.md, "Security"). A node writes its neighbours' inboxes
+        ``n/*/from/<me>/*``, its own ``n/<me>/*`` (ping) and ``r/*/*/<me>`` (actions, and any
+        other node-to-robot kind keyed ``r/<robot>/<kind>/<node>``); a robot writes
+        ``n/*/*/<me>`` (reports, and any robot-to-node kind keyed ``n/<node>/<kind>/<robot>``),
+        its own ``r/<me>/*`` (state) and ``r/*/from/<me>/*`` (peer messages). Every process
+        writes its own metrics key. The orchestrator is the router's own session: nobody
+        else may write ``ctl/**``."""
+        role, me = split_proc(proc)
+        p = self.prefix
+        own = [f"{p}/metrics/{role}.{me}"]
+        if role == "node":
+            own += [f"{p}/n/*/from/{me}/*", f"{p}/n/{me}/*", f"{p}/r/*/*/{me}"]
+        elif role == "robot":
+            own += [f"{p}/n/*/*/{me}", f"{p}/r/{me}/*", f"{p}/r/*/from/{me}/*"]
+        return tuple(own)
+
+    def tokens(self, proc: str) -> tuple[str, ...]:
+        """The liveliness token process ``proc`` may declare: its own."""
+        role, me = split_proc(proc)
+        return (self.alive(role, me),)
+
 
 @dataclass(frozen=True)
 class ParsedKey:
     """A concrete key taken apart. Unused fields are ``None``.
 
-    ``node`` is the addressed node (inbox ``dst``, ping, report); ``peer`` the sending node of
+    ``node`` is the addressed node (inbox ``dst``, ping, report) or the writing node of an
+    action key; ``peer`` the sending node of
     an inbox key or the sending robot of a peer key; ``robot`` the robot of a
     report/action/state key or the addressed robot of a peer key; ``name`` the ``phase`` of an
     inbox or peer key, the ``verb`` of a ctl key, the process of a metrics key (``role/id``) or
@@ -184,9 +219,10 @@ def parse_key(key: str) -> ParsedKey:
             return ParsedKey("report", run, node=node, robot=rest[2])
     elif area == "r" and len(rest) == 4 and rest[1] == "from":
         return ParsedKey("peer", run, robot=rest[0], peer=rest[2], name=rest[3])
-    elif area == "r" and len(rest) == 2 and rest[1] in ("action", "state"):
-        kind: KeyKind = "action" if rest[1] == "action" else "state"
-        return ParsedKey(kind, run, robot=rest[0])
+    elif area == "r" and len(rest) == 3 and rest[1] == "action":
+        return ParsedKey("action", run, node=rest[2], robot=rest[0])
+    elif area == "r" and len(rest) == 2 and rest[1] == "state":
+        return ParsedKey("state", run, robot=rest[0])
     elif area == "ctl" and len(rest) == 1:
         return ParsedKey("ctl", run, name=rest[0])
     elif area == "metrics" and len(rest) == 1:

@@ -11,8 +11,11 @@ child, which calls :meth:`SessionSpec.to_config` itself (a session opened before
 dead in the child). :class:`Router` starts the router session on a port the OS picked.
 
 Authentication (optional): a client names ``user``/``password``; the router names a
-``dictionary_file`` of ``user:password`` lines (``Router(credentials={...})`` writes one in a
-private temporary directory). A wrong password is refused at ``open``.
+``dictionary_file`` of ``user:password`` lines (``Router(credentials={...})`` writes one, mode
+0600, in a private temporary directory, and removes it as soon as the router is open: Zenoh
+reads it once). A wrong password, or none, is refused at ``open``. ``Router(access=...)``
+adds the ``access_control`` rules of :func:`netguide.runtime.access.access_rules`
+(docs/runtime.md, "Security").
 """
 
 from __future__ import annotations
@@ -155,7 +158,8 @@ class Router:
     """The deployment's router: a Python Zenoh session in ``router`` mode.
 
     It listens on ``tcp/<host>:<port>`` (a free port from the OS unless ``port`` is given) with
-    scouting off. ``credentials`` (``{user: password}``) turns user/password authentication on.
+    scouting off. ``credentials`` (``{user: password}``) turns user/password authentication on;
+    ``access`` is an ``access_control`` config.
     Use :meth:`client_spec` for the spec every client gets, and
     :meth:`netguide.runtime.zenoh_transport.ZenohTransport.on_router` to use the
     router's own session as a transport (the orchestrator's subscriptions).
@@ -167,6 +171,7 @@ class Router:
         port: int | None = None,
         *,
         credentials: Mapping[str, str] | None = None,
+        access: Mapping[str, Any] | None = None,
         lease_ms: int | None = DEFAULT_LEASE_MS,
         attempts: int = 5,
     ) -> None:
@@ -194,8 +199,11 @@ class Router:
                 lease_ms=lease_ms,
                 dictionary_file=dictionary,
             )
+            conf = spec.to_config()
+            if access is not None:
+                conf.insert_json5("access_control", json.dumps(dict(access)))
             try:
-                self.session = zenoh.open(spec.to_config())
+                self.session = zenoh.open(conf)
             except zenoh.ZError as err:  # the port was taken between asking and binding
                 last = err
                 log.debug("router on port %s: %s", p, err)
@@ -206,6 +214,7 @@ class Router:
         else:
             self._cleanup()
             raise RuntimeError(f"could not start a zenoh router on {host}: {last}")
+        self._cleanup()  # the router has read its dictionary: no copy of it stays on disk
 
     def client_spec(
         self, user: str | None = None, password: str | None = None, **kw: Any

@@ -69,6 +69,22 @@ class LimitsConfig(_Strict):
     stall_cycles: int = Field(default=60, ge=1)
 
 
+class SecurityConfig(_Strict):
+    """docs/runtime.md, "Security": who may join a run and what each process may say."""
+
+    auth: bool = True
+    acl: bool = True
+    tls: bool = False
+
+    @model_validator(mode="after")
+    def _acl_needs_auth(self) -> SecurityConfig:
+        if self.acl and not self.auth:
+            raise ValueError("acl needs auth (the access rules name authenticated users)")
+        if self.tls:
+            raise ValueError("tls is not available yet (auth and acl run over tcp on 127.0.0.1)")
+        return self
+
+
 class Config(_Strict):
     mission: Literal["navigate", "area-patrol", "fence-patrol"] = "navigate"
     seed: int = 1
@@ -79,6 +95,7 @@ class Config(_Strict):
     runtime: RuntimeConfig = Field(default_factory=RuntimeConfig)
     limits: LimitsConfig = Field(default_factory=LimitsConfig)
     faults: list[dict[str, Any]] = Field(default_factory=list)
+    security: SecurityConfig = Field(default_factory=SecurityConfig)
     area_patrol: AreaPatrolConfig | None = None
     fence_patrol: FencePatrolConfig | None = None
 

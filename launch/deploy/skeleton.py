@@ -29,10 +29,10 @@ from typing import Any
 
 from netguide.launch.deploy.memory import memory_kib
 from netguide.launch.deploy.supervisor import ChildExited, NotReady, Supervisor
+from netguide.runtime.access import Gate, Security
 from netguide.runtime.backoff import Backoff
 from netguide.runtime.faults import LINK_KINDS, FaultSpec, FaultyTransport, process_actions
 from netguide.runtime.keys import Keys
-from netguide.runtime.session import Router
 from netguide.runtime.wire.messages import MessageFactory, Stop
 from netguide.runtime.zenoh_transport import ZenohTransport
 
@@ -82,13 +82,18 @@ def control_session(
     alive_role: str | None = None,
     faults: Sequence[FaultSpec] = (),
     seed: int = 0,
+    gate: Gate | None = None,
 ) -> Iterator[tuple[dict[str, Any], Any]]:
     """The deployment's router on 127.0.0.1 and the orchestrator's session on it: liveliness
     tokens (of ``alive_role``, or every role) to ``ready_q`` (with history) and ``q``, robot
     states and metrics to ``q``, a publisher for each ``ctl/<verb>``. The link faults of
     ``faults`` apply to what the orchestrator sends, as to every process. Yields the clients'
-    session spec and the orchestrator's transport; both are closed on the way out."""
-    with Router() as router:
+    session spec and the orchestrator's transport; both are closed on the way out. With a
+    ``gate`` the router checks the run's credentials and access rules (docs/runtime.md,
+    "Security"); the spec yielded is anonymous, :meth:`Gate.spec_for` gives a child its own."""
+    if gate is None:
+        gate = Gate(Security(auth=False, acl=False), keys, ())
+    with gate.router() as router:
         spec = router.client_spec().to_dict()
         orch: Any = ZenohTransport.on_router(router, "orchestrator/0", run_id)
         if any(f.kind in LINK_KINDS for f in faults):
@@ -166,6 +171,8 @@ class MissionDeployment(ABC):
     faulty_control: bool = False
     #: the seed of the faults drawn on the orchestrator's messages
     seed: int = 0
+    #: authentication and access rules (a mission sets it from its config)
+    security: Security = Security()
 
     def __init__(self, faults: list[FaultSpec], out: Path, logs: Path) -> None:
         self.faults = faults
@@ -186,6 +193,7 @@ class MissionDeployment(ABC):
         self.spec: dict[str, Any] = {}
         #: every child forked so far, by name
         self.children: dict[str, Child] = {}
+        self.gate: Gate | None = None
 
     # -- what a mission fills in -----------------------------------------------------------
 
@@ -247,6 +255,10 @@ class MissionDeployment(ABC):
         """Handle one queued item, waiting until ``until`` (perf_counter); False on time-out."""
         return pump(self.q, until, self.handle)
 
+    def principals(self) -> list[str]:
+        """Every process that may join the run (the children of :meth:`stages`)."""
+        return [child.name for stage in self.stages() for child in stage]
+
     def wait_for(self, done: Callable[[], bool], what: str, timeout: float) -> None:
         """Handle queued items until ``done()``; fail if ``what`` takes over ``timeout`` s."""
         end = time.perf_counter() + timeout
@@ -259,9 +271,10 @@ class MissionDeployment(ABC):
             raise RuntimeError("no supervisor")
         self.children[child.name] = child
         role, ident = child.name.split("/")
-        self.sup.spawn(
-            child.name, child.target, child.cfg, log_path=self.logs / f"{role}-{ident}.log"
-        )
+        cfg = child.cfg
+        if self.gate is not None:  # its own credentials, in memory through the fork server
+            cfg = {**cfg, "spec": self.gate.spec_for(self.spec, child.name)}
+        self.sup.spawn(child.name, child.target, cfg, log_path=self.logs / f"{role}-{ident}.log")
 
     def sample_memory(self) -> None:
         """Keep the largest RSS and PSS totals over every process of the deployment."""
@@ -320,6 +333,7 @@ class MissionDeployment(ABC):
         """Start, run, stop and write (see the module docstring); returns the summary."""
         t_begin = time.perf_counter()
         self.logs.mkdir(parents=True, exist_ok=True)
+        self.gate = Gate(self.security, self.keys, self.principals())
         with control_session(
             self.run_id,
             self.keys,
@@ -329,6 +343,7 @@ class MissionDeployment(ABC):
             alive_role=self.alive_role,
             faults=self.faults if self.faulty_control else (),
             seed=self.seed,
+            gate=self.gate,
         ) as session:
             self.spec, self.orch = session
             with Supervisor(preload=self.preload) as sup:

@@ -36,6 +36,7 @@ from netguide.nodes.network import SensorNetwork
 from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import Status
 from netguide.nodes.world import WORLD_KEY, World
+from netguide.runtime.access import Security
 from netguide.runtime.backoff import Backoff
 from netguide.runtime.faults import FaultSpec, FaultyTransport, RestartFault
 from netguide.runtime.keys import parse_key
@@ -87,6 +88,7 @@ class Deployment(MissionDeployment):
         super().__init__(faults, out, logs if logs is not None else out / "logs")
         self.cfg = cfg
         self.seed = cfg.seed
+        self.security = Security(**cfg.security.model_dump())
         self.problem = problem
         self.network = network
         self.inbox = Inbox()

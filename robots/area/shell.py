@@ -46,7 +46,7 @@ class PatrolRobot:
 
     def open(self) -> None:
         k, t = self.keys, self.t
-        t.subscribe(k.action(self.robot), self.q)
+        t.subscribe(k.action_expr(self.robot), self.q)
         t.subscribe(k.ctl("end"), self.q)
         t.declare_publisher(k.state(self.robot))
         t.declare_publisher(k.metrics(self.name))

@@ -18,7 +18,7 @@ def test_keys_follow_the_scheme() -> None:
     assert K.inbox(4, 3, "maxplus") == "ng/run-7/n/4/from/3/maxplus"
     assert K.ping(4) == "ng/run-7/n/4/ping"
     assert K.report(4, 12) == "ng/run-7/n/4/report/12"
-    assert K.action(12) == "ng/run-7/r/12/action"
+    assert K.action(12, 3) == "ng/run-7/r/12/action/3"
     assert K.state(12) == "ng/run-7/r/12/state"
     assert K.ctl("tick") == "ng/run-7/ctl/tick"
     assert K.metrics("node/4") == "ng/run-7/metrics/node.4"
@@ -31,7 +31,7 @@ def test_keys_follow_the_scheme() -> None:
         (K.inbox(4, 3, "info"), "inbox", {"node": "4", "peer": "3", "name": "info"}),
         (K.ping(4), "ping", {"node": "4"}),
         (K.report(4, 12), "report", {"node": "4", "robot": "12"}),
-        (K.action(12), "action", {"robot": "12"}),
+        (K.action(12, 3), "action", {"robot": "12", "node": "3"}),
         (K.state(12), "state", {"robot": "12"}),
         (K.ctl("stop"), "ctl", {"name": "stop"}),
         (K.metrics("robot/5"), "metrics", {"name": "robot/5"}),
@@ -90,7 +90,7 @@ def test_proc_names() -> None:
 def test_link_of_names_the_destination() -> None:
     assert link_of(K.inbox(4, 3, "info")) == "node/4"
     assert link_of(K.report(4, 12)) == "node/4"
-    assert link_of(K.action(12)) == "robot/12"
+    assert link_of(K.action(12, 3)) == "robot/12"
     assert link_of(K.ping(4)) == "*"
     assert link_of(K.ctl("tick")) == "*"
     assert link_of(K.metrics("node/1")) == "orchestrator/*"

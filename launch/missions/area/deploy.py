@@ -42,6 +42,7 @@ from netguide.patrol.area.initialization import initialize
 from netguide.patrol.area.metrics import Visit, cell_intervals, frequency_figures
 from netguide.patrol.area.simulate import Schedule, SimulationResult, event_impacts
 from netguide.patrol.area.timeline import EPS
+from netguide.runtime.access import Security
 from netguide.runtime.faults import FaultSpec, parse_faults
 from netguide.runtime.transport import Delivery
 from netguide.runtime.wire.area import (
@@ -98,6 +99,7 @@ class AreaDeployment(Deployment):
             nav_cfg, problem, network=network, faults=faults, out=out / "transit", logs=out / "logs"
         )
         self.area_cfg = cfg
+        self.security = Security(**cfg.security.model_dump())
         self.sim = sim
         self.setup = setup
         self.area = area

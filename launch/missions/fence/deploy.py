@@ -41,6 +41,7 @@ from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.fop import Decision
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
 from netguide.robots.fence.team import TEAM_KEY, FenceTeam, noise_columns
+from netguide.runtime.access import Security
 from netguide.runtime.faults import FaultSpec, KillFault, PauseFault, RestartFault, parse_faults
 from netguide.runtime.keys import KeySchemeError, parse_key
 from netguide.runtime.transport import Delivery, LivelinessEvent
@@ -121,6 +122,7 @@ class FenceDeployment(MissionDeployment):
     ) -> None:
         super().__init__(faults, out, out / "logs")
         self.cfg, self.base, self.sec, self.exp = cfg, base, sec, exp
+        self.security = Security(**cfg.security.model_dump())
         self.team = team
         self.names = [f"robot/{i}" for i in team.team]
         self.record = TeamRecord()
