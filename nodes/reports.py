@@ -16,10 +16,14 @@ from dataclasses import dataclass
 
 from netguide.nodes import wire as convert
 from netguide.nodes.protocol import Action, Report, Status
+from netguide.runtime.bounds import Bounds
 from netguide.runtime.deadlines import Clock, Deadline
 from netguide.runtime.screen import ScreenedQueue, Whereabouts, report_check
 from netguide.runtime.transport import Delivery
 from netguide.runtime.wire.messages import Report as WireReport
+
+#: reports queued per robot at most (one a cycle, and repeats of a lost one)
+REPORTS_PER_ROBOT = 16
 
 
 @dataclass(frozen=True)
@@ -44,11 +48,13 @@ class ReportDesk:
         *,
         clock: Clock,
         initial: Iterable[int] | None,
+        bounds: Bounds | None = None,
     ) -> None:
         self.own = own
         self.clock = clock
-        #: the subscription sink of ``ng/<run>/n/<node>/report/*``
-        self.queue = ScreenedQueue(report_check(node))
+        #: the subscription sink of ``ng/<run>/n/<node>/report/*`` (a robot reports once a
+        #: cycle: a few queued per robot at most)
+        self.queue = ScreenedQueue(report_check(node, bounds), per_sender=REPORTS_PER_ROBOT)
         #: robots expected to report next cycle (None: unknown, wait for the deadline)
         self.expect: set[int] | None = None if initial is None else {int(r) for r in initial}
         self.drops: Counter[str] = Counter()
@@ -110,8 +116,14 @@ class ReportDesk:
         if m.cycle < cycle:
             self.drops["stale"] += 1
             return None
+        if m.cycle > cycle + 1:  # only the current and the next cycle are kept
+            self.drops["future"] += 1
+            return None
         if m.cycle > cycle:
-            self._later.append(d)
+            if sum(1 for k in self._later if k.msg.src == m.src) >= REPORTS_PER_ROBOT:
+                self.drops["flood"] += 1
+            else:
+                self._later.append(d)
             return None
         try:
             r = convert.report_value(m)

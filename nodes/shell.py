@@ -25,11 +25,12 @@ from netguide.nodes import wire as convert
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
 from netguide.nodes.reports import ReportDesk
-from netguide.nodes.world import World, load_world
+from netguide.nodes.world import World, load_world, world_bounds
+from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
 from netguide.runtime.faults import child_transport, fault_account, unfaulted
 from netguide.runtime.keys import Keys, proc_name
-from netguide.runtime.screen import ScreenedQueue, inbox_check
+from netguide.runtime.screen import ScreenedQueue, ctl_check, inbox_check
 from netguide.runtime.transport import Transport
 from netguide.runtime.wire.messages import (
     Heartbeat,
@@ -82,6 +83,7 @@ class NodeShell:
         timing: Timing,
         initial: Iterable[int] | None,
         clock: Clock | None = None,
+        bounds: Bounds | None = None,
     ) -> None:
         self.node = node
         self.name = proc_name("node", node)
@@ -97,10 +99,17 @@ class NodeShell:
         self.planner.assume(world.problem.first_frame())
         self.neighbours: tuple[int, ...] = tuple(int(n) for n in net.neighbours[node])
         self.own = frozenset(int(v) for v in net.vertices[node])
-        self.inbox = ScreenedQueue(inbox_check(node, self.neighbours))
+        # what a message may say, and how much of it is kept (docs/runtime.md, "Security")
+        self.bounds = bounds if bounds is not None else world_bounds(world)
+        self.horizon = Horizon()
+        cap = 2 * (len(NODE_PHASES) + self.bounds.max_rounds) + 8
+        check = inbox_check(node, self.neighbours, self.bounds)
+        self.inbox = ScreenedQueue(check, per_sender=cap, horizon=self.horizon)
         succ = world.problem.roadmap.succ
-        self.reports = ReportDesk(node, self.own, succ, clock=self.clock, initial=initial)
-        self.box = Mailbox(self.inbox, self.clock)
+        self.reports = ReportDesk(
+            node, self.own, succ, clock=self.clock, initial=initial, bounds=self.bounds
+        )
+        self.box = Mailbox(self.inbox, self.clock, per_sender=cap)
         self._dropped_before: dict[str, int] = {}
         self._phase_drops: Counter[str] = Counter()
         #: the metrics of the last finished cycle (sent again on a repeated tick)
@@ -115,7 +124,7 @@ class NodeShell:
         k, t = self.keys, self.t
         t.subscribe(k.inbox_expr(self.node), self.inbox)
         t.subscribe(k.report_expr(self.node), self.reports.queue)
-        self.ctl = t.subscribe(k.ctl_expr())
+        self.ctl = t.subscribe(k.ctl_expr(), ScreenedQueue(ctl_check(self.bounds, self.horizon)))
         t.declare_publisher(k.ping(self.node))
         t.declare_publisher(k.metrics(self.name))
         end = time.monotonic() + self.timing.ready_timeout
@@ -169,6 +178,7 @@ class NodeShell:
         """Plan cycle ``cycle`` (started at ``t0`` on the clock; ``end``: realtime cut)."""
         clock, p, k = self.clock, self.planner, self.keys
         cyc = _Cycle()
+        self.horizon.advance(cycle)
         sent0 = self.t.stats.snapshot()
         opt_at = t0 + self.timing.budget
         if end is not None:
@@ -272,6 +282,8 @@ class NodeShell:
         total.update(self.t.stats.snapshot()["dropped"])
         total.update(self.inbox.rejected_snapshot())
         total.update(self.reports.queue.rejected_snapshot())
+        if isinstance(self.ctl, ScreenedQueue):
+            total.update({f"ctl_{c}": n for c, n in self.ctl.rejected_snapshot().items()})
         total.update({f"mailbox_{c}": n for c, n in self.box.dropped.items()})
         total.update({f"report_{c}": n for c, n in self.reports.drops.items()})
         total.update(self._phase_drops)
@@ -440,7 +452,13 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[NodeShell, Transport]]:
     transport = child_transport(cfg, proc_name("node", node))
     try:
         shell = NodeShell(
-            node, world, transport, run=run, timing=timing, initial=cfg.get("initial")
+            node,
+            world,
+            transport,
+            run=run,
+            timing=timing,
+            initial=cfg.get("initial"),
+            bounds=world_bounds(world, cfg.get("max_cycles")),
         )
         shell.open()
         yield shell, transport

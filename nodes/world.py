@@ -15,6 +15,7 @@ from typing import Any
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.planner import PlannerParams
 from netguide.nodes.problem import Problem
+from netguide.runtime.bounds import Bounds, default_max_cycle
 from netguide.runtime.shared import shared
 
 #: the key the world is shared under in the fork server
@@ -35,3 +36,20 @@ def load_world(cfg: dict[str, Any]) -> World:
     if not isinstance(world, World):
         raise ValueError(f"no world shared under {key!r}: a deployment shares it before forking")
     return world
+
+
+def world_bounds(world: World, max_cycles: int | None = None) -> Bounds:
+    """The bounds every inbound message of ``world``'s processes is held to (docs/runtime.md,
+    "Security"): its vertices, robots and nodes, cycles up to ``max_cycles`` (the run's
+    limit; by default :func:`~netguide.runtime.bounds.default_max_cycle`), and max-plus rounds
+    up to the planner's iteration limit (plus the first batch and the cut-off)."""
+    p = world.problem
+    vertices, robots = p.roadmap.n, len(p.starts)
+    limit = max_cycles if max_cycles is not None else default_max_cycle(vertices, robots)
+    return Bounds(
+        vertices=vertices,
+        robots=robots,
+        nodes=world.network.m,
+        max_cycle=int(limit),
+        max_rounds=world.params.max_iterations + 2,
+    )

@@ -32,10 +32,12 @@ from typing import Any
 
 from netguide.nodes import wire as convert
 from netguide.nodes.protocol import Status
-from netguide.nodes.world import World, load_world
+from netguide.nodes.world import World, load_world, world_bounds
 from netguide.robots.state import RobotState
+from netguide.runtime.bounds import Bounds
 from netguide.runtime.faults import child_transport, fault_account, unfaulted
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
+from netguide.runtime.screen import ScreenedQueue, robot_check
 from netguide.runtime.transport import Delivery, Transport
 from netguide.runtime.wire.messages import (
     QUERY_WINDOW,
@@ -53,6 +55,9 @@ from netguide.runtime.wire.messages import (
 
 log = logging.getLogger(__name__)
 
+#: deliveries queued per sender at most (a node sends a robot a ping and an action a cycle)
+QUEUED_PER_SENDER = 64
+
 
 class RobotShell:
     def __init__(
@@ -64,6 +69,7 @@ class RobotShell:
         run: str,
         state: RobotState,
         ready_timeout: float = 60.0,
+        bounds: Bounds | None = None,
     ) -> None:
         self.robot = robot
         self.name = proc_name("robot", robot)
@@ -76,7 +82,9 @@ class RobotShell:
         self.owner = world.network.owner
         self.neighbours = world.network.neighbours
         self.ready_timeout = ready_timeout
-        self.q: queue.Queue[Delivery] = queue.Queue()
+        #: actions, pings and control, screened and bounded (docs/runtime.md, "Security")
+        check = robot_check(robot, bounds if bounds is not None else world_bounds(world))
+        self.q = ScreenedQueue(check, per_sender=QUEUED_PER_SENDER)
         self._pings: set[int] = set()
         #: the cycle being executed (its report sent), and the last one finished
         self.current = -1
@@ -128,7 +136,7 @@ class RobotShell:
         """The running totals the orchestrator adds up (``Ack.account``)."""
         out = fault_account(self.t)
         drops = dict(self.t.stats.snapshot()["dropped"])
-        for c, n in self.dropped.items():
+        for c, n in [*self.dropped.items(), *self.q.rejected_snapshot().items()]:
             drops[c] = drops.get(c, 0) + n
         out.update({f"dropped.{c}": n for c, n in drops.items() if n})
         return out
@@ -236,9 +244,12 @@ class RobotShell:
         report = convert.report_wire(self.state.report(), self.make, c)
         self.t.publish(self.keys.report(self.reported_to, self.robot), report)
 
-    def on_action(self, msg: Action, realtime: bool) -> None:
+    def on_action(self, msg: Action, realtime: bool, key: str | None = None) -> None:
         if msg.robot != self.robot or self.reported_to is None:
             self._drop("foreign")
+            return
+        if key is not None and parse_key(key).node != str(self.reported_to):
+            self._drop("not_owner")  # only the node it reported to may act for it
             return
         if msg.src != proc_name("node", self.reported_to) or msg.cycle != self.current:
             self._drop("stale")
@@ -259,7 +270,7 @@ class RobotShell:
             if isinstance(msg, Ping):
                 self.on_ping(d, msg, realtime=False)
             elif isinstance(msg, Action):
-                self.on_action(msg, realtime=False)
+                self.on_action(msg, realtime=False, key=d.key)
             elif isinstance(msg, Query):
                 self.on_query(msg, realtime=False)
             elif isinstance(msg, Start) and msg.epoch is not None and msg.period_ms:
@@ -288,7 +299,7 @@ class RobotShell:
             if isinstance(msg, Ping):
                 self.on_ping(d, msg, realtime=True)
             elif isinstance(msg, Action):
-                self.on_action(msg, realtime=True)
+                self.on_action(msg, realtime=True, key=d.key)
             elif isinstance(msg, Query):
                 self.on_query(msg, realtime=True)
             elif isinstance(msg, Start):  # a repeated start: its answer was lost
@@ -320,7 +331,14 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[RobotShell, Transport]]:
     run = str(cfg["run"])
     transport = child_transport(cfg, proc_name("robot", robot))
     try:
-        shell = RobotShell(robot, world, transport, run=run, state=initial_state(cfg, world))
+        shell = RobotShell(
+            robot,
+            world,
+            transport,
+            run=run,
+            state=initial_state(cfg, world),
+            bounds=world_bounds(world, cfg.get("max_cycles")),
+        )
         shell.open()
         yield shell, transport
     finally:

@@ -151,15 +151,21 @@ class Mailbox:
 
     ``collect(cycle, phase, expected, deadline)`` returns the first message per sender in
     ``expected`` with that cycle and phase (and, if given, ``where(msg)`` true). Messages of
-    the same cycle in another phase, or of a later cycle, are kept for the ``collect`` that
-    wants them; messages of an earlier cycle are dropped (``dropped["stale"]``); a second
-    message from the same sender for the same phase is dropped (``dropped["duplicate"]``),
-    as is a message from a sender not in ``expected`` (``dropped["unexpected"]``).
+    the same cycle in another phase, or of the next cycle, are kept for the ``collect`` that
+    wants them, at most ``per_sender`` of them per sender (beyond: ``dropped["flood"]``);
+    messages of a later cycle are dropped (``dropped["future"]``: only the current and the
+    next cycle are kept, docs/runtime.md "Security"), as are those of an earlier cycle
+    (``dropped["stale"]``); a second message from the same sender for the same phase is
+    dropped (``dropped["duplicate"]``), as is a message from a sender not in ``expected``
+    (``dropped["unexpected"]``).
     """
 
-    def __init__(self, q: queue.Queue[Delivery], clock: Clock) -> None:
+    def __init__(
+        self, q: queue.Queue[Delivery], clock: Clock, *, per_sender: int | None = None
+    ) -> None:
         self.queue = q
         self.clock = clock
+        self.per_sender = per_sender
         self._kept: list[Delivery] = []
         self.dropped: Counter[str] = Counter()
 
@@ -183,6 +189,9 @@ class Mailbox:
             if m.cycle < cycle:
                 self.dropped["stale"] += 1
                 return False
+            if m.cycle > cycle + 1:
+                self.dropped["future"] += 1
+                return False
             if m.cycle > cycle or m.phase != phase or (where is not None and not where(m)):
                 return True
             if m.src not in want:
@@ -196,13 +205,25 @@ class Mailbox:
             return False
 
         kept, self._kept = self._kept, []
-        self._kept = [d for d in kept if take(d)]
+        held: Counter[str] = Counter()
+
+        def keep(d: Delivery) -> None:
+            src = d.msg.src
+            if self.per_sender is not None and held[src] >= self.per_sender:
+                self.dropped["flood"] += 1
+                return
+            held[src] += 1
+            self._kept.append(d)
+
+        for d in kept:
+            if take(d):
+                keep(d)
 
         def done(items: list[Delivery]) -> bool:
             while items:
                 d = items.pop(0)
                 if take(d):
-                    self._kept.append(d)
+                    keep(d)
             return want <= got.keys()
 
         result = drain(self.queue, deadline, done)

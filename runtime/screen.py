@@ -6,7 +6,14 @@ check first; what fails is dropped at once and counted by cause (runtime.md: "A 
 (and counts) any message on its inbox from a non-neighbour"). Nothing rejected ever reaches
 the shell's phase logic, so a node never acts on it.
 
-:func:`inbox_check` and :func:`report_check` are the checks of the node shell.
+The queue is bounded per sender (``per_sender``: a flood costs the flooder, dropped as
+``flood``) and, given a :class:`~netguide.runtime.bounds.Horizon`, keeps nothing beyond the
+next cycle (``future``). The checks also hold every message to the world's
+:class:`~netguide.runtime.bounds.Bounds` (causes ``bound_<what>``; docs/runtime.md,
+"Security").
+
+:func:`inbox_check`, :func:`report_check` and :func:`ctl_check` are the checks of the node
+shell, :func:`robot_check` that of the robot shell.
 """
 
 from __future__ import annotations
@@ -16,9 +23,13 @@ import threading
 from collections import Counter
 from collections.abc import Callable, Collection, Sequence
 
+from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.keys import KeySchemeError, parse_key, proc_name
 from netguide.runtime.transport import Delivery
-from netguide.runtime.wire.messages import Report
+from netguide.runtime.wire.messages import Action, Report, Tick
+
+#: the one process that writes ``ctl/**``
+ORCHESTRATOR = "orchestrator/0"
 
 #: a check returns ``None`` to accept a delivery, or the cause it is dropped for
 Check = Callable[[Delivery], str | None]
@@ -28,29 +39,69 @@ class ScreenedQueue(queue.Queue[Delivery]):
     """A :class:`queue.Queue` of deliveries that drops (and counts in :attr:`rejected`) every
     item its ``check`` refuses. Safe to fill from Zenoh callback threads."""
 
-    def __init__(self, check: Check, maxsize: int = 0) -> None:
+    def __init__(
+        self,
+        check: Check,
+        maxsize: int = 0,
+        *,
+        per_sender: int | None = None,
+        horizon: Horizon | None = None,
+    ) -> None:
         super().__init__(maxsize)
         self.check = check
+        self.per_sender = per_sender
+        self.horizon = horizon
         self.rejected: Counter[str] = Counter()
         self._count_lock = threading.Lock()
+        #: deliveries queued now, by sender
+        self._held: Counter[str] = Counter()
+
+    def _refuse(self, item: Delivery) -> str | None:
+        cause = self.check(item)
+        if cause is None and self.horizon is not None and self.horizon.future(item.msg.cycle):
+            cause = "future"
+        if cause is None and self.per_sender is not None:
+            src = item.msg.src
+            if self._held[src] >= self.per_sender:
+                cause = "flood"
+            else:
+                self._held[src] += 1
+        if cause is not None:
+            self.rejected[cause] += 1
+        return cause
 
     def put(self, item: Delivery, block: bool = True, timeout: float | None = None) -> None:
-        cause = self.check(item)
-        if cause is not None:
-            with self._count_lock:
-                self.rejected[cause] += 1
-            return
+        with self._count_lock:
+            if self._refuse(item) is not None:
+                return
         super().put(item, block, timeout)
+
+    def _get(self) -> Delivery:
+        item = super()._get()
+        if self.per_sender is not None:
+            with self._count_lock:
+                self._held[item.msg.src] -= 1
+        return item
 
     def rejected_snapshot(self) -> dict[str, int]:
         with self._count_lock:
             return dict(self.rejected)
 
 
-def inbox_check(node: int | str, neighbours: Collection[int | str]) -> Check:
+def _bounded(bounds: Bounds | None, d: Delivery) -> str | None:
+    if bounds is None:
+        return None
+    cause = bounds.violation(d.msg)
+    return None if cause is None else f"bound_{cause}"
+
+
+def inbox_check(
+    node: int | str, neighbours: Collection[int | str], bounds: Bounds | None = None
+) -> Check:
     """Accept on node ``node``'s inbox only messages of a neighbour: the key's ``from/<src>``
     must be a neighbour (else ``non_neighbour``) and the envelope's ``src`` must be that
-    node (else ``spoofed``); a key outside the inbox is ``misrouted``."""
+    node (else ``spoofed``); a key outside the inbox is ``misrouted``; a message out of the
+    world's ``bounds`` is ``bound_<what>``."""
     allowed = {str(n) for n in neighbours}
     me = str(node)
 
@@ -65,14 +116,14 @@ def inbox_check(node: int | str, neighbours: Collection[int | str]) -> Check:
             return "non_neighbour"
         if d.msg.src != proc_name("node", k.peer) or d.msg.phase != k.name:
             return "spoofed"
-        return None
+        return _bounded(bounds, d)
 
     return check
 
 
-def report_check(node: int | str) -> Check:
+def report_check(node: int | str, bounds: Bounds | None = None) -> Check:
     """Accept on ``ng/<run>/n/<node>/report/<robot>`` only a :class:`Report` sent by
-    ``robot/<robot>`` about robot ``<robot>``."""
+    ``robot/<robot>`` about robot ``<robot>``, within the world's ``bounds``."""
     me = str(node)
 
     def check(d: Delivery) -> str | None:
@@ -87,7 +138,53 @@ def report_check(node: int | str) -> Check:
             return "spoofed"
         if m.src != proc_name("robot", k.robot):
             return "spoofed"
-        return None
+        return _bounded(bounds, d)
+
+    return check
+
+
+def ctl_check(bounds: Bounds | None = None, horizon: Horizon | None = None) -> Check:
+    """Accept on ``ctl/**`` only the orchestrator's messages within ``bounds`` (a tick of a
+    cycle past the run's last is ``bound_cycle``); an accepted tick advances ``horizon``."""
+
+    def check(d: Delivery) -> str | None:
+        if d.msg.src != ORCHESTRATOR:
+            return "spoofed"
+        cause = _bounded(bounds, d)
+        if cause is None and horizon is not None and isinstance(d.msg, Tick):
+            horizon.advance(d.msg.cycle)
+        return cause
+
+    return check
+
+
+def robot_check(robot: int | str, bounds: Bounds | None = None) -> Check:
+    """Accept on robot ``robot``'s queue: actions on ``r/<robot>/action/<node>`` written
+    by that node (``spoofed`` otherwise) for this robot (``foreign``), pings of the node
+    of the key, the orchestrator's control messages; all within the world's ``bounds``. Which
+    node may act for the robot (its current owner) is the shell's check."""
+    me = str(robot)
+
+    def check(d: Delivery) -> str | None:
+        try:
+            k = parse_key(d.key)
+        except KeySchemeError:
+            return "misrouted"
+        m = d.msg
+        if k.kind == "action":
+            if not isinstance(m, Action) or k.robot != me or str(m.robot) != me:
+                return "foreign"
+            if k.node is None or m.src != proc_name("node", k.node):
+                return "spoofed"
+        elif k.kind == "ping":
+            if k.node is None or m.src != proc_name("node", k.node):
+                return "spoofed"
+        elif k.kind == "ctl":
+            if m.src != ORCHESTRATOR:
+                return "spoofed"
+        else:
+            return "misrouted"
+        return _bounded(bounds, d)
 
     return check
 

@@ -122,6 +122,7 @@ class Deployment(MissionDeployment):
             "world": WORLD_KEY,
             "faults": list(self.cfg.faults),
             "seed": self.cfg.seed,
+            "max_cycles": max_cycles(self.cfg, self.problem),
         }
 
     def node_cfg(self, n: int, initial: list[int] | None) -> dict[str, Any]:
