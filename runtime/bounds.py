@@ -1,4 +1,4 @@
-"""Semantic bounds on inbound messages (docs/runtime.md, "Security": "Bounds and buffers").
+"""Semantic bounds on inbound messages (docs/runtime.md, "Security").
 
 The schema (:mod:`netguide.runtime.wire.messages`) says a vertex is an ``int``; the world says
 which ints are vertices. :class:`Bounds` checks every id, cycle, round and list length of a
