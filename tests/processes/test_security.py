@@ -151,7 +151,7 @@ def test_a_rogue_gets_nothing_in_and_cannot_speak_as_another(tmp_path: Path) -> 
             SessionSpec.from_dict(gate.spec_for(d.spec, "robot/3")), "robot/3", run
         ) as bot:
             empty = Info(run=run, cycle=0, phase="info", src=f"node/{friend}", reports=[])
-            for c in range(40):  # well-formed empty infos as a real neighbour
+            for c in range(360):  # well-formed empty infos as a real neighbour
                 bot.publish(k.inbox(dst, friend, "info"), empty.model_copy(update={"cycle": c}))
             forged.add(k.inbox(dst, friend, "info"))
             lie = Report(
@@ -161,7 +161,8 @@ def test_a_rogue_gets_nothing_in_and_cannot_speak_as_another(tmp_path: Path) -> 
             bot.publish(k.report(dst, 5), lie)
             forged.add(k.report(dst, 5))
             act = Action(run=run, cycle=0, phase="action", src=f"node/{dst}", robot=5, next=0)
-            bot.publish(k.action(5, dst), act)
+            for _ in range(12):
+                bot.publish(k.action(5, dst), act)
             forged.add(k.action(5, dst))
             bot.publish(k.ctl("tick"), Tick(run=run, cycle=FAR, phase="ctl", src="orchestrator/0"))
             bot.publish(k.ctl("stop"), Stop(run=run, cycle=0, phase="ctl", src="orchestrator/0"))
@@ -178,6 +179,12 @@ def test_a_rogue_gets_nothing_in_and_cannot_speak_as_another(tmp_path: Path) -> 
             node.publish(k.action(5, friend), act.model_copy(update={"src": f"node/{friend}"}))
             node.publish(k.ctl("tick"), Tick(run=run, cycle=FAR, phase="ctl", src="orchestrator/0"))
             forged |= {k.inbox(dst, friend, "select"), k.action(5, friend)}
+            # in its own name: held to the bounds and buffers like anyone's
+            mate = int(d.network.neighbours[other][0])
+            far = RobotReport(robot=0, vertex=10**6, prev=None, goal=1, status="active", start=0)
+            own = Info(run=run, cycle=0, phase="info", src=f"node/{other}", reports=[far])
+            node.publish(k.inbox(mate, other, "info"), own)
+            _flood_selections(d, node, mate, other)
             probe = f"{k.prefix}/n/{other}/probe"
             node.publish(probe, sel.model_copy(update={"src": f"node/{other}"}))
             probes.add(probe)
@@ -189,7 +196,10 @@ def test_a_rogue_gets_nothing_in_and_cannot_speak_as_another(tmp_path: Path) -> 
         outcome["probes"] = sorted({s.key for s in spy.seen if s.key in probes})
 
     dep.on_ready = rogue
-    _run_and_compare(dep, cfg, tmp_path)
+    dropped = _run_and_compare(dep, cfg, tmp_path)["dropped"]
+    assert dropped.get("bound_vertex") == 1
+    assert dropped["future"] + dropped["bound_cycle"] == 10_000
+    assert "ctl_bound_cycle" not in dropped and "spoofed" not in dropped  # never got in
     assert outcome["anonymous_refused"] and outcome["wrong_password_refused"]
     assert outcome["forwarded"] == []
     assert len(outcome["probes"]) == 2
@@ -230,8 +240,10 @@ def test_bounds_and_buffers_hold_without_authentication(tmp_path: Path) -> None:
     dropped = summary["dropped"]
     assert dropped.get("bound_vertex") == 1
     assert dropped.get("ctl_bound_cycle") == len(dep.nodes)
-    # the 10,000 selections of coming cycles never reach a collect
-    assert dropped.get("future", 0) + dropped.get("mailbox_future", 0) == 10_000
+    # the 10,000 selections of coming cycles never reach a collect: those past the run's
+    # last cycle are out of bounds, the others beyond the next cycle
+    assert dropped["future"] > 0 and dropped["bound_cycle"] > 0
+    assert dropped["future"] + dropped["bound_cycle"] == 10_000
     garbage = sum(dropped.get(c, 0) for c in ("msgpack", "schema", "kind", "version"))
     assert garbage == 10_000
     assert dropped.get("foreign", 0) >= 1  # the robot counts what it drops

@@ -79,7 +79,7 @@ def test_each_process_puts_only_in_its_own_name(door: tuple[Gate, Keys, object])
         denied_bot = [
             k.inbox(1, 0, "info"),  # a node's inbox, as node 0
             k.report(0, 1),  # another robot's report
-            k.action(0, 0),  # an action, as the owning node
+            k.action(1, 1),  # an action, as the owning node
             k.state(1),
             k.metrics("robot/1"),
             k.ctl("tick"),
