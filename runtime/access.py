@@ -131,9 +131,15 @@ class Gate:
         from netguide.runtime.session import Router
 
         sec = self.security
+        tls = None
+        if sec.tls:
+            from netguide.runtime.tls import run_authority
+
+            tls = run_authority()
         return Router(
             credentials=dictionary(self._creds) if sec.auth else None,
             access=access_rules(self.keys, self.procs) if sec.acl else None,
+            tls=tls,
             **kw,
         )
 

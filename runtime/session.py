@@ -29,7 +29,10 @@ import socket
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
+
+if TYPE_CHECKING:
+    from netguide.runtime.tls import Authority
 
 log = logging.getLogger(__name__)
 
@@ -68,8 +71,13 @@ def zenoh_config(
     multicast: bool = False,
     gossip: bool = False,
     shared_memory: bool | None = None,
+    tls_root_ca: str | None = None,
+    tls_listen: tuple[str, str] | None = None,
 ) -> Any:
-    """Build the ``zenoh.Config`` of one process (the only place configs are made)."""
+    """Build the ``zenoh.Config`` of one process (the only place configs are made).
+
+    ``tls_root_ca`` (a client's) is the base64 PEM of the CA to trust; ``tls_listen`` (the
+    router's) the base64 PEM key and certificate it listens with."""
     import zenoh
 
     if mode not in ("router", "client", "peer"):
@@ -99,6 +107,11 @@ def zenoh_config(
         put("transport/auth/usrpwd/dictionary_file", dictionary_file)
     if shared_memory is not None:
         put("transport/shared_memory/enabled", shared_memory)
+    if tls_root_ca is not None:
+        put("transport/link/tls/root_ca_certificate_base64", tls_root_ca)
+    if tls_listen is not None:
+        put("transport/link/tls/listen_private_key_base64", tls_listen[0])
+        put("transport/link/tls/listen_certificate_base64", tls_listen[1])
     return conf
 
 
@@ -116,6 +129,7 @@ class SessionSpec:
     multicast: bool = False
     gossip: bool = False
     shared_memory: bool | None = None
+    tls_root_ca: str | None = field(default=None, repr=False)
 
     def to_config(self) -> Any:
         return zenoh_config(
@@ -129,6 +143,7 @@ class SessionSpec:
             multicast=self.multicast,
             gossip=self.gossip,
             shared_memory=self.shared_memory,
+            tls_root_ca=self.tls_root_ca,
         )
 
     def open(self) -> Any:
@@ -159,7 +174,9 @@ class Router:
 
     It listens on ``tcp/<host>:<port>`` (a free port from the OS unless ``port`` is given) with
     scouting off. ``credentials`` (``{user: password}``) turns user/password authentication on;
-    ``access`` is an ``access_control`` config.
+    ``access`` is an ``access_control`` config; ``tls`` (the run's
+    :class:`~netguide.runtime.tls.Authority`) makes it listen on ``tls/<host>:<port>`` and
+    hands its clients the CA to trust.
     Use :meth:`client_spec` for the spec every client gets, and
     :meth:`netguide.runtime.zenoh_transport.ZenohTransport.on_router` to use the
     router's own session as a transport (the orchestrator's subscriptions).
@@ -172,6 +189,7 @@ class Router:
         *,
         credentials: Mapping[str, str] | None = None,
         access: Mapping[str, Any] | None = None,
+        tls: Authority | None = None,
         lease_ms: int | None = DEFAULT_LEASE_MS,
         attempts: int = 5,
     ) -> None:
@@ -179,6 +197,8 @@ class Router:
 
         self.host = host
         self.lease_ms = lease_ms
+        self.tls = tls
+        proto = "tls" if tls is not None else "tcp"
         self._tmp: str | None = None
         dictionary = None
         if credentials:
@@ -193,13 +213,15 @@ class Router:
         last: Exception | None = None
         for _ in range(1 if port is not None else attempts):
             p = port if port is not None else free_port(host)
-            spec = SessionSpec(
-                mode="router",
-                listen=(f"tcp/{host}:{p}",),
+            conf = zenoh_config(
+                "router",
+                listen=(f"{proto}/{host}:{p}",),
                 lease_ms=lease_ms,
                 dictionary_file=dictionary,
+                tls_listen=None
+                if tls is None
+                else (tls.b64(tls.router_key_pem), tls.b64(tls.router_cert_pem)),
             )
-            conf = spec.to_config()
             if access is not None:
                 conf.insert_json5("access_control", json.dumps(dict(access)))
             try:
@@ -209,7 +231,7 @@ class Router:
                 log.debug("router on port %s: %s", p, err)
                 continue
             self.port = p
-            self.endpoint = f"tcp/{host}:{p}"
+            self.endpoint = f"{proto}/{host}:{p}"
             break
         else:
             self._cleanup()
@@ -226,6 +248,7 @@ class Router:
             lease_ms=self.lease_ms,
             user=user,
             password=password,
+            tls_root_ca=None if self.tls is None else self.tls.b64(self.tls.ca_pem),
             **kw,
         )
 

@@ -80,8 +80,6 @@ class SecurityConfig(_Strict):
     def _acl_needs_auth(self) -> SecurityConfig:
         if self.acl and not self.auth:
             raise ValueError("acl needs auth (the access rules name authenticated users)")
-        if self.tls:
-            raise ValueError("tls is not available yet (auth and acl run over tcp on 127.0.0.1)")
         return self
 
 

@@ -148,3 +148,29 @@ def test_the_router_rules_follow_the_key_scheme() -> None:
         "ng/r1/r/*/from/3/*",
     ]
     assert not any("ctl" in e for exprs in own.values() for e in exprs)
+
+
+def test_tls_with_a_ca_made_for_the_run() -> None:
+    import zenoh
+
+    keys = Keys("sec2")
+    gate = Gate(Security(tls=True), keys, ["robot/0"])
+    with gate.router() as router:
+        assert router.endpoint.startswith("tls/127.0.0.1:")
+        spec = router.client_spec()
+        untrusting = {**gate.spec_for(spec.to_dict(), "robot/0"), "tls_root_ca": None}
+        with pytest.raises(zenoh.ZError):  # a client that does not trust the run's CA
+            SessionSpec.from_dict(untrusting).open()
+        plain = {
+            **gate.spec_for(spec.to_dict(), "robot/0"),
+            "connect": [f"tcp/127.0.0.1:{router.port}"],
+        }
+        with pytest.raises(zenoh.ZError):  # no plain tcp beside it
+            SessionSpec.from_dict(plain).open()
+        spy: queue.Queue[Delivery] = queue.Queue()
+        orch = ZenohTransport.on_router(router, "orchestrator/0", "sec2")
+        orch.subscribe(keys.everything_expr(), spy)
+        with _client(gate, router, "robot/0") as bot:
+            bot.publish(keys.state(0), Heartbeat(run="sec2", cycle=0, phase="x", src="robot/0"))
+            assert _wait(spy, keys.state(0)) == [keys.state(0)]
+        orch.close()
