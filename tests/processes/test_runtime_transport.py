@@ -69,11 +69,11 @@ class TransportContract:
 
     def test_order_is_kept_per_publisher(self) -> None:
         a, b = self.make("node/1"), self.make("robot/4")
-        q = b.subscribe(K.action(4))
-        assert a.wait_matching(K.action(4), WAIT)
+        q = b.subscribe(K.action(4, 1))
+        assert a.wait_matching(K.action(4, 1), WAIT)
         make = MessageFactory(RUN, "node/1")
         for c in range(200):
-            a.publish(K.action(4), make(Action, cycle=c, phase="action", robot=4, next=c))
+            a.publish(K.action(4, 1), make(Action, cycle=c, phase="action", robot=4, next=c))
         assert [get(q).msg.cycle for _ in range(200)] == list(range(200))
 
     def test_wildcards_and_shared_sink(self) -> None:
