@@ -13,6 +13,7 @@ from collections.abc import Collection
 
 from netguide.nodes import wire as convert
 from netguide.nodes.protocol import Confirm
+from netguide.runtime.bounds import Bounds
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox
 from netguide.runtime.keys import proc_name
 from netguide.runtime.screen import ScreenedQueue, confirm_check
@@ -22,10 +23,12 @@ from netguide.runtime.wire.messages import Confirm as WireConfirm
 class ConfirmDesk:
     """The confirm side of node ``node``."""
 
-    def __init__(self, node: int, clock: Clock) -> None:
+    def __init__(
+        self, node: int, clock: Clock, *, bounds: Bounds | None = None, per_sender: int | None = None
+    ) -> None:
         #: the subscription sink of ``ng/<run>/n/<node>/confirm/*``
-        self.queue = ScreenedQueue(confirm_check(node))
-        self.box = Mailbox(self.queue, clock)
+        self.queue = ScreenedQueue(confirm_check(node, bounds), per_sender=per_sender)
+        self.box = Mailbox(self.queue, clock, per_sender=per_sender)
         self.received = 0
         self.size = 0
 
