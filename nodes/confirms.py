@@ -24,7 +24,12 @@ class ConfirmDesk:
     """The confirm side of node ``node``."""
 
     def __init__(
-        self, node: int, clock: Clock, *, bounds: Bounds | None = None, per_sender: int | None = None
+        self,
+        node: int,
+        clock: Clock,
+        *,
+        bounds: Bounds | None = None,
+        per_sender: int | None = None,
     ) -> None:
         #: the subscription sink of ``ng/<run>/n/<node>/confirm/*``
         self.queue = ScreenedQueue(confirm_check(node, bounds), per_sender=per_sender)

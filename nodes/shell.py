@@ -294,7 +294,7 @@ class NodeShell:
         follows = p.on_release(self._collect(cyc, cycle, "release", end))
         for rid in sorted(follows):
             msg = convert.action_wire(follows[rid], self.make, cycle, "follow")
-            self.t.publish(self.keys.action(rid), msg)
+            self.t.publish(self.keys.action(rid, self.node), msg)
         lap("follow")
         return releases, follows
 
