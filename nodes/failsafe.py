@@ -41,6 +41,27 @@ class Occupancy:
     fresh: set[int] = field(default_factory=set)
     #: robots this node let into one of its vertices this cycle, with the vertices
     let_in: dict[int, set[int]] = field(default_factory=dict)
+    #: vertices adopted from a dead node (or all, after a restart) not yet accounted for
+    dark: set[int] = field(default_factory=set)
+    #: robots that must be seen in one cycle before the dark vertices clear
+    suspects: set[int] = field(default_factory=set)
+
+    def retarget(self, own: frozenset[int], *, gained: set[int], suspects: set[int]) -> None:
+        """The node's vertices are now ``own`` (navigate.md "Node failover"): ``gained`` ones
+        are dark, blocked, until every robot of ``suspects`` has been seen in one cycle (a robot
+        standing on one reports and pins it); what it held on vertices it lost is forgotten."""
+        self.own = own
+        self.may = {rid: vs & own for rid, vs in self.may.items() if vs & own}
+        self.goals = {rid: g for rid, g in self.goals.items() if rid in self.may}
+        self.dark = (self.dark & own) | gained
+        self.suspects |= suspects
+
+    def settle_dark(self) -> None:
+        """After this cycle's reports and infos: the dark vertices clear once every suspect
+        has been seen."""
+        if self.dark and self.suspects <= self.fresh:
+            self.dark = set()
+            self.suspects = set()
 
     def begin(self) -> None:
         """A new cycle: nobody is heard from yet."""
@@ -65,7 +86,8 @@ class Occupancy:
 
     def blocked(self) -> set[int]:
         """The node's vertices where a robot not heard from this cycle may stand."""
-        return {v for rid, vs in self.may.items() if rid not in self.fresh for v in vs}
+        held = {v for rid, vs in self.may.items() if rid not in self.fresh for v in vs}
+        return held | self.dark
 
     def grant(self, robot: int, vertex: int) -> None:
         """This node let ``robot`` into ``vertex``, one of its own, this cycle."""

@@ -67,6 +67,18 @@ def _reachable(nbr: Sequence[set[int]], source: int) -> set[int]:
     return {int(n) for n in order}
 
 
+def _neighbour_sets(roadmap: Roadmap, owner: npt.NDArray[np.int32], m: int) -> list[set[int]]:
+    """Node ``a`` and ``b`` are neighbours when a roadmap edge joins their subgraphs."""
+    nbr: list[set[int]] = [set() for _ in range(m)]
+    for u, vs in enumerate(roadmap.succ):
+        for v in vs:
+            a, b = int(owner[u]), int(owner[v])
+            if a != b:
+                nbr[a].add(b)
+                nbr[b].add(a)
+    return nbr
+
+
 @dataclass(frozen=True, eq=False)
 class SensorNetwork:
     """A static sensor network over a roadmap.
@@ -99,13 +111,7 @@ class SensorNetwork:
         verts: list[list[int]] = [[] for _ in range(m)]
         for v, n in enumerate(owner):
             verts[int(n)].append(v)
-        nbr: list[set[int]] = [set() for _ in range(m)]
-        for u, vs in enumerate(roadmap.succ):
-            for v in vs:
-                a, b = int(owner[u]), int(owner[v])
-                if a != b:
-                    nbr[a].add(b)
-                    nbr[b].add(a)
+        nbr = _neighbour_sets(roadmap, owner, m)
         occupied = [n for n in range(m) if verts[n]]
         empty = [n for n in range(m) if not verts[n]]
         if empty:
@@ -121,17 +127,31 @@ class SensorNetwork:
                 f"the sensor neighbour graph is not connected: nodes {missing} cannot reach node "
                 f"{occupied[0]}"
             )
+        return SensorNetwork.from_owner(roadmap, pos, owner)
+
+    @staticmethod
+    def from_owner(
+        roadmap: Roadmap, positions: npt.NDArray[np.float64], owner: npt.NDArray[np.int32]
+    ) -> SensorNetwork:
+        """The network whose vertex owners are ``owner`` (a node may own nothing: a dead node
+        after a re-partition, navigate.md "Node failover"); neighbours, LNGs and leaves follow
+        from it."""
+        m = len(positions)
+        verts: list[list[int]] = [[] for _ in range(m)]
+        for v, n in enumerate(owner):
+            verts[int(n)].append(v)
+        nbr = _neighbour_sets(roadmap, owner, m)
         lngs: list[frozenset[int]] = []
         leaves: list[tuple[int, ...]] = []
         for n in range(m):
-            members = {n, *nbr[n]}
+            members = {n, *nbr[n]} if verts[n] else set()
             lng = frozenset(v for k in members for v in verts[k])
             lngs.append(lng)
             lv = sorted(v for v in lng if any(w not in lng for w in roadmap.succ[v]))
             leaves.append(tuple(lv))
         return SensorNetwork(
-            positions=pos,
-            owner=owner,
+            positions=positions,
+            owner=np.asarray(owner, dtype=np.int32),
             vertices=tuple(tuple(v) for v in verts),
             neighbours=tuple(tuple(sorted(s)) for s in nbr),
             lng=tuple(lngs),

@@ -77,20 +77,47 @@ class NodePlanner(Offers):
         self.node = node
         self.failsafe = failsafe
         self.roadmap = roadmap
-        self.network = network
         self.params = params
-        self.own_vertices = frozenset(network.vertices[node])
-        self.neighbours = network.neighbours[node]
-        self.leaves = network.leaves[node]
-        roadmap.precompute_dist_to(self.leaves)
-        self.leaf_dists = (
-            np.vstack([roadmap.dist_to(v) for v in self.leaves])
-            if self.leaves
-            else np.zeros((0, roadmap.n), dtype=np.int32)
-        )
+        self._use(network)
         self.bound = payoff_bound(roadmap.n)
         self.s = CycleState()
         self.mem = Occupancy(self.own_vertices, exits=params.on_arrival == "exit")
+        #: neighbour -> the robots its last info said it owned (failover's suspects)
+        self.heard_from: dict[int, set[int]] = {}
+
+    def _use(self, network: SensorNetwork) -> None:
+        """Plan on ``network``'s partition: own vertices, neighbours, leaves."""
+        self.network = network
+        self.own_vertices = frozenset(network.vertices[self.node])
+        self.neighbours = network.neighbours[self.node]
+        self.leaves = network.leaves[self.node]
+        self.roadmap.precompute_dist_to(self.leaves)
+        self.leaf_dists = (
+            np.vstack([self.roadmap.dist_to(v) for v in self.leaves])
+            if self.leaves
+            else np.zeros((0, self.roadmap.n), dtype=np.int32)
+        )
+
+    def repartition(self, network: SensorNetwork) -> None:
+        """Plan on a new partition from the next cycle on (navigate.md "Node failover"): the
+        vertices this node gains start dark (blocked) until every robot its lost neighbours
+        last said they owned has been seen again in one cycle."""
+        if network is self.network:
+            return
+        old = self.network
+        gained = set(network.vertices[self.node]) - self.own_vertices
+        lost_nodes = {int(old.owner[v]) for v in gained}
+        suspects = {rid for n in lost_nodes for rid in self.heard_from.get(n, ())}
+        self._use(network)
+        self.mem.retarget(self.own_vertices, gained=gained, suspects=suspects)
+        self.heard_from = {n: rs for n, rs in self.heard_from.items() if n in self.neighbours}
+
+    def restarted(self) -> None:
+        """This node lost its memory (restarted, or back from a pause it was taken dead for):
+        its whole region is dark until its robots report."""
+        self.mem = Occupancy(self.own_vertices, exits=self.params.on_arrival == "exit")
+        self.mem.retarget(self.own_vertices, gained=set(self.own_vertices), suspects=set())
+        self.heard_from = {}
 
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
@@ -134,11 +161,13 @@ class NodePlanner(Offers):
         for src, reps in sorted(infos.items()):
             if src not in self.neighbours:
                 continue
+            self.heard_from[src] = {r.robot for r in reps}
             for r in reps:
                 if r.vertex is None or self.owner(r.vertex) != src:
                     continue
                 s.known.setdefault(r.robot, Known(r, src))
                 self.mem.seen(r.robot, r.vertex, r.goal)
+        self.mem.settle_dark()
         if self.failsafe:
             s.blocked = self.mem.blocked()
         for k in s.known.values():

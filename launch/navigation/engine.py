@@ -5,7 +5,9 @@ phase by phase and hands each node exactly the messages its neighbours addressed
 runtime does over Zenoh when nothing is lost or late. It counts messages and their msgpack
 sizes per phase, so the figures compare with a real deployment's. With link faults
 (:class:`~netguide.launch.navigation.linkfaults.SimFaults`) a message lost or late for its
-phase is not handed over (navigate.md "Fault simulation").
+phase is not handed over (navigate.md "Fault simulation"). With node faults
+(:class:`~netguide.launch.navigation.nodefaults.NodeFaults`) a killed or paused node is not
+called and the survivors plan on the re-partition without it (navigate.md "Node failover").
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from typing import Any, TypeVar
 import msgpack
 
 from netguide.launch.navigation.linkfaults import SimFaults
+from netguide.launch.navigation.nodefaults import NodeFaults
+from netguide.nodes.failover import Partitions
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.planner import NodePlanner, PlannerParams
 from netguide.nodes.protocol import PHASES, Action, NodeCycleStats, Report
@@ -107,6 +111,7 @@ class InProcessNetwork:
         count_bytes: bool = True,
         *,
         faults: SimFaults | None = None,
+        node_faults: NodeFaults | None = None,
         failsafe: bool = True,
     ) -> None:
         self.roadmap = roadmap
@@ -114,9 +119,14 @@ class InProcessNetwork:
         self.params = params
         self.count_bytes = count_bytes
         self.faults = faults
+        self.failsafe = failsafe
+        self.node_faults = node_faults
+        self.partitions = Partitions(roadmap, network) if node_faults is not None else None
+        self.live = network
         self.nodes = [
             NodePlanner(n, roadmap, network, params, failsafe=failsafe) for n in range(network.m)
         ]
+        self.running = list(range(network.m))
         self._cycle = 0
         self._seq = 0
 
@@ -145,7 +155,7 @@ class InProcessNetwork:
         """Run ``fn`` on every node with its inbox; return the next inboxes (dst -> src -> msg)."""
         nxt: dict[int, dict[int, Any]] = {n: {} for n in range(len(self.nodes))}
         t0 = time.perf_counter()
-        for node in self.nodes if only is None else [self.nodes[k] for k in only]:
+        for node in [self.nodes[k] for k in (self.running if only is None else only)]:
             out = fn(node, inbox.get(node.node, {}))
             sizes: dict[int, int] = {}
             dsts = sorted(out)
@@ -160,13 +170,31 @@ class InProcessNetwork:
         rec.phase_ms[phase] += 1000.0 * (time.perf_counter() - t0)
         return nxt
 
+    def _failover(self, cycle: int) -> None:
+        """Apply the node faults of ``cycle``: who plans, on which partition."""
+        nf, parts = self.node_faults, self.partitions
+        if nf is None or parts is None:
+            return
+        for n in sorted(nf.begin(cycle)):
+            node = NodePlanner(n, self.roadmap, self.network, self.params, failsafe=self.failsafe)
+            node.restarted()
+            self.nodes[n] = node
+        self.live = parts.of(nf.dead)
+        self.running = [n for n in range(len(self.nodes)) if nf.planning(n)]
+        for n in self.running:
+            self.nodes[n].repartition(self.live)
+
     def plan(self, cycle: int, reports: Sequence[Report]) -> tuple[dict[int, Action], CycleRecord]:
         rec = CycleRecord()
         t_start = time.perf_counter()
         self._cycle, self._seq = cycle, 0
+        self._failover(cycle)
         by_node: dict[int, list[Report]] = {n: [] for n in range(len(self.nodes))}
-        owner = self.network.owner
-        pinged = [self._arrives(f"node/{n}", "*", "ping") for n in range(len(self.nodes))]
+        owner = self.live.owner
+        up = set(self.running)
+        pinged = [
+            n in up and self._arrives(f"node/{n}", "*", "ping") for n in range(len(self.nodes))
+        ]
         for r in reports:
             home = r.vertex if r.vertex is not None else r.start
             n = int(owner[home])
@@ -177,7 +205,7 @@ class InProcessNetwork:
                 rec.bytes["report"] += len(msgpack.packb(to_plain(r)))
         t0 = time.perf_counter()
         inbox: dict[int, dict[int, Any]] = {n: {} for n in range(len(self.nodes))}
-        for node in self.nodes:
+        for node in [self.nodes[k] for k in self.running]:
             sizes: dict[int, int] = {}
             out = node.start_cycle(cycle, by_node[node.node])
             dsts = sorted(out)
@@ -191,7 +219,7 @@ class InProcessNetwork:
         inbox = self._exchange(rec, "candidates", lambda n, m: n.on_info(m), inbox)
         inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_candidates(m), inbox)
         for rnd in range(self.params.max_iterations + 2):
-            active = [k for k, node in enumerate(self.nodes) if not node.maxplus_done]
+            active = [k for k in self.running if not self.nodes[k].maxplus_done]
             if not active:
                 break
             self._seq = rnd + 1
@@ -202,7 +230,7 @@ class InProcessNetwork:
         inbox = self._exchange(rec, "accel", lambda n, m: n.on_verdicts(m), inbox)
         actions: dict[int, Action] = {}
         t0 = time.perf_counter()
-        for node in self.nodes:
+        for node in [self.nodes[k] for k in self.running]:
             acts = node.on_grants(inbox.get(node.node, {}))
             for rid in sorted(acts):
                 if self._arrives(f"node/{node.node}", f"robot/{rid}", "action"):
@@ -211,7 +239,9 @@ class InProcessNetwork:
             if self.count_bytes:
                 rec.bytes["action"] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
         rec.phase_ms["action"] += 1000.0 * (time.perf_counter() - t0)
-        for node in self.nodes:
-            rec.add(node.stats)
+        for k in self.running:
+            rec.add(self.nodes[k].stats)
+        if self.node_faults is not None:
+            self.node_faults.end(cycle)
         rec.planning_ms = 1000.0 * (time.perf_counter() - t_start)
         return actions, rec

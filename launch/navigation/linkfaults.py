@@ -18,8 +18,9 @@ fate is drawn from a generator seeded by ``(seed, fault index, src, dst, cycle, 
   nothing.
 
 A lost ping loses the reports of every robot of that node; a lost report is a robot the node
-does not hear from; a lost action is a robot that stays. ``kill``, ``pause``, ``restart`` (node
-failover) and ``garbage`` (a wire-level fault: simulate hands typed values) are refused.
+does not hear from; a lost action is a robot that stays. ``kill``, ``pause`` and ``restart``
+are node faults (:mod:`~netguide.launch.navigation.nodefaults`, not link faults);
+``garbage`` (a wire-level fault: simulate hands typed values) is refused.
 """
 
 from __future__ import annotations
@@ -42,9 +43,6 @@ from netguide.runtime.faults import (
 
 #: fault kinds ``netguide simulate`` cannot apply, with the reason
 REFUSED = {
-    "kill": "node and robot failover is not built in simulate; use netguide run",
-    "pause": "node and robot failover is not built in simulate; use netguide run",
-    "restart": "node and robot failover is not built in simulate; use netguide run",
     "garbage": "malformed messages are a wire fault; simulate hands typed values (use run)",
 }
 

@@ -21,6 +21,7 @@ from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError
 from netguide.launch.navigation.engine import CycleRecord, InProcessNetwork
 from netguide.launch.navigation.linkfaults import SimFaults
+from netguide.launch.navigation.nodefaults import NodeFaults
 from netguide.launch.scenarios import Problem
 from netguide.launch.validate import validate_plan
 from netguide.nodes.network import SensorNetwork, lattice_layout
@@ -114,8 +115,15 @@ def simulate_navigation(
     planners' fail-safe rule off."""
     params = planner_params(cfg)
     faults = sim_faults(cfg)
+    node_faults = sim_node_faults(cfg, network)
     engine = InProcessNetwork(
-        problem.roadmap, network, params, count_bytes=count_bytes, faults=faults, failsafe=failsafe
+        problem.roadmap,
+        network,
+        params,
+        count_bytes=count_bytes,
+        faults=faults,
+        node_faults=node_faults,
+        failsafe=failsafe,
     )
     robots = initial_robots(problem)
     succ = problem.roadmap.succ
@@ -158,8 +166,35 @@ def simulate_navigation(
         stuck_robots=stuck_robots if stuck else [],
         wall_s=time.perf_counter() - t0,
         refused=sum(rb.refused for rb in robots),
-        faults=faults.summary() if faults is not None else None,
+        faults=fault_summary(faults, node_faults),
     )
+
+
+def fault_summary(
+    faults: SimFaults | None, node_faults: NodeFaults | None
+) -> dict[str, Any] | None:
+    """What ``summary.json`` says of the faults; with node faults also ``failures`` (per
+    outage: the cycles of death, adoption and return)."""
+    if faults is None and node_faults is None:
+        return None
+    out = faults.summary() if faults is not None else {"faults": {}, "faults_by_phase": {}}
+    if node_faults is not None:
+        counts = dict(out["faults"])
+        for kind, n in node_faults.applied.items():
+            counts[kind] = counts.get(kind, 0) + n
+        out["faults"] = dict(sorted(counts.items()))
+        out["failures"] = node_faults.summary()
+    return out
+
+
+def sim_node_faults(cfg: Config, network: SensorNetwork) -> NodeFaults | None:
+    """The node faults (kill, pause, restart) of ``cfg``; one clear line when bad."""
+    from netguide.runtime.faults import parse_faults
+
+    try:
+        return NodeFaults.of(parse_faults(cfg.faults), network.m) if cfg.faults else None
+    except ValueError as err:
+        raise InputError(f"field 'faults': {err}") from None
 
 
 def sim_faults(cfg: Config) -> SimFaults | None:

@@ -116,17 +116,19 @@ def test_all_loss_moves_nobody_and_meets_nobody() -> None:
     assert all(frame == res.frames[0] for frame in res.frames)
 
 
-@pytest.mark.parametrize("kind", ["kill", "pause", "restart", "garbage"])
-def test_process_and_wire_faults_are_refused_with_one_line(kind: str) -> None:
-    item: dict[str, Any] = {
-        "kill": {"kind": "kill", "target": "node/1", "cycle": 3},
-        "pause": {"kind": "pause", "target": "node/1", "cycles": [3, 5]},
-        "restart": {"kind": "restart", "target": "node/1", "cycle": 3},
-        "garbage": {"kind": "garbage", "links": "*", "rate_hz": 10},
-    }[kind]
+def test_wire_faults_are_refused_with_one_line() -> None:
+    item = {"kind": "garbage", "links": "*", "rate_hz": 10}
     with pytest.raises(InputError) as err:
         sim(case([{"kind": "drop", "links": "*", "probability": 0.1}, item]))
-    assert str(err.value).startswith(f"field 'faults': faults[1]: kind '{kind}'")
+    assert str(err.value).startswith("field 'faults': faults[1]: kind 'garbage'")
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("target", ["robot/1", "node/9"])
+def test_process_faults_on_other_than_a_node_are_refused_with_one_line(target: str) -> None:
+    with pytest.raises(InputError) as err:
+        sim(case([{"kind": "kill", "target": target, "cycle": 3}]))
+    assert str(err.value).startswith(f"field 'faults': faults[0]: kill of {target!r}")
     assert "\n" not in str(err.value)
 
 
@@ -155,7 +157,7 @@ def test_the_owner_keeps_an_unheard_robot_where_it_may_stand() -> None:
     assert w.may == {}
 
 
-def test_simulate_writes_the_fault_counts_and_refuses_a_kill(
+def test_simulate_writes_the_fault_counts_and_refuses_a_robot_kill(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     cfg = tmp_path / "faults.yaml"
@@ -165,12 +167,12 @@ def test_simulate_writes_the_fault_counts_and_refuses_a_kill(
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["faults"]["drop"] == summary["faults_by_phase"]["drop/info"] > 0
     assert summary["collisions"] == 0
-    data["faults"] = [{"kind": "kill", "target": "node/1", "cycle": 2}]
+    data["faults"] = [{"kind": "kill", "target": "robot/1", "cycle": 2}]
     cfg.write_text(yaml.safe_dump(data))
     capsys.readouterr()
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "run2")]) != 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "kind 'kill'" in err[0]
+    assert len(err) == 1 and "kill of 'robot/1'" in err[0]
 
 
 def test_the_bench_matrix_and_its_tables() -> None:

@@ -1,0 +1,129 @@
+"""Node process faults in the one-process engine (navigate.md "Node failover"): ``kill``,
+``pause`` and ``restart`` of ``node/<id>`` at cycle starts, as the orchestrator of ``netguide
+run`` applies them (``runtime.faults.process_actions``), and the survivors' detection.
+
+A killed or paused node is not called. The survivors see a kill through its liveliness token,
+at the end of the cycle it died in, and a pause through its missing heartbeats: a node not heard
+for more than ``bound`` cycles is taken as dead. From the next cycle on they plan on the
+re-partition without it (:class:`~netguide.nodes.failover.Partitions`). A node that comes back
+(restarted, or resumed after a pause) has lost track: it sits its first cycle out (it only
+sends its heartbeat), forgets what it knew, and is back in the partition from the next cycle,
+its region dark until its robots report.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from netguide.nodes.failover import Heartbeats
+from netguide.runtime.faults import FaultSpec, KillFault, PauseFault, RestartFault, process_actions
+
+#: missed heartbeats (cycles) after which a silent node is taken as dead
+HEARTBEAT_BOUND = 2
+
+
+def node_of(target: str) -> int | None:
+    """The node id of ``node/<id>``; ``None`` for another process."""
+    role, _, ident = target.partition("/")
+    return int(ident) if role == "node" and ident.isdigit() else None
+
+
+@dataclass
+class Failure:
+    """One node's outage: the cycle it died, the cycle its region was adopted, the cycle it
+    took its region back (``None``: not yet)."""
+
+    node: int
+    kind: str
+    died: int
+    adopted: int | None = None
+    back: int | None = None
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "node": self.node,
+            "kind": self.kind,
+            "died": self.died,
+            "adopted": self.adopted,
+            "cycles_to_adopt": None if self.adopted is None else self.adopted - self.died,
+            "back": self.back,
+        }
+
+
+@dataclass
+class NodeFaults:
+    """The schedule of node faults and what the survivors know of it, cycle by cycle."""
+
+    specs: list[FaultSpec]
+    nodes: int
+    bound: int = HEARTBEAT_BOUND
+    down: set[int] = field(default_factory=set)
+    #: nodes that came back and sit out the current cycle
+    rejoining: set[int] = field(default_factory=set)
+    failures: list[Failure] = field(default_factory=list)
+    applied: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.beats = Heartbeats(self.nodes, self.bound)
+        for i, f in enumerate(self.specs):
+            n = node_of(f.target) if isinstance(f, KillFault | PauseFault | RestartFault) else 0
+            if n is None:
+                raise ValueError(
+                    f"faults[{i}]: {f.kind} of {f.target!r}: simulate applies process faults "
+                    "to nodes only (node/<id>)"
+                )
+            if n >= self.nodes:
+                raise ValueError(f"faults[{i}]: {f.target!r}: there are {self.nodes} nodes")
+        self.dead: frozenset[int] = frozenset()
+        #: killed this cycle: the survivors see the token go at its end
+        self.unseen: set[int] = set()
+
+    @classmethod
+    def of(cls, specs: Sequence[FaultSpec], nodes: int) -> NodeFaults | None:
+        own = [f for f in specs if isinstance(f, KillFault | PauseFault | RestartFault)]
+        return cls(own, nodes) if own else None
+
+    def begin(self, cycle: int) -> set[int]:
+        """Apply the faults of ``cycle``; return the nodes that (re)start with no memory."""
+        fresh: set[int] = set()
+        self.rejoining = set()
+        for what, target in process_actions(self.specs, cycle):
+            n = node_of(target)
+            if n is None:
+                continue
+            self.applied[what] = self.applied.get(what, 0) + 1
+            if what in ("kill", "pause") and n not in self.down:
+                self.down.add(n)
+                self.failures.append(Failure(n, what, cycle))
+                if what == "kill":
+                    self.unseen.add(n)
+            elif what in ("restart", "resume") and n in self.down:
+                self.down.discard(n)
+                self.rejoining.add(n)
+                fresh.add(n)
+        self.dead = self.beats.dead_at(cycle)
+        for f in self.failures:
+            if f.adopted is None and f.node in self.dead:
+                f.adopted = cycle
+            if f.back is None and f.adopted is not None and self.planning(f.node):
+                f.back = cycle
+        return fresh
+
+    def planning(self, node: int) -> bool:
+        """Whether ``node`` plans this cycle (running, back in, and not taken as dead)."""
+        return node not in self.down and node not in self.rejoining and node not in self.dead
+
+    def end(self, cycle: int) -> None:
+        """The end of ``cycle``: every running node sent its heartbeat; the tokens of the
+        nodes killed in it are gone."""
+        for n in sorted(self.unseen):
+            self.beats.liveliness_lost(n)
+        self.unseen = set()
+        for n in range(self.nodes):
+            if n not in self.down:
+                self.beats.heard(n, cycle)
+
+    def summary(self) -> list[dict[str, Any]]:
+        return [f.summary() for f in self.failures]

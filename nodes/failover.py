@@ -1,0 +1,121 @@
+"""Node failover (navigate.md "Node failover"): the deterministic re-partition of a dead node's
+vertices among the survivors, and the detection of dead nodes by missed heartbeats.
+
+The partition is a function of the set of dead nodes alone, computed from the shared roadmap
+and base network, so every survivor (and every robot) computes the same owners without asking
+anybody. A dead node's vertices go to the surviving regions by a breadth-first growth over the
+roadmap's edges from all surviving regions at once, one hop per round: a vertex joins the
+region that reaches it first, ties to the lower node id. So each vertex goes to a survivor
+that borders the dead region (a neighbour of the dead node, or one across another dead
+region), every adopter's share is joined to its own region by roadmap edges, and the
+adopter's region stays connected when it was. Vertices no survivor reaches (a dead region
+cut off from every survivor) go to the survivor nearest by Euclidean distance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from netguide.nodes.network import SensorNetwork
+from netguide.nodes.roadmap import Roadmap
+
+
+class NoSurvivor(ValueError):
+    """Every node of the network is dead: nobody can adopt anything."""
+
+
+def repartition(roadmap: Roadmap, base: SensorNetwork, dead: Iterable[int]) -> SensorNetwork:
+    """The network with the nodes ``dead`` owning nothing and their vertices adopted."""
+    gone = frozenset(int(d) for d in dead)
+    if not gone:
+        return base
+    alive = [n for n in range(base.m) if n not in gone]
+    if not alive:
+        raise NoSurvivor("every sensor node is dead")
+    owner = np.asarray(base.owner, dtype=np.int32).copy()
+    orphan = {v for v in range(roadmap.n) if int(owner[v]) in gone}
+    frontier = sorted(v for v in range(roadmap.n) if v not in orphan)
+    while orphan and frontier:
+        claims: dict[int, int] = {}
+        for u in frontier:
+            for w in (*roadmap.succ[u], *roadmap.pred[u]):
+                if w in orphan:
+                    n = int(owner[u])
+                    claims[w] = min(claims.get(w, n), n)
+        for w, n in claims.items():
+            owner[w] = n
+            orphan.discard(w)
+        frontier = sorted(claims)
+    if orphan:
+        pos = base.positions[alive]
+        for v in sorted(orphan):
+            d2 = ((pos - roadmap.xy[v]) ** 2).sum(axis=1)
+            owner[v] = alive[int(np.argmin(d2))]
+    return SensorNetwork.from_owner(roadmap, base.positions, owner)
+
+
+def single_failures(roadmap: Roadmap, base: SensorNetwork) -> dict[int, SensorNetwork]:
+    """The re-partition for each single-node failure, precomputed as the partition is."""
+    if base.m < 2:
+        return {}
+    return {n: repartition(roadmap, base, {n}) for n in range(base.m)}
+
+
+@dataclass
+class Partitions:
+    """The live partition for a set of dead nodes: single failures precomputed, others
+    computed on first use (the same function, so the same result everywhere)."""
+
+    roadmap: Roadmap
+    base: SensorNetwork
+    cache: dict[frozenset[int], SensorNetwork] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.cache[frozenset()] = self.base
+        for n, net in single_failures(self.roadmap, self.base).items():
+            self.cache[frozenset({n})] = net
+
+    def of(self, dead: Iterable[int]) -> SensorNetwork:
+        key = frozenset(dead)
+        net = self.cache.get(key)
+        if net is None:
+            net = self.cache[key] = repartition(self.roadmap, self.base, key)
+        return net
+
+
+@dataclass
+class Heartbeats:
+    """Which nodes are dead at a cycle: liveliness lost, or no heartbeat for more than
+    ``bound`` cycles. A node is back from the cycle after the one it was heard in again."""
+
+    nodes: int
+    bound: int = 2
+    last: dict[int, int] = field(default_factory=dict)
+    lost: set[int] = field(default_factory=set)
+
+    def heard(self, node: int, cycle: int) -> None:
+        """A heartbeat of ``node`` for ``cycle``."""
+        if cycle > self.last.get(node, -1):
+            self.last[node] = cycle
+        self.lost.discard(node)
+
+    def liveliness_lost(self, node: int) -> None:
+        self.lost.add(node)
+
+    def dead_at(self, cycle: int) -> frozenset[int]:
+        """The nodes taken as dead for planning ``cycle``."""
+        out = set(self.lost)
+        for n in range(self.nodes):
+            seen = self.last.get(n)
+            if seen is not None and cycle - seen > self.bound:
+                out.add(n)
+        return frozenset(out)
+
+
+def changed_owners(old: SensorNetwork, new: SensorNetwork) -> Mapping[int, tuple[int, int]]:
+    """Vertex -> (old owner, new owner) for every vertex whose owner changed."""
+    diff = np.nonzero(np.asarray(old.owner) != np.asarray(new.owner))[0]
+    return {int(v): (int(old.owner[v]), int(new.owner[v])) for v in diff}
