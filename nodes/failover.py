@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from netguide.nodes.network import SensorNetwork
+from netguide.nodes.protocol import Report
 from netguide.nodes.roadmap import Roadmap
 
 
@@ -109,8 +110,7 @@ class Heartbeats:
         """The nodes taken as dead for planning ``cycle``."""
         out = set(self.lost)
         for n in range(self.nodes):
-            seen = self.last.get(n)
-            if seen is not None and cycle - seen > self.bound:
+            if cycle - self.last.get(n, -1) > self.bound:
                 out.add(n)
         return frozenset(out)
 
@@ -119,3 +119,41 @@ def changed_owners(old: SensorNetwork, new: SensorNetwork) -> Mapping[int, tuple
     """Vertex -> (old owner, new owner) for every vertex whose owner changed."""
     diff = np.nonzero(np.asarray(old.owner) != np.asarray(new.owner))[0]
     return {int(v): (int(old.owner[v]), int(new.owner[v])) for v in diff}
+
+
+@dataclass
+class Sightings:
+    """Where a node last saw each robot, and where it may have gone since (navigate.md "Node
+    failover"): the suspects of a region it adopts, and the robots it tells the new owner of
+    vertices that changed hands."""
+
+    #: robot -> its last seen vertex and every vertex it was sent to since
+    where: dict[int, set[int]] = field(default_factory=dict)
+    #: robot -> a vertex that changed hands where it may stand, told in every info until seen
+    handed: dict[int, int] = field(default_factory=dict)
+
+    def seen(self, robot: int, vertex: int) -> None:
+        self.where[robot] = {vertex}
+        self.handed.pop(robot, None)
+
+    def sent(self, robot: int, vertices: Iterable[int | None]) -> None:
+        """``robot`` may have been sent to ``vertices`` (a selection, an action)."""
+        self.where.setdefault(robot, set()).update(v for v in vertices if v is not None)
+
+    def suspects(self, gained: set[int]) -> set[int]:
+        """The robots that may stand on the vertices ``gained``."""
+        return {rid for rid, vs in self.where.items() if vs & gained}
+
+    def hand_over(self, moved: set[int]) -> None:
+        """Vertices ``moved`` changed hands to other nodes: tell their new owners who may be
+        there."""
+        for rid, vs in sorted(self.where.items()):
+            there = vs & moved
+            if there:
+                self.handed[rid] = min(there)
+
+    def reports(self) -> tuple[Report, ...]:
+        """The handed robots as reports placed on those vertices: only their new owner takes
+        them, as suspects of its dark vertices (every other node ignores a report on a vertex
+        its sender does not own)."""
+        return tuple(Report(rid, v, None, v, v) for rid, v in sorted(self.handed.items()))

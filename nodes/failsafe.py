@@ -45,21 +45,37 @@ class Occupancy:
     dark: set[int] = field(default_factory=set)
     #: robots that must be seen in one cycle before the dark vertices clear
     suspects: set[int] = field(default_factory=set)
+    #: neighbours whose info (which names the robots they handed over) has not come since
+    awaiting: set[int] = field(default_factory=set)
 
-    def retarget(self, own: frozenset[int], *, gained: set[int], suspects: set[int]) -> None:
+    def retarget(
+        self, own: frozenset[int], *, gained: set[int], suspects: set[int], awaiting: set[int]
+    ) -> None:
         """The node's vertices are now ``own`` (navigate.md "Node failover"): ``gained`` ones
-        are dark, blocked, until every robot of ``suspects`` has been seen in one cycle (a robot
-        standing on one reports and pins it); what it held on vertices it lost is forgotten."""
+        are dark, blocked, until an info came from every node of ``awaiting`` (they name the
+        robots they may have sent there) and every robot of ``suspects`` and of those infos has
+        been seen in one cycle (a robot standing on one reports and pins it); what it held on
+        vertices it lost is forgotten."""
         self.own = own
         self.may = {rid: vs & own for rid, vs in self.may.items() if vs & own}
         self.goals = {rid: g for rid, g in self.goals.items() if rid in self.may}
         self.dark = (self.dark & own) | gained
         self.suspects |= suspects
+        self.awaiting = set(awaiting) if self.dark else set()
+
+    def heard(self, node: int) -> None:
+        """An info came from ``node``."""
+        self.awaiting.discard(node)
+
+    def suspect(self, robot: int) -> None:
+        """``robot`` may stand on a dark vertex (the node that had it says so)."""
+        if self.dark and robot not in self.fresh:
+            self.suspects.add(robot)
 
     def settle_dark(self) -> None:
         """After this cycle's reports and infos: the dark vertices clear once every suspect
         has been seen."""
-        if self.dark and self.suspects <= self.fresh:
+        if self.dark and not self.awaiting and self.suspects <= self.fresh:
             self.dark = set()
             self.suspects = set()
 

@@ -37,6 +37,7 @@ from netguide.nodes.arbitration import (
     ring,
     wanted,
 )
+from netguide.nodes.failover import Sightings, changed_owners
 from netguide.nodes.failsafe import Occupancy
 from netguide.nodes.maxplus import LocalMaxPlus
 from netguide.nodes.network import SensorNetwork
@@ -82,8 +83,8 @@ class NodePlanner(Offers):
         self.bound = payoff_bound(roadmap.n)
         self.s = CycleState()
         self.mem = Occupancy(self.own_vertices, exits=params.on_arrival == "exit")
-        #: neighbour -> the robots its last info said it owned (failover's suspects)
-        self.heard_from: dict[int, set[int]] = {}
+        #: where robots were last seen or sent (the suspects of an adopted region)
+        self.sightings = Sightings()
 
     def _use(self, network: SensorNetwork) -> None:
         """Plan on ``network``'s partition: own vertices, neighbours, leaves."""
@@ -100,24 +101,30 @@ class NodePlanner(Offers):
 
     def repartition(self, network: SensorNetwork) -> None:
         """Plan on a new partition from the next cycle on (navigate.md "Node failover"): the
-        vertices this node gains start dark (blocked) until every robot its lost neighbours
-        last said they owned has been seen again in one cycle."""
+        vertices this node gains start dark (blocked) until every robot last seen or sent
+        there has been seen again in one cycle."""
         if network is self.network:
             return
-        old = self.network
         gained = set(network.vertices[self.node]) - self.own_vertices
-        lost_nodes = {int(old.owner[v]) for v in gained}
-        suspects = {rid for n in lost_nodes for rid in self.heard_from.get(n, ())}
+        moved = {
+            v for v, (_a, b) in changed_owners(self.network, network).items() if b != self.node
+        }
+        self.sightings.hand_over(moved)
         self._use(network)
-        self.mem.retarget(self.own_vertices, gained=gained, suspects=suspects)
-        self.heard_from = {n: rs for n, rs in self.heard_from.items() if n in self.neighbours}
+        self.mem.retarget(
+            self.own_vertices,
+            gained=gained,
+            suspects=self.sightings.suspects(gained),
+            awaiting=set(self.neighbours),
+        )
 
     def restarted(self) -> None:
         """This node lost its memory (restarted, or back from a pause it was taken dead for):
         its whole region is dark until its robots report."""
         self.mem = Occupancy(self.own_vertices, exits=self.params.on_arrival == "exit")
-        self.mem.retarget(self.own_vertices, gained=set(self.own_vertices), suspects=set())
-        self.heard_from = {}
+        self.sightings = Sightings()
+        own = self.own_vertices
+        self.mem.retarget(own, gained=set(own), suspects=set(), awaiting=set(self.neighbours))
 
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
@@ -126,6 +133,7 @@ class NodePlanner(Offers):
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
         for rid, v in sorted(frame.items()):
             self.mem.assume(rid, v)
+            self.sightings.seen(rid, v)
 
     @property
     def maxplus_done(self) -> bool:
@@ -150,10 +158,11 @@ class NodePlanner(Offers):
         for r in s.own:
             s.known[r.robot] = Known(r, self.node)
             self.mem.seen(r.robot, r.vertex, r.goal)
+            self.sightings.seen(r.robot, r.vertex)
         for r in s.queued:
             self.mem.seen(r.robot, None)
         self.s = s
-        own = tuple(s.own)
+        own = tuple(s.own) + self.sightings.reports()
         return {n: own for n in self.neighbours}
 
     def on_info(self, infos: Mapping[int, Sequence[Report]]) -> dict[int, tuple[CandidateSet, ...]]:
@@ -161,10 +170,13 @@ class NodePlanner(Offers):
         for src, reps in sorted(infos.items()):
             if src not in self.neighbours:
                 continue
-            self.heard_from[src] = {r.robot for r in reps}
+            self.mem.heard(src)
             for r in reps:
+                if r.vertex in self.own_vertices:  # handed over with one of our vertices
+                    self.mem.suspect(r.robot)
                 if r.vertex is None or self.owner(r.vertex) != src:
                     continue
+                self.sightings.seen(r.robot, r.vertex)
                 s.known.setdefault(r.robot, Known(r, src))
                 self.mem.seen(r.robot, r.vertex, r.goal)
         self.mem.settle_dark()
@@ -333,6 +345,8 @@ class NodePlanner(Offers):
                     self.mem.seen(sel.robot, sel.vertex)
                 if self._take(src, sel.robot):
                     s.selections[sel.robot] = sel
+        for sel in s.selections.values():
+            self.sightings.sent(sel.robot, (sel.target, sel.follow))
         deny: set[int] = set()
         if self.failsafe:
             s.blocked = self.mem.blocked()
@@ -453,6 +467,8 @@ class NodePlanner(Offers):
                 gone.append(r.robot)
                 continue
             act = actions.get(r.robot)
+            if act is not None:
+                self.sightings.sent(r.robot, (act.target,))
             planned[r.robot] = (
                 {r.vertex}
                 if act is None or act.target is None

@@ -79,6 +79,8 @@ class NodeFaults:
         self.dead: frozenset[int] = frozenset()
         #: killed this cycle: the survivors see the token go at its end
         self.unseen: set[int] = set()
+        #: killed (a resume does not bring these back, a restart does)
+        self.killed: set[int] = set()
 
     @classmethod
     def of(cls, specs: Sequence[FaultSpec], nodes: int) -> NodeFaults | None:
@@ -97,10 +99,12 @@ class NodeFaults:
             if what in ("kill", "pause") and n not in self.down:
                 self.down.add(n)
                 self.failures.append(Failure(n, what, cycle))
-                if what == "kill":
-                    self.unseen.add(n)
-            elif what in ("restart", "resume") and n in self.down:
+            if what == "kill":
+                self.unseen.add(n)
+                self.killed.add(n)
+            elif n in self.down and (what == "restart" or n not in self.killed):
                 self.down.discard(n)
+                self.killed.discard(n)
                 self.rejoining.add(n)
                 fresh.add(n)
         self.dead = self.beats.dead_at(cycle)
