@@ -75,7 +75,10 @@ class NodeFaults:
                     "to nodes only (node/<id>)"
                 )
             if n >= self.nodes:
-                raise ValueError(f"faults[{i}]: {f.target!r}: there are {self.nodes} nodes")
+                raise ValueError(
+                    f"faults[{i}]: {f.kind} of {f.target!r}: there are {self.nodes} nodes "
+                    f"(node/0 to node/{self.nodes - 1})"
+                )
         self.dead: frozenset[int] = frozenset()
         #: killed this cycle: the survivors see the token go at its end
         self.unseen: set[int] = set()
@@ -96,12 +99,13 @@ class NodeFaults:
             if n is None:
                 continue
             self.applied[what] = self.applied.get(what, 0) + 1
-            if what in ("kill", "pause") and n not in self.down:
-                self.down.add(n)
-                self.failures.append(Failure(n, what, cycle))
-            if what == "kill":
-                self.unseen.add(n)
-                self.killed.add(n)
+            if what in ("kill", "pause"):
+                if n not in self.down:
+                    self.down.add(n)
+                    self.failures.append(Failure(n, what, cycle))
+                if what == "kill":
+                    self.unseen.add(n)
+                    self.killed.add(n)
             elif n in self.down and (what == "restart" or n not in self.killed):
                 self.down.discard(n)
                 self.killed.discard(n)
