@@ -14,6 +14,7 @@ cut off from every survivor) go to the survivor nearest by Euclidean distance.
 
 from __future__ import annotations
 
+import queue
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
@@ -22,6 +23,8 @@ import numpy as np
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.protocol import Report
 from netguide.nodes.roadmap import Roadmap
+from netguide.runtime.keys import KeySchemeError, parse_key
+from netguide.runtime.transport import LivelinessEvent
 
 
 class NoSurvivor(ValueError):
@@ -157,3 +160,39 @@ class Sightings:
         them, as suspects of its dark vertices (every other node ignores a report on a vertex
         its sender does not own)."""
         return tuple(Report(rid, v, None, v, v) for rid, v in sorted(self.handed.items()))
+
+
+class LiveNodes:
+    """The nodes a process sees alive through their liveliness tokens (runtime.md "Failover"):
+    a node whose token was seen and then vanished is dead until a token of it is back (a
+    restart). The partition to plan or report on is ``Partitions.of(self.dead)``."""
+
+    def __init__(self, sink: queue.Queue[LivelinessEvent]) -> None:
+        self.sink = sink
+        self.seen: set[int] = set()
+        self.dead: frozenset[int] = frozenset()
+
+    def take(self) -> bool:
+        """Take the liveliness changes that came; whether the dead set changed."""
+        dead = set(self.dead)
+        while True:
+            try:
+                ev = self.sink.get_nowait()
+            except queue.Empty:
+                break
+            try:
+                name = parse_key(ev.key).name
+            except KeySchemeError:
+                continue
+            role, _, ident = (name or "").partition("/")
+            if role != "node" or not ident.isdigit():
+                continue
+            n = int(ident)
+            if ev.alive:
+                self.seen.add(n)
+                dead.discard(n)
+            elif n in self.seen:
+                dead.add(n)
+        changed = frozenset(dead) != self.dead
+        self.dead = frozenset(dead)
+        return changed

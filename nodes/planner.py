@@ -158,7 +158,8 @@ class NodePlanner(Offers):
         for r in s.own:
             s.known[r.robot] = Known(r, self.node)
             self.mem.seen(r.robot, r.vertex, r.goal)
-            self.sightings.seen(r.robot, r.vertex)
+            if r.vertex is not None:
+                self.sightings.seen(r.robot, r.vertex)
         for r in s.queued:
             self.mem.seen(r.robot, None)
         self.s = s

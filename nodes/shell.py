@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from netguide.nodes import wire as convert
+from netguide.nodes.failover import LiveNodes, Partitions
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
 from netguide.nodes.reports import ReportDesk
@@ -106,6 +107,8 @@ class NodeShell:
         #: the metrics of the last finished cycle (sent again on a repeated tick)
         self.last_metrics: Metrics | None = None
         self.ctl: Any = None
+        self.parts = Partitions(world.problem.roadmap, net)
+        self.live: LiveNodes | None = None
 
     # -- set-up ----------------------------------------------------------------------------
 
@@ -116,6 +119,7 @@ class NodeShell:
         t.subscribe(k.inbox_expr(self.node), self.inbox)
         t.subscribe(k.report_expr(self.node), self.reports.queue)
         self.ctl = t.subscribe(k.ctl_expr())
+        self.live = LiveNodes(t.subscribe_liveliness(k.alive_expr("node")))
         t.declare_publisher(k.ping(self.node))
         t.declare_publisher(k.metrics(self.name))
         end = time.monotonic() + self.timing.ready_timeout
@@ -168,6 +172,7 @@ class NodeShell:
     def cycle(self, cycle: int, t0: float, end: float | None = None) -> None:
         """Plan cycle ``cycle`` (started at ``t0`` on the clock; ``end``: realtime cut)."""
         clock, p, k = self.clock, self.planner, self.keys
+        self._follow_partition()
         cyc = _Cycle()
         sent0 = self.t.stats.snapshot()
         opt_at = t0 + self.timing.budget
@@ -214,6 +219,18 @@ class NodeShell:
         leaves_at_goal = self.world.params.on_arrival == "exit"
         self.reports.predict(reports, verdicts, grants, actions, leaves_at_goal=leaves_at_goal)
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
+
+    def _follow_partition(self) -> None:
+        """Plan on the partition without the nodes seen dead (runtime.md "Failover")."""
+        if self.live is None or not self.live.take():
+            return
+        net = self.parts.of(self.live.dead - {self.node})
+        self.planner.repartition(net)
+        self.neighbours = tuple(int(n) for n in net.neighbours[self.node])
+        self.own = frozenset(int(v) for v in net.vertices[self.node])
+        self.inbox.check = inbox_check(self.node, self.neighbours)
+        self.reports.own = self.own
+        self.reports.expect = None
 
     def _maxplus(
         self,
@@ -324,6 +341,8 @@ class NodeShell:
                 "accelerations": int(st.accelerations),
                 "candidates": int(st.candidates),
                 "edges": int(st.edges),
+                "dead_nodes": len(self.live.dead) if self.live is not None else 0,
+                "dark": len(self.planner.mem.dark),
             },
             busy_ms=max(0.0, 1000.0 * busy_s),
             account=self.account(),
@@ -387,6 +406,8 @@ class NodeShell:
                 self.farewell()
                 return
             if isinstance(msg, Tick) and msg.cycle > last:
+                if last < 0 < msg.cycle:  # restarted: nothing it remembers is certain
+                    self.planner.restarted()
                 if msg.cycle != last + 1:
                     self.reports.expect = None  # skipped cycles: the prediction is void
                 last = msg.cycle

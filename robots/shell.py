@@ -31,6 +31,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from netguide.nodes import wire as convert
+from netguide.nodes.failover import LiveNodes, Partitions
 from netguide.nodes.protocol import Status
 from netguide.nodes.world import World, load_world
 from netguide.robots.state import RobotState
@@ -75,6 +76,8 @@ class RobotShell:
         self.succ = world.problem.roadmap.succ
         self.owner = world.network.owner
         self.neighbours = world.network.neighbours
+        self.parts = Partitions(world.problem.roadmap, world.network)
+        self.live: LiveNodes | None = None
         self.ready_timeout = ready_timeout
         self.q: queue.Queue[Delivery] = queue.Queue()
         self._pings: set[int] = set()
@@ -108,12 +111,22 @@ class RobotShell:
             self.t.unsubscribe(self.keys.ping(n), self.q)
         self._pings = want
 
+    def _follow_partition(self) -> None:
+        """Report to the owner of the home vertex in the partition without the nodes seen
+        dead (runtime.md "Failover")."""
+        if self.live is None or not self.live.take():
+            return
+        net = self.parts.of(self.live.dead)
+        self.owner, self.neighbours = net.owner, net.neighbours
+        self._listen()
+
     def open(self) -> None:
         k, t = self.keys, self.t
         t.subscribe(k.action(self.robot), self.q)
         t.subscribe(k.ctl("stop"), self.q)
         t.subscribe(k.ctl("start"), self.q)
         t.subscribe(k.ctl("query"), self.q)
+        self.live = LiveNodes(t.subscribe_liveliness(k.alive_expr("node")))
         self._listen()
         t.declare_publisher(k.state(self.robot))
         t.declare_publisher(k.metrics(self.name))
@@ -229,6 +242,7 @@ class RobotShell:
                 self.finish(late, self.pending.get(late))
         if self.state.status is Status.DONE:
             return
+        self._follow_partition()
         if int(k.node) != self.home_owner():
             return  # a neighbour of the owner pinging its own robots
         self.current = c

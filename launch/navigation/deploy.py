@@ -23,6 +23,7 @@ from netguide.launch.errors import RunFailed
 from netguide.launch.navigation.engine import CycleRecord
 from netguide.launch.navigation.inbox import Inbox, aggregate
 from netguide.launch.navigation.monitor import Monitor
+from netguide.launch.navigation.nodefaults import OutageLog
 from netguide.launch.navigation.outputs import write_navigation
 from netguide.launch.navigation.simulate import (
     NavResult,
@@ -37,7 +38,7 @@ from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import Status
 from netguide.nodes.world import WORLD_KEY, World
 from netguide.runtime.backoff import Backoff
-from netguide.runtime.faults import FaultSpec, FaultyTransport, RestartFault
+from netguide.runtime.faults import FaultSpec, FaultyTransport, RestartFault, process_actions
 from netguide.runtime.keys import parse_key
 from netguide.runtime.transport import Delivery, LivelinessEvent
 from netguide.runtime.wire.messages import (
@@ -90,6 +91,7 @@ class Deployment(MissionDeployment):
         self.problem = problem
         self.network = network
         self.inbox = Inbox()
+        self.outages = OutageLog()
         robots = initial_robots(problem)
         self.placed = {rb.robot: rb.status is Status.ACTIVE for rb in robots}
         self.initial: dict[int, list[int]] = {n: [] for n in range(network.m)}
@@ -221,7 +223,14 @@ class Deployment(MissionDeployment):
 
     # -- faults ----------------------------------------------------------------------------
 
+    def process_faults(self, cycle: int) -> None:
+        for what, target in process_actions(self.faults, cycle):
+            self.outages.fault(what, target, cycle)
+        super().process_faults(cycle)
+
     def on_killed(self, target: str, cycle: int) -> None:
+        if target.startswith("node/"):
+            return  # its neighbours adopt its region (runtime.md "Failover")
         later = any(
             isinstance(f, RestartFault) and f.target == target and f.cycle > cycle
             for f in self.faults
@@ -316,6 +325,7 @@ class Deployment(MissionDeployment):
             ib.acks.pop(cycle, None)
             frame = mon.close(cycle)
             records.append(aggregate(got, planning_ms))
+            self.outages.observe(cycle, [m.counts.get("dead_nodes", 0) for m in got.values()])
             changed = frame != mon.frames[-2]
             still = 0 if changed else still + 1
             if progress is not None:
@@ -450,6 +460,7 @@ class Deployment(MissionDeployment):
             "late_states": mon.late,
             "repeated_states": mon.repeated,
             "process_exits": ib.exits,
+            "failures": self.outages.summary(),
             **self.accounting(),
         }
         extra["pings"] = self.pings

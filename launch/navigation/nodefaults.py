@@ -56,7 +56,7 @@ class Failure:
 class NodeFaults:
     """The schedule of node faults and what the survivors know of it, cycle by cycle."""
 
-    specs: list[FaultSpec]
+    specs: Sequence[KillFault | PauseFault | RestartFault]
     nodes: int
     bound: int = HEARTBEAT_BOUND
     down: set[int] = field(default_factory=set)
@@ -68,7 +68,7 @@ class NodeFaults:
     def __post_init__(self) -> None:
         self.beats = Heartbeats(self.nodes, self.bound)
         for i, f in enumerate(self.specs):
-            n = node_of(f.target) if isinstance(f, KillFault | PauseFault | RestartFault) else 0
+            n = node_of(f.target)
             if n is None:
                 raise ValueError(
                     f"faults[{i}]: {f.kind} of {f.target!r}: simulate applies process faults "
@@ -132,6 +132,40 @@ class NodeFaults:
         for n in range(self.nodes):
             if n not in self.down:
                 self.beats.heard(n, cycle)
+
+    def summary(self) -> list[dict[str, Any]]:
+        return [f.summary() for f in self.failures]
+
+
+@dataclass
+class OutageLog:
+    """The node outages of a ``netguide run`` as the orchestrator sees them: the cycle of the
+    fault, the first cycle a survivor planned without the node (its metrics count a dead
+    node), and after a restart or resume the first cycle no node counts one."""
+
+    failures: list[Failure] = field(default_factory=list)
+    returned: dict[int, int] = field(default_factory=dict)
+
+    def fault(self, what: str, target: str, cycle: int) -> None:
+        n = node_of(target)
+        if n is None:
+            return
+        if what in ("kill", "pause"):
+            if not any(f.node == n and n not in self.returned for f in self.failures):
+                self.returned.pop(n, None)
+                self.failures.append(Failure(n, what, cycle))
+        else:
+            self.returned[n] = cycle
+
+    def observe(self, cycle: int, dead_counts: Sequence[int]) -> None:
+        """The survivors' metrics of ``cycle``: how many dead nodes each planned without."""
+        most = max(dead_counts, default=0)
+        for f in self.failures:
+            if f.adopted is None and cycle >= f.died and most >= 1:
+                f.adopted = cycle
+            back = self.returned.get(f.node)
+            if f.back is None and back is not None and cycle >= back and most == 0:
+                f.back = cycle
 
     def summary(self) -> list[dict[str, Any]]:
         return [f.summary() for f in self.failures]
