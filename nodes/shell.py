@@ -406,10 +406,9 @@ class NodeShell:
                 self.farewell()
                 return
             if isinstance(msg, Tick) and msg.cycle > last:
-                if last < 0 < msg.cycle:  # restarted: nothing it remembers is certain
-                    self.planner.restarted()
                 if msg.cycle != last + 1:
                     self.reports.expect = None  # skipped cycles: the prediction is void
+                    self.planner.restarted()  # restarted or paused: its memory is stale
                 last = msg.cycle
                 self._answer(msg.cycle, "tick")
                 self.cycle(msg.cycle, self.clock.now())
@@ -442,6 +441,7 @@ class NodeShell:
             if late >= period:  # overran whole periods: skip to the current cycle
                 c += int(math.floor(late / period))
                 self.reports.expect = None
+                self.planner.restarted()
                 continue
             self.cycle(c, start, end=start + 0.9 * period)
             c += 1
