@@ -5,8 +5,9 @@ and:
 
 - answers the ping of the node owning its *home vertex* (where it stands, or its entry while
   queued) with a report (``id, vertex, previous vertex, goal``, status, entry). The owner table
-  is static (the sensor network), so the robot listens to the pings of that node and of its
-  neighbours only: after one move its new owner is one of them, already listened to;
+  is the sensor network's partition without the nodes whose liveliness token vanished
+  (runtime.md "Failover"), so the robot listens to the pings of that node and of its
+  neighbours only: after one move, or an adoption, its new owner is one of them;
 - executes the action of that cycle (:meth:`RobotState.apply`: an illegal move is refused and
   counted), and stays put without one;
 - publishes its own state on ``ng/<run>/r/<robot>/state`` (telemetry for the monitor, never
