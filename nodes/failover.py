@@ -70,17 +70,20 @@ def single_failures(roadmap: Roadmap, base: SensorNetwork) -> dict[int, SensorNe
 
 @dataclass
 class Partitions:
-    """The live partition for a set of dead nodes: single failures precomputed, others
-    computed on first use (the same function, so the same result everywhere)."""
+    """The live partition for a set of dead nodes: with ``precompute`` every single failure's
+    at once, others computed on first use (the same function, so the same result everywhere;
+    a process shell computes on first use: 25 nodes on the dense grid take about 0.6 s)."""
 
     roadmap: Roadmap
     base: SensorNetwork
+    precompute: bool = True
     cache: dict[frozenset[int], SensorNetwork] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.cache[frozenset()] = self.base
-        for n, net in single_failures(self.roadmap, self.base).items():
-            self.cache[frozenset({n})] = net
+        if self.precompute:
+            for n, net in single_failures(self.roadmap, self.base).items():
+                self.cache[frozenset({n})] = net
 
     def of(self, dead: Iterable[int]) -> SensorNetwork:
         key = frozenset(dead)

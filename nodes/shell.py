@@ -107,7 +107,7 @@ class NodeShell:
         #: the metrics of the last finished cycle (sent again on a repeated tick)
         self.last_metrics: Metrics | None = None
         self.ctl: Any = None
-        self.parts = Partitions(world.problem.roadmap, net)
+        self.parts = Partitions(world.problem.roadmap, net, precompute=False)
         self.live: LiveNodes | None = None
 
     # -- set-up ----------------------------------------------------------------------------

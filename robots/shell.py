@@ -77,7 +77,7 @@ class RobotShell:
         self.succ = world.problem.roadmap.succ
         self.owner = world.network.owner
         self.neighbours = world.network.neighbours
-        self.parts = Partitions(world.problem.roadmap, world.network)
+        self.parts = Partitions(world.problem.roadmap, world.network, precompute=False)
         self.live: LiveNodes | None = None
         self.ready_timeout = ready_timeout
         self.q: queue.Queue[Delivery] = queue.Queue()
