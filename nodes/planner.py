@@ -40,6 +40,7 @@ from netguide.nodes.arbitration import (
     ring,
     wanted,
 )
+from netguide.nodes.failover import Sightings, changed_owners
 from netguide.nodes.failsafe import Occupancy
 from netguide.nodes.follow import Follow
 from netguide.nodes.maxplus import LocalMaxPlus
@@ -81,25 +82,59 @@ class NodePlanner(Offers, Follow):
         self.node = node
         self.failsafe = failsafe
         self.roadmap = roadmap
-        self.network = network
         self.params = params
-        self.own_vertices = frozenset(network.vertices[node])
-        self.neighbours = network.neighbours[node]
-        self.leaves = network.leaves[node]
-        roadmap.precompute_dist_to(self.leaves)
-        self.leaf_dists = (
-            np.vstack([roadmap.dist_to(v) for v in self.leaves])
-            if self.leaves
-            else np.zeros((0, roadmap.n), dtype=np.int32)
-        )
+        self._use(network)
         self.bound = payoff_bound(roadmap.n)
         self.s = CycleState()
         self.mem = Occupancy(self.own_vertices, exits=params.on_arrival == "exit")
+        #: where robots were last seen or sent (the suspects of an adopted region)
+        self.sightings = Sightings()
+
+    def _use(self, network: SensorNetwork) -> None:
+        """Plan on ``network``'s partition: own vertices, neighbours, leaves."""
+        self.network = network
+        self.own_vertices = frozenset(network.vertices[self.node])
+        self.neighbours = network.neighbours[self.node]
+        self.leaves = network.leaves[self.node]
+        self.roadmap.precompute_dist_to(self.leaves)
+        self.leaf_dists = (
+            np.vstack([self.roadmap.dist_to(v) for v in self.leaves])
+            if self.leaves
+            else np.zeros((0, self.roadmap.n), dtype=np.int32)
+        )
+
+    def repartition(self, network: SensorNetwork) -> None:
+        """Plan on a new partition from the next cycle on (navigate.md "Node failover"): the
+        vertices this node gains start dark (blocked) until every robot last seen or sent
+        there has been seen again in one cycle."""
+        if network is self.network:
+            return
+        gained = set(network.vertices[self.node]) - self.own_vertices
+        moved = {
+            v for v, (_a, b) in changed_owners(self.network, network).items() if b != self.node
+        }
+        self.sightings.hand_over(moved)
+        self._use(network)
+        self.mem.retarget(
+            self.own_vertices,
+            gained=gained,
+            suspects=self.sightings.suspects(gained),
+            awaiting=set(self.neighbours),
+        )
+
+    def restarted(self) -> None:
+        """This node lost its memory (restarted, or back from a pause it was taken dead for):
+        its whole region is dark until its robots report."""
+        self.mem = Occupancy(self.own_vertices, exits=self.params.on_arrival == "exit")
+        self.sightings = Sightings()
+        own = self.own_vertices
+        self.mem.retarget(own, gained=set(own), suspects=set(), awaiting=set(self.neighbours))
 
     def assume(self, frame: Mapping[int, int]) -> None:
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
         for rid, v in sorted(frame.items()):
             self.mem.assume(rid, v)
+            self.sightings.seen(rid, v)
 
     @property
     def maxplus_done(self) -> bool:
@@ -124,10 +159,12 @@ class NodePlanner(Offers, Follow):
         for r in s.own:
             s.known[r.robot] = Known(r, self.node)
             self.mem.seen(r.robot, r.vertex, r.goal)
+            if r.vertex is not None:
+                self.sightings.seen(r.robot, r.vertex)
         for r in s.queued:
             self.mem.seen(r.robot, None)
         self.s = s
-        own = tuple(s.own)
+        own = tuple(s.own) + self.sightings.reports()
         return {n: own for n in self.neighbours}
 
     def on_info(self, infos: Mapping[int, Sequence[Report]]) -> dict[int, tuple[CandidateSet, ...]]:
@@ -135,11 +172,16 @@ class NodePlanner(Offers, Follow):
         for src, reps in sorted(infos.items()):
             if src not in self.neighbours:
                 continue
+            self.mem.heard(src)
             for r in reps:
+                if r.vertex in self.own_vertices:  # handed over with one of our vertices
+                    self.mem.suspect(r.robot)
                 if r.vertex is None or self.owner(r.vertex) != src:
                     continue
+                self.sightings.seen(r.robot, r.vertex)
                 s.known.setdefault(r.robot, Known(r, src))
                 self.mem.seen(r.robot, r.vertex, r.goal)
+        self.mem.settle_dark()
         if self.failsafe:
             s.blocked = self.mem.blocked()
         for k in s.known.values():
@@ -305,6 +347,8 @@ class NodePlanner(Offers, Follow):
                     self.mem.seen(sel.robot, sel.vertex)
                 if self._take(src, sel.robot):
                     s.selections[sel.robot] = sel
+        for sel in s.selections.values():
+            self.sightings.sent(sel.robot, (sel.target, sel.follow))
         deny: set[int] = set()
         if self.failsafe:
             s.blocked = self.mem.blocked()
@@ -438,6 +482,8 @@ class NodePlanner(Offers, Follow):
                 gone.append(r.robot)
                 continue
             act = actions.get(r.robot)
+            if act is not None:
+                self.sightings.sent(r.robot, (act.target,))
             planned[r.robot] = (
                 {r.vertex}
                 if act is None or act.target is None

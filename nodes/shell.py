@@ -23,6 +23,7 @@ from typing import Any
 
 from netguide.nodes import wire as convert
 from netguide.nodes.confirms import ConfirmDesk
+from netguide.nodes.failover import LiveNodes, Partitions
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
 from netguide.nodes.reports import ReportDesk
@@ -119,6 +120,8 @@ class NodeShell:
         #: the metrics of the last finished cycle (sent again on a repeated tick)
         self.last_metrics: Metrics | None = None
         self.ctl: Any = None
+        self.parts = Partitions(world.problem.roadmap, net, precompute=False)
+        self.live: LiveNodes | None = None
 
     # -- set-up ----------------------------------------------------------------------------
 
@@ -130,6 +133,7 @@ class NodeShell:
         t.subscribe(k.report_expr(self.node), self.reports.queue)
         t.subscribe(k.confirm_expr(self.node), self.confirms.queue)
         self.ctl = t.subscribe(k.ctl_expr(), ScreenedQueue(ctl_check(self.bounds, self.horizon)))
+        self.live = LiveNodes(t.subscribe_liveliness(k.alive_expr("node")))
         t.declare_publisher(k.ping(self.node))
         t.declare_publisher(k.metrics(self.name))
         end = time.monotonic() + self.timing.ready_timeout
@@ -182,6 +186,7 @@ class NodeShell:
     def cycle(self, cycle: int, t0: float, end: float | None = None) -> None:
         """Plan cycle ``cycle`` (started at ``t0`` on the clock; ``end``: realtime cut)."""
         clock, p, k = self.clock, self.planner, self.keys
+        self._follow_partition()
         cyc = _Cycle()
         self.horizon.advance(cycle)
         sent0 = self.t.stats.snapshot()
@@ -234,6 +239,18 @@ class NodeShell:
         if self.reports.expect is not None:  # and those it did not hear from, but may hold
             self.reports.expect |= p.mem.unheard()
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
+
+    def _follow_partition(self) -> None:
+        """Plan on the partition without the nodes seen dead (runtime.md "Failover")."""
+        if self.live is None or not self.live.take():
+            return
+        net = self.parts.of(self.live.dead - {self.node})
+        self.planner.repartition(net)
+        self.neighbours = tuple(int(n) for n in net.neighbours[self.node])
+        self.own = frozenset(int(v) for v in net.vertices[self.node])
+        self.inbox.check = inbox_check(self.node, self.neighbours, self.bounds)
+        self.reports.own = self.own
+        self.reports.expect = None
 
     def _maxplus(
         self,
@@ -369,6 +386,8 @@ class NodeShell:
                 "accelerations": int(st.accelerations),
                 "candidates": int(st.candidates),
                 "edges": int(st.edges),
+                "dead_nodes": len(self.live.dead) if self.live is not None else 0,
+                "dark": len(self.planner.mem.dark),
             },
             busy_ms=max(0.0, 1000.0 * busy_s),
             account=self.account(),
@@ -434,6 +453,7 @@ class NodeShell:
             if isinstance(msg, Tick) and msg.cycle > last:
                 if msg.cycle != last + 1:
                     self.reports.expect = None  # skipped cycles: the prediction is void
+                    self.planner.restarted()  # restarted or paused: its memory is stale
                 last = msg.cycle
                 self._answer(msg.cycle, "tick")
                 self.cycle(msg.cycle, self.clock.now())
@@ -466,6 +486,7 @@ class NodeShell:
             if late >= period:  # overran whole periods: skip to the current cycle
                 c += int(math.floor(late / period))
                 self.reports.expect = None
+                self.planner.restarted()
                 continue
             self.cycle(c, start, end=start + 0.9 * period)
             c += 1

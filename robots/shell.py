@@ -5,8 +5,9 @@ and:
 
 - answers the ping of the node owning its *home vertex* (where it stands, or its entry while
   queued) with a report (``id, vertex, previous vertex, goal``, status, entry). The owner table
-  is static (the sensor network), so the robot listens to the pings of that node and of its
-  neighbours only: after one move its new owner is one of them, already listened to;
+  is the sensor network's partition without the nodes whose liveliness token vanished
+  (runtime.md "Failover"), so the robot listens to the pings of that node and of its
+  neighbours only: after one move, or an adoption, its new owner is one of them;
 - executes the action of that cycle (:meth:`RobotState.apply`: an illegal move is refused and
   counted), and stays put without one; an action that moves it (a move, an entry, its exit) it
   first confirms to the node that sent it (``ng/<run>/n/<node>/confirm/<robot>``); told to
@@ -34,6 +35,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from netguide.nodes import wire as convert
+from netguide.nodes.failover import LiveNodes, Partitions
 from netguide.nodes.protocol import Status
 from netguide.nodes.world import World, load_world, world_bounds
 from netguide.robots.state import RobotState
@@ -84,6 +86,8 @@ class RobotShell:
         self.succ = world.problem.roadmap.succ
         self.owner = world.network.owner
         self.neighbours = world.network.neighbours
+        self.parts = Partitions(world.problem.roadmap, world.network, precompute=False)
+        self.live: LiveNodes | None = None
         self.ready_timeout = ready_timeout
         #: actions, pings and control, screened and bounded (docs/runtime.md, "Security")
         check = robot_check(robot, bounds if bounds is not None else world_bounds(world))
@@ -120,12 +124,22 @@ class RobotShell:
             self.t.unsubscribe(self.keys.ping(n), self.q)
         self._pings = want
 
+    def _follow_partition(self) -> None:
+        """Report to the owner of the home vertex in the partition without the nodes seen
+        dead (runtime.md "Failover")."""
+        if self.live is None or not self.live.take():
+            return
+        net = self.parts.of(self.live.dead)
+        self.owner, self.neighbours = net.owner, net.neighbours
+        self._listen()
+
     def open(self) -> None:
         k, t = self.keys, self.t
         t.subscribe(k.action_expr(self.robot), self.q)
         t.subscribe(k.ctl("stop"), self.q)
         t.subscribe(k.ctl("start"), self.q)
         t.subscribe(k.ctl("query"), self.q)
+        self.live = LiveNodes(t.subscribe_liveliness(k.alive_expr("node")))
         self._listen()
         t.declare_publisher(k.state(self.robot))
         t.declare_publisher(k.metrics(self.name))
@@ -241,6 +255,7 @@ class RobotShell:
                 self.finish(late, self.pending.get(late))
         if self.state.status is Status.DONE:
             return
+        self._follow_partition()
         if int(k.node) != self.home_owner():
             return  # a neighbour of the owner pinging its own robots
         self.current = c

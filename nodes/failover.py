@@ -1,0 +1,201 @@
+"""Node failover (navigate.md "Node failover"): the deterministic re-partition of a dead node's
+vertices among the survivors, and the detection of dead nodes by missed heartbeats.
+
+The partition is a function of the set of dead nodes alone, computed from the shared roadmap
+and base network, so every survivor (and every robot) computes the same owners without asking
+anybody. A dead node's vertices go to the surviving regions by a breadth-first growth over the
+roadmap's edges from all surviving regions at once, one hop per round: a vertex joins the
+region that reaches it first, ties to the lower node id. So each vertex goes to a survivor
+that borders the dead region (a neighbour of the dead node, or one across another dead
+region), every adopter's share is joined to its own region by roadmap edges, and the
+adopter's region stays connected when it was. Vertices no survivor reaches (a dead region
+cut off from every survivor) go to the survivor nearest by Euclidean distance.
+"""
+
+from __future__ import annotations
+
+import queue
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from netguide.nodes.network import SensorNetwork
+from netguide.nodes.protocol import Report
+from netguide.nodes.roadmap import Roadmap
+from netguide.runtime.keys import KeySchemeError, parse_key
+from netguide.runtime.transport import LivelinessEvent
+
+
+class NoSurvivor(ValueError):
+    """Every node of the network is dead: nobody can adopt anything."""
+
+
+def repartition(roadmap: Roadmap, base: SensorNetwork, dead: Iterable[int]) -> SensorNetwork:
+    """The network with the nodes ``dead`` owning nothing and their vertices adopted."""
+    gone = frozenset(int(d) for d in dead)
+    if not gone:
+        return base
+    alive = [n for n in range(base.m) if n not in gone]
+    if not alive:
+        raise NoSurvivor("every sensor node is dead")
+    owner = np.asarray(base.owner, dtype=np.int32).copy()
+    orphan = {v for v in range(roadmap.n) if int(owner[v]) in gone}
+    frontier = sorted(v for v in range(roadmap.n) if v not in orphan)
+    while orphan and frontier:
+        claims: dict[int, int] = {}
+        for u in frontier:
+            for w in (*roadmap.succ[u], *roadmap.pred[u]):
+                if w in orphan:
+                    n = int(owner[u])
+                    claims[w] = min(claims.get(w, n), n)
+        for w, n in claims.items():
+            owner[w] = n
+            orphan.discard(w)
+        frontier = sorted(claims)
+    if orphan:
+        pos = base.positions[alive]
+        for v in sorted(orphan):
+            d2 = ((pos - roadmap.xy[v]) ** 2).sum(axis=1)
+            owner[v] = alive[int(np.argmin(d2))]
+    return SensorNetwork.from_owner(roadmap, base.positions, owner)
+
+
+def single_failures(roadmap: Roadmap, base: SensorNetwork) -> dict[int, SensorNetwork]:
+    """The re-partition for each single-node failure, precomputed as the partition is."""
+    if base.m < 2:
+        return {}
+    return {n: repartition(roadmap, base, {n}) for n in range(base.m)}
+
+
+@dataclass
+class Partitions:
+    """The live partition for a set of dead nodes: with ``precompute`` every single failure's
+    at once, others computed on first use (the same function, so the same result everywhere;
+    a process shell computes on first use: 25 nodes on the dense grid take about 0.6 s)."""
+
+    roadmap: Roadmap
+    base: SensorNetwork
+    precompute: bool = True
+    cache: dict[frozenset[int], SensorNetwork] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.cache[frozenset()] = self.base
+        if self.precompute:
+            for n, net in single_failures(self.roadmap, self.base).items():
+                self.cache[frozenset({n})] = net
+
+    def of(self, dead: Iterable[int]) -> SensorNetwork:
+        key = frozenset(dead)
+        net = self.cache.get(key)
+        if net is None:
+            net = self.cache[key] = repartition(self.roadmap, self.base, key)
+        return net
+
+
+@dataclass
+class Heartbeats:
+    """Which nodes are dead at a cycle: liveliness lost, or no heartbeat for more than
+    ``bound`` cycles. A node is back from the cycle after the one it was heard in again."""
+
+    nodes: int
+    bound: int = 2
+    last: dict[int, int] = field(default_factory=dict)
+    lost: set[int] = field(default_factory=set)
+
+    def heard(self, node: int, cycle: int) -> None:
+        """A heartbeat of ``node`` for ``cycle``."""
+        if cycle > self.last.get(node, -1):
+            self.last[node] = cycle
+        self.lost.discard(node)
+
+    def liveliness_lost(self, node: int) -> None:
+        self.lost.add(node)
+
+    def dead_at(self, cycle: int) -> frozenset[int]:
+        """The nodes taken as dead for planning ``cycle``."""
+        out = set(self.lost)
+        for n in range(self.nodes):
+            if cycle - self.last.get(n, -1) > self.bound:
+                out.add(n)
+        return frozenset(out)
+
+
+def changed_owners(old: SensorNetwork, new: SensorNetwork) -> Mapping[int, tuple[int, int]]:
+    """Vertex -> (old owner, new owner) for every vertex whose owner changed."""
+    diff = np.nonzero(np.asarray(old.owner) != np.asarray(new.owner))[0]
+    return {int(v): (int(old.owner[v]), int(new.owner[v])) for v in diff}
+
+
+@dataclass
+class Sightings:
+    """Where a node last saw each robot, and where it may have gone since (navigate.md "Node
+    failover"): the suspects of a region it adopts, and the robots it tells the new owner of
+    vertices that changed hands."""
+
+    #: robot -> its last seen vertex and every vertex it was sent to since
+    where: dict[int, set[int]] = field(default_factory=dict)
+    #: robot -> a vertex that changed hands where it may stand, told in every info until seen
+    handed: dict[int, int] = field(default_factory=dict)
+
+    def seen(self, robot: int, vertex: int) -> None:
+        self.where[robot] = {vertex}
+        self.handed.pop(robot, None)
+
+    def sent(self, robot: int, vertices: Iterable[int | None]) -> None:
+        """``robot`` may have been sent to ``vertices`` (a selection, an action)."""
+        self.where.setdefault(robot, set()).update(v for v in vertices if v is not None)
+
+    def suspects(self, gained: set[int]) -> set[int]:
+        """The robots that may stand on the vertices ``gained``."""
+        return {rid for rid, vs in self.where.items() if vs & gained}
+
+    def hand_over(self, moved: set[int]) -> None:
+        """Vertices ``moved`` changed hands to other nodes: tell their new owners who may be
+        there."""
+        for rid, vs in sorted(self.where.items()):
+            there = vs & moved
+            if there:
+                self.handed[rid] = min(there)
+
+    def reports(self) -> tuple[Report, ...]:
+        """The handed robots as reports placed on those vertices: only their new owner takes
+        them, as suspects of its dark vertices (every other node ignores a report on a vertex
+        its sender does not own)."""
+        return tuple(Report(rid, v, None, v, v) for rid, v in sorted(self.handed.items()))
+
+
+class LiveNodes:
+    """The nodes a process sees alive through their liveliness tokens (runtime.md "Failover"):
+    a node whose token was seen and then vanished is dead until a token of it is back (a
+    restart). The partition to plan or report on is ``Partitions.of(self.dead)``."""
+
+    def __init__(self, sink: queue.Queue[LivelinessEvent]) -> None:
+        self.sink = sink
+        self.seen: set[int] = set()
+        self.dead: frozenset[int] = frozenset()
+
+    def take(self) -> bool:
+        """Take the liveliness changes that came; whether the dead set changed."""
+        dead = set(self.dead)
+        while True:
+            try:
+                ev = self.sink.get_nowait()
+            except queue.Empty:
+                break
+            try:
+                name = parse_key(ev.key).name
+            except KeySchemeError:
+                continue
+            role, _, ident = (name or "").partition("/")
+            if role != "node" or not ident.isdigit():
+                continue
+            n = int(ident)
+            if ev.alive:
+                self.seen.add(n)
+                dead.discard(n)
+            elif n in self.seen:
+                dead.add(n)
+        changed = frozenset(dead) != self.dead
+        self.dead = frozenset(dead)
+        return changed
