@@ -1,223 +1,277 @@
-"""``netguide bench faults``: navigation under link faults in ``simulate``, as tables
-(navigate.md "Fault simulation", "Fail-safe under loss").
+"""``netguide bench faults``: the fault matrix, run in ``simulate`` and ``run``, as tables
+(bench.md "netguide bench faults"; navigate.md "Fault simulation", "Fail-safe under loss").
 
-A matrix of fault kind x intensity (loss on every link at several rates, 10 % loss in one
-phase at a time, duplicates, reordering, delays, a 20-cycle partition) on named deployments,
-a few seeds a cell, each run on the in-process engine next to the same deployment and seed
-without faults. ``bench.csv`` has one row per run; ``bench.md`` the table per deployment
-(robots arrived and stuck, cycles against the fault-free run, collisions by the independent
-validator, messages lost by cause) and the curve of cycles to finish against the loss rate
-(also drawn in ``loss.svg``).
+Every run goes through the path ``netguide simulate`` or ``netguide run`` takes (the mission's
+entry point writes a run directory under ``<out>/runs/``), in a worker process of its own, and
+its row is read from that run's ``summary.json``. A config or a mission that refuses a cell's
+faults gives a ``refused`` row with the error line. After each run the worker waits (bounded)
+for every process the run started to be gone and counts those left behind. Rows go to
+``bench-rows.jsonl`` as they finish; ``bench.csv``, ``bench.md`` and ``loss.svg`` at the end.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import multiprocessing as mp
-from collections.abc import Iterable, Sequence
+import os
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-DEPLOYMENTS: dict[str, dict[str, Any]] = {
-    "grid8-9-16": {
-        "roadmap": {"generator": "grid", "width": 8, "height": 8},
-        "sensors": {"count": 9},
-        "robots": {"count": 16, "scenario": "random", "on_arrival": "stay"},
-        "planner": {"budget_ms": 500},
-        "runtime": {"phase_timeout_ms": 300},
-    },
-    "dense-25-50": {
-        "roadmap": {"generator": "dense-grid"},
-        "sensors": {"count": 25},
-        "robots": {"count": 50, "scenario": "boundary", "on_arrival": "exit"},
-        "runtime": {"phase_timeout_ms": 300},
-    },
-}
-LOSS = (0.01, 0.05, 0.10, 0.20, 0.30)
-PHASES = ("ping", "report", "info", "candidates", "maxplus", "select", "check", "accel", "action")
+from netguide.launch.bench.faults_report import loss_svg, markdown
+from netguide.launch.bench.matrix import CELLS, DEPLOYMENTS, Deployment
+
+COLUMNS = [
+    "deployment", "mode", "cell", "seed", "status", "error", "robots", "arrived", "stuck",
+    "stuck_reason", "lost", "cycles", "cycles_free", "cycles_ratio", "collisions", "illegal",
+    "dropped", "dropped_by_cause", "faults_applied", "adoption_cycles", "patrol", "wall_s",
+    "left_behind",
+]  # fmt: skip
 
 
-def cells(nodes: int) -> list[tuple[str, list[dict[str, Any]]]]:
-    """The matrix's fault schedules for a deployment of ``nodes`` nodes, by name."""
-    out: list[tuple[str, list[dict[str, Any]]]] = [("none", [])]
-    out += [(f"loss {p:.0%}", [{"kind": "drop", "links": "*", "probability": p}]) for p in LOSS]
-    out += [
-        (f"loss 10% {ph}", [{"kind": "drop", "links": "*", "phases": [ph], "probability": 0.1}])
-        for ph in PHASES
-    ]
-    out += [
-        ("duplicate 10%", [{"kind": "duplicate", "links": "*", "probability": 0.1}]),
-        ("reorder 10%", [{"kind": "reorder", "links": "*", "probability": 0.1}]),
-        ("delay 50 ms", [{"kind": "delay", "links": "*", "ms": 50}]),
-        ("delay 200 ms", [{"kind": "delay", "links": "*", "ms": 200}]),
-        ("delay 400 ms 10%", [{"kind": "delay", "links": "*", "ms": 400, "probability": 0.1}]),
-    ]
-    half = [f"node/{n}" for n in range(nodes // 2)]
-    rest = [f"node/{n}" for n in range(nodes // 2, nodes)]
-    out.append(
-        ("partition 20 cycles", [{"kind": "partition", "groups": [half, rest], "cycles": [5, 24]}])
-    )
+@dataclass(frozen=True)
+class Job:
+    dep: Deployment
+    mode: str
+    cell: str
+    seed: int
+    faults: list[dict[str, Any]]
+    out: str
+
+
+def plan(
+    deployments: Sequence[str | Deployment],
+    modes: Sequence[str],
+    select: Sequence[str],
+    seeds: Sequence[int],
+) -> list[Job]:
+    """The runs of the matrix restricted to ``deployments``, ``modes`` and the cells whose name
+    starts with one of ``select`` (all when empty; the fault-free cell always, as the
+    reference). A patrol has one run a cell: its seed is its section's. A deployment is named
+    (:data:`DEPLOYMENTS`) or given."""
+    jobs = []
+    for d in deployments:
+        dep = d if isinstance(d, Deployment) else DEPLOYMENTS[d]
+        for mode in (m for m in modes if m in dep.modes):
+            for cell in CELLS:
+                faults = cell.for_deployment(dep)
+                if faults is None:
+                    continue
+                if (
+                    select
+                    and cell.name != "none"
+                    and not any(cell.name.startswith(s) for s in select)
+                ):
+                    continue
+                for s in seeds if dep.seeded else seeds[:1]:
+                    slug = re.sub(r"[^a-z0-9]+", "-", cell.name.lower()).strip("-")
+                    out = f"runs/{dep.name}-{mode}/{slug}/seed{s}"
+                    jobs.append(Job(dep, mode, cell.name, s, faults, out))
+    return jobs
+
+
+def _descendants(pid: int) -> list[int]:
+    """The live processes below ``pid`` (from /proc; zombies do not count)."""
+    parent: dict[int, int] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if fields[0] != "Z":
+            parent[int(entry)] = int(fields[1])
+    out, frontier = [], [pid]
+    while frontier:
+        p = frontier.pop()
+        kids = [c for c, pp in parent.items() if pp == p]
+        out += kids
+        frontier += kids
     return out
 
 
-def run_one(
-    deployment: str, faults: list[dict[str, Any]], seed: int, failsafe: bool = True
-) -> dict[str, Any]:
-    """One simulated run: what arrived, how long it took, what met, what was lost."""
+def left_behind(bound_s: float = 10.0) -> int:
+    """Processes this one started that are still alive after up to ``bound_s`` seconds."""
+    end = time.monotonic() + bound_s
+    while True:
+        left = _descendants(os.getpid())
+        if not left or time.monotonic() > end:
+            return len(left)
+        time.sleep(0.1)
+
+
+def _config(dep: Deployment, job: Job) -> dict[str, Any]:
+    data = {**dep.data, "faults": job.faults}
+    if dep.seeded:
+        data["seed"] = job.seed
+    return data
+
+
+def run_job(job: Job, root: Path) -> dict[str, Any]:
+    """One run of the matrix: its row."""
     from netguide.launch.config.model import load_config
-    from netguide.launch.navigation.simulate import (
-        build_network,
-        monitor_collisions,
-        simulate_navigation,
-    )
-    from netguide.launch.scenarios import build_problem
+    from netguide.launch.errors import InputError
+    from netguide.launch.missions import run_deployment, simulate_mission
 
-    data = {**DEPLOYMENTS[deployment], "seed": seed, "faults": faults}
-    cfg = load_config(None, defaults=data)
-    problem = build_problem(cfg, None)
-    res = simulate_navigation(
-        cfg, problem, build_network(cfg, problem), count_bytes=False, failsafe=failsafe
-    )
-    collisions, check = monitor_collisions(problem, res.frames)
-    lost = (res.faults or {}).get("lost", {})
-    return {
-        "robots": len(problem.starts),
-        "arrived": len(problem.starts) - len(res.stuck_robots),
-        "stuck": len(res.stuck_robots),
-        "cycles": len(res.frames) - 1,
-        "collisions": collisions,
-        "illegal": len(check.illegal_moves) + len(check.illegal_appearances),
-        "lost": sum(lost.values()),
-        "lost_by_cause": " ".join(f"{k}={v}" for k, v in sorted(lost.items())),
+    dep = job.dep
+    row: dict[str, Any] = {k: None for k in COLUMNS}
+    row.update(deployment=dep.name, mode=job.mode, cell=job.cell, seed=job.seed)
+    out = root / job.out
+    t0 = time.monotonic()
+    try:
+        cfg = load_config(None, defaults=_config(dep, job))
+        entry = simulate_mission if job.mode == "simulate" else run_deployment
+        summary = entry(cfg, None, out)
+        row["status"] = "ok"
+    except InputError as err:
+        row.update(status="refused", error=str(err).splitlines()[0])
+        summary = None
+    except Exception as err:  # a crashed run is a row, not a crashed bench
+        row.update(status="error", error=f"{type(err).__name__}: {str(err).splitlines()[:1]}")
+        summary = None
+    row["wall_s"] = round(time.monotonic() - t0, 1)
+    if summary is None and (out / "summary.json").is_file():
+        summary = json.loads((out / "summary.json").read_text())
+    if summary is not None:
+        row.update(figures(dep, summary))
+    row["left_behind"] = left_behind() if job.mode == "run" else 0
+    return row
+
+
+def _count(d: Any) -> int:
+    if isinstance(d, dict):
+        return sum(_count(v) for v in d.values())
+    return int(d) if isinstance(d, int | float) else 0
+
+
+def adoption(summary: dict[str, Any]) -> str | None:
+    """Cycles from a node's death to its region's adoption, when the run reports them
+    (``adoption_cycles`` at the top level or under ``failover``: a number or a list)."""
+    for where in (summary, summary.get("failover") or {}):
+        v = where.get("adoption_cycles") if isinstance(where, dict) else None
+        if v is not None:
+            return " ".join(str(x) for x in v) if isinstance(v, list) else str(v)
+    return None
+
+
+def figures(dep: Deployment, s: dict[str, Any]) -> dict[str, Any]:
+    """A row's figures from a run's ``summary.json``."""
+    dropped = s.get("dropped") or s.get("lost") or {}
+    lost = s.get("lost_robots")
+    row: dict[str, Any] = {
+        "robots": s.get("robots"),
+        "collisions": s.get("collisions"),
+        "illegal": s.get("illegal_moves", 0),
+        "dropped": _count(dropped),
+        "dropped_by_cause": " ".join(f"{k}={_count(v)}" for k, v in sorted(dropped.items())),
+        "faults_applied": _count(s.get("faults") or {}),
+        "adoption_cycles": adoption(s),
+        "lost": len(lost) if isinstance(lost, list) else None,
     }
+    if dep.mission == "navigate":
+        row.update(
+            arrived=s.get("arrived"),
+            stuck=len(s.get("stuck_robots") or []),
+            stuck_reason=s.get("stuck_reason"),
+            cycles=s.get("cycles"),
+        )
+    elif dep.mission == "area-patrol":
+        events = s.get("events") or []
+        flood = (s.get("runtime") or {}).get("flood") or {}
+        row["cycles"] = (s.get("runtime") or {}).get("patrol_cycles")
+        row["patrol"] = (
+            f"events handled {sum(1 for e in events if e.get('handled') is not None)}/"
+            f"{len(events)}, on time {sum(1 for e in events if e.get('handled_on_time'))}, "
+            f"late floods {len(flood.get('late') or [])}, "
+            f"max lateness {flood.get('max_lateness_cycles')} cycles"
+        )
+    else:
+        row["cycles"] = s.get("cycles_run")
+        row["patrol"] = (
+            f"overlaps {s.get('collisions')}, robots at the end {s.get('final_robots')}, "
+            f"retries {s.get('retries_total')}"
+        )
+    return row
 
 
-def _job(args: tuple[str, str, list[dict[str, Any]], int]) -> dict[str, Any]:
-    deployment, cell, faults, seed = args
-    return {
-        "deployment": deployment,
-        "cell": cell,
-        "seed": seed,
-        **run_one(deployment, faults, seed),
+def _visits(root: Path, job_out: str) -> list[str] | None:
+    path = root / job_out / "visits.csv"
+    return path.read_text().splitlines() if path.is_file() else None
+
+
+def _compare(
+    rows: list[dict[str, Any]], jobs: dict[tuple[str, str, str, int], Job], root: Path
+) -> None:
+    """Cycles against the same seed's fault-free run; the area patrol's visits against it."""
+    free = {
+        (r["deployment"], r["mode"], r["seed"]): r
+        for r in rows
+        if r["cell"] == "none" and r["status"] == "ok"
     }
+    for r in rows:
+        base = free.get((r["deployment"], r["mode"], r["seed"]))
+        if base is None or r["status"] != "ok":
+            continue
+        r["cycles_free"] = base["cycles"]
+        if r["cycles"] is not None and base["cycles"]:
+            r["cycles_ratio"] = round(r["cycles"] / base["cycles"], 3)
+        job = jobs[(r["deployment"], r["mode"], r["cell"], r["seed"])]
+        if job.dep.mission == "area-patrol" and r["cell"] != "none":
+            key = (r["deployment"], r["mode"], "none", r["seed"])
+            mine = _visits(root, job.out)
+            same = mine is not None and mine == _visits(root, jobs[key].out)
+            r["patrol"] = f"visits {'same' if same else 'differ'}; {r['patrol']}"
+
+
+def _job(args: tuple[Job, str]) -> dict[str, Any]:
+    job, root = args
+    return run_job(job, Path(root))
 
 
 def bench_faults(
-    out: Path,
-    *,
-    deployments: Sequence[str],
-    seeds: int,
-    jobs: int,
-    only: Sequence[str] = (),
-    progress: bool = False,
+    out: Path, jobs: list[Job], *, workers: int, progress: bool = False
 ) -> list[dict[str, Any]]:
-    """Run the matrix (``only``: the cells whose name starts with one of these, and the
-    fault-free run) and write ``bench.csv``, ``bench.md`` and ``loss.svg`` into ``out``."""
-    todo = []
-    for dep in deployments:
-        nodes = int(DEPLOYMENTS[dep]["sensors"]["count"])
-        for cell, faults in cells(nodes):
-            if only and cell != "none" and not any(cell.startswith(o) for o in only):
-                continue
-            todo += [(dep, cell, faults, s) for s in range(1, seeds + 1)]
-    rows: list[dict[str, Any]] = []
-    with mp.get_context("spawn").Pool(jobs) as pool:
-        for i, row in enumerate(pool.imap(_job, todo), 1):
-            rows.append(row)
-            if progress:
-                print(f"\r{i}/{len(todo)} runs", end="", flush=True)
-    if progress:
-        print()
-    free = {(r["deployment"], r["seed"]): r["cycles"] for r in rows if r["cell"] == "none"}
-    for r in rows:
-        base = free[(r["deployment"], r["seed"])]
-        r["cycles_free"] = base
-        r["cycles_ratio"] = round(r["cycles"] / base, 3) if base else None
+    """Run ``jobs`` (simulate runs ``workers`` at a time, run-mode runs one at a time, each in a
+    fresh process) and write ``bench-rows.jsonl``, ``bench.csv``, ``bench.md`` and
+    ``loss.svg`` into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    sim = [j for j in jobs if j.mode == "simulate"]
+    real = [j for j in jobs if j.mode != "simulate"]
+    ctx = mp.get_context("spawn")
+    with (out / "bench-rows.jsonl").open("w") as log:
+        for batch, n in ((sim, workers), (real, 1)):
+            if not batch:
+                continue
+            with ctx.Pool(n, maxtasksperchild=1) as pool:
+                for row in pool.imap(_job, [(j, str(out)) for j in batch]):
+                    rows.append(row)
+                    log.write(json.dumps(row) + "\n")
+                    log.flush()
+                    if progress:
+                        print(
+                            f"{len(rows)}/{len(jobs)} {row['deployment']} {row['mode']} "
+                            f"{row['cell']} seed {row['seed']}: {row['status']} "
+                            f"arrived {row['arrived']} cycles {row['cycles']} "
+                            f"collisions {row['collisions']} wall {row['wall_s']} s",
+                            flush=True,
+                        )
+    _compare(rows, {(j.dep.name, j.mode, j.cell, j.seed): j for j in jobs}, out)
     with (out / "bench.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
         w.writeheader()
         w.writerows(rows)
-    (out / "bench.md").write_text(markdown(rows, deployments))
-    (out / "loss.svg").write_text(loss_svg(rows, deployments))
+    (out / "bench.md").write_text(markdown(rows))
+    (out / "loss.svg").write_text(loss_svg(rows))
     return rows
 
 
-def _mean(xs: Iterable[float]) -> float:
-    v = list(xs)
-    return sum(v) / len(v) if v else float("nan")
-
-
-def markdown(rows: list[dict[str, Any]], deployments: Sequence[str]) -> str:
-    lines = ["# `netguide bench faults` (simulate)", ""]
-    for dep in deployments:
-        mine = [r for r in rows if r["deployment"] == dep]
-        lines += [
-            f"## {dep}",
-            "",
-            "| faults | runs | arrived (mean) | stuck runs | cycles / fault-free | collisions | illegal | lost (mean) |",
-            "|---|---|---|---|---|---|---|---|",
-        ]
-        for cell in dict.fromkeys(r["cell"] for r in mine):
-            rs = [r for r in mine if r["cell"] == cell]
-            lines.append(
-                f"| {cell} | {len(rs)} | {_mean(r['arrived'] for r in rs):.1f} / {rs[0]['robots']} "
-                f"| {sum(1 for r in rs if r['stuck'])} | {_mean(r['cycles_ratio'] for r in rs):.2f} "
-                f"| {sum(r['collisions'] for r in rs)} | {sum(r['illegal'] for r in rs)} "
-                f"| {_mean(r['lost'] for r in rs):.0f} |"
-            )
-        lines.append("")
-    lines += [
-        "## Cycles to finish against loss on every link",
-        "",
-        "| loss | " + " | ".join(deployments) + " |",
-    ]
-    lines.append("|---|" + "---|" * len(deployments))
-    for p in (0.0, *LOSS):
-        cell = "none" if p == 0 else f"loss {p:.0%}"
-        vals = [
-            _mean(r["cycles"] for r in rows if r["deployment"] == d and r["cell"] == cell)
-            for d in deployments
-        ]
-        lines.append(f"| {p:.0%} | " + " | ".join(f"{v:.1f}" for v in vals) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def loss_svg(rows: list[dict[str, Any]], deployments: Sequence[str]) -> str:
-    """Cycles to finish (mean over seeds) against the loss rate, one line per deployment."""
-    rates = (0.0, *LOSS)
-    series = {
-        d: [
-            _mean(
-                r["cycles"]
-                for r in rows
-                if r["deployment"] == d and r["cell"] == ("none" if p == 0 else f"loss {p:.0%}")
-            )
-            for p in rates
-        ]
-        for d in deployments
-    }
-    top = max((v for vs in series.values() for v in vs), default=1.0) or 1.0
-    w, h, m = 480, 300, 40
-
-    def xy(p: float, v: float) -> str:
-        return f"{m + p / max(rates) * (w - 2 * m):.1f},{h - m - v / top * (h - 2 * m):.1f}"
-
-    colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"]
-    parts = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-size="11">',
-        f'<line x1="{m}" y1="{h - m}" x2="{w - m}" y2="{h - m}" stroke="black"/>',
-        f'<line x1="{m}" y1="{m}" x2="{m}" y2="{h - m}" stroke="black"/>',
-        f'<text x="{w / 2}" y="{h - 8}" text-anchor="middle">loss on every link</text>',
-        f'<text x="8" y="{m - 10}">cycles (max {top:.0f})</text>',
-    ]
-    for p in rates:
-        x = xy(p, 0).split(",")[0]
-        parts.append(f'<text x="{x}" y="{h - m + 14}" text-anchor="middle">{p:.0%}</text>')
-    for i, (d, vs) in enumerate(series.items()):
-        c = colours[i % len(colours)]
-        pts = " ".join(xy(p, v) for p, v in zip(rates, vs, strict=True))
-        parts.append(f'<polyline fill="none" stroke="{c}" stroke-width="2" points="{pts}"/>')
-        parts.append(f'<text x="{w - m - 100}" y="{m + 14 * i}" fill="{c}">{d}</text>')
-    parts.append("</svg>")
-    return "\n".join(parts) + "\n"
+def unsafe(rows: list[dict[str, Any]]) -> int:
+    """Collisions and illegal moves over every row."""
+    return sum((r["collisions"] or 0) + (r["illegal"] or 0) for r in rows)

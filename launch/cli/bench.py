@@ -39,10 +39,14 @@ def register(sub: Any) -> None:
     rt.set_defaults(func=cmd_runtime)
     fl = bsub.add_parser(
         "faults",
-        help="navigation under link faults in simulate: fault kind x intensity",
-        description="Runs every deployment under loss, per-phase loss, duplicates, reordering, "
-        "delays and a partition, a few seeds a cell, and writes bench.csv, bench.md and loss.svg "
-        "(cycles to finish against the loss rate).",
+        help="navigation and the patrols under faults: fault kind x intensity, or random "
+        "fault schedules",
+        description="Runs the named deployments under loss (every link, per phase), delays, "
+        "duplicates, reordering, a partition, a malformed-message flood, node and robot kills, "
+        "pauses, restarts and actuation faults, navigation in simulate and run, the patrols in "
+        "run, a few seeds a cell, and writes bench.csv, bench.md and loss.svg (cycles to finish "
+        "against the loss rate). With --schedules N: the property test's random fault "
+        "schedules, collisions and the fraction arrived.",
     )
     _faults_args(fl)
     fl.set_defaults(func=cmd_faults)
@@ -98,23 +102,68 @@ def _navigate_args(nav: argparse.ArgumentParser) -> None:
 
 
 def _faults_args(fl: argparse.ArgumentParser) -> None:
+    from netguide.launch.bench.matrix import DEPLOYMENTS
+
     fl.add_argument("--out", type=Path, default=Path("bench-faults"), help="output directory")
-    fl.add_argument("--seeds", type=int, default=3, help="seeds per cell")
-    fl.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs in parallel")
+    fl.add_argument(
+        "--seeds", default="3", help="seeds per cell: N (1..N), A-B or A,B,... (default 3)"
+    )
+    fl.add_argument(
+        "--jobs", type=int, default=os.cpu_count() or 1, help="simulate runs in parallel"
+    )
     fl.add_argument(
         "--deployment",
         action="append",
         default=[],
-        choices=["grid8-9-16", "dense-25-50"],
-        help="only these deployments (repeatable; default: all)",
+        choices=list(DEPLOYMENTS),
+        help="only these deployments (repeatable; default: the two navigation ones and both "
+        "patrols)",
     )
     fl.add_argument(
+        "--mode",
+        action="append",
+        default=[],
+        choices=["simulate", "run"],
+        help="only this mode (repeatable; default both; the patrols run in 'run' only)",
+    )
+    fl.add_argument(
+        "--select",
         "--cell",
         action="append",
         default=[],
         metavar="PREFIX",
-        help="only the cells whose name starts with PREFIX, e.g. 'loss 10%%' (repeatable)",
+        help="only the cells whose name starts with PREFIX, e.g. 'loss 10%%' (repeatable; the "
+        "fault-free cell always runs)",
     )
+    fl.add_argument(
+        "--schedules",
+        type=int,
+        metavar="N",
+        help="instead of the matrix: N random fault schedules of the property test",
+    )
+    fl.add_argument(
+        "--rule",
+        choices=["on", "off"],
+        default="on",
+        help="--schedules: the fail-safe rule on (default) or off (shows the bench finds "
+        "collisions)",
+    )
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        if "," in text:
+            seeds = [int(x) for x in text.split(",")]
+        elif "-" in text:
+            a, b = (int(x) for x in text.split("-", 1))
+            seeds = list(range(a, b + 1))
+        else:
+            seeds = list(range(1, int(text) + 1))
+    except ValueError:
+        seeds = []
+    if not seeds or min(seeds) < 0:
+        raise InputError(f"--seeds {text}: expected N, A-B or A,B,... of non-negative seeds")
+    return seeds
 
 
 def _planner(items: list[str]) -> dict[str, Any]:
@@ -162,17 +211,46 @@ def cmd_navigate(args: argparse.Namespace) -> int:
 
 
 def cmd_faults(args: argparse.Namespace) -> int:
-    from netguide.launch.bench.faults import DEPLOYMENTS, bench_faults
+    if args.jobs < 1:
+        raise InputError("--jobs must be at least 1")
+    if args.schedules is not None:
+        return _schedules(args)
+    from netguide.launch.bench.faults import bench_faults, plan, unsafe
+    from netguide.launch.bench.matrix import DEPLOYMENTS
 
-    if args.seeds < 1 or args.jobs < 1:
-        raise InputError("--seeds and --jobs must be at least 1")
-    deps = args.deployment or list(DEPLOYMENTS)
-    rows = bench_faults(
-        args.out, deployments=deps, seeds=args.seeds, jobs=args.jobs, only=args.cell, progress=True
+    jobs = plan(
+        args.deployment or list(DEPLOYMENTS),
+        args.mode or ["simulate", "run"],
+        args.select,
+        _seeds(args.seeds),
     )
-    bad = sum(r["collisions"] + r["illegal"] for r in rows)
-    print(f"{args.out}/bench.md: {len(rows)} runs, {bad} collisions or illegal moves")
+    if not jobs:
+        raise InputError("bench faults: no cell matches --deployment, --mode and --select")
+    rows = bench_faults(args.out, jobs, workers=args.jobs, progress=True)
+    bad = unsafe(rows)
+    refused = sum(1 for r in rows if r["status"] == "refused")
+    failed = sum(1 for r in rows if r["status"] == "error")
+    left = sum(r["left_behind"] or 0 for r in rows)
+    print(
+        f"{args.out}/bench.md: {len(rows)} runs ({refused} refused, {failed} failed), "
+        f"{bad} collisions or illegal moves, {left} processes left behind"
+    )
     return 1 if bad else 0
+
+
+def _schedules(args: argparse.Namespace) -> int:
+    from netguide.launch.bench.schedules import bench_schedules
+
+    if args.schedules < 1:
+        raise InputError("--schedules must be at least 1")
+    seed = _seeds(args.seeds)[0] if args.seeds != "3" else 1
+    res = bench_schedules(
+        args.schedules, seed=seed, failsafe=args.rule == "on", jobs=args.jobs, progress=True
+    )
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "schedules.json").write_text(json.dumps(res, indent=2) + "\n")
+    print(json.dumps(res))
+    return 1 if res["collisions"] or res["illegal_moves"] else 0
 
 
 def cmd_runtime(args: argparse.Namespace) -> int:

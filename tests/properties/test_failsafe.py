@@ -1,7 +1,8 @@
 """Random fault schedules on small deployments never make the planners collide
 (docs/navigate.md "Fail-safe under loss", "Fault simulation").
 
-Each example is a config: a small grid, a few nodes and robots, and a random list of link
+Each example is a config from the generator ``netguide bench faults --schedules`` runs too
+(launch/bench/schedules.py): a small grid, a few nodes and robots, and a random list of link
 faults (drop, delay, duplicate, reorder, partition on random links, phases, probabilities and
 windows). It runs on the in-process engine and its frames go through the independent
 ``validate_plan()``. A failing example is written out as a config that replays it with
@@ -11,12 +12,14 @@ windows). It runs on the in-process engine and its frames go through the indepen
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from hypothesis import HealthCheck, find, given, settings
 from hypothesis import strategies as st
 
+from netguide.launch.bench.schedules import schedule
 from netguide.launch.config.model import Config, dump_config, load_config
 from netguide.launch.navigation.simulate import (
     NavResult,
@@ -27,55 +30,36 @@ from netguide.launch.navigation.simulate import (
 from netguide.launch.scenarios import Problem, build_problem
 from netguide.launch.validate import PlanCheck
 
-PHASES = ["ping", "report", "info", "candidates", "maxplus", "select", "check", "accel", "action"]
-LINKS = ["*", "node/*->node/*", "robot/*->*", "node/*->robot/*", "node/*->*"]
+T = TypeVar("T")
 
 
-@st.composite
-def link_fault(draw: st.DrawFn, nodes: int, cycles: int) -> dict[str, Any]:
-    kind = draw(st.sampled_from(["drop", "drop", "delay", "duplicate", "reorder", "partition"]))
-    window = draw(
-        st.none()
-        | st.tuples(st.integers(0, cycles), st.integers(0, cycles)).map(lambda t: sorted(t))
-    )
-    if kind == "partition":
-        split = draw(st.integers(1, nodes - 1))
-        names = [f"node/{n}" for n in draw(st.permutations(range(nodes)))]
-        f: dict[str, Any] = {"kind": kind, "groups": [names[:split], names[split:]]}
-    else:
-        a, b = draw(st.integers(0, nodes - 1)), draw(st.integers(0, nodes - 1))
-        links = draw(st.sampled_from([*LINKS, f"node/{a}->node/{b}", f"node/{a}->*"]))
-        f = {"kind": kind, "links": links, "probability": draw(st.floats(0.05, 0.6))}
-        phases = draw(st.none() | st.lists(st.sampled_from(PHASES), min_size=1, max_size=3))
-        if phases is not None:
-            f["phases"] = sorted(set(phases))
-        if kind == "delay":
-            f["ms"] = draw(st.sampled_from([100.0, 300.0, 900.0]))
-    if window is not None:
-        f["cycles"] = window
-    return f
+class HypothesisChooser:
+    """The generator's choices drawn by hypothesis, so a failing schedule shrinks."""
+
+    def __init__(self, draw: st.DrawFn) -> None:
+        self.draw = draw
+
+    def integer(self, lo: int, hi: int) -> int:
+        return self.draw(st.integers(lo, hi))
+
+    def real(self, lo: float, hi: float) -> float:
+        return self.draw(st.floats(lo, hi))
+
+    def choice(self, options: Sequence[T]) -> T:
+        return self.draw(st.sampled_from(options))
+
+    def flag(self) -> bool:
+        return self.draw(st.booleans())
+
+    def permutation(self, items: Sequence[T]) -> list[T]:
+        return self.draw(st.permutations(list(items)))
 
 
 @st.composite
 def schedules(draw: st.DrawFn) -> dict[str, Any]:
-    """One small deployment with a random fault schedule, as config data."""
-    side = draw(st.integers(6, 8))
-    nodes = draw(st.integers(4, 9).filter(lambda n: (side, n) != (6, 7)))  # 6x6: a node empty
-    cycles = 25
-    return {
-        "seed": draw(st.integers(1, 10_000)),
-        "roadmap": {"generator": "grid", "width": side, "height": side, "obstacles": 0.0},
-        "sensors": {"count": nodes},
-        "robots": {
-            "count": draw(st.integers(6, 12)),
-            "scenario": "random",
-            "on_arrival": draw(st.sampled_from(["stay", "exit"])),
-        },
-        "planner": {"max_iterations": 8},
-        "runtime": {"phase_timeout_ms": 300.0},
-        "limits": {"max_cycles": cycles, "stall_cycles": 15},
-        "faults": draw(st.lists(link_fault(nodes, cycles), min_size=1, max_size=3)),
-    }
+    """One small deployment with a random fault schedule, as config data (the bench's
+    generator, :func:`netguide.launch.bench.schedules.schedule`)."""
+    return schedule(HypothesisChooser(draw))
 
 
 def run(data: dict[str, Any], *, failsafe: bool) -> tuple[Config, Problem, NavResult, PlanCheck]:
