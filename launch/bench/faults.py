@@ -19,6 +19,7 @@ import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +51,7 @@ def plan(
     seeds: Sequence[int],
 ) -> list[Job]:
     """The runs of the matrix restricted to ``deployments``, ``modes`` and the cells whose name
-    starts with one of ``select`` (all when empty; the fault-free cell always, as the
+    matches one of the patterns ``select`` (``fnmatch``; all when empty; the fault-free cell always, as the
     reference). A patrol has one run a cell: its seed is its section's. A deployment is named
     (:data:`DEPLOYMENTS`) or given."""
     jobs = []
@@ -64,7 +65,7 @@ def plan(
                 if (
                     select
                     and cell.name != "none"
-                    and not any(cell.name.startswith(s) for s in select)
+                    and not any(fnmatchcase(cell.name, s) for s in select)
                 ):
                     continue
                 for s in seeds if dep.seeded else seeds[:1]:

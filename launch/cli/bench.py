@@ -131,8 +131,9 @@ def _faults_args(fl: argparse.ArgumentParser) -> None:
         "--cell",
         action="append",
         default=[],
-        metavar="PREFIX",
-        help="only the cells whose name starts with PREFIX, e.g. 'loss 10%%' (repeatable; the "
+        metavar="PATTERN",
+        help="only the cells whose name matches PATTERN (a glob: 'loss 10%%' is that cell, "
+        "'loss 10%% *' the per-phase ones, 'node*' every node fault; repeatable; the "
         "fault-free cell always runs)",
     )
     fl.add_argument(

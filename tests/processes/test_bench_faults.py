@@ -29,7 +29,7 @@ TINY = Deployment(
 
 
 def test_tiny_cells_in_simulate_and_run(tmp_path: Path) -> None:
-    jobs = plan([TINY], ["simulate", "run"], ["loss 10%", "node kill"], [1])
+    jobs = plan([TINY], ["simulate", "run"], ["loss 10%*", "node kill"], [1])
     # the fault-free reference, 10 % loss on every link and in each phase, a node kill
     assert {j.cell for j in jobs} == {"none", "loss 10%", "node kill"} | {
         c.name for c in CELLS if c.name.startswith("loss 10% ")
