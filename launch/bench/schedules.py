@@ -12,10 +12,12 @@ windows). A run goes through the independent ``validate_plan()``.
 
 from __future__ import annotations
 
+import json
 import multiprocessing as mp
 import random
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
 PHASES = ["ping", "report", "info", "candidates", "maxplus", "select", "check", "accel", "action"]
@@ -148,18 +150,31 @@ def _one(args: tuple[int, int, bool]) -> dict[str, Any]:
 
 
 def bench_schedules(
-    n: int, *, seed: int = 1, failsafe: bool = True, jobs: int = 1, progress: bool = False
+    n: int,
+    *,
+    seed: int = 1,
+    failsafe: bool = True,
+    jobs: int = 1,
+    log: Path | None = None,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Run ``n`` random schedules: wall time, collisions, illegal moves, the fraction of robots
-    arrived, of runs stuck, and runs whose stuck report did not name the robots short."""
+    arrived, of runs stuck, and runs whose stuck report did not name the robots short (each
+    run's row appended to ``log`` as it finishes)."""
     t0 = time.monotonic()
     rows: list[dict[str, Any]] = []
     todo = [(seed, i, failsafe) for i in range(n)]
+    fh = log.open("w") if log is not None else None
     with mp.get_context("spawn").Pool(jobs) as pool:
         for k, row in enumerate(pool.imap_unordered(_one, todo, chunksize=4), 1):
             rows.append(row)
+            if fh is not None:
+                fh.write(json.dumps({**row, "wall_s": round(time.monotonic() - t0, 1)}) + "\n")
+                fh.flush()
             if progress and k % 20 == 0:
                 print(f"\r{k}/{n} schedules", end="", flush=True)
+    if fh is not None:
+        fh.close()
     if progress:
         print()
     robots = sum(r["robots"] for r in rows) or 1

@@ -245,10 +245,15 @@ def _schedules(args: argparse.Namespace) -> int:
     if args.schedules < 1:
         raise InputError("--schedules must be at least 1")
     seed = _seeds(args.seeds)[0] if args.seeds != "3" else 1
-    res = bench_schedules(
-        args.schedules, seed=seed, failsafe=args.rule == "on", jobs=args.jobs, progress=True
-    )
     args.out.mkdir(parents=True, exist_ok=True)
+    res = bench_schedules(
+        args.schedules,
+        seed=seed,
+        failsafe=args.rule == "on",
+        jobs=args.jobs,
+        log=args.out / "schedules-rows.jsonl",
+        progress=True,
+    )
     (args.out / "schedules.json").write_text(json.dumps(res, indent=2) + "\n")
     print(json.dumps(res))
     return 1 if res["collisions"] or res["illegal_moves"] else 0
