@@ -106,7 +106,9 @@ def _faults_args(fl: argparse.ArgumentParser) -> None:
 
     fl.add_argument("--out", type=Path, default=Path("bench-faults"), help="output directory")
     fl.add_argument(
-        "--seeds", default="3", help="seeds per cell: N (1..N), A-B or A,B,... (default 3)"
+        "--seeds",
+        help="seeds per cell: N (1..N), A-B or A,B,... (default 3); --schedules: the seed of "
+        "the schedules' draws (default 1)",
     )
     fl.add_argument(
         "--jobs", type=int, default=os.cpu_count() or 1, help="simulate runs in parallel"
@@ -223,7 +225,7 @@ def cmd_faults(args: argparse.Namespace) -> int:
         args.deployment or list(DEPLOYMENTS),
         args.mode or ["simulate", "run"],
         args.select,
-        _seeds(args.seeds),
+        _seeds(args.seeds or "3"),
     )
     if not jobs:
         raise InputError("bench faults: no cell matches --deployment, --mode and --select")
@@ -244,7 +246,9 @@ def _schedules(args: argparse.Namespace) -> int:
 
     if args.schedules < 1:
         raise InputError("--schedules must be at least 1")
-    seed = _seeds(args.seeds)[0] if args.seeds != "3" else 1
+    if args.seeds is not None and not args.seeds.isdigit():
+        raise InputError(f"--seeds {args.seeds}: --schedules takes one seed, a number")
+    seed = int(args.seeds or 1)
     args.out.mkdir(parents=True, exist_ok=True)
     res = bench_schedules(
         args.schedules,

@@ -1,0 +1,62 @@
+"""The fault matrix and the schedule generator of ``netguide bench faults`` as data: every
+cell's faults are valid config items (bar kinds the grammar does not have yet), a schedule
+replays from its seed (bench.md "netguide bench faults")."""
+
+from __future__ import annotations
+
+import pytest
+
+from netguide.launch.bench.faults import adoption, plan
+from netguide.launch.bench.matrix import CELLS, DEPLOYMENTS, LOSS, PHASES
+from netguide.launch.bench.schedules import RandomChooser, schedule
+from netguide.runtime.faults import parse_faults
+
+KNOWN = {
+    "drop",
+    "delay",
+    "duplicate",
+    "reorder",
+    "garbage",
+    "partition",
+    "kill",
+    "pause",
+    "restart",
+}
+
+
+@pytest.mark.parametrize("dep", list(DEPLOYMENTS))
+def test_every_cell_is_a_fault_list(dep: str) -> None:
+    d = DEPLOYMENTS[dep]
+    for cell in CELLS:
+        faults = cell.for_deployment(d)
+        if faults is None:
+            continue
+        if {f["kind"] for f in faults} <= KNOWN:
+            assert len(parse_faults(faults)) == len(faults), cell.name
+        else:
+            with pytest.raises(ValueError):
+                parse_faults(faults)
+
+
+def test_the_matrix_rows() -> None:
+    names = [c.name for c in CELLS]
+    assert len(names) == len(set(names))
+    assert [f"loss {p:.0%}" for p in LOSS] == names[1:6]
+    assert {f"loss 10% {ph}" for ph in PHASES} <= set(names)
+    grid = plan(["grid8-9-16"], ["simulate", "run"], [], [1, 2, 3])
+    assert len(grid) == 2 * 3 * len(CELLS)
+    # a patrol runs in run mode only, once a cell, on the cells that apply to it
+    fence = plan(["fence-patrol"], ["simulate", "run"], ["loss 10%*"], [1, 2, 3])
+    assert [(j.mode, j.cell, j.seed) for j in fence] == [("run", "none", 1), ("run", "loss 10%", 1)]
+
+
+def test_schedules_replay_from_their_seed() -> None:
+    a, b = schedule(RandomChooser(7)), schedule(RandomChooser(7))
+    assert a == b and a != schedule(RandomChooser(8))
+    assert 1 <= len(a["faults"]) <= 3 and 4 <= a["sensors"]["count"] <= 9
+
+
+def test_adoption_is_read_when_present() -> None:
+    assert adoption({}) is None
+    assert adoption({"adoption_cycles": [2, 3]}) == "2 3"
+    assert adoption({"failover": {"adoption_cycles": 4}}) == "4"
