@@ -28,6 +28,11 @@ def _causes(rs: list[dict[str, Any]]) -> str:
     return " ".join(f"{k}={v / len(rs):.0f}" for k, v in sorted(total.items()))
 
 
+def _arrived(ok: list[dict[str, Any]]) -> str:
+    mean = _mean(r["arrived"] for r in ok)
+    return f"{mean:.1f} / {ok[0]['robots']}" if mean == mean else f"- / {ok[0]['robots']}"
+
+
 def _line(cell: str, rs: list[dict[str, Any]]) -> str:
     ok = [r for r in rs if r["status"] == "ok"]
     if not ok:
@@ -40,7 +45,7 @@ def _line(cell: str, rs: list[dict[str, Any]]) -> str:
     patrol = "; ".join(dict.fromkeys(r["patrol"] for r in ok if r["patrol"]))
     bad = "" if len(ok) == len(rs) else f" ({len(rs) - len(ok)} {rs[-1]['status']})"
     return (
-        f"| {cell} | {len(ok)}{bad} | {_mean(r['arrived'] for r in ok):.1f} / {ok[0]['robots']} "
+        f"| {cell} | {len(ok)}{bad} | {_arrived(ok)} "
         f"| {stuck}{' (' + '; '.join(reasons) + ')' if reasons else ''} "
         f"| {sum(lost) if lost else ''} | {_mean(r['cycles'] for r in ok):.1f} "
         f"| {_mean(r['cycles_ratio'] for r in ok):.2f} "
