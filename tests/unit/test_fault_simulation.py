@@ -11,7 +11,9 @@ import pytest
 import yaml
 from helpers_nav import config
 
-from netguide.launch.bench.faults import LOSS, cells, loss_svg, markdown
+from netguide.launch.bench.faults import COLUMNS
+from netguide.launch.bench.faults_report import loss_svg, markdown
+from netguide.launch.bench.matrix import CELLS, LOSS
 from netguide.launch.cli.main import main
 from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError
@@ -174,14 +176,17 @@ def test_simulate_writes_the_fault_counts_and_refuses_a_kill(
 
 
 def test_the_bench_matrix_and_its_tables() -> None:
-    names = [name for name, _ in cells(9)]
+    names = [c.name for c in CELLS]
     assert names[0] == "none" and "partition 20 cycles" in names
     assert {"loss 1%", "loss 30%", "loss 10% action", "duplicate 10%"} <= set(names)
     rows = [
         {
+            **{k: None for k in COLUMNS},
             "deployment": "d",
+            "mode": "simulate",
             "cell": c,
             "seed": 1,
+            "status": "ok",
             "robots": 4,
             "arrived": 4,
             "stuck": 0,
@@ -189,14 +194,18 @@ def test_the_bench_matrix_and_its_tables() -> None:
             "cycles_ratio": 1.0,
             "collisions": 0,
             "illegal": 0,
-            "lost": i,
+            "dropped_by_cause": f"drop={i}",
+            "wall_s": 1.0,
+            "left_behind": 0,
         }
         for i, c in enumerate(["none", *[f"loss {p:.0%}" for p in LOSS]])
     ]
-    md = markdown(rows, ["d"])
-    assert "| loss 30% | 1 | 4.0 / 4 | 0 | 1.00 | 0 | 0 | 5 |" in md
+    rows.append({**rows[1], "cell": "garbage", "status": "refused", "error": "no garbage"})
+    md = markdown(rows)
+    assert "| loss 30% | 1 | 4.0 / 4 | 0 |  | 15.0 | 1.00 | 0 | 0 | drop=5 |  | 1 | 0 |  |" in md
+    assert "| garbage | 1 | refused: no garbage |" in md
     assert "| 30% | 15.0 |" in md
-    assert loss_svg(rows, ["d"]).startswith("<svg")
+    assert loss_svg(rows).startswith("<svg")
 
 
 def test_a_robot_on_its_goal_is_gone_a_cycle_later_when_robots_exit() -> None:
