@@ -5,9 +5,14 @@ process left behind (bench.md "netguide bench faults")."""
 from __future__ import annotations
 
 import csv
+import dataclasses
+import json
+import subprocess
+import sys
 from pathlib import Path
 
-from netguide.launch.bench.faults import bench_faults, plan, unsafe
+import pytest
+
 from netguide.launch.bench.matrix import CELLS, DEPLOYMENTS, Deployment
 from netguide.launch.cli.main import main
 
@@ -28,32 +33,54 @@ TINY = Deployment(
 )
 
 
+#: the bench in a process of its own: its worker pool's semaphore tracker stays out of the
+#: test process (whose children other tests count)
+DRIVER = """
+import json, sys
+from pathlib import Path
+from netguide.launch.bench.faults import bench_faults, plan
+from netguide.launch.bench.matrix import Deployment
+dep = Deployment(**json.loads(sys.argv[1]))
+jobs = plan([dep], ["simulate", "run"], ["loss 10%*", "node kill"], [1])
+print(json.dumps(sorted({j.cell for j in jobs})))
+keep = [j for j in jobs if j.cell in ("none", "loss 10%") or (j.cell, j.mode) == ("node kill", "simulate")]
+bench_faults(Path(sys.argv[2]), keep, workers=2)
+"""
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "netguide.launch.cli.main", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+
+
 def test_tiny_cells_in_simulate_and_run(tmp_path: Path) -> None:
-    jobs = plan([TINY], ["simulate", "run"], ["loss 10%*", "node kill"], [1])
+    spec = json.dumps(dataclasses.asdict(TINY))
+    done = subprocess.run(
+        [sys.executable, "-c", DRIVER, spec, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
     # the fault-free reference, 10 % loss on every link and in each phase, a node kill
-    assert {j.cell for j in jobs} == {"none", "loss 10%", "node kill"} | {
+    assert set(json.loads(done.stdout.splitlines()[0])) == {"none", "loss 10%", "node kill"} | {
         c.name for c in CELLS if c.name.startswith("loss 10% ")
     }
-    keep = [
-        j
-        for j in jobs
-        if j.cell in ("none", "loss 10%") or (j.cell, j.mode) == ("node kill", "simulate")
-    ]
-    rows = bench_faults(tmp_path, keep, workers=2)
+    with (tmp_path / "bench.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
     by = {(r["mode"], r["cell"]): r for r in rows}
-    assert len(rows) == 5 and unsafe(rows) == 0
+    assert len(rows) == 5
+    assert all(r["collisions"] == "0" and r["illegal"] == "0" for r in rows if r["status"] == "ok")
     for mode in ("simulate", "run"):
         free, lossy = by[(mode, "none")], by[(mode, "loss 10%")]
         assert free["status"] == lossy["status"] == "ok", (free, lossy)
-        assert free["robots"] == 3 and free["cycles"] > 0 and free["cycles_ratio"] == 1.0
-        assert lossy["faults_applied"] > 0 and lossy["dropped"] > 0
+        assert free["robots"] == "3" and int(free["cycles"]) > 0 and free["cycles_ratio"] == "1.0"
+        assert int(lossy["faults_applied"]) > 0 and int(lossy["dropped"]) > 0
         assert lossy["cycles_free"] == free["cycles"]
-        assert free["left_behind"] == lossy["left_behind"] == 0
+        assert free["left_behind"] == lossy["left_behind"] == "0"
     assert (tmp_path / "runs/tiny-run/none/seed1/summary.json").is_file()
     refused = by[("simulate", "node kill")]
     assert refused["status"] == "refused" and "kill" in refused["error"]
-    with (tmp_path / "bench.csv").open() as fh:
-        assert len(list(csv.DictReader(fh))) == 5
     md = (tmp_path / "bench.md").read_text()
     assert "## tiny, run" in md and "refused: " in md
     assert "tiny simulate" in (tmp_path / "loss.svg").read_text()
@@ -62,7 +89,8 @@ def test_tiny_cells_in_simulate_and_run(tmp_path: Path) -> None:
 def test_fence_patrol_cell_in_run(tmp_path: Path) -> None:
     out = tmp_path / "bench"
     args = ["bench", "faults", "--out", str(out), "--deployment", "fence-patrol"]
-    assert main([*args, "--select", "loss 10%", "--seeds", "1"]) == 0
+    done = _cli(*args, "--select", "loss 10%", "--seeds", "1")
+    assert done.returncode == 0, done.stderr
     with (out / "bench.csv").open() as fh:
         rows = {r["cell"]: r for r in csv.DictReader(fh)}
     assert set(rows) == {"none", "loss 10%"}
@@ -73,8 +101,11 @@ def test_fence_patrol_cell_in_run(tmp_path: Path) -> None:
     assert DEPLOYMENTS["fence-patrol"].modes == ("run",)
 
 
-def test_schedules_bench_and_bad_options(tmp_path: Path, capsys) -> None:
-    assert main(["bench", "faults", "--schedules", "4", "--jobs", "1", "--out", str(tmp_path)]) == 0
+def test_schedules_bench_and_bad_options(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    done = _cli("bench", "faults", "--schedules", "4", "--jobs", "1", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
     assert '"schedules": 4' in (tmp_path / "schedules.json").read_text()
     assert main(["bench", "faults", "--seeds", "x"]) == 2
     assert "--seeds x" in capsys.readouterr().err
