@@ -37,6 +37,7 @@ class Status(StrEnum):
     QUEUED = "queued"  # waiting in the entry queue of its start vertex
     ACTIVE = "active"  # on the roadmap
     DONE = "done"  # left the roadmap at its goal
+    LOST = "lost"  # dead where it stands: an obstacle (navigate.md "Robot faults")
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,9 @@ class Report:
     ``prev`` is the vertex the robot came from on its last move (kept while it waits), so a
     first move back to it is a backtrack. A queued robot reports to the node owning its entry
     vertex with ``vertex=None``; ``queued_since`` orders the entry queue (FIFO, then id).
+    ``pending`` is the target of a move the robot carries out late, at the end of this cycle
+    (navigate.md "Robot faults"). A node's info carries a lost robot (``status`` ``lost``) on
+    each of the node's vertices where it may lie dead: an obstacle.
     """
 
     robot: RobotId
@@ -56,6 +60,8 @@ class Report:
     status: Status = Status.ACTIVE
     queued_since: int = 0
     waited: int = 0  # cycles since the robot last moved (0: it moved last cycle)
+    #: a move the robot is still to carry out (late), to this vertex: it holds both
+    pending: Vertex | None = None
 
 
 @dataclass(frozen=True)

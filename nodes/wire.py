@@ -58,6 +58,7 @@ def report_entry(r: p.Report) -> m.RobotReport:
         start=int(r.start),
         queued_since=int(r.queued_since),
         waited=int(r.waited),
+        pending=_opt(r.pending),
     )
 
 
@@ -73,6 +74,7 @@ def report_from_entry(e: m.RobotReport | m.Report) -> p.Report:
         status=p.Status(e.status),
         queued_since=e.queued_since,
         waited=e.waited,
+        pending=e.pending,
     )
 
 

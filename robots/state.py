@@ -7,6 +7,10 @@ and stays where it is without one. On reaching its goal it leaves the roadmap on
 (``on_arrival: exit``) or stays there as an obstacle (``on_arrival: stay``). A move to a vertex
 that is not a successor of the current one is refused (the robot stays), so a corrupted action
 cannot make it jump.
+
+An actuation fault (navigate.md "Robot faults") makes it skip a move (it stays, as without an
+action) or carry it out one cycle late: it then reports the move's target as ``pending``, and
+at the end of the next cycle carries out that move instead of whatever action came.
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ class RobotState:
     queued_since: int = 0
     refused: int = 0
     waited: int = 0
+    #: the target of a move to carry out at the end of the next cycle (late actuation)
+    pending: int | None = None
 
     def place(self) -> None:
         """Put the robot on its start vertex (the MAPF convention: present from cycle 0)."""
@@ -45,6 +51,7 @@ class RobotState:
             status=self.status,
             queued_since=self.queued_since,
             waited=self.waited,
+            pending=self.pending,
         )
 
     @property
@@ -52,9 +59,17 @@ class RobotState:
         """The vertex whose owner this robot answers: where it is, or its entry."""
         return self.vertex if self.vertex is not None else self.start
 
-    def apply(self, action: Action | None, succ: Sequence[Sequence[int]]) -> None:
-        """Execute one cycle's action (``None``: no action arrived, stay)."""
+    def apply(
+        self, action: Action | None, succ: Sequence[Sequence[int]], fault: str | None = None
+    ) -> None:
+        """Execute one cycle's action (``None``: no action arrived, stay); ``fault``
+        (``skip``, ``late``) is an actuation fault on a move of an active robot."""
         if self.status is Status.DONE:
+            return
+        if self.pending is not None:  # the late move of the last cycle, whatever came now
+            self.prev, self.vertex = self.vertex, self.pending
+            self.pending = None
+            self.waited = 0
             return
         if self.status is Status.ACTIVE and self.vertex == self.goal and self.on_arrival == "exit":
             self.status = Status.DONE
@@ -75,6 +90,11 @@ class RobotState:
         if cur is None or action.target not in succ[cur] or action.kind == "enter":
             self.refused += 1
             self.waited += 1
+            return
+        if fault is not None:
+            self.waited += 1
+            if fault == "late":
+                self.pending = action.target
             return
         self.prev = cur
         self.vertex = action.target

@@ -26,6 +26,7 @@ from typing import Annotated, Any, Literal, TypeAlias
 import msgpack
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
+from netguide.runtime.actuation import ActuationFault
 from netguide.runtime.deadlines import Clock, MonotonicClock
 from netguide.runtime.keys import KeySchemeError, link_of
 from netguide.runtime.transport import Delivery, LivelinessEvent, Token, Transport
@@ -170,11 +171,13 @@ FaultSpec: TypeAlias = Annotated[
     | PartitionFault
     | KillFault
     | PauseFault
-    | RestartFault,
+    | RestartFault
+    | ActuationFault,
     Field(discriminator="kind"),
 ]
 LINK_KINDS = ("drop", "delay", "duplicate", "reorder", "garbage", "partition")
 PROCESS_KINDS = ("kill", "pause", "restart")
+ROBOT_KINDS = ("actuation",)  # drawn by the robot as it executes (runtime/actuation.py)
 _ADAPTER: TypeAdapter[list[FaultSpec]] = TypeAdapter(list[FaultSpec])
 
 

@@ -48,7 +48,7 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vertex: TypeAlias = int
 RobotId: TypeAlias = int
 #: the values of ``netguide.nodes.protocol.Status``
-Status = Literal["queued", "active", "done"]
+Status = Literal["queued", "active", "done", "lost"]
 
 
 class DecodeError(ValueError):
@@ -103,12 +103,11 @@ def register(cls: M) -> M:
 
 
 class RobotReport(_Model):
-    """``{robot: int, vertex: int|None, prev: int|None, goal: int, status: str,
-    start: int|None, queued_since: int, waited: int}``.
+    """``robot, vertex, prev, goal, status: str, start, queued_since, waited, pending``.
 
     ``vertex`` is ``None`` while the robot is not on the roadmap (queued or done);
     ``queued_since`` orders an entry queue (the cycle the robot started waiting); ``waited``
-    counts the cycles since the robot last moved.
+    counts the cycles since the robot last moved; ``pending``: a late move's target.
     """
 
     robot: RobotId
@@ -119,6 +118,7 @@ class RobotReport(_Model):
     start: Vertex | None = None
     queued_since: Count = 0
     waited: Count = 0
+    pending: Vertex | None = None
 
 
 class CandidateSet(_Model):
@@ -170,8 +170,7 @@ class Ping(Envelope):
 
 @register
 class Report(Envelope):
-    """Robot -> owning node: the fields of :class:`RobotReport` (``robot, vertex, prev, goal,
-    status, start, queued_since, waited``)."""
+    """Robot -> owning node: the fields of :class:`RobotReport`."""
 
     kind: Literal["report"] = "report"
     robot: RobotId
@@ -182,6 +181,7 @@ class Report(Envelope):
     start: Vertex | None = None
     queued_since: Count = 0
     waited: Count = 0
+    pending: Vertex | None = None
 
     def as_entry(self) -> RobotReport:
         return RobotReport.model_validate(self.model_dump(include=set(RobotReport.model_fields)))
