@@ -20,6 +20,12 @@ where it may stand at the start of the current cycle:
 
 A vertex where a robot not heard from this cycle may stand is *blocked*: no claim on it is
 granted, no queued robot enters it, nobody accelerates into it.
+
+Robot faults (navigate.md "Robot faults"): a robot that carries a move out late reports the
+move's target as pending, and is held on both vertices (:meth:`Occupancy.seen`); a sighting
+from a neighbour's selection does not release a vertex the node let the robot into last cycle,
+since that robot may still be on its way. A dead robot (:meth:`Occupancy.lose`) keeps every
+vertex where it may stand for the rest of the run, even its goal: an obstacle.
 """
 
 from __future__ import annotations
@@ -41,22 +47,58 @@ class Occupancy:
     fresh: set[int] = field(default_factory=set)
     #: robots this node let into one of its vertices this cycle, with the vertices
     let_in: dict[int, set[int]] = field(default_factory=dict)
+    #: robots the node let into one of its vertices last cycle
+    let_in_before: dict[int, set[int]] = field(default_factory=dict)
+    #: robots known dead: they keep their vertices for good
+    dead: set[int] = field(default_factory=set)
 
     def begin(self) -> None:
         """A new cycle: nobody is heard from yet."""
         self.fresh = set()
+        self.let_in_before = self.let_in
         self.let_in = {}
 
-    def seen(self, robot: int, vertex: int | None, goal: int | None = None) -> None:
+    def seen(
+        self,
+        robot: int,
+        vertex: int | None,
+        goal: int | None = None,
+        *,
+        pending: int | None = None,
+    ) -> None:
         """A sighting of this cycle: ``robot`` stands on ``vertex`` (``None``: off the roadmap,
-        queued); ``goal``, when the sighting tells it."""
+        queued) and, when ``pending`` is given, moves on to it at the end of this cycle (a late
+        move); ``goal``, when the sighting tells it."""
+        if robot in self.dead:
+            return
         self.fresh.add(robot)
         if goal is not None:
             self.goals[robot] = goal
-        if vertex is not None and vertex in self.own:
-            self.may[robot] = {vertex}
+        held = {v for v in (vertex, pending) if v is not None and v in self.own}
+        if held:
+            self.may[robot] = held
         else:
             self.may.pop(robot, None)
+
+    def seen_selecting(self, robot: int, vertex: int) -> None:
+        """A neighbour's selection places ``robot`` on ``vertex``. A selection does not tell a
+        late move, so a robot let into one of this node's vertices last cycle is not pinned by
+        one (it may be on its way there)."""
+        if robot not in self.let_in_before:
+            self.seen(robot, vertex)
+
+    def lose(self, robot: int) -> None:
+        """``robot`` is dead: wherever it may stand now, it stays for good."""
+        self.dead.add(robot)
+
+    def obstacles(self) -> set[int]:
+        """The node's vertices where a dead robot may stand."""
+        return {v for rid in self.dead for v in self.may.get(rid, ())}
+
+    def lying(self) -> list[tuple[int, int]]:
+        """``(robot, vertex)`` for every dead robot and each of the node's vertices it may
+        stand on, in order."""
+        return sorted((rid, v) for rid in self.dead for v in self.may.get(rid, ()))
 
     def assume(self, robot: int, vertex: int) -> None:
         """What the node is told before the first cycle: ``robot`` stands on ``vertex``."""
@@ -79,13 +121,16 @@ class Occupancy:
         and the action's target); ``gone``: robots certainly off the roadmap (exits)."""
         nxt: dict[int, set[int]] = {}
         for rid, held in self.may.items():
-            goal = self.goals.get(rid) if self.exits else None
+            goal = self.goals.get(rid) if self.exits and rid not in self.dead else None
             nxt[rid] = {v for v in held if v != goal}
         for rid, targets in planned.items():
-            nxt[rid] = {v for v in targets if v in self.own}
+            nxt[rid] = {v for v in targets if v in self.own} | (
+                self.may.get(rid, set()) if rid in self.dead else set()
+            )
         for rid, entered in self.let_in.items():
             nxt.setdefault(rid, set()).update(entered)
         for rid in gone:
-            nxt.pop(rid, None)
+            if rid not in self.dead:
+                nxt.pop(rid, None)
         self.may = {rid: vs for rid, vs in nxt.items() if vs}
         self.goals = {rid: g for rid, g in self.goals.items() if rid in self.may}

@@ -40,6 +40,7 @@ class CycleState:
     known: dict[int, Known] = field(default_factory=dict)
     occupied: dict[int, int] = field(default_factory=dict)  # vertex -> robot
     blocked: set[int] = field(default_factory=set)  # own vertices a robot unheard of may hold
+    obstacles: set[int] = field(default_factory=set)  # where dead robots lie (own and nbrs')
     cands: dict[int, tuple[Candidate, ...]] = field(default_factory=dict)
     mp: LocalMaxPlus | None = None
     active_nbrs: set[int] = field(default_factory=set)
@@ -64,6 +65,25 @@ class Offers:
     leaf_dists: npt.NDArray[np.int32]
     bound: float
     s: CycleState
+    #: the roadmap without the vertices of dead robots, and its leaf distances, per obstacle set
+    _routes: tuple[frozenset[int], Roadmap, npt.NDArray[np.int32]] | None = None
+
+    def _routing(self) -> tuple[Roadmap, npt.NDArray[np.int32]]:
+        """The roadmap candidates are made on: without the vertices where dead robots lie
+        (navigate.md "Robot faults"), so paths go round them; with its leaf distances."""
+        obs = frozenset(self.s.obstacles)
+        if not obs:
+            return self.roadmap, self.leaf_dists
+        if self._routes is None or self._routes[0] != obs:
+            rm = self.roadmap.without(obs)
+            rm.precompute_dist_to(self.leaves)
+            dists = (
+                np.vstack([rm.dist_to(v) for v in self.leaves])
+                if self.leaves
+                else np.zeros((0, rm.n), dtype=np.int32)
+            )
+            self._routes = (obs, rm, dists)
+        return self._routes[1], self._routes[2]
 
     # -- what the node knows about its robots ------------------------------------------------
 
@@ -122,17 +142,18 @@ class Offers:
         p = self.params
         k = self.params.keep_right
         lane = Lane.keep_right(self.roadmap, r.start, r.goal, k) if k > 0 else None
+        roadmap, leaf_dists = self._routing()
         raw = candidate_paths(
-            self.roadmap,
+            roadmap,
             v,
             r.goal,
             leaves=self.leaves,
-            leaf_dists=self.leaf_dists,
+            leaf_dists=leaf_dists,
             goal_in_lng=r.goal in self.network.lng[self.node],
-            occupied={u for u in (*self.s.occupied, *self.s.blocked) if u != v},
+            occupied={u for u in (*self.s.occupied, *self.s.blocked, *self.s.obstacles) if u != v},
             offer=self._offer(r, v, parked_all, lane),
         )
-        dg = self.roadmap.dist_to(r.goal)
+        dg = roadmap.dist_to(r.goal)
         extra = keep_right_costs(raw, lane, dg) if lane is not None else None
         return tuple(
             unary_payoffs(

@@ -95,6 +95,11 @@ class NodePlanner(Offers):
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
 
+    def lose(self, robot: int) -> None:
+        """``robot`` is dead (its process is gone): it stays where it may stand, for good, an
+        obstacle (navigate.md "Robot faults")."""
+        self.mem.lose(robot)
+
     def assume(self, frame: Mapping[int, int]) -> None:
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
         for rid, v in sorted(frame.items()):
@@ -114,20 +119,42 @@ class NodePlanner(Offers):
         """Take the reports of the robots that answered this node's ping."""
         s = CycleState(cycle=cycle)
         for r in sorted(reports, key=lambda r: r.robot):
+            if r.robot in self.mem.dead or not self._plausible(r):
+                continue
             if r.status is Status.ACTIVE and r.vertex is not None:
                 if r.vertex in self.own_vertices:
                     s.own.append(r)
             elif r.status is Status.QUEUED and r.start in self.own_vertices:
                 s.queued.append(r)
         self.mem.begin()
+        self.s = s
         for r in s.own:
             s.known[r.robot] = Known(r, self.node)
-            self.mem.seen(r.robot, r.vertex, r.goal)
+            self._sighted(r)
         for r in s.queued:
             self.mem.seen(r.robot, None)
-        self.s = s
-        own = tuple(s.own)
+        s.obstacles = self.mem.obstacles()
+        lying = tuple(Report(rid, v, None, v, v, Status.LOST) for rid, v in self.mem.lying())
+        own = (*s.own, *lying)
         return {n: own for n in self.neighbours}
+
+    def _plausible(self, r: Report) -> bool:
+        """A pending move must be a move from the robot's vertex (else the report is not
+        taken: the robot is not heard from)."""
+        p = r.pending
+        return p is None or (r.vertex is not None and p in self.roadmap.succ[r.vertex])
+
+    def _late(self, r: Report) -> bool:
+        """Whether ``r`` carries out a move late this cycle (so it is held on both vertices
+        and not planned)."""
+        return self.failsafe and r.pending is not None
+
+    def _sighted(self, r: Report) -> None:
+        """Take a fresh report into the fail-safe memory and this cycle's occupancy."""
+        pending = r.pending if self._late(r) else None
+        self.mem.seen(r.robot, r.vertex, r.goal, pending=pending)
+        if pending is not None:
+            self.s.occupied[pending] = r.robot
 
     def on_info(self, infos: Mapping[int, Sequence[Report]]) -> dict[int, tuple[CandidateSet, ...]]:
         s = self.s
@@ -135,10 +162,18 @@ class NodePlanner(Offers):
             if src not in self.neighbours:
                 continue
             for r in reps:
-                if r.vertex is None or self.owner(r.vertex) != src:
+                if (
+                    r.vertex is None
+                    or not 0 <= r.vertex < self.roadmap.n
+                    or self.owner(r.vertex) != src
+                    or r.robot in self.mem.dead
+                ):
                     continue
-                s.known.setdefault(r.robot, Known(r, src))
-                self.mem.seen(r.robot, r.vertex, r.goal)
+                if r.status is Status.LOST:
+                    s.obstacles.add(r.vertex)
+                elif r.robot not in s.known and self._plausible(r):
+                    s.known[r.robot] = Known(r, src)
+                    self._sighted(r)
         if self.failsafe:
             s.blocked = self.mem.blocked()
         for k in s.known.values():
@@ -148,7 +183,7 @@ class NodePlanner(Offers):
         out: list[CandidateSet] = []
         parked_all = self._parked()
         for r in s.own:
-            if self._exiting(r) or r.vertex is None:
+            if self._exiting(r) or r.vertex is None or self._late(r):
                 continue
             cands = self._candidates(r, r.vertex, parked_all)
             s.cands[r.robot] = cands
@@ -273,7 +308,12 @@ class NodePlanner(Offers):
                 c = s.cands[r.robot][choice[r.robot]]
                 target = c.first if c.first != v else None
             follow: int | None = None
-            if target is None and self.params.acceleration and not self._exiting(r):
+            if (
+                target is None
+                and self.params.acceleration
+                and not self._exiting(r)
+                and not self._late(r)
+            ):
                 follow = follow_vertex(self.roadmap, v, r.goal, s.occupied)
             sels.append(Selection(r.robot, v, target, follow, priority(self.roadmap, r)))
         for sel in sels:
@@ -301,7 +341,7 @@ class NodePlanner(Offers):
                     and 0 <= sel.vertex < self.roadmap.n
                     and self.owner(sel.vertex) == src
                 ):
-                    self.mem.seen(sel.robot, sel.vertex)
+                    self.mem.seen_selecting(sel.robot, sel.vertex)
                 if self._take(src, sel.robot):
                     s.selections[sel.robot] = sel
         deny: set[int] = set()
@@ -424,12 +464,10 @@ class NodePlanner(Offers):
                 gone.append(r.robot)
                 continue
             act = actions.get(r.robot)
-            planned[r.robot] = (
-                {r.vertex}
-                if act is None or act.target is None
-                else {
-                    r.vertex,
-                    act.target,
-                }
-            )
+            held = {r.vertex}
+            if act is not None and act.target is not None:
+                held.add(act.target)
+            if self._late(r) and r.pending is not None:
+                held.add(r.pending)
+            planned[r.robot] = held
         self.mem.project(planned, gone)

@@ -160,6 +160,20 @@ class Roadmap:
             out.setflags(write=False)
             self._dist[t] = out
 
+    def without(self, blocked: Iterable[int]) -> Roadmap:
+        """The same vertices with no edge into or out of ``blocked`` (obstacles): distances on
+        it go round them."""
+        out = set(blocked)
+        succ = tuple(
+            () if u in out else tuple(v for v in vs if v not in out)
+            for u, vs in enumerate(self.succ)
+        )
+        pred = tuple(
+            () if u in out else tuple(v for v in vs if v not in out)
+            for u, vs in enumerate(self.pred)
+        )
+        return Roadmap(xy=self.xy, succ=succ, pred=pred, directed=self.directed, name=self.name)
+
     def dist(self, source: int, target: int) -> int:
         return int(self.dist_to(target)[source])
 

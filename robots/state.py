@@ -35,6 +35,8 @@ class RobotState:
     waited: int = 0
     #: the target of a move to carry out at the end of the next cycle (late actuation)
     pending: int | None = None
+    #: moves skipped or carried out late (actuation faults applied)
+    faulted: int = 0
 
     def place(self) -> None:
         """Put the robot on its start vertex (the MAPF convention: present from cycle 0)."""
@@ -92,6 +94,7 @@ class RobotState:
             self.waited += 1
             return
         if fault is not None:
+            self.faulted += 1
             self.waited += 1
             if fault == "late":
                 self.pending = action.target

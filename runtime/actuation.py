@@ -50,4 +50,6 @@ def check_robots(faults: Sequence[object], robots: int) -> None:
         if isinstance(f, ActuationFault) and f.robots != "*":
             bad = [r for r in f.robots if r >= robots]
             if bad:
-                raise ValueError(f"faults[{i}].robots: robot {bad[0]} is not one of 0..{robots - 1}")
+                raise ValueError(
+                    f"faults[{i}].robots: robot {bad[0]} is not one of 0..{robots - 1}"
+                )

@@ -125,6 +125,11 @@ class InProcessNetwork:
         for node in self.nodes:
             node.assume(frame)
 
+    def lose(self, robot: int) -> None:
+        """Robot ``robot`` is dead: every node hears of it (``run``: its liveliness token goes)."""
+        for node in self.nodes:
+            node.lose(robot)
+
     def _arrives(self, src: str, dst: str, phase: str, *, last: bool = True) -> bool:
         """Whether one message arrives on time (always, without faults)."""
         f = self.faults

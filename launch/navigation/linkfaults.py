@@ -18,8 +18,10 @@ fate is drawn from a generator seeded by ``(seed, fault index, src, dst, cycle, 
   nothing.
 
 A lost ping loses the reports of every robot of that node; a lost report is a robot the node
-does not hear from; a lost action is a robot that stays. ``kill``, ``pause``, ``restart`` (node
-failover) and ``garbage`` (a wire-level fault: simulate hands typed values) are refused.
+does not hear from; a lost action is a robot that stays. The robot faults (``kill`` of a robot,
+``actuation``) are the simulation's (:func:`~netguide.launch.navigation.simulate.simulate_navigation`);
+``kill`` of a node, ``pause``, ``restart`` (node failover) and ``garbage`` (a wire-level fault:
+simulate hands typed values) are refused.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from netguide.runtime.faults import (
     DropFault,
     DuplicateFault,
     FaultSpec,
+    KillFault,
     PartitionFault,
     ReorderFault,
     digest,
@@ -42,7 +45,7 @@ from netguide.runtime.faults import (
 
 #: fault kinds ``netguide simulate`` cannot apply, with the reason
 REFUSED = {
-    "kill": "node and robot failover is not built in simulate; use netguide run",
+    "kill": "node failover is not built in simulate; use netguide run",
     "pause": "node and robot failover is not built in simulate; use netguide run",
     "restart": "node and robot failover is not built in simulate; use netguide run",
     "garbage": "malformed messages are a wire fault; simulate hands typed values (use run)",
@@ -62,8 +65,11 @@ class SimFaults:
 
     def __init__(self, specs: Sequence[FaultSpec], seed: int, phase_timeout_ms: float) -> None:
         for i, f in enumerate(specs):
-            if f.kind in REFUSED:
+            robot_kill = isinstance(f, KillFault) and f.target.startswith("robot/")
+            if f.kind in REFUSED and not robot_kill:
                 raise ValueError(f"faults[{i}]: kind {f.kind!r}: {REFUSED[f.kind]}")
+        #: every spec, robot faults included (``kill`` of a robot, ``actuation``)
+        self.all: list[FaultSpec] = list(specs)
         self.specs: list[DropFault | DelayFault | DuplicateFault | ReorderFault | PartitionFault]
         self.specs = [
             f

@@ -67,6 +67,7 @@ def write_navigation(
     more: dict[str, Any] = {
         "illegal_moves": len(check.illegal_moves) + len(check.illegal_appearances),
         "stuck_robots": result.stuck_robots,
+        "lost_robots": result.lost_robots,
         "max_cycles": max_cycles(cfg, problem),
         "planner": cfg.planner.kind,
         "roadmap": {

@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,6 +21,7 @@ from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError
 from netguide.launch.navigation.engine import CycleRecord, InProcessNetwork
 from netguide.launch.navigation.linkfaults import SimFaults
+from netguide.launch.navigation.robotfaults import RobotFaults
 from netguide.launch.scenarios import Problem
 from netguide.launch.validate import validate_plan
 from netguide.nodes.network import SensorNetwork, lattice_layout
@@ -66,10 +67,12 @@ def initial_robots(problem: Problem) -> list[RobotState]:
     return robots
 
 
-def finished(robots: list[RobotState], on_arrival: str) -> bool:
+def finished(robots: list[RobotState], on_arrival: str, lost: Collection[int] = ()) -> bool:
+    """Whether every robot that is not lost has arrived."""
+    alive = [rb for rb in robots if rb.robot not in lost]
     if on_arrival == "exit":
-        return all(rb.status is Status.DONE for rb in robots)
-    return all(rb.vertex == rb.goal for rb in robots)
+        return all(rb.status is Status.DONE for rb in alive)
+    return all(rb.vertex == rb.goal for rb in alive)
 
 
 @dataclass
@@ -81,6 +84,8 @@ class NavResult:
     wall_s: float = 0.0
     refused: int = 0
     faults: dict[str, Any] | None = None
+    #: robots that died during the run (``kill``): obstacles, neither arrived nor stuck
+    lost_robots: list[int] = field(default_factory=list)
 
 
 Progress = Callable[[int, int, int, float], None]
@@ -118,6 +123,8 @@ def simulate_navigation(
         problem.roadmap, network, params, count_bytes=count_bytes, faults=faults, failsafe=failsafe
     )
     robots = initial_robots(problem)
+    rf = robot_faults(cfg, faults, len(robots))
+    lost: list[int] = []
     succ = problem.roadmap.succ
     frames: list[dict[int, int | None]] = [{rb.robot: rb.vertex for rb in robots}]
     engine.assume(problem.first_frame())
@@ -127,13 +134,23 @@ def simulate_navigation(
     stuck = False
     t0 = time.perf_counter()
     for cycle in range(limit):
-        if finished(robots, problem.on_arrival):
+        if finished(robots, problem.on_arrival, lost):
             break
-        reports = [rb.report() for rb in robots if rb.status is not Status.DONE]
+        for rid in rf.killed_at(cycle, robots) if rf is not None else ():
+            lost.append(rid)
+            engine.lose(rid)
+        reports = [
+            rb.report() for rb in robots if rb.status is not Status.DONE and rb.robot not in lost
+        ]
         actions, rec = engine.plan(cycle, reports)
         records.append(rec)
         for rb in robots:
-            rb.apply(actions.get(rb.robot), succ)
+            if rb.robot in lost:
+                continue
+            if rf is not None:
+                rf.execute(rb, actions.get(rb.robot), succ, cycle)
+            else:
+                rb.apply(actions.get(rb.robot), succ)
         frame = {rb.robot: rb.vertex for rb in robots}
         changed = frame != frames[-1]
         frames.append(frame)
@@ -145,11 +162,13 @@ def simulate_navigation(
             stuck = True
             break
     else:
-        stuck = not finished(robots, problem.on_arrival)
-    if not stuck and not finished(robots, problem.on_arrival):
+        stuck = not finished(robots, problem.on_arrival, lost)
+    if not stuck and not finished(robots, problem.on_arrival, lost):
         stuck = True
     stuck_robots = [
-        rb.robot for rb in robots if rb.status is not Status.DONE and rb.vertex != rb.goal
+        rb.robot
+        for rb in robots
+        if rb.status is not Status.DONE and rb.vertex != rb.goal and rb.robot not in lost
     ]
     return NavResult(
         frames=frames,
@@ -158,8 +177,30 @@ def simulate_navigation(
         stuck_robots=stuck_robots if stuck else [],
         wall_s=time.perf_counter() - t0,
         refused=sum(rb.refused for rb in robots),
-        faults=faults.summary() if faults is not None else None,
+        faults=fault_summary(faults, rf),
+        lost_robots=sorted(lost),
     )
+
+
+def robot_faults(cfg: Config, faults: SimFaults | None, robots: int) -> RobotFaults | None:
+    """The robot faults of ``cfg`` (``None`` without faults); one clear line when bad."""
+    if faults is None:
+        return None
+    try:
+        return RobotFaults(faults.all, cfg.seed, robots)
+    except ValueError as err:
+        raise InputError(f"field 'faults': {err}") from None
+
+
+def fault_summary(faults: SimFaults | None, rf: RobotFaults | None) -> dict[str, Any] | None:
+    """``faults`` (link and robot faults applied, by kind), ``faults_by_phase``, ``lost``."""
+    if faults is None:
+        return None
+    out = faults.summary()
+    if rf is not None:
+        applied = {k: n for k, n in rf.applied.items() if n}
+        out["faults"] = dict(sorted({**out["faults"], **applied}.items()))
+    return out
 
 
 def sim_faults(cfg: Config) -> SimFaults | None:
