@@ -100,6 +100,10 @@ class NodePlanner(Offers):
         obstacle (navigate.md "Robot faults")."""
         self.mem.lose(robot)
 
+    def revive(self, robot: int) -> None:
+        """``robot`` is back (restarted): heard from again, it is planned again."""
+        self.mem.dead.discard(robot)
+
     def assume(self, frame: Mapping[int, int]) -> None:
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
         for rid, v in sorted(frame.items()):

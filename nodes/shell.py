@@ -28,9 +28,9 @@ from netguide.nodes.reports import ReportDesk
 from netguide.nodes.world import World, load_world
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
 from netguide.runtime.faults import child_transport, fault_account, unfaulted
-from netguide.runtime.keys import Keys, proc_name
+from netguide.runtime.keys import Keys, proc_name, token_of
 from netguide.runtime.screen import ScreenedQueue, inbox_check
-from netguide.runtime.transport import Transport
+from netguide.runtime.transport import LivelinessEvent, Transport
 from netguide.runtime.wire.messages import (
     Heartbeat,
     MaxPlus,
@@ -106,6 +106,9 @@ class NodeShell:
         #: the metrics of the last finished cycle (sent again on a repeated tick)
         self.last_metrics: Metrics | None = None
         self.ctl: Any = None
+        #: robots' liveliness changes: a robot whose token goes is dead (navigate.md "Robot
+        #: faults"), one whose token comes back was restarted
+        self.robots_alive: queue.Queue[LivelinessEvent] = queue.Queue()
 
     # -- set-up ----------------------------------------------------------------------------
 
@@ -116,6 +119,7 @@ class NodeShell:
         t.subscribe(k.inbox_expr(self.node), self.inbox)
         t.subscribe(k.report_expr(self.node), self.reports.queue)
         self.ctl = t.subscribe(k.ctl_expr())
+        t.subscribe_liveliness(k.alive_expr("robot"), self.robots_alive, history=False)
         t.declare_publisher(k.ping(self.node))
         t.declare_publisher(k.metrics(self.name))
         end = time.monotonic() + self.timing.ready_timeout
@@ -165,6 +169,20 @@ class NodeShell:
 
     # -- one cycle -------------------------------------------------------------------------
 
+    def _robot_liveliness(self) -> None:
+        """Tell the planner of the robots that died (or came back) since the last cycle."""
+        while True:
+            try:
+                ev = self.robots_alive.get_nowait()
+            except queue.Empty:
+                return
+            rid = token_of(ev.key, "robot")
+            if rid is not None and rid < len(self.world.problem.starts):
+                if ev.alive:
+                    self.planner.revive(rid)
+                else:
+                    self.planner.lose(rid)
+
     def cycle(self, cycle: int, t0: float, end: float | None = None) -> None:
         """Plan cycle ``cycle`` (started at ``t0`` on the clock; ``end``: realtime cut)."""
         clock, p, k = self.clock, self.planner, self.keys
@@ -181,6 +199,7 @@ class NodeShell:
             cyc.phase_ms[phase] = cyc.phase_ms.get(phase, 0.0) + 1000.0 * (now - mark)
             mark = now
 
+        self._robot_liveliness()
         self.t.publish(k.ping(self.node), self.make(Ping, cycle=cycle, phase="ping"))
         got = self.reports.collect(cycle, self._deadline(end))
         reports = got.reports

@@ -8,7 +8,9 @@ and:
   is static (the sensor network), so the robot listens to the pings of that node and of its
   neighbours only: after one move its new owner is one of them, already listened to;
 - executes the action of that cycle (:meth:`RobotState.apply`: an illegal move is refused and
-  counted), and stays put without one;
+  counted), and stays put without one; an actuation fault of the config (drawn by
+  :mod:`netguide.robots.actuation`) makes it skip the move or carry it out a cycle late
+  (navigate.md "Robot faults");
 - publishes its own state on ``ng/<run>/r/<robot>/state`` (telemetry for the monitor, never
   read by the planner) and acknowledges the cycle to the orchestrator (``Ack`` on its metrics
   key);
@@ -27,14 +29,15 @@ import contextlib
 import logging
 import queue
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 from netguide.nodes import wire as convert
 from netguide.nodes.protocol import Status
 from netguide.nodes.world import World, load_world
+from netguide.robots.actuation import actuation_fault
 from netguide.robots.state import RobotState
-from netguide.runtime.faults import child_transport, fault_account, unfaulted
+from netguide.runtime.faults import child_transport, fault_account, parse_faults, unfaulted
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
 from netguide.runtime.transport import Delivery, Transport
 from netguide.runtime.wire.messages import (
@@ -64,6 +67,8 @@ class RobotShell:
         run: str,
         state: RobotState,
         ready_timeout: float = 60.0,
+        faults: Sequence[object] = (),
+        seed: int = 0,
     ) -> None:
         self.robot = robot
         self.name = proc_name("robot", robot)
@@ -87,6 +92,9 @@ class RobotShell:
         #: what was sent for the last few cycles (state, ack), and the initial state
         self.sent: dict[int, tuple[State, Ack]] = {}
         self.init_state: State | None = None
+        #: the config's faults and seed: actuation faults are drawn here, as the move is made
+        self.faults = list(faults)
+        self.seed = seed
 
     def _drop(self, cause: str) -> None:
         self.dropped[cause] = self.dropped.get(cause, 0) + 1
@@ -131,6 +139,8 @@ class RobotShell:
         for c, n in self.dropped.items():
             drops[c] = drops.get(c, 0) + n
         out.update({f"dropped.{c}": n for c, n in drops.items() if n})
+        if self.state.faulted:
+            out["fault.actuation"] = self.state.faulted
         return out
 
     def _publish_state(self, cycle: int, phase: str) -> State:
@@ -153,7 +163,11 @@ class RobotShell:
         """End ``cycle``: execute ``action`` (or stay), publish the state, acknowledge."""
         if cycle <= self.finished:
             return
-        self.state.apply(convert.action_value(action) if action is not None else None, self.succ)
+        act = convert.action_value(action) if action is not None else None
+        mode = None
+        if act is not None and act.target is not None:
+            mode = actuation_fault(self.faults, self.seed, self.robot, cycle)
+        self.state.apply(act, self.succ, mode)
         self.finished = cycle
         self.pending.pop(cycle, None)
         self._tell(cycle)
@@ -320,7 +334,15 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[RobotShell, Transport]]:
     run = str(cfg["run"])
     transport = child_transport(cfg, proc_name("robot", robot))
     try:
-        shell = RobotShell(robot, world, transport, run=run, state=initial_state(cfg, world))
+        shell = RobotShell(
+            robot,
+            world,
+            transport,
+            run=run,
+            state=initial_state(cfg, world),
+            faults=parse_faults(cfg.get("faults") or []),
+            seed=int(cfg.get("seed", 0)),
+        )
         shell.open()
         yield shell, transport
     finally:

@@ -226,8 +226,13 @@ class Deployment(MissionDeployment):
             isinstance(f, RestartFault) and f.target == target and f.cycle > cycle
             for f in self.faults
         )
-        if not later:
-            self.fail(f"{target} was killed (fault kill at cycle {cycle})")
+        if later:
+            return
+        role, _, ident = target.partition("/")
+        if role == "robot" and ident.isdigit() and int(ident) in self.monitor.robots:
+            self.monitor.lose(int(ident))  # an obstacle from now on (navigate.md "Robot faults")
+            return
+        self.fail(f"{target} was killed (fault kill at cycle {cycle})")
 
     def restart(self, target: str, cycle: int) -> None:
         sup = self.sup
@@ -434,6 +439,7 @@ class Deployment(MissionDeployment):
             stuck_robots=mon.unfinished() if stuck else [],
             wall_s=wall_s,
             refused=mon.refused() if mon.last else 0,
+            lost_robots=sorted(mon.lost),
         )
         extra: dict[str, Any] = {
             "runtime": {

@@ -6,7 +6,8 @@ telemetry on ``ng/<run>/r/<robot>/state``): the ``init`` state of every robot gi
 frame, then each cycle's states the next one. A robot whose state of a cycle did not come is
 shown where it was last seen (and counted in :attr:`Monitor.missing`) until that state comes
 after all (:attr:`Monitor.late`: the frames are mended, so a state lost on the way is never
-mistaken for a jump); a robot that has left the roadmap stays ``null``. Collisions, illegal moves and appearances are counted by
+mistaken for a jump); a robot that has left the roadmap stays ``null``; a robot killed during
+the run (:meth:`Monitor.lose`) lies where it was last seen and is not waited for. Collisions, illegal moves and appearances are counted by
 :func:`~netguide.launch.validate.validate_plan` over those frames only.
 """
 
@@ -43,6 +44,12 @@ class Monitor:
     _by_cycle: dict[int, dict[int, Seen]] = field(default_factory=dict)
     #: cycle -> robots shown where last seen because their state had not come
     _carried: dict[int, set[int]] = field(default_factory=dict)
+    #: robots killed during the run: shown where last seen, neither waited for nor stuck
+    lost: set[int] = field(default_factory=set)
+
+    def lose(self, robot: int) -> None:
+        """``robot`` is dead: it lies where it was last seen for the rest of the run."""
+        self.lost.add(robot)
 
     def take(self, msg: State) -> None:
         """File one state message."""
@@ -101,7 +108,7 @@ class Monitor:
             s = got.get(r)
             if s is not None:
                 self.last[r] = s
-            elif self.last[r].status != "done":
+            elif self.last[r].status != "done" and r not in self.lost:
                 self.missing += 1
                 self._carried.setdefault(cycle, set()).add(r)
         frame = {r: self.last[r].vertex for r in self.robots}
@@ -109,19 +116,28 @@ class Monitor:
         return frame
 
     def active(self) -> set[int]:
-        """Robots not known to have left the roadmap."""
-        return {r for r in self.robots if self.last[r].status != "done"}
+        """Robots not known to have left the roadmap, nor lost."""
+        return {r for r in self.robots if self.last[r].status != "done" and r not in self.lost}
+
+    def _alive(self) -> list[Seen]:
+        return [s for r, s in self.last.items() if r not in self.lost]
 
     def finished(self, on_arrival: str) -> bool:
+        """Whether every robot that is not lost has arrived."""
         if on_arrival == "exit":
-            return all(s.status == "done" for s in self.last.values())
-        return all(s.vertex == s.goal for s in self.last.values())
+            return all(s.status == "done" for s in self._alive())
+        return all(s.vertex == s.goal for s in self._alive())
 
     def arrived(self) -> int:
-        return sum(1 for s in self.last.values() if s.status == "done" or s.vertex == s.goal)
+        return sum(1 for s in self._alive() if s.status == "done" or s.vertex == s.goal)
 
     def unfinished(self) -> list[int]:
-        return sorted(r for r, s in self.last.items() if s.status != "done" and s.vertex != s.goal)
+        """Robots not lost and not arrived."""
+        return sorted(
+            r
+            for r, s in self.last.items()
+            if s.status != "done" and s.vertex != s.goal and r not in self.lost
+        )
 
     def refused(self) -> int:
         return sum(s.refused for s in self.last.values())

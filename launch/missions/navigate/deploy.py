@@ -9,6 +9,7 @@ from typing import Any
 from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError
 from netguide.launch.navigation.deploy import Deployment
+from netguide.launch.navigation.robotfaults import RobotFaults
 from netguide.launch.navigation.simulate import build_network
 from netguide.launch.scenarios import build_problem
 from netguide.runtime.faults import parse_faults
@@ -27,5 +28,9 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     except ValueError as err:
         raise InputError(str(err)) from err
     problem = build_problem(cfg, base)
+    try:
+        RobotFaults(faults, cfg.seed, len(problem.starts))  # robot ids in range
+    except ValueError as err:
+        raise InputError(f"field 'faults': {err}") from err
     network = build_network(cfg, problem)
     return Deployment(cfg, problem, network=network, faults=faults, out=out).run()
