@@ -141,12 +141,19 @@ def test_a_late_robot_is_held_on_both_vertices_and_not_planned() -> None:
     assert node.mem.may[0] == {1, 2}
 
 
+def _loop() -> Roadmap:
+    """A short way 0 - 1 - 2 - 3 - 4 and a long one round, 0 - 5 - 6 - ... - 11 - 4."""
+    xy = [(float(i), 0.0) for i in range(5)] + [(float(i) - 0.5, 2.0) for i in range(7)]
+    edges = [(i, i + 1) for i in range(4)] + [(0, 5), *((i, i + 1) for i in range(5, 11)), (11, 4)]
+    return Roadmap.from_edges(xy, edges, directed=False)
+
+
 @pytest.mark.parametrize("sensors", [1, 2])
 def test_a_robot_routes_round_a_dead_one_and_arrives(sensors: int) -> None:
-    """The dead robot lies on the only shortest path; the other goes round it (the candidates
-    know the obstacle, not only the check), on one node and across two (the owner tells its
-    neighbour where the dead robot lies)."""
-    rm = _ladder()
+    """The dead robot lies on the short way; the other goes the long way round (the candidates
+    know the obstacle, not only the check: else it would wait before it, or go back and forth),
+    on one node and across two (the owner tells its neighbour where the dead robot lies)."""
+    rm = _loop()
     net = SensorNetwork.build(rm, lattice_layout(rm, sensors))
     engine = InProcessNetwork(rm, net, PlannerParams(on_arrival="stay", seed=1), count_bytes=False)
     engine.assume({0: 0, 1: 2})
@@ -160,8 +167,8 @@ def test_a_robot_routes_round_a_dead_one_and_arrives(sensors: int) -> None:
         actions, _ = engine.plan(cycle, [a.report()])
         a.apply(actions.get(0), rm.succ)
         frames.append({0: a.vertex, 1: 2})
-    assert a.vertex == 4, [f[0] for f in frames]
-    assert len(frames) - 1 <= 8  # the way round is 6 moves
+    # straight the long way (8 moves), never towards the dead robot first
+    assert [f[0] for f in frames] == [0, 5, 6, 7, 8, 9, 10, 11, 4]
     assert validate_plan(rm.edges(), rm.directed, frames).ok
 
 
