@@ -3,7 +3,7 @@
 
 Each example is a config: a small grid, a few nodes and robots, and a random list of link
 faults (drop, delay, duplicate, reorder, partition on random links, phases, probabilities and
-windows). It runs on the in-process engine and its frames go through the independent
+windows) and robot faults (a robot killed at a cycle; moves skipped or carried out late). It runs on the in-process engine and its frames go through the independent
 ``validate_plan()``. A failing example is written out as a config that replays it with
 ``netguide simulate``; the assertion names the file.
 """
@@ -57,24 +57,57 @@ def link_fault(draw: st.DrawFn, nodes: int, cycles: int) -> dict[str, Any]:
 
 
 @st.composite
-def schedules(draw: st.DrawFn) -> dict[str, Any]:
-    """One small deployment with a random fault schedule, as config data."""
+def robot_fault(draw: st.DrawFn, robots: int, cycles: int) -> dict[str, Any]:
+    """A robot killed at a cycle, or actuation faults (skip or late) on some robots."""
+    if draw(st.booleans()):
+        return {
+            "kind": "kill",
+            "target": f"robot/{draw(st.integers(0, robots - 1))}",
+            "cycle": draw(st.integers(0, cycles)),
+        }
+    f: dict[str, Any] = {
+        "kind": "actuation",
+        "mode": draw(st.sampled_from(["skip", "late"])),
+        "probability": draw(st.floats(0.05, 0.6)),
+    }
+    who = draw(st.none() | st.lists(st.integers(0, robots - 1), min_size=1, max_size=3))
+    if who is not None:
+        f["robots"] = sorted(set(who))
+    window = draw(
+        st.none()
+        | st.tuples(st.integers(0, cycles), st.integers(0, cycles)).map(lambda t: sorted(t))
+    )
+    if window is not None:
+        f["cycles"] = window
+    return f
+
+
+@st.composite
+def schedules(draw: st.DrawFn, *, link: bool = True, robot: bool = True) -> dict[str, Any]:
+    """One small deployment with a random fault schedule (link faults, robot faults or
+    both), as config data."""
     side = draw(st.integers(6, 8))
     nodes = draw(st.integers(4, 9).filter(lambda n: (side, n) != (6, 7)))  # 6x6: a node empty
     cycles = 25
+    robots = draw(st.integers(6, 12))
+    kinds = [
+        k
+        for k, on in ((link_fault(nodes, cycles), link), (robot_fault(robots, cycles), robot))
+        if on
+    ]
     return {
         "seed": draw(st.integers(1, 10_000)),
         "roadmap": {"generator": "grid", "width": side, "height": side, "obstacles": 0.0},
         "sensors": {"count": nodes},
         "robots": {
-            "count": draw(st.integers(6, 12)),
+            "count": robots,
             "scenario": "random",
             "on_arrival": draw(st.sampled_from(["stay", "exit"])),
         },
         "planner": {"max_iterations": 8},
         "runtime": {"phase_timeout_ms": 300.0},
         "limits": {"max_cycles": cycles, "stall_cycles": 15},
-        "faults": draw(st.lists(link_fault(nodes, cycles), min_size=1, max_size=3)),
+        "faults": draw(st.lists(st.one_of(*kinds), min_size=1, max_size=3)),
     }
 
 
@@ -112,8 +145,14 @@ def test_no_fault_schedule_makes_robots_meet(data: dict[str, Any]) -> None:
     cfg, problem, res, check = run(data, failsafe=True)
     if not check.ok:
         raise AssertionError(f"{check.describe()}; replay: netguide simulate {replay_file(cfg)}")
-    short = set(range(len(problem.starts))) - arrived(problem, res)
-    # every robot arrives, or the run is reported stuck naming exactly those that did not
+    lost = set(res.lost_robots)
+    short = set(range(len(problem.starts))) - arrived(problem, res) - lost
+    # a lost robot lies where it died (at the start of its first kill's cycle), for good
+    kills = [f for f in data["faults"] if f["kind"] == "kill"]
+    for r in lost:
+        c = min(f["cycle"] for f in kills if f["target"] == f"robot/{r}")
+        assert all(f[r] == res.frames[c][r] for f in res.frames[c:]), replay_file(cfg)
+    # every robot not lost arrives, or the run is reported stuck naming exactly those that did not
     assert res.stuck or not short, replay_file(cfg)
     assert set(res.stuck_robots) == (short if res.stuck else set()), replay_file(cfg)
 
@@ -125,9 +164,26 @@ def test_the_same_schedules_collide_without_the_rule() -> None:
         return run(data, failsafe=False)[3].collisions > 0
 
     found = find(
-        schedules(),
+        schedules(robot=False),
         collides,
         settings=settings(max_examples=150, deadline=None, derandomize=True, database=None),
+    )
+    assert run(found, failsafe=False)[3].collisions > 0
+    assert run(found, failsafe=True)[3].ok
+
+
+def test_actuation_faults_alone_collide_without_the_rule() -> None:
+    """Skipped and late moves alone make the planners collide once the rule is off (a late
+    robot moves onto a vertex its owner believes it left alone): the rule is what holds it."""
+
+    def collides(data: dict[str, Any]) -> bool:
+        acts = [f for f in data["faults"] if f["kind"] == "actuation"]
+        return bool(acts) and run(data, failsafe=False)[3].collisions > 0
+
+    found = find(
+        schedules(link=False),
+        collides,
+        settings=settings(max_examples=100, deadline=None, derandomize=True, database=None),
     )
     assert run(found, failsafe=False)[3].collisions > 0
     assert run(found, failsafe=True)[3].ok
