@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from hypothesis import HealthCheck, find, given, settings
+from hypothesis import HealthCheck, Phase, find, given, settings
 from hypothesis import strategies as st
 
 from netguide.launch.config.model import Config, dump_config, load_config
@@ -57,9 +57,10 @@ def link_fault(draw: st.DrawFn, nodes: int, cycles: int) -> dict[str, Any]:
 
 
 @st.composite
-def robot_fault(draw: st.DrawFn, robots: int, cycles: int) -> dict[str, Any]:
-    """A robot killed at a cycle, or actuation faults (skip or late) on some robots."""
-    if draw(st.booleans()):
+def robot_fault(draw: st.DrawFn, robots: int, cycles: int, kills: bool) -> dict[str, Any]:
+    """A robot killed at a cycle (with ``kills``), or actuation faults (skip or late) on some
+    robots."""
+    if kills and draw(st.booleans()):
         return {
             "kind": "kill",
             "target": f"robot/{draw(st.integers(0, robots - 1))}",
@@ -83,16 +84,21 @@ def robot_fault(draw: st.DrawFn, robots: int, cycles: int) -> dict[str, Any]:
 
 
 @st.composite
-def schedules(draw: st.DrawFn, *, link: bool = True, robot: bool = True) -> dict[str, Any]:
+def schedules(
+    draw: st.DrawFn, *, link: bool = True, robot: bool = True, kills: bool = True
+) -> dict[str, Any]:
     """One small deployment with a random fault schedule (link faults, robot faults or
-    both), as config data."""
+    both; ``kills``: robots killed among the robot faults), as config data."""
     side = draw(st.integers(6, 8))
     nodes = draw(st.integers(4, 9).filter(lambda n: (side, n) != (6, 7)))  # 6x6: a node empty
     cycles = 25
     robots = draw(st.integers(6, 12))
     kinds = [
         k
-        for k, on in ((link_fault(nodes, cycles), link), (robot_fault(robots, cycles), robot))
+        for k, on in (
+            (link_fault(nodes, cycles), link),
+            (robot_fault(robots, cycles, kills), robot),
+        )
         if on
     ]
     return {
@@ -177,13 +183,18 @@ def test_actuation_faults_alone_collide_without_the_rule() -> None:
     robot moves onto a vertex its owner believes it left alone): the rule is what holds it."""
 
     def collides(data: dict[str, Any]) -> bool:
-        acts = [f for f in data["faults"] if f["kind"] == "actuation"]
-        return bool(acts) and run(data, failsafe=False)[3].collisions > 0
+        return run(data, failsafe=False)[3].collisions > 0
 
     found = find(
-        schedules(link=False),
+        schedules(link=False, kills=False),
         collides,
-        settings=settings(max_examples=100, deadline=None, derandomize=True, database=None),
+        settings=settings(
+            max_examples=100,
+            deadline=None,
+            derandomize=True,
+            database=None,
+            phases=[Phase.generate],  # the first found will do: no shrinking
+        ),
     )
     assert run(found, failsafe=False)[3].collisions > 0
     assert run(found, failsafe=True)[3].ok
