@@ -106,8 +106,8 @@ class NodeShell:
         #: the metrics of the last finished cycle (sent again on a repeated tick)
         self.last_metrics: Metrics | None = None
         self.ctl: Any = None
-        #: robots' liveliness changes: a robot whose token goes is dead (navigate.md "Robot
-        #: faults"), one whose token comes back was restarted
+        #: robots' liveliness changes: a robot whose token goes is dead, one whose token
+        #: comes back was restarted (navigate.md "Robot faults")
         self.robots_alive: queue.Queue[LivelinessEvent] = queue.Queue()
 
     # -- set-up ----------------------------------------------------------------------------
