@@ -170,12 +170,11 @@ class NodePlanner(Offers):
                     r.vertex is None
                     or not 0 <= r.vertex < self.roadmap.n
                     or self.owner(r.vertex) != src
-                    or r.robot in self.mem.dead
                 ):
                     continue
-                if r.status is Status.LOST:
+                if r.status is Status.LOST:  # where a dead robot lies, on src's vertices
                     s.obstacles.add(r.vertex)
-                elif r.robot not in s.known and self._plausible(r):
+                elif r.robot not in s.known and r.robot not in self.mem.dead and self._plausible(r):
                     s.known[r.robot] = Known(r, src)
                     self._sighted(r)
         if self.failsafe:
