@@ -146,7 +146,10 @@ class NodePlanner(Offers):
         """A pending move must be a move from the robot's vertex (else the report is not
         taken: the robot is not heard from)."""
         p = r.pending
-        return p is None or (r.vertex is not None and p in self.roadmap.succ[r.vertex])
+        v = r.vertex
+        return p is None or (
+            v is not None and 0 <= v < self.roadmap.n and p in self.roadmap.succ[v]
+        )
 
     def _late(self, r: Report) -> bool:
         """Whether ``r`` carries out a move late this cycle (so it is held on both vertices

@@ -118,6 +118,23 @@ def test_a_dead_robot_keeps_its_vertices_for_good_even_its_exit_goal() -> None:
     assert occ.lying() == [(7, 2), (7, 3)]
 
 
+def test_a_selection_does_not_release_a_vertex_a_robot_was_let_into_last_cycle() -> None:
+    """A late robot may still be on its way into the vertex; only its report tells."""
+    occ = Occupancy(frozenset({3, 4}))
+    occ.begin()
+    occ.grant(5, 3)  # robot 5, a neighbour's on vertex 9, let into 3
+    occ.grant(6, 4)
+    occ.project({}, [])
+    occ.begin()
+    occ.seen_selecting(5, 9)
+    assert occ.blocked() == {3, 4}
+    occ.seen(6, 9)  # a report (through an info) places robot 6 off this node
+    assert occ.blocked() == {3}
+    occ.begin()  # a cycle later a selection pins again
+    occ.seen_selecting(5, 9)
+    assert occ.blocked() == set()
+
+
 def test_a_late_robot_is_held_on_both_vertices_and_not_planned() -> None:
     rm = _ladder()
     net = SensorNetwork.build(rm, lattice_layout(rm, 1))
@@ -142,7 +159,8 @@ def test_a_late_robot_is_held_on_both_vertices_and_not_planned() -> None:
 
 
 def _loop() -> Roadmap:
-    """A short way 0 - 1 - 2 - 3 - 4 and a long one round, 0 - 5 - 6 - ... - 11 - 4."""
+    """A short way 0 - 1 - 2 - 3 - 4 and a long one round, 0 - 5 - 6 - ... - 11 - 4 (on two
+    nodes: 0, 1, 2, 5 - 8 and 3, 4, 9 - 11)."""
     xy = [(float(i), 0.0) for i in range(5)] + [(float(i) - 0.5, 2.0) for i in range(7)]
     edges = [(i, i + 1) for i in range(4)] + [(0, 5), *((i, i + 1) for i in range(5, 11)), (11, 4)]
     return Roadmap.from_edges(xy, edges, directed=False)
@@ -152,21 +170,21 @@ def _loop() -> Roadmap:
 def test_a_robot_routes_round_a_dead_one_and_arrives(sensors: int) -> None:
     """The dead robot lies on the short way; the other goes the long way round (the candidates
     know the obstacle, not only the check: else it would wait before it, or go back and forth),
-    on one node and across two (the owner tells its neighbour where the dead robot lies)."""
+    on one node and across two (the dead robot's node tells the other one where it lies)."""
     rm = _loop()
     net = SensorNetwork.build(rm, lattice_layout(rm, sensors))
     engine = InProcessNetwork(rm, net, PlannerParams(on_arrival="stay", seed=1), count_bytes=False)
-    engine.assume({0: 0, 1: 2})
+    engine.assume({0: 0, 1: 3})
     engine.lose(1)
     a = RobotState(robot=0, start=0, goal=4, on_arrival="stay")
     a.place()
-    frames = [{0: 0, 1: 2}]
+    frames = [{0: 0, 1: 3}]
     for cycle in range(30):
         if a.vertex == 4:
             break
         actions, _ = engine.plan(cycle, [a.report()])
         a.apply(actions.get(0), rm.succ)
-        frames.append({0: a.vertex, 1: 2})
+        frames.append({0: a.vertex, 1: 3})
     # straight the long way (8 moves), never towards the dead robot first
     assert [f[0] for f in frames] == [0, 5, 6, 7, 8, 9, 10, 11, 4]
     assert validate_plan(rm.edges(), rm.directed, frames).ok
