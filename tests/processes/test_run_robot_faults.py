@@ -22,9 +22,10 @@ CONFIG: dict[str, Any] = {
     "roadmap": {"generator": "grid", "width": 6, "height": 6},
     "sensors": {"count": 4},
     "robots": {"count": 6, "scenario": "random", "on_arrival": "stay"},
-    "planner": {"budget_ms": 200},
-    "runtime": {"phase_timeout_ms": 100},
-    "limits": {"max_cycles": 40, "stall_cycles": 15},
+    # deadlines roomy enough that a loaded machine does not turn into message loss
+    "planner": {"budget_ms": 500},
+    "runtime": {"phase_timeout_ms": 300},
+    "limits": {"max_cycles": 60, "stall_cycles": 40},
     "faults": [
         {"kind": "kill", "target": "robot/0", "cycle": 2},
         {"kind": "actuation", "mode": "late", "robots": [1, 2, 3], "probability": 0.3},

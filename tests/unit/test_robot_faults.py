@@ -219,7 +219,7 @@ def test_simulate_lists_a_killed_robot_as_lost_and_the_others_arrive() -> None:
     assert validate_plan(problem.roadmap.edges(), problem.roadmap.directed, res.frames).ok
 
 
-def _state(robot: int, cycle: int, vertex: int, goal: int, phase: str = "state") -> State:
+def _state(robot: int, cycle: int, vertex: int, goal: int, *, phase: str = "state") -> State:
     return State(
         run="t",
         cycle=cycle,
@@ -235,8 +235,8 @@ def _state(robot: int, cycle: int, vertex: int, goal: int, phase: str = "state")
 
 def test_the_monitor_waits_for_no_lost_robot_and_does_not_call_it_stuck() -> None:
     mon = Monitor((0, 1))
-    mon.take(_state(0, 0, 3, 9, "init"))
-    mon.take(_state(1, 0, 5, 5, "init"))
+    mon.take(_state(0, 0, 3, 9, phase="init"))
+    mon.take(_state(1, 0, 5, 5, phase="init"))
     mon.open()
     mon.lose(0)
     assert mon.active() == {1}
