@@ -130,6 +130,15 @@ class NodePlanner(Offers, Follow):
         own = self.own_vertices
         self.mem.retarget(own, gained=set(own), suspects=set(), awaiting=set(self.neighbours))
 
+    def lose(self, robot: int) -> None:
+        """``robot`` is dead (its process is gone): it stays where it may stand, for good, an
+        obstacle (navigate.md "Robot faults")."""
+        self.mem.lose(robot)
+
+    def revive(self, robot: int) -> None:
+        """``robot`` is back (restarted): heard from again, it is planned again."""
+        self.mem.dead.discard(robot)
+
     def assume(self, frame: Mapping[int, int]) -> None:
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
         for rid, v in sorted(frame.items()):
@@ -150,22 +159,47 @@ class NodePlanner(Offers, Follow):
         """Take the reports of the robots that answered this node's ping."""
         s = CycleState(cycle=cycle)
         for r in sorted(reports, key=lambda r: r.robot):
+            if r.robot in self.mem.dead or not self._plausible(r):
+                continue
             if r.status is Status.ACTIVE and r.vertex is not None:
                 if r.vertex in self.own_vertices:
                     s.own.append(r)
             elif r.status is Status.QUEUED and r.start in self.own_vertices:
                 s.queued.append(r)
         self.mem.begin()
+        self.s = s
         for r in s.own:
             s.known[r.robot] = Known(r, self.node)
-            self.mem.seen(r.robot, r.vertex, r.goal)
+            self._sighted(r)
             if r.vertex is not None:
                 self.sightings.seen(r.robot, r.vertex)
         for r in s.queued:
             self.mem.seen(r.robot, None)
-        self.s = s
-        own = tuple(s.own) + self.sightings.reports()
+        s.obstacles = self.mem.obstacles()
+        lying = tuple(Report(rid, v, None, v, v, Status.LOST) for rid, v in self.mem.lying())
+        own = (*s.own, *lying, *self.sightings.reports())
         return {n: own for n in self.neighbours}
+
+    def _plausible(self, r: Report) -> bool:
+        """A pending move must be a move from the robot's vertex (else the report is not
+        taken: the robot is not heard from)."""
+        p = r.pending
+        v = r.vertex
+        return p is None or (
+            v is not None and 0 <= v < self.roadmap.n and p in self.roadmap.succ[v]
+        )
+
+    def _late(self, r: Report) -> bool:
+        """Whether ``r`` carries out a move late this cycle (so it is held on both vertices
+        and not planned)."""
+        return self.failsafe and r.pending is not None
+
+    def _sighted(self, r: Report) -> None:
+        """Take a fresh report into the fail-safe memory and this cycle's occupancy."""
+        pending = r.pending if self._late(r) else None
+        self.mem.seen(r.robot, r.vertex, r.goal, pending=pending)
+        if pending is not None:
+            self.s.occupied[pending] = r.robot
 
     def on_info(self, infos: Mapping[int, Sequence[Report]]) -> dict[int, tuple[CandidateSet, ...]]:
         s = self.s
@@ -176,11 +210,18 @@ class NodePlanner(Offers, Follow):
             for r in reps:
                 if r.vertex in self.own_vertices:  # handed over with one of our vertices
                     self.mem.suspect(r.robot)
-                if r.vertex is None or self.owner(r.vertex) != src:
+                if (
+                    r.vertex is None
+                    or not 0 <= r.vertex < self.roadmap.n
+                    or self.owner(r.vertex) != src
+                ):
                     continue
-                self.sightings.seen(r.robot, r.vertex)
-                s.known.setdefault(r.robot, Known(r, src))
-                self.mem.seen(r.robot, r.vertex, r.goal)
+                if r.status is Status.LOST:  # where a dead robot lies, on src's vertices
+                    s.obstacles.add(r.vertex)
+                elif r.robot not in s.known and r.robot not in self.mem.dead and self._plausible(r):
+                    self.sightings.seen(r.robot, r.vertex)
+                    s.known[r.robot] = Known(r, src)
+                    self._sighted(r)
         self.mem.settle_dark()
         if self.failsafe:
             s.blocked = self.mem.blocked()
@@ -191,7 +232,7 @@ class NodePlanner(Offers, Follow):
         out: list[CandidateSet] = []
         parked_all = self._parked()
         for r in s.own:
-            if self._exiting(r) or r.vertex is None:
+            if self._exiting(r) or r.vertex is None or self._late(r):
                 continue
             cands = self._candidates(r, r.vertex, parked_all)
             s.cands[r.robot] = cands
@@ -316,7 +357,12 @@ class NodePlanner(Offers, Follow):
                 c = s.cands[r.robot][choice[r.robot]]
                 target = c.first if c.first != v else None
             follow: int | None = None
-            if target is None and self.params.acceleration and not self._exiting(r):
+            if (
+                target is None
+                and self.params.acceleration
+                and not self._exiting(r)
+                and not self._late(r)
+            ):
                 follow = follow_vertex(self.roadmap, v, r.goal, s.occupied)
             sels.append(Selection(r.robot, v, target, follow, priority(self.roadmap, r)))
         for sel in sels:
@@ -344,7 +390,7 @@ class NodePlanner(Offers, Follow):
                     and 0 <= sel.vertex < self.roadmap.n
                     and self.owner(sel.vertex) == src
                 ):
-                    self.mem.seen(sel.robot, sel.vertex)
+                    self.mem.seen_selecting(sel.robot, sel.vertex)
                 if self._take(src, sel.robot):
                     s.selections[sel.robot] = sel
         for sel in s.selections.values():
@@ -484,12 +530,10 @@ class NodePlanner(Offers, Follow):
             act = actions.get(r.robot)
             if act is not None:
                 self.sightings.sent(r.robot, (act.target,))
-            planned[r.robot] = (
-                {r.vertex}
-                if act is None or act.target is None
-                else {
-                    r.vertex,
-                    act.target,
-                }
-            )
+            held = {r.vertex}
+            if act is not None and act.target is not None:
+                held.add(act.target)
+            if self._late(r) and r.pending is not None:
+                held.add(r.pending)
+            planned[r.robot] = held
         self.mem.project(planned, gone)

@@ -31,9 +31,9 @@ from netguide.nodes.world import World, load_world, world_bounds
 from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
 from netguide.runtime.faults import child_transport, fault_account, unfaulted
-from netguide.runtime.keys import Keys, proc_name
+from netguide.runtime.keys import Keys, proc_name, token_of
 from netguide.runtime.screen import ScreenedQueue, ctl_check, inbox_check
-from netguide.runtime.transport import Transport
+from netguide.runtime.transport import LivelinessEvent, Transport
 from netguide.runtime.wire.messages import (
     Heartbeat,
     MaxPlus,
@@ -122,6 +122,9 @@ class NodeShell:
         self.ctl: Any = None
         self.parts = Partitions(world.problem.roadmap, net, precompute=False)
         self.live: LiveNodes | None = None
+        #: robots' liveliness changes: a robot whose token goes is dead, one whose token
+        #: comes back was restarted (navigate.md "Robot faults")
+        self.robots_alive: queue.Queue[LivelinessEvent] = queue.Queue()
 
     # -- set-up ----------------------------------------------------------------------------
 
@@ -134,6 +137,7 @@ class NodeShell:
         t.subscribe(k.confirm_expr(self.node), self.confirms.queue)
         self.ctl = t.subscribe(k.ctl_expr(), ScreenedQueue(ctl_check(self.bounds, self.horizon)))
         self.live = LiveNodes(t.subscribe_liveliness(k.alive_expr("node")))
+        t.subscribe_liveliness(k.alive_expr("robot"), self.robots_alive, history=False)
         t.declare_publisher(k.ping(self.node))
         t.declare_publisher(k.metrics(self.name))
         end = time.monotonic() + self.timing.ready_timeout
@@ -183,6 +187,20 @@ class NodeShell:
 
     # -- one cycle -------------------------------------------------------------------------
 
+    def _robot_liveliness(self) -> None:
+        """Tell the planner of the robots that died (or came back) since the last cycle."""
+        while True:
+            try:
+                ev = self.robots_alive.get_nowait()
+            except queue.Empty:
+                return
+            rid = token_of(ev.key, "robot")
+            if rid is not None and rid < len(self.world.problem.starts):
+                if ev.alive:
+                    self.planner.revive(rid)
+                else:
+                    self.planner.lose(rid)
+
     def cycle(self, cycle: int, t0: float, end: float | None = None) -> None:
         """Plan cycle ``cycle`` (started at ``t0`` on the clock; ``end``: realtime cut)."""
         clock, p, k = self.clock, self.planner, self.keys
@@ -201,6 +219,7 @@ class NodeShell:
             cyc.phase_ms[phase] = cyc.phase_ms.get(phase, 0.0) + 1000.0 * (now - mark)
             mark = now
 
+        self._robot_liveliness()
         self.t.publish(k.ping(self.node), self.make(Ping, cycle=cycle, phase="ping"))
         got = self.reports.collect(cycle, self._deadline(end))
         reports = got.reports

@@ -12,7 +12,9 @@ and:
   counted), and stays put without one; an action that moves it (a move, an entry, its exit) it
   first confirms to the node that sent it (``ng/<run>/n/<node>/confirm/<robot>``); told to
   ``wait``, it waits for the cycle's ``follow`` action (an acceleration, or stay) before it
-  ends the cycle (navigate.md "Confirmed acceleration");
+  ends the cycle (navigate.md "Confirmed acceleration"); an actuation fault of the config
+  (drawn by :mod:`netguide.robots.actuation`) makes it skip the move or carry it out a cycle
+  late, and such a move is not confirmed (navigate.md "Robot faults");
 - publishes its own state on ``ng/<run>/r/<robot>/state`` (telemetry for the monitor, never
   read by the planner) and acknowledges the cycle to the orchestrator (``Ack`` on its metrics
   key);
@@ -31,16 +33,17 @@ import contextlib
 import logging
 import queue
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 from netguide.nodes import wire as convert
 from netguide.nodes.failover import LiveNodes, Partitions
 from netguide.nodes.protocol import Status
 from netguide.nodes.world import World, load_world, world_bounds
+from netguide.robots.actuation import actuation_fault
 from netguide.robots.state import RobotState
 from netguide.runtime.bounds import Bounds
-from netguide.runtime.faults import child_transport, fault_account, unfaulted
+from netguide.runtime.faults import child_transport, fault_account, parse_faults, unfaulted
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
 from netguide.runtime.screen import ScreenedQueue, robot_check
 from netguide.runtime.transport import Delivery, Transport
@@ -75,6 +78,8 @@ class RobotShell:
         state: RobotState,
         ready_timeout: float = 60.0,
         bounds: Bounds | None = None,
+        faults: Sequence[object] = (),
+        seed: int = 0,
     ) -> None:
         self.robot = robot
         self.name = proc_name("robot", robot)
@@ -102,6 +107,9 @@ class RobotShell:
         #: what was sent for the last few cycles (state, ack), and the initial state
         self.sent: dict[int, tuple[State, Ack]] = {}
         self.init_state: State | None = None
+        #: the config's faults and seed: actuation faults are drawn here, as the move is made
+        self.faults = list(faults)
+        self.seed = seed
 
     def _drop(self, cause: str) -> None:
         self.dropped[cause] = self.dropped.get(cause, 0) + 1
@@ -157,6 +165,8 @@ class RobotShell:
         for c, n in [*self.dropped.items(), *self.q.rejected_snapshot().items()]:
             drops[c] = drops.get(c, 0) + n
         out.update({f"dropped.{c}": n for c, n in drops.items() if n})
+        if self.state.faulted:
+            out["fault.actuation"] = self.state.faulted
         return out
 
     def _publish_state(self, cycle: int, phase: str) -> State:
@@ -179,7 +189,11 @@ class RobotShell:
         """End ``cycle``: execute ``action`` (or stay), publish the state, acknowledge."""
         if cycle <= self.finished:
             return
-        self.state.apply(convert.action_value(action) if action is not None else None, self.succ)
+        act = convert.action_value(action) if action is not None else None
+        mode = None
+        if act is not None and act.target is not None:
+            mode = actuation_fault(self.faults, self.seed, self.robot, cycle)
+        self.state.apply(act, self.succ, mode)
         self.finished = cycle
         self.pending.pop(cycle, None)
         self._tell(cycle)
@@ -295,7 +309,11 @@ class RobotShell:
     def _confirm(self, msg: Action) -> None:
         """Confirm an action that moves the robot to the node that sent it, before it is
         carried out (navigate.md "Confirmed acceleration")."""
-        conf = self.state.confirmation(convert.action_value(msg), self.succ)
+        act = convert.action_value(msg)
+        mode = None  # a move the actuation fault keeps from being made is not confirmed
+        if act.target is not None:
+            mode = actuation_fault(self.faults, self.seed, self.robot, msg.cycle)
+        conf = self.state.confirmation(act, self.succ, mode)
         if conf is None or self.reported_to is None:
             return
         out = convert.confirm_wire(conf, self.make, msg.cycle)
@@ -380,6 +398,8 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[RobotShell, Transport]]:
             run=run,
             state=initial_state(cfg, world),
             bounds=world_bounds(world, cfg.get("max_cycles")),
+            faults=parse_faults(cfg.get("faults") or []),
+            seed=int(cfg.get("seed", 0)),
         )
         shell.open()
         yield shell, transport

@@ -9,6 +9,10 @@ that is not a successor of the current one is refused (the robot stays), so a co
 cannot make it jump. An action that moves it (a move, an entry, its exit at its goal) it
 confirms to the node that sent it (:meth:`RobotState.confirmation`; navigate.md "Confirmed
 acceleration").
+
+An actuation fault (navigate.md "Robot faults") makes it skip a move (it stays, as without an
+action) or carry it out one cycle late: it then reports the move's target as ``pending``, and
+at the end of the next cycle carries out that move instead of whatever action came.
 """
 
 from __future__ import annotations
@@ -32,6 +36,10 @@ class RobotState:
     queued_since: int = 0
     refused: int = 0
     waited: int = 0
+    #: the target of a move to carry out at the end of the next cycle (late actuation)
+    pending: int | None = None
+    #: moves skipped or carried out late (actuation faults applied)
+    faulted: int = 0
 
     def place(self) -> None:
         """Put the robot on its start vertex (the MAPF convention: present from cycle 0)."""
@@ -48,6 +56,7 @@ class RobotState:
             status=self.status,
             queued_since=self.queued_since,
             waited=self.waited,
+            pending=self.pending,
         )
 
     @property
@@ -55,11 +64,15 @@ class RobotState:
         """The vertex whose owner this robot answers: where it is, or its entry."""
         return self.vertex if self.vertex is not None else self.start
 
-    def confirmation(self, action: Action, succ: Sequence[Sequence[int]]) -> Confirm | None:
+    def confirmation(
+        self, action: Action, succ: Sequence[Sequence[int]], fault: str | None = None
+    ) -> Confirm | None:
         """What the robot confirms on receiving ``action`` of the action phase, before it
         carries it out: where it goes (``None``: off the roadmap), when the action moves it;
-        ``None`` for a stay, a wait or an acceleration (which nobody follows)."""
-        if action.kind in ("wait", "accel"):
+        ``None`` for a stay, a wait or an acceleration (which nobody follows), and for a move
+        an actuation ``fault`` (``skip``, ``late``) keeps from being carried out this cycle
+        (navigate.md "Robot faults")."""
+        if action.kind in ("wait", "accel") or fault is not None:
             return None
         after = dataclasses.replace(self)
         after.apply(action, succ)
@@ -67,9 +80,17 @@ class RobotState:
             return None
         return Confirm(self.robot, self.vertex, after.vertex)
 
-    def apply(self, action: Action | None, succ: Sequence[Sequence[int]]) -> None:
-        """Execute one cycle's action (``None``: no action arrived, stay)."""
+    def apply(
+        self, action: Action | None, succ: Sequence[Sequence[int]], fault: str | None = None
+    ) -> None:
+        """Execute one cycle's action (``None``: no action arrived, stay); ``fault``
+        (``skip``, ``late``) is an actuation fault on a move of an active robot."""
         if self.status is Status.DONE:
+            return
+        if self.pending is not None:  # the late move of the last cycle, whatever came now
+            self.prev, self.vertex = self.vertex, self.pending
+            self.pending = None
+            self.waited = 0
             return
         if self.status is Status.ACTIVE and self.vertex == self.goal and self.on_arrival == "exit":
             self.status = Status.DONE
@@ -90,6 +111,12 @@ class RobotState:
         if cur is None or action.target not in succ[cur] or action.kind == "enter":
             self.refused += 1
             self.waited += 1
+            return
+        if fault is not None:
+            self.faulted += 1
+            self.waited += 1
+            if fault == "late":
+                self.pending = action.target
             return
         self.prev = cur
         self.vertex = action.target

@@ -91,24 +91,53 @@ def link_fault(c: Chooser, nodes: int, cycles: int) -> dict[str, Any]:
     return f
 
 
-def schedule(c: Chooser) -> dict[str, Any]:
-    """One small deployment with a random fault schedule, as config data."""
+def robot_fault(c: Chooser, robots: int, cycles: int, kills: bool) -> dict[str, Any]:
+    """A robot killed at a cycle (with ``kills``), or actuation faults (moves skipped or
+    carried out late) on some robots, as a config item."""
+    if kills and c.flag():
+        return {
+            "kind": "kill",
+            "target": f"robot/{c.integer(0, robots - 1)}",
+            "cycle": c.integer(0, cycles),
+        }
+    f: dict[str, Any] = {
+        "kind": "actuation",
+        "mode": c.choice(["skip", "late"]),
+        "probability": c.real(0.05, 0.6),
+    }
+    if c.flag():
+        f["robots"] = sorted({c.integer(0, robots - 1) for _ in range(c.integer(1, 3))})
+    if c.flag():
+        f["cycles"] = sorted([c.integer(0, cycles), c.integer(0, cycles)])
+    return f
+
+
+def schedule(
+    c: Chooser, *, link: bool = True, robot: bool = True, kills: bool = True
+) -> dict[str, Any]:
+    """One small deployment with a random fault schedule, as config data: 1-3 faults, each a
+    link fault (with ``link``) or a robot fault (with ``robot``; ``kills``: robots killed
+    among them)."""
     side = c.integer(6, 8)
     # a 6x6 grid split 7 ways leaves a node without vertices
     nodes = c.choice([n for n in range(4, 10) if (side, n) != (6, 7)])
+    robots = c.integer(6, 12)
+    kinds = [k for k, on in (("link", link), ("robot", robot)) if on]
+    faults = []
+    for _ in range(c.integer(1, 3)):
+        if c.choice(kinds) == "link":
+            faults.append(link_fault(c, nodes, CYCLES))
+        else:
+            faults.append(robot_fault(c, robots, CYCLES, kills))
     return {
         "seed": c.integer(1, 10_000),
         "roadmap": {"generator": "grid", "width": side, "height": side, "obstacles": 0.0},
         "sensors": {"count": nodes},
-        "robots": {
-            "count": c.integer(6, 12),
-            "scenario": "random",
-            "on_arrival": c.choice(["stay", "exit"]),
-        },
+        "robots": {"count": robots, "scenario": "random", "on_arrival": c.choice(["stay", "exit"])},
         "planner": {"max_iterations": 8},
         "runtime": {"phase_timeout_ms": 300.0},
         "limits": {"max_cycles": CYCLES, "stall_cycles": 15},
-        "faults": [link_fault(c, nodes, CYCLES) for _ in range(c.integer(1, 3))],
+        "faults": faults,
     }
 
 
@@ -133,10 +162,12 @@ def run_schedule(data: dict[str, Any], *, failsafe: bool) -> dict[str, Any]:
     last = res.frames[-1]
     gone_ok = problem.on_arrival == "exit"
     home = {r for r, v in last.items() if v == problem.goals[r] or (gone_ok and v is None)}
-    short = set(range(len(problem.starts))) - home
+    lost = set(res.lost_robots)
+    short = set(range(len(problem.starts))) - home - lost
     return {
         "robots": len(problem.starts),
         "arrived": len(home),
+        "lost": len(lost),
         "stuck": bool(res.stuck),
         "collisions": check.collisions,
         "illegal": len(check.illegal_moves) + len(check.illegal_appearances),

@@ -122,6 +122,9 @@ class InProcessNetwork:
         self.faults = faults
         self.failsafe = failsafe
         self.node_faults = node_faults
+        #: ``(robot, cycle) -> skip | late | None``: the actuation fault on that robot's move
+        #: of that cycle (a move it does not make now, it does not confirm)
+        self.actuation: Callable[[int, int], str | None] | None = None
         self.partitions = Partitions(roadmap, network) if node_faults is not None else None
         self.live = network
         self.nodes = [
@@ -135,6 +138,11 @@ class InProcessNetwork:
         """Tell every node where the robots stand before the first cycle."""
         for node in self.nodes:
             node.assume(frame)
+
+    def lose(self, robot: int) -> None:
+        """Robot ``robot`` is dead: every node hears of it (``run``: its liveliness token goes)."""
+        for node in self.nodes:
+            node.lose(robot)
 
     def _arrives(self, src: str, dst: str, phase: str, *, last: bool = True) -> bool:
         """Whether one message arrives on time (always, without faults)."""
@@ -279,7 +287,11 @@ class InProcessNetwork:
         succ = self.roadmap.succ
         for rid in sorted(actions):
             rb = None if robots is None else robots.get(rid)
-            c = None if rb is None else rb.confirmation(actions[rid], succ)
+            act = actions[rid]
+            fault = None
+            if self.actuation is not None and act.target is not None:
+                fault = self.actuation(rid, self._cycle)
+            c = None if rb is None else rb.confirmation(act, succ, fault)
             if c is None:
                 continue
             n = sender[rid]

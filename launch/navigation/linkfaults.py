@@ -19,8 +19,10 @@ fate is drawn from a generator seeded by ``(seed, fault index, src, dst, cycle, 
 
 A lost ping loses the reports of every robot of that node; a lost report is a robot the node
 does not hear from; a lost action is a robot that stays. ``kill``, ``pause`` and ``restart``
-are node faults (:mod:`~netguide.launch.navigation.nodefaults`, not link faults);
-``garbage`` (a wire-level fault: simulate hands typed values) is refused.
+of a node are node faults (:mod:`~netguide.launch.navigation.nodefaults`); the robot faults
+(``kill`` of a robot, ``actuation``) are the simulation's
+(:mod:`~netguide.launch.navigation.robotfaults`); ``garbage`` (a wire-level fault: simulate
+hands typed values) is refused.
 """
 
 from __future__ import annotations
@@ -62,6 +64,8 @@ class SimFaults:
         for i, f in enumerate(specs):
             if f.kind in REFUSED:
                 raise ValueError(f"faults[{i}]: kind {f.kind!r}: {REFUSED[f.kind]}")
+        #: every spec, robot faults included (``kill`` of a robot, ``actuation``)
+        self.all: list[FaultSpec] = list(specs)
         self.specs: list[DropFault | DelayFault | DuplicateFault | ReorderFault | PartitionFault]
         self.specs = [
             f

@@ -71,8 +71,8 @@ class NodeFaults:
             n = node_of(f.target)
             if n is None:
                 raise ValueError(
-                    f"faults[{i}]: {f.kind} of {f.target!r}: simulate applies process faults "
-                    "to nodes only (node/<id>)"
+                    f"faults[{i}]: {f.kind} of {f.target!r}: simulate applies pause and restart "
+                    "to nodes only (node/<id>); a kill to nodes and robots"
                 )
             if n >= self.nodes:
                 raise ValueError(
@@ -87,7 +87,12 @@ class NodeFaults:
 
     @classmethod
     def of(cls, specs: Sequence[FaultSpec], nodes: int) -> NodeFaults | None:
-        own = [f for f in specs if isinstance(f, KillFault | PauseFault | RestartFault)]
+        own = [
+            f
+            for f in specs
+            if isinstance(f, PauseFault | RestartFault)
+            or (isinstance(f, KillFault) and not f.target.startswith("robot/"))
+        ]
         return cls(own, nodes) if own else None
 
     def begin(self, cycle: int) -> set[int]:

@@ -4,7 +4,8 @@
 Each example is a config from the generator ``netguide bench faults --schedules`` runs too
 (launch/bench/schedules.py): a small grid, a few nodes and robots, and a random list of link
 faults (drop, delay, duplicate, reorder, partition on random links, phases, probabilities and
-windows). It runs on the in-process engine and its frames go through the independent
+windows) and robot faults (a robot killed at a cycle; moves skipped or carried out late). It
+runs on the in-process engine and its frames go through the independent
 ``validate_plan()``. A failing example is written out as a config that replays it with
 ``netguide simulate``; the assertion names the file.
 """
@@ -16,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
-from hypothesis import HealthCheck, find, given, settings
+from hypothesis import HealthCheck, Phase, find, given, settings
 from hypothesis import strategies as st
 
 from netguide.launch.bench.schedules import schedule
@@ -56,10 +57,12 @@ class HypothesisChooser:
 
 
 @st.composite
-def schedules(draw: st.DrawFn) -> dict[str, Any]:
+def schedules(
+    draw: st.DrawFn, *, link: bool = True, robot: bool = True, kills: bool = True
+) -> dict[str, Any]:
     """One small deployment with a random fault schedule, as config data (the bench's
     generator, :func:`netguide.launch.bench.schedules.schedule`)."""
-    return schedule(HypothesisChooser(draw))
+    return schedule(HypothesisChooser(draw), link=link, robot=robot, kills=kills)
 
 
 def run(data: dict[str, Any], *, failsafe: bool) -> tuple[Config, Problem, NavResult, PlanCheck]:
@@ -96,8 +99,14 @@ def test_no_fault_schedule_makes_robots_meet(data: dict[str, Any]) -> None:
     cfg, problem, res, check = run(data, failsafe=True)
     if not check.ok:
         raise AssertionError(f"{check.describe()}; replay: netguide simulate {replay_file(cfg)}")
-    short = set(range(len(problem.starts))) - arrived(problem, res)
-    # every robot arrives, or the run is reported stuck naming exactly those that did not
+    lost = set(res.lost_robots)
+    short = set(range(len(problem.starts))) - arrived(problem, res) - lost
+    # a lost robot lies where it died (at the start of its first kill's cycle), for good
+    kills = [f for f in data["faults"] if f["kind"] == "kill"]
+    for r in lost:
+        c = min(f["cycle"] for f in kills if f["target"] == f"robot/{r}")
+        assert all(f[r] == res.frames[c][r] for f in res.frames[c:]), replay_file(cfg)
+    # every robot not lost arrives, or the run is reported stuck naming exactly those that did not
     assert res.stuck or not short, replay_file(cfg)
     assert set(res.stuck_robots) == (short if res.stuck else set()), replay_file(cfg)
 
@@ -109,9 +118,31 @@ def test_the_same_schedules_collide_without_the_rule() -> None:
         return run(data, failsafe=False)[3].collisions > 0
 
     found = find(
-        schedules(),
+        schedules(robot=False),
         collides,
         settings=settings(max_examples=150, deadline=None, derandomize=True, database=None),
+    )
+    assert run(found, failsafe=False)[3].collisions > 0
+    assert run(found, failsafe=True)[3].ok
+
+
+def test_actuation_faults_alone_collide_without_the_rule() -> None:
+    """Skipped and late moves alone make the planners collide once the rule is off (a late
+    robot moves onto a vertex its owner believes it left alone): the rule is what holds it."""
+
+    def collides(data: dict[str, Any]) -> bool:
+        return run(data, failsafe=False)[3].collisions > 0
+
+    found = find(
+        schedules(link=False, kills=False),
+        collides,
+        settings=settings(
+            max_examples=100,
+            deadline=None,
+            derandomize=True,
+            database=None,
+            phases=[Phase.generate],  # the first found will do: no shrinking
+        ),
     )
     assert run(found, failsafe=False)[3].collisions > 0
     assert run(found, failsafe=True)[3].ok
