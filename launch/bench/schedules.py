@@ -112,12 +112,31 @@ def robot_fault(c: Chooser, robots: int, cycles: int, kills: bool) -> dict[str, 
     return f
 
 
+def outage(c: Chooser, nodes: int, cycles: int) -> list[dict[str, Any]]:
+    """One outage of a node, as config items: killed, killed and restarted, or paused for a
+    window."""
+    target = f"node/{c.integer(0, nodes - 1)}"
+    at = c.integer(0, cycles // 2)
+    kind = c.choice(["kill", "restart", "pause"])
+    if kind == "pause":
+        return [{"kind": "pause", "target": target, "cycles": [at, at + c.integer(0, 8)]}]
+    out: list[dict[str, Any]] = [{"kind": "kill", "target": target, "cycle": at}]
+    if kind == "restart":
+        out.append({"kind": "restart", "target": target, "cycle": at + c.integer(1, 8)})
+    return out
+
+
 def schedule(
-    c: Chooser, *, link: bool = True, robot: bool = True, kills: bool = True
+    c: Chooser,
+    *,
+    link: bool = True,
+    robot: bool = True,
+    kills: bool = True,
+    outages: int = 0,
 ) -> dict[str, Any]:
     """One small deployment with a random fault schedule, as config data: 1-3 faults, each a
     link fault (with ``link``) or a robot fault (with ``robot``; ``kills``: robots killed
-    among them)."""
+    among them), and up to ``outages`` node outages (kill, kill and restart, pause)."""
     side = c.integer(6, 8)
     # a 6x6 grid split 7 ways leaves a node without vertices
     nodes = c.choice([n for n in range(4, 10) if (side, n) != (6, 7)])
@@ -129,6 +148,8 @@ def schedule(
             faults.append(link_fault(c, nodes, CYCLES))
         else:
             faults.append(robot_fault(c, robots, CYCLES, kills))
+    for _ in range(c.integer(0, outages)):
+        faults += outage(c, nodes, CYCLES)
     return {
         "seed": c.integer(1, 10_000),
         "roadmap": {"generator": "grid", "width": side, "height": side, "obstacles": 0.0},
@@ -179,7 +200,7 @@ def run_schedule(data: dict[str, Any], *, failsafe: bool) -> dict[str, Any]:
 
 def _one(args: tuple[int, int, bool]) -> dict[str, Any]:
     seed, i, failsafe = args
-    data = schedule(RandomChooser(seed * 1_000_003 + i))
+    data = schedule(RandomChooser(seed * 1_000_003 + i), outages=1)
     return {"index": i, **run_schedule(data, failsafe=failsafe)}
 
 

@@ -1,5 +1,5 @@
 """The fault matrix and the schedule generator of ``netguide bench faults`` as data: every
-cell's faults are valid config items (bar kinds the grammar does not have yet), a schedule
+cell's faults are valid config items, a schedule
 replays from its seed (bench.md "netguide bench faults")."""
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ KNOWN = {
     "kill",
     "pause",
     "restart",
+    "actuation",
 }
 
 
@@ -31,11 +32,8 @@ def test_every_cell_is_a_fault_list(dep: str) -> None:
         faults = cell.for_deployment(d)
         if faults is None:
             continue
-        if {f["kind"] for f in faults} <= KNOWN:
-            assert len(parse_faults(faults)) == len(faults), cell.name
-        else:
-            with pytest.raises(ValueError):
-                parse_faults(faults)
+        assert {f["kind"] for f in faults} <= KNOWN, cell.name
+        assert len(parse_faults(faults)) == len(faults), cell.name
 
 
 def test_the_matrix_rows() -> None:

@@ -126,11 +126,20 @@ def test_wire_faults_are_refused_with_one_line() -> None:
     assert "\n" not in str(err.value)
 
 
-@pytest.mark.parametrize("target", ["robot/1", "node/9"])
-def test_process_faults_on_other_than_a_node_are_refused_with_one_line(target: str) -> None:
+@pytest.mark.parametrize(
+    ("item", "start"),
+    [
+        ({"kind": "pause", "target": "robot/1", "cycles": [3, 5]}, "pause of 'robot/1'"),
+        ({"kind": "restart", "target": "robot/1", "cycle": 3}, "restart of 'robot/1'"),
+        ({"kind": "kill", "target": "node/9", "cycle": 3}, "kill of 'node/9'"),
+    ],
+)
+def test_process_faults_simulate_cannot_apply_are_refused_with_one_line(
+    item: dict[str, object], start: str
+) -> None:
     with pytest.raises(InputError) as err:
-        sim(case([{"kind": "kill", "target": target, "cycle": 3}]))
-    assert str(err.value).startswith(f"field 'faults': faults[0]: kill of {target!r}")
+        sim(case([item]))
+    assert str(err.value).startswith(f"field 'faults': faults[0]: {start}")
     assert "\n" not in str(err.value)
 
 
@@ -159,7 +168,7 @@ def test_the_owner_keeps_an_unheard_robot_where_it_may_stand() -> None:
     assert w.may == {}
 
 
-def test_simulate_writes_the_fault_counts_and_refuses_a_robot_kill(
+def test_simulate_writes_the_fault_counts_and_refuses_a_robot_pause(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     cfg = tmp_path / "faults.yaml"
@@ -169,12 +178,13 @@ def test_simulate_writes_the_fault_counts_and_refuses_a_robot_kill(
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["faults"]["drop"] == summary["faults_by_phase"]["drop/info"] > 0
     assert summary["collisions"] == 0
-    data["faults"] = [{"kind": "kill", "target": "robot/1", "cycle": 2}]
+    data["faults"] = [{"kind": "pause", "target": "robot/1", "cycles": [2, 4]}]
     cfg.write_text(yaml.safe_dump(data))
     capsys.readouterr()
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "run2")]) != 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "kill of 'robot/1'" in err[0]
+    assert len(err) == 1 and "pause of 'robot/1'" in err[0]
+    assert not (tmp_path / "run2" / "summary.json").exists()
 
 
 def test_the_bench_matrix_and_its_tables() -> None:

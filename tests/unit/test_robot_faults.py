@@ -55,11 +55,18 @@ def test_an_actuation_fault_on_a_robot_the_deployment_lacks_is_refused() -> None
         simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
 
 
-def test_simulate_still_refuses_to_kill_a_node() -> None:
-    cfg = _small(faults=[{"kind": "kill", "target": "node/1", "cycle": 2}])
+def test_simulate_kills_a_robot_and_a_node_in_one_schedule() -> None:
+    cfg = _small(
+        faults=[
+            {"kind": "kill", "target": "node/1", "cycle": 2},
+            {"kind": "kill", "target": "robot/0", "cycle": 2},
+        ]
+    )
     problem = build_problem(cfg, None)
-    with pytest.raises(InputError, match="node failover is not built in simulate"):
-        simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    assert res.lost_robots == [0]
+    assert res.faults is not None and res.faults["faults"]["kill"] == 2
+    assert [f["node"] for f in res.faults["failures"]] == [1]
 
 
 def test_actuation_draws_replay_and_keep_to_their_robots_and_window() -> None:
