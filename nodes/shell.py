@@ -18,19 +18,20 @@ import queue
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from netguide.nodes import wire as convert
 from netguide.nodes.confirms import ConfirmDesk
 from netguide.nodes.failover import LiveNodes, Partitions
 from netguide.nodes.planner import NodePlanner
-from netguide.nodes.protocol import PHASES, Action, MaxPlusBatch, Report, Status
+from netguide.nodes.protocol import Action, MaxPlusBatch, Report, Status
 from netguide.nodes.reports import ReportDesk
+from netguide.nodes.shell_metrics import Accounting, CycleLog
 from netguide.nodes.world import World, load_world, world_bounds
 from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
-from netguide.runtime.faults import child_transport, fault_account, unfaulted
+from netguide.runtime.faults import child_transport, unfaulted
 from netguide.runtime.keys import Keys, proc_name, token_of
 from netguide.runtime.screen import ScreenedQueue, ctl_check, inbox_check
 from netguide.runtime.transport import LivelinessEvent, Transport
@@ -60,21 +61,7 @@ class Timing:
     ready_timeout: float = 60.0
 
 
-@dataclass
-class _Cycle:
-    """What one cycle measured."""
-
-    phase_ms: dict[str, float] = field(default_factory=dict)
-    misses: Counter[str] = field(default_factory=Counter)
-    drops: Counter[str] = field(default_factory=Counter)
-    reports: int = 0
-    report_bytes: int = 0
-    #: messages robots sent this node, by phase, other than reports (``confirm``)
-    reports_by: Counter[str] = field(default_factory=Counter)
-    cut: bool = False
-
-
-class NodeShell:
+class NodeShell(Accounting):
     """One sensor node: its planner, its transport, its deadlines."""
 
     def __init__(
@@ -169,14 +156,14 @@ class NodeShell:
                 at = min(at, c)
         return Deadline(self.clock, at)
 
-    def _collect(self, cyc: _Cycle, cycle: int, phase: str, end: float | None) -> dict[int, Any]:
+    def _collect(self, cyc: CycleLog, cycle: int, phase: str, end: float | None) -> dict[int, Any]:
         names = [proc_name("node", n) for n in self.neighbours]
         got = self.box.collect(cycle, phase, names, self._deadline(end))
         if got.missed:
             cyc.misses[phase] += 1
         return self._values(cyc, phase, got.messages)
 
-    def _values(self, cyc: _Cycle, phase: str, msgs: Mapping[str, Any]) -> dict[int, Any]:
+    def _values(self, cyc: CycleLog, phase: str, msgs: Mapping[str, Any]) -> dict[int, Any]:
         out: dict[int, Any] = {}
         for src, msg in msgs.items():
             try:
@@ -205,7 +192,7 @@ class NodeShell:
         """Plan cycle ``cycle`` (started at ``t0`` on the clock; ``end``: realtime cut)."""
         clock, p, k = self.clock, self.planner, self.keys
         self._follow_partition()
-        cyc = _Cycle()
+        cyc = CycleLog()
         self.horizon.advance(cycle)
         sent0 = self.t.stats.snapshot()
         opt_at = t0 + self.timing.budget
@@ -273,7 +260,7 @@ class NodeShell:
 
     def _maxplus(
         self,
-        cyc: _Cycle,
+        cyc: CycleLog,
         cycle: int,
         first: Mapping[int, MaxPlusBatch],
         *,
@@ -313,7 +300,7 @@ class NodeShell:
             self._send("maxplus", out, cycle, rnd)
 
     def _follow(
-        self, cyc: _Cycle, cycle: int, end: float | None, lap: Callable[[str], None]
+        self, cyc: CycleLog, cycle: int, end: float | None, lap: Callable[[str], None]
     ) -> tuple[dict[int, tuple[int, ...]], dict[int, Action]]:
         """The confirm, release and follow phases (navigate.md "Confirmed acceleration"):
         the releases sent to neighbours and the follow actions sent to own robots."""
@@ -343,80 +330,6 @@ class NodeShell:
         for rid in sorted(todo):
             msg = convert.action_wire(todo[rid], self.make, cycle)
             self.t.publish(self.keys.action(rid, self.node), msg)
-
-    def _drop_totals(self) -> Counter[str]:
-        """Every message dropped on receipt since the start, by cause."""
-        total: Counter[str] = Counter()
-        total.update(self.t.stats.snapshot()["dropped"])
-        total.update(self.inbox.rejected_snapshot())
-        total.update(self.reports.queue.rejected_snapshot())
-        if isinstance(self.ctl, ScreenedQueue):
-            total.update({f"ctl_{c}": n for c, n in self.ctl.rejected_snapshot().items()})
-        total.update({f"mailbox_{c}": n for c, n in self.box.dropped.items()})
-        total.update({f"report_{c}": n for c, n in self.reports.drops.items()})
-        total.update(self._phase_drops)
-        return total
-
-    def _dropped(self, cyc: _Cycle) -> dict[str, int]:
-        self._phase_drops.update(cyc.drops)
-        total = self._drop_totals()
-        out = {c: n - self._dropped_before.get(c, 0) for c, n in total.items()}
-        self._dropped_before = dict(total)
-        return {c: n for c, n in out.items() if n}
-
-    def account(self) -> dict[str, int]:
-        """The running totals the orchestrator adds up (``Metrics.account``)."""
-        out = fault_account(self.t)
-        out.update({f"dropped.{c}": n for c, n in self._drop_totals().items() if n})
-        return out
-
-    def _publish_metrics(
-        self, cycle: int, cyc: _Cycle, sent0: dict[str, dict[str, int]], busy_s: float
-    ) -> None:
-        now = self.t.stats.snapshot()
-        msgs = {
-            ph: now["sent"].get(ph, 0) - sent0["sent"].get(ph, 0)
-            for ph in set(now["sent"]) | {"ping"}
-        }
-        byts = {
-            ph: now["sent_bytes"].get(ph, 0) - sent0["sent_bytes"].get(ph, 0)
-            for ph in set(now["sent_bytes"])
-        }
-        msgs = {ph: n for ph, n in msgs.items() if ph in PHASES or ph == "ping"}
-        byts = {ph: n for ph, n in byts.items() if ph in PHASES or ph == "ping"}
-        msgs["report"] = cyc.reports
-        byts["report"] = cyc.report_bytes
-        msgs.update(cyc.reports_by)
-        st = self.planner.stats
-        metrics = self.make(
-            Metrics,
-            cycle=cycle,
-            phase="metrics",
-            phase_ms={ph: max(0.0, v) for ph, v in cyc.phase_ms.items()},
-            iterations=int(st.iterations),
-            converged=bool(st.converged),
-            settled=bool(st.settled),
-            messages=msgs,
-            bytes=byts,
-            deadline_misses=dict(cyc.misses),
-            dropped=self._dropped(cyc),
-            counts={
-                "enforcements": int(st.enforcements),
-                "accelerations": int(st.accelerations),
-                "candidates": int(st.candidates),
-                "edges": int(st.edges),
-                "dead_nodes": len(self.live.dead) if self.live is not None else 0,
-                "dark": len(self.planner.mem.dark),
-            },
-            busy_ms=max(0.0, 1000.0 * busy_s),
-            account=self.account(),
-        )
-        self.last_metrics = metrics
-        key = self.keys.metrics(self.name)
-        self.t.publish(key, metrics)
-        self.t.publish(
-            key, self.make(Heartbeat, cycle=cycle, phase="heartbeat", busy_ms=metrics.busy_ms)
-        )
 
     # -- main loops ------------------------------------------------------------------------
 

@@ -1,0 +1,132 @@
+"""What a node's process shell measures and reports each cycle (runtime.md "Observability"):
+the time in each phase, deadline misses, messages and bytes by phase, drops by cause, and the
+running totals the orchestrator adds up. :class:`Accounting` is mixed into
+:class:`~netguide.nodes.shell.NodeShell`.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+from netguide.nodes.confirms import ConfirmDesk
+from netguide.nodes.failover import LiveNodes
+from netguide.nodes.planner import NodePlanner
+from netguide.nodes.protocol import PHASES
+from netguide.nodes.reports import ReportDesk
+from netguide.runtime.deadlines import Mailbox
+from netguide.runtime.faults import fault_account
+from netguide.runtime.keys import Keys
+from netguide.runtime.screen import ScreenedQueue
+from netguide.runtime.transport import Transport
+from netguide.runtime.wire.messages import Heartbeat, MessageFactory, Metrics
+
+
+@dataclass
+class CycleLog:
+    """What one cycle measured."""
+
+    phase_ms: dict[str, float] = field(default_factory=dict)
+    misses: Counter[str] = field(default_factory=Counter)
+    drops: Counter[str] = field(default_factory=Counter)
+    reports: int = 0
+    report_bytes: int = 0
+    #: messages robots sent this node, by phase, other than reports (``confirm``)
+    reports_by: Counter[str] = field(default_factory=Counter)
+    cut: bool = False
+
+
+class Accounting:
+    """The metrics side of a node shell (the shell sets the fields)."""
+
+    name: str
+    t: Transport
+    keys: Keys
+    make: MessageFactory
+    planner: NodePlanner
+    inbox: ScreenedQueue
+    reports: ReportDesk
+    confirms: ConfirmDesk
+    box: Mailbox
+    ctl: Any
+    live: LiveNodes | None
+    last_metrics: Metrics | None
+    _dropped_before: dict[str, int]
+    _phase_drops: Counter[str]
+
+    def _drop_totals(self) -> Counter[str]:
+        """Every message dropped on receipt since the start, by cause."""
+        total: Counter[str] = Counter()
+        total.update(self.t.stats.snapshot()["dropped"])
+        total.update(self.inbox.rejected_snapshot())
+        total.update(self.reports.queue.rejected_snapshot())
+        total.update(self.confirms.queue.rejected_snapshot())
+        if isinstance(self.ctl, ScreenedQueue):
+            total.update({f"ctl_{c}": n for c, n in self.ctl.rejected_snapshot().items()})
+        total.update({f"mailbox_{c}": n for c, n in self.box.dropped.items()})
+        total.update({f"report_{c}": n for c, n in self.reports.drops.items()})
+        total.update({f"confirm_{c}": n for c, n in self.confirms.box.dropped.items()})
+        total.update(self._phase_drops)
+        return total
+
+    def _dropped(self, cyc: CycleLog) -> dict[str, int]:
+        self._phase_drops.update(cyc.drops)
+        total = self._drop_totals()
+        out = {c: n - self._dropped_before.get(c, 0) for c, n in total.items()}
+        self._dropped_before = dict(total)
+        return {c: n for c, n in out.items() if n}
+
+    def account(self) -> dict[str, int]:
+        """The running totals the orchestrator adds up (``Metrics.account``)."""
+        out = fault_account(self.t)
+        out.update({f"dropped.{c}": n for c, n in self._drop_totals().items() if n})
+        return out
+
+    def _publish_metrics(
+        self, cycle: int, cyc: CycleLog, sent0: dict[str, dict[str, int]], busy_s: float
+    ) -> None:
+        now = self.t.stats.snapshot()
+        msgs = {
+            ph: now["sent"].get(ph, 0) - sent0["sent"].get(ph, 0)
+            for ph in set(now["sent"]) | {"ping"}
+        }
+        byts = {
+            ph: now["sent_bytes"].get(ph, 0) - sent0["sent_bytes"].get(ph, 0)
+            for ph in set(now["sent_bytes"])
+        }
+        msgs = {ph: n for ph, n in msgs.items() if ph in PHASES or ph == "ping"}
+        byts = {ph: n for ph, n in byts.items() if ph in PHASES or ph == "ping"}
+        msgs["report"] = cyc.reports
+        byts["report"] = cyc.report_bytes
+        msgs.update(cyc.reports_by)
+        st = self.planner.stats
+        metrics = self.make(
+            Metrics,
+            cycle=cycle,
+            phase="metrics",
+            phase_ms={ph: max(0.0, v) for ph, v in cyc.phase_ms.items()},
+            iterations=int(st.iterations),
+            converged=bool(st.converged),
+            settled=bool(st.settled),
+            messages=msgs,
+            bytes=byts,
+            deadline_misses=dict(cyc.misses),
+            dropped=self._dropped(cyc),
+            counts={
+                "enforcements": int(st.enforcements),
+                "accelerations": int(st.accelerations),
+                "candidates": int(st.candidates),
+                "edges": int(st.edges),
+                "dead_nodes": len(self.live.dead) if self.live is not None else 0,
+                "dark": len(self.planner.mem.dark),
+            },
+            busy_ms=max(0.0, 1000.0 * busy_s),
+            account=self.account(),
+        )
+        self.last_metrics = metrics
+        key = self.keys.metrics(self.name)
+        self.t.publish(key, metrics)
+        self.t.publish(
+            key, self.make(Heartbeat, cycle=cycle, phase="heartbeat", busy_ms=metrics.busy_ms)
+        )
