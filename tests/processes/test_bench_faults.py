@@ -41,9 +41,9 @@ from pathlib import Path
 from netguide.launch.bench.faults import bench_faults, plan
 from netguide.launch.bench.matrix import Deployment
 dep = Deployment(**json.loads(sys.argv[1]))
-jobs = plan([dep], ["simulate", "run"], ["loss 10%*", "node kill"], [1])
+jobs = plan([dep], ["simulate", "run"], ["loss 10%*", "garbage*"], [1])
 print(json.dumps(sorted({j.cell for j in jobs})))
-keep = [j for j in jobs if j.cell in ("none", "loss 10%") or (j.cell, j.mode) == ("node kill", "simulate")]
+keep = [j for j in jobs if j.cell in ("none", "loss 10%") or (j.cell, j.mode) == ("garbage 20 Hz", "simulate")]
 bench_faults(Path(sys.argv[2]), keep, workers=2)
 """
 
@@ -62,8 +62,8 @@ def test_tiny_cells_in_simulate_and_run(tmp_path: Path) -> None:
         timeout=300,
     )
     assert done.returncode == 0, done.stderr
-    # the fault-free reference, 10 % loss on every link and in each phase, a node kill
-    assert set(json.loads(done.stdout.splitlines()[0])) == {"none", "loss 10%", "node kill"} | {
+    # the fault-free reference, 10 % loss on every link and in each phase, a garbage flood
+    assert set(json.loads(done.stdout.splitlines()[0])) == {"none", "loss 10%", "garbage 20 Hz"} | {
         c.name for c in CELLS if c.name.startswith("loss 10% ")
     }
     with (tmp_path / "bench.csv").open() as fh:
@@ -79,8 +79,8 @@ def test_tiny_cells_in_simulate_and_run(tmp_path: Path) -> None:
         assert lossy["cycles_free"] == free["cycles"]
         assert free["left_behind"] == lossy["left_behind"] == "0"
     assert (tmp_path / "runs/tiny-run/none/seed1/summary.json").is_file()
-    refused = by[("simulate", "node kill")]
-    assert refused["status"] == "refused" and "kill" in refused["error"]
+    refused = by[("simulate", "garbage 20 Hz")]  # a wire fault: simulate hands typed values
+    assert refused["status"] == "refused" and "garbage" in refused["error"]
     md = (tmp_path / "bench.md").read_text()
     assert "## tiny, run" in md and "refused: " in md
     assert "tiny simulate" in (tmp_path / "loss.svg").read_text()

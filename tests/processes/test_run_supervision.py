@@ -132,25 +132,3 @@ def test_a_crashed_child_fails_the_run_and_says_why(tmp_path: Path) -> None:
         assert wait_gone(pids, 30) == set()
     finally:
         run.kill_all()
-
-
-@pytest.mark.timeout(90)
-def test_a_kill_fault_is_reported(tmp_path: Path) -> None:
-    # a robot: a killed node's region is adopted (tests/processes/test_run_failover.py)
-    data = {
-        **SLOW,
-        "runtime": {"cycle": "lockstep"},
-        "faults": [{"kind": "kill", "target": "robot/1", "cycle": 2}],
-    }
-    run = Run(tmp_path, data)
-    try:
-        pids = run.wait_ready()
-        code = run.finish()
-        assert code == 1, "".join(run.err)[-2000:]
-        s = run.summary()
-        assert s["failed"] is True and "robot/1 was killed" in s["failure"]
-        assert s["faults"] == {"kill": 1}
-        assert s["cycles"] == 2  # cycles 0 and 1 ran; the kill came at the start of cycle 2
-        assert wait_gone(pids, 30) == set()
-    finally:
-        run.kill_all()
