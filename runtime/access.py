@@ -106,6 +106,10 @@ class Security:
     auth: bool = True
     acl: bool = True
     tls: bool = False
+    #: paths of a CA certificate and key to sign the router's certificate (default: a CA
+    #: made for the run)
+    tls_ca: str | None = None
+    tls_ca_key: str | None = None
 
     def __post_init__(self) -> None:
         if self.acl and not self.auth:
@@ -135,7 +139,8 @@ class Gate:
         if sec.tls:
             from netguide.runtime.tls import run_authority
 
-            tls = run_authority()
+            given = None if sec.tls_ca is None else (sec.tls_ca, sec.tls_ca_key or "")
+            tls = run_authority(ca=given)
         return Router(
             credentials=dictionary(self._creds) if sec.auth else None,
             access=access_rules(self.keys, self.procs) if sec.acl else None,

@@ -1,9 +1,10 @@
 """A certificate authority made for one run, for Zenoh's TLS transport (docs/runtime.md,
 "Security").
 
-:func:`run_authority` asks ``openssl`` for a fresh P-256 CA and a router certificate for
-``127.0.0.1`` signed by it, in a private temporary directory that is removed before it
-returns: the keys then live only in memory, and reach Zenoh as base64 config values
+:func:`run_authority` asks ``openssl`` for a fresh P-256 CA (or takes the user's, named by
+``security.tls_ca`` / ``tls_ca_key``) and a router certificate for ``127.0.0.1`` signed by
+it, in a private temporary directory that is removed before it returns: the keys then live
+only in memory, and reach Zenoh as base64 config values
 (``transport/link/tls/*_base64``), never as files. Clients get only the CA certificate.
 """
 
@@ -47,13 +48,23 @@ def _openssl(*args: str, cwd: Path) -> None:
         raise TlsError(f"openssl {args[0]}: {last}")
 
 
-def run_authority(host: str = "127.0.0.1") -> Authority:
-    """A new CA and a router certificate for ``host`` (an IP address)."""
+def run_authority(host: str = "127.0.0.1", ca: tuple[str, str] | None = None) -> Authority:
+    """A router certificate for ``host`` (an IP address), signed by a new CA or by ``ca``
+    (paths of a PEM CA certificate and its key, read once: the copies are removed with the
+    temporary directory)."""
     tmp = Path(tempfile.mkdtemp(prefix="ng-tls-"))
     try:
         curve = ("-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes")
-        _openssl("req", "-x509", *curve, "-keyout", "ca.key", "-out", "ca.pem",
-                 "-days", str(DAYS), "-subj", "/CN=netguide-run-ca", cwd=tmp)  # fmt: skip
+        if ca is None:
+            _openssl("req", "-x509", *curve, "-keyout", "ca.key", "-out", "ca.pem",
+                     "-days", str(DAYS), "-subj", "/CN=netguide-run-ca", cwd=tmp)  # fmt: skip
+        else:
+            try:
+                (tmp / "ca.pem").write_bytes(Path(ca[0]).read_bytes())
+                (tmp / "ca.key").write_bytes(Path(ca[1]).read_bytes())
+            except OSError as err:
+                raise TlsError(f"security.tls_ca: {err.strerror}: {err.filename}") from None
+            (tmp / "ca.key").chmod(0o600)
         _openssl("req", *curve, "-keyout", "router.key", "-out", "router.csr",
                  "-subj", f"/CN={host}", cwd=tmp)  # fmt: skip
         (tmp / "ext.cnf").write_text(

@@ -75,11 +75,23 @@ class SecurityConfig(_Strict):
     auth: bool = True
     acl: bool = True
     tls: bool = False
+    #: a CA of the user's (PEM certificate and its key) that signs the run's router
+    #: certificate, instead of a CA made for the run
+    tls_ca: str | None = None
+    tls_ca_key: str | None = None
 
     @model_validator(mode="after")
     def _acl_needs_auth(self) -> SecurityConfig:
         if self.acl and not self.auth:
             raise ValueError("acl needs auth (the access rules name authenticated users)")
+        if (self.tls_ca is None) != (self.tls_ca_key is None):
+            raise ValueError("tls_ca and tls_ca_key go together (the CA's certificate and key)")
+        if self.tls_ca is not None and not self.tls:
+            raise ValueError("tls_ca needs tls: true")
+        for name in ("tls_ca", "tls_ca_key"):
+            path = getattr(self, name)
+            if path is not None and not Path(path).is_file():
+                raise ValueError(f"{name}: no such file: {path}")
         return self
 
 

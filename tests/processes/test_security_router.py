@@ -6,9 +6,12 @@ only its own liveliness token, and nobody but the router's own session writes ``
 
 from __future__ import annotations
 
+import base64
 import queue
 import time
 from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -174,3 +177,44 @@ def test_tls_with_a_ca_made_for_the_run() -> None:
             bot.publish(keys.state(0), Heartbeat(run="sec2", cycle=0, phase="x", src="robot/0"))
             assert _wait(spy, keys.state(0)) == [keys.state(0)]
         orch.close()
+
+
+def test_tls_with_a_ca_given_by_path(tmp_path: Path) -> None:
+    import subprocess
+
+    import zenoh
+
+    curve = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
+    subprocess.run(
+        ["openssl", "req", "-x509", *curve, "-keyout", "ca.key", "-out", "ca.pem",
+         "-days", "1", "-subj", "/CN=lab-ca"],
+        cwd=tmp_path, check=True, capture_output=True,
+    )  # fmt: skip
+    ca, key = tmp_path / "ca.pem", tmp_path / "ca.key"
+    keys = Keys("sec3")
+    sec = Security(tls=True, tls_ca=str(ca), tls_ca_key=str(key))
+    gate = Gate(sec, keys, ["robot/0"])
+    with gate.router() as router:
+        spec = gate.spec_for(router.client_spec().to_dict(), "robot/0")
+        assert base64.b64decode(spec["tls_root_ca"]) == ca.read_bytes()  # the lab's CA
+        SessionSpec.from_dict(spec).open().close()
+        untrusting = {**spec, "tls_root_ca": None}
+        with pytest.raises(zenoh.ZError):
+            SessionSpec.from_dict(untrusting).open()
+
+
+@pytest.mark.parametrize(
+    ("section", "line"),
+    [
+        ({"tls_ca": "ca.pem"}, "tls_ca and tls_ca_key go together"),
+        ({"tls_ca": "ca.pem", "tls_ca_key": "ca.key"}, "tls_ca needs tls: true"),
+        ({"tls": True, "tls_ca": "nope.pem", "tls_ca_key": "nope.key"}, "no such file"),
+    ],
+)
+def test_a_bad_ca_is_one_line(tmp_path: Path, section: dict[str, Any], line: str) -> None:
+    from netguide.launch.config.model import load_config
+    from netguide.launch.errors import InputError
+
+    with pytest.raises(InputError) as err:
+        load_config(None, defaults={"security": section})
+    assert line in str(err.value) and "\n" not in str(err.value)
