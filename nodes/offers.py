@@ -69,7 +69,9 @@ class Offers:
     bound: float
     s: CycleState
     #: the roadmap without the vertices of dead robots, and its leaf distances, per obstacle set
-    _routes: tuple[frozenset[int], Roadmap, npt.NDArray[np.int32]] | None = None
+    _routes: (
+        tuple[tuple[frozenset[int], tuple[int, ...]], Roadmap, npt.NDArray[np.int32]] | None
+    ) = None
 
     def _routing(self) -> tuple[Roadmap, npt.NDArray[np.int32]]:
         """The roadmap candidates are made on: without the vertices where dead robots lie
@@ -77,7 +79,8 @@ class Offers:
         obs = frozenset(self.s.obstacles)
         if not obs:
             return self.roadmap, self.leaf_dists
-        if self._routes is None or self._routes[0] != obs:
+        key = (obs, tuple(self.leaves))  # the leaves change with the partition (failover)
+        if self._routes is None or self._routes[0] != key:
             rm = self.roadmap.without(obs)
             rm.precompute_dist_to(self.leaves)
             dists = (
@@ -85,7 +88,7 @@ class Offers:
                 if self.leaves
                 else np.zeros((0, rm.n), dtype=np.int32)
             )
-            self._routes = (obs, rm, dists)
+            self._routes = (key, rm, dists)
         return self._routes[1], self._routes[2]
 
     # -- what the node knows about its robots ------------------------------------------------

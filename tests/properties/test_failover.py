@@ -20,15 +20,17 @@ from netguide.launch.bench.schedules import CYCLES, link_fault, outage, schedule
 
 @st.composite
 def outages(draw: st.DrawFn) -> dict[str, Any]:
-    """A small deployment with one or two node outages and up to two link faults."""
+    """A small deployment with one or two node outages, up to two link faults and at most
+    one robot fault (a robot killed, or actuation faults)."""
     c = HypothesisChooser(draw)
-    data = schedule(c, robot=False)
+    data = schedule(c)
     nodes = data["sensors"]["count"]
     faults: list[dict[str, Any]] = []
     for _ in range(c.integer(1, 2)):
         faults += outage(c, nodes, CYCLES)
     faults += [link_fault(c, nodes, CYCLES) for _ in range(c.integer(0, 2))]
-    return {**data, "faults": faults}
+    robot = [f for f in data["faults"] if f["kind"] in ("kill", "actuation")][:1]
+    return {**data, "faults": faults + robot}
 
 
 @settings(
@@ -41,7 +43,7 @@ def test_no_node_outage_makes_robots_meet(data: dict[str, Any]) -> None:
     cfg, problem, res, check = run(data, failsafe=True)
     if not check.ok:
         raise AssertionError(f"{check.describe()}; replay: netguide simulate {replay_file(cfg)}")
-    short = set(range(len(problem.starts))) - arrived(problem, res)
+    short = set(range(len(problem.starts))) - arrived(problem, res) - set(res.lost_robots)
     assert res.stuck or not short, replay_file(cfg)
     assert set(res.stuck_robots) == (short if res.stuck else set()), replay_file(cfg)
     failures = (res.faults or {}).get("failures", [])

@@ -9,7 +9,11 @@ from netguide.launch.config.model import load_config
 from netguide.launch.errors import InputError
 from netguide.launch.navigation.engine import InProcessNetwork
 from netguide.launch.navigation.monitor import Monitor
-from netguide.launch.navigation.simulate import build_network, simulate_navigation
+from netguide.launch.navigation.simulate import (
+    build_network,
+    monitor_collisions,
+    simulate_navigation,
+)
 from netguide.launch.scenarios import build_problem
 from netguide.launch.validate import validate_plan
 from netguide.nodes.failsafe import Occupancy
@@ -251,3 +255,27 @@ def test_the_monitor_waits_for_no_lost_robot_and_does_not_call_it_stuck() -> Non
     frame = mon.close(0)
     assert frame == {0: 3, 1: 5} and mon.missing == 0 and mon.gaps(0) == {}
     assert mon.finished("stay") and mon.unfinished() == []
+
+
+def test_a_robot_killed_while_a_node_is_paused_is_routed_round_on_the_new_partition() -> None:
+    """Candidates go round a dead robot on the leaves of the partition the node plans on,
+    also after a failover changed them."""
+    data = {
+        "seed": 3030,
+        "roadmap": {"generator": "grid", "width": 7, "height": 7, "obstacles": 0.0},
+        "sensors": {"count": 4},
+        "robots": {"count": 8, "scenario": "random", "on_arrival": "exit"},
+        "planner": {"max_iterations": 8},
+        "runtime": {"phase_timeout_ms": 300.0},
+        "limits": {"max_cycles": 25, "stall_cycles": 15},
+        "faults": [
+            {"kind": "kill", "target": "robot/4", "cycle": 5},
+            {"kind": "pause", "target": "node/3", "cycles": [2, 5]},
+        ],
+    }
+    cfg = load_config(None, defaults=data)
+    problem = build_problem(cfg, None)
+    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    assert res.lost_robots == [4]
+    _, check = monitor_collisions(problem, res.frames)
+    assert check.ok
