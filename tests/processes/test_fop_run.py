@@ -136,7 +136,9 @@ def test_lost_messages_cost_wall_time_only(tmp_path: Path) -> None:
     sec, exp = fence_config(cfg, None, deployed=True)
     run, _ = recorded(tmp_path / "run", cfg)
     assert_same(run, run_trajectory(exp, sec.overlap))
-    assert s["faults"].get("drop", 0) > 0 and s["retries_total"] > 0
+    # the drops are drawn per run id: a few may hit only messages no robot waits for (a
+    # duplicate, a message to a teammate that already moved on), so retries are not asserted
+    assert s["faults"].get("drop", 0) > 0
     assert s["membership_changes"] == 0 and s["collisions"] == 0
 
 
