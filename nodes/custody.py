@@ -75,6 +75,15 @@ class Custody:
         own = self.own_vertices
         self.mem.retarget(own, gained=set(own), suspects=set(), awaiting=set(self.neighbours))
 
+    def resumed(self) -> None:
+        """This node is back from a pause (navigate.md "Node failover"): it keeps its memory,
+        so a robot it may hold stays where it may stand until it is seen again (it may be
+        stale: such a vertex stays blocked, never the other way round); its region is dark
+        until every neighbour's info has come, naming the robots handed back if the region
+        was adopted meanwhile, and those robots have been seen."""
+        own = self.own_vertices
+        self.mem.retarget(own, gained=set(own), suspects=set(), awaiting=set(self.neighbours))
+
     def lose(self, robot: int) -> None:
         """``robot`` is dead (its process is gone): it stays where it may stand, for good, an
         obstacle (navigate.md "Robot faults")."""

@@ -385,7 +385,10 @@ class NodeShell(Accounting):
             if isinstance(msg, Tick) and msg.cycle > last:
                 if msg.cycle != last + 1:
                     self.reports.expect = None  # skipped cycles: the prediction is void
-                    self.planner.restarted()  # restarted or paused: its memory is stale
+                    if last < 0:  # a restarted process: nothing it remembers holds
+                        self.planner.restarted()
+                    else:  # paused: what it remembers may be stale
+                        self.planner.resumed()
                 last = msg.cycle
                 self._answer(msg.cycle, "tick")
                 self.cycle(msg.cycle, self.clock.now())
@@ -418,7 +421,7 @@ class NodeShell(Accounting):
             if late >= period:  # overran whole periods: skip to the current cycle
                 c += int(math.floor(late / period))
                 self.reports.expect = None
-                self.planner.restarted()
+                self.planner.resumed()
                 continue
             self.cycle(c, start, end=start + 0.9 * period)
             c += 1

@@ -185,6 +185,8 @@ class InProcessNetwork:
         if nf is None or parts is None:
             return
         for n in sorted(nf.begin(cycle)):
+            if n in nf.resumed and not nf.was_adopted(n):
+                continue  # a pause nobody noticed: its memory holds (nobody else moved a robot)
             node = NodePlanner(n, self.roadmap, self.network, self.params, failsafe=self.failsafe)
             node.restarted()
             self.nodes[n] = node

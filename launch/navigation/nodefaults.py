@@ -62,6 +62,8 @@ class NodeFaults:
     down: set[int] = field(default_factory=set)
     #: nodes that came back and sit out the current cycle
     rejoining: set[int] = field(default_factory=set)
+    #: of those, the nodes back from a pause (not killed: their memory is kept)
+    resumed: set[int] = field(default_factory=set)
     failures: list[Failure] = field(default_factory=list)
     applied: dict[str, int] = field(default_factory=dict)
 
@@ -96,9 +98,11 @@ class NodeFaults:
         return cls(own, nodes) if own else None
 
     def begin(self, cycle: int) -> set[int]:
-        """Apply the faults of ``cycle``; return the nodes that (re)start with no memory."""
+        """Apply the faults of ``cycle``; return the nodes that come back (``resumed``: those
+        back from a pause, with their memory; the others restart with none)."""
         fresh: set[int] = set()
         self.rejoining = set()
+        self.resumed = set()
         for what, target in process_actions(self.specs, cycle):
             n = node_of(target)
             if n is None:
@@ -112,6 +116,8 @@ class NodeFaults:
                     self.unseen.add(n)
                     self.killed.add(n)
             elif n in self.down and (what == "restart" or n not in self.killed):
+                if n not in self.killed:
+                    self.resumed.add(n)
                 self.down.discard(n)
                 self.killed.discard(n)
                 self.rejoining.add(n)
@@ -123,6 +129,11 @@ class NodeFaults:
             if f.back is None and f.adopted is not None and self.planning(f.node):
                 f.back = cycle
         return fresh
+
+    def was_adopted(self, node: int) -> bool:
+        """Whether ``node``'s last outage was noticed and its region adopted."""
+        last = [f for f in self.failures if f.node == node]
+        return bool(last) and last[-1].adopted is not None
 
     def planning(self, node: int) -> bool:
         """Whether ``node`` plans this cycle (running, back in, and not taken as dead)."""

@@ -160,3 +160,31 @@ def test_a_dead_nodes_robots_stay_until_adopted() -> None:
     for r in orphans:  # paused at 3, adopted at 5: cycles 3 and 4 leave them where they are
         assert res.frames[3][r] == res.frames[4][r] == res.frames[5][r]
     assert np.all(base.owner >= 0)
+
+
+def test_a_node_back_from_a_pause_keeps_its_robots_vertices_blocked_until_they_are_seen() -> None:
+    """Paused for one cycle under loss of its own messages, a node that forgot its memory
+    granted a robot onto the vertex of one it no longer knew of; it keeps its memory now, and
+    its region stays dark until those robots are seen again."""
+    from netguide.launch.config.model import load_config
+
+    data = {
+        "seed": 4546,
+        "roadmap": {"generator": "grid", "width": 6, "height": 6, "obstacles": 0.0},
+        "sensors": {"count": 6},
+        "robots": {"count": 10, "scenario": "random", "on_arrival": "stay"},
+        "planner": {"max_iterations": 8},
+        "runtime": {"phase_timeout_ms": 300.0},
+        "limits": {"max_cycles": 25, "stall_cycles": 15},
+        "faults": [
+            {"kind": "drop", "links": "node/*->*", "probability": 0.2188, "phases": ["release"],
+             "cycles": [5, 21]},
+            {"kind": "drop", "links": "node/1->*", "probability": 0.4402},
+            {"kind": "pause", "target": "node/1", "cycles": [10, 10]},
+        ],
+    }  # fmt: skip
+    cfg = load_config(None, defaults=data)
+    problem = build_problem(cfg, None)
+    res = simulate(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    _, check = monitor_collisions(problem, res.frames)
+    assert check.ok, check.describe()
