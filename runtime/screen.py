@@ -121,8 +121,10 @@ def inbox_check(
     return check
 
 
-def report_check(node: int | str, bounds: Bounds | None = None) -> Check:
-    """Accept on ``ng/<run>/n/<node>/report/<robot>`` only a :class:`Report` sent by
+def _from_robot(
+    node: int | str, kind: str, cls: type[Report] | type[Confirm], bounds: Bounds | None
+) -> Check:
+    """Accept on ``ng/<run>/n/<node>/<kind>/<robot>`` only a ``cls`` message sent by
     ``robot/<robot>`` about robot ``<robot>``, within the world's ``bounds``."""
     me = str(node)
 
@@ -131,16 +133,22 @@ def report_check(node: int | str, bounds: Bounds | None = None) -> Check:
             k = parse_key(d.key)
         except KeySchemeError:
             return "misrouted"
-        if k.kind != "report" or k.node != me or k.robot is None:
+        if k.kind != kind or k.node != me or k.robot is None:
             return "misrouted"
         m = d.msg
-        if not isinstance(m, Report) or str(m.robot) != k.robot:
+        if not isinstance(m, cls) or str(m.robot) != k.robot:
             return "spoofed"
         if m.src != proc_name("robot", k.robot):
             return "spoofed"
         return _bounded(bounds, d)
 
     return check
+
+
+def report_check(node: int | str, bounds: Bounds | None = None) -> Check:
+    """Accept on ``ng/<run>/n/<node>/report/<robot>`` only a :class:`Report` sent by
+    ``robot/<robot>`` about robot ``<robot>``, within the world's ``bounds``."""
+    return _from_robot(node, "report", Report, bounds)
 
 
 def ctl_check(bounds: Bounds | None = None, horizon: Horizon | None = None) -> Check:
@@ -192,23 +200,7 @@ def robot_check(robot: int | str, bounds: Bounds | None = None) -> Check:
 def confirm_check(node: int | str, bounds: Bounds | None = None) -> Check:
     """Accept on ``ng/<run>/n/<node>/confirm/<robot>`` only a :class:`Confirm` sent by
     ``robot/<robot>`` about robot ``<robot>``, within the world's ``bounds``."""
-    me = str(node)
-
-    def check(d: Delivery) -> str | None:
-        try:
-            k = parse_key(d.key)
-        except KeySchemeError:
-            return "misrouted"
-        if k.kind != "confirm" or k.node != me or k.robot is None:
-            return "misrouted"
-        m = d.msg
-        if not isinstance(m, Confirm) or str(m.robot) != k.robot:
-            return "spoofed"
-        if m.src != proc_name("robot", k.robot):
-            return "spoofed"
-        return _bounded(bounds, d)
-
-    return check
+    return _from_robot(node, "confirm", Confirm, bounds)
 
 
 class Whereabouts:
