@@ -93,7 +93,9 @@ def test_the_patrol_as_processes_is_the_simulated_patrol(tmp_path: Path) -> None
 
 
 LINK_FAULTS = {
-    "drop": [{"kind": "drop", "links": "node/*->node/*", "probability": 0.1}],
+    # draws depend on the run id: at 10 % about 3 drops are expected in a run of this size,
+    # so some runs drew none; at 30 % about 10 (docs/area-patrol.md, "Faults `run` takes")
+    "drop": [{"kind": "drop", "links": "node/*->node/*", "probability": 0.3}],
     "delay-duplicate-reorder": [
         {"kind": "delay", "links": "*", "ms": 50},
         {"kind": "duplicate", "links": "*", "probability": 0.3},
