@@ -4,16 +4,11 @@ collision, the run exits 0 and nothing of the deployment is left behind."""
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
-import yaml
-from conftest import children_of
+from helpers_run import run_cli
 
 KILLED: dict[str, Any] = {
     "mission": "navigate",
@@ -30,17 +25,7 @@ KILLED: dict[str, Any] = {
 
 @pytest.mark.timeout(240)
 def test_a_node_killed_mid_run_is_adopted_and_every_robot_arrives(tmp_path: Path) -> None:
-    config = tmp_path / "killed.yaml"
-    config.write_text(yaml.safe_dump(KILLED))
-    out = tmp_path / "run"
-    before = children_of(os.getpid())
-    p = subprocess.run(
-        [sys.executable, "-m", "netguide.launch.cli.main", "run", str(config), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=200,
-    )
-    s = json.loads((out / "summary.json").read_text())
+    p, s, _ = run_cli(tmp_path, KILLED)
     assert p.returncode == 0, p.stderr
     assert not s.get("failed"), s.get("failure")
     assert s["collisions"] == 0
@@ -50,4 +35,3 @@ def test_a_node_killed_mid_run_is_adopted_and_every_robot_arrives(tmp_path: Path
     assert failure["node"] == 0 and failure["died"] == 2
     assert failure["adopted"] is not None and failure["adopted"] >= 2
     assert failure["back"] is None
-    assert children_of(os.getpid()) <= before  # nothing of the deployment is left

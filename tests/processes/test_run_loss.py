@@ -8,16 +8,11 @@ Collisions are not asserted here: keeping the plan safe under loss is the planne
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
-import yaml
-from conftest import children_of
+from helpers_run import run_cli
 
 LOSSY: dict[str, Any] = {
     "mission": "navigate",
@@ -39,17 +34,7 @@ LOSSY: dict[str, Any] = {
 
 @pytest.mark.timeout(240)
 def test_a_run_with_loss_on_every_link_starts_finishes_and_counts(tmp_path: Path) -> None:
-    config = tmp_path / "lossy.yaml"
-    config.write_text(yaml.safe_dump(LOSSY))
-    out = tmp_path / "run"
-    before = children_of(os.getpid())
-    p = subprocess.run(
-        [sys.executable, "-m", "netguide.launch.cli.main", "run", str(config), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=200,
-    )
-    s = json.loads((out / "summary.json").read_text())
+    p, s, _ = run_cli(tmp_path, LOSSY)
     assert not s.get("failed"), s.get("failure")
     assert s["cycles"] >= 1  # every initial state came, the cycles ran
     # exit 1 only with a line saying why (a collision seen, or stuck)
@@ -64,4 +49,3 @@ def test_a_run_with_loss_on_every_link_starts_finishes_and_counts(tmp_path: Path
     assert phases["drop"].get("init", 0) > 0
     assert {"info", "report", "tick", "state"} <= phases["drop"].keys()
     assert dropped["fault_drop"] == faults["drop"]
-    assert children_of(os.getpid()) <= before  # nothing of the deployment is left

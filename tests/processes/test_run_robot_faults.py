@@ -6,15 +6,11 @@ the others arrive, ``summary.json`` lists it lost (not stuck), and no process is
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
-import yaml
-from conftest import children_of
+from helpers_run import run_cli
 
 CONFIG: dict[str, Any] = {
     "mission": "navigate",
@@ -35,18 +31,8 @@ CONFIG: dict[str, Any] = {
 
 @pytest.mark.timeout(240)
 def test_a_robot_killed_mid_run_is_lost_and_the_others_arrive(tmp_path: Path) -> None:
-    config = tmp_path / "kill.yaml"
-    config.write_text(yaml.safe_dump(CONFIG))
-    out = tmp_path / "run"
-    before = children_of(os.getpid())
-    p = subprocess.run(
-        [sys.executable, "-m", "netguide.launch.cli.main", "run", str(config), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=200,
-    )
+    p, s, out = run_cli(tmp_path, CONFIG)
     assert p.returncode == 0, p.stderr
-    s = json.loads((out / "summary.json").read_text())
     assert s["lost_robots"] == [0]
     assert s["stuck"] is False and s["stuck_robots"] == [], s
     assert s["collisions"] == 0 and s["illegal_moves"] == 0
@@ -57,4 +43,3 @@ def test_a_robot_killed_mid_run_is_lost_and_the_others_arrive(tmp_path: Path) ->
     # the dead robot lies where it was at the start of cycle 2; every other one arrived
     assert all(f["0"] == frames[2]["0"] for f in frames[2:])
     assert all(frames[-1][str(r)] == goals[r] for r in range(1, 6))
-    assert children_of(os.getpid()) <= before  # nothing of the deployment is left
