@@ -41,12 +41,7 @@ class Custody:
         self.own_vertices = frozenset(network.vertices[self.node])
         self.neighbours = network.neighbours[self.node]
         self.leaves = network.leaves[self.node]
-        self.roadmap.precompute_dist_to(self.leaves)
-        self.leaf_dists = (
-            np.vstack([self.roadmap.dist_to(v) for v in self.leaves])
-            if self.leaves
-            else np.zeros((0, self.roadmap.n), dtype=np.int32)
-        )
+        self.leaf_dists = self.roadmap.dist_table(self.leaves)
 
     def repartition(self, network: SensorNetwork) -> None:
         """Plan on a new partition from the next cycle on (navigate.md "Node failover"): the

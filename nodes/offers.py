@@ -82,13 +82,7 @@ class Offers:
         key = (obs, tuple(self.leaves))  # the leaves change with the partition (failover)
         if self._routes is None or self._routes[0] != key:
             rm = self.roadmap.without(obs)
-            rm.precompute_dist_to(self.leaves)
-            dists = (
-                np.vstack([rm.dist_to(v) for v in self.leaves])
-                if self.leaves
-                else np.zeros((0, rm.n), dtype=np.int32)
-            )
-            self._routes = (key, rm, dists)
+            self._routes = (key, rm, rm.dist_table(self.leaves))
         return self._routes[1], self._routes[2]
 
     # -- what the node knows about its robots ------------------------------------------------

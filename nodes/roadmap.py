@@ -147,6 +147,13 @@ class Roadmap:
         self._lanes[key] = out
         return out
 
+    def dist_table(self, targets: Sequence[int]) -> npt.NDArray[np.int32]:
+        """Row ``i`` is :meth:`dist_to` of ``targets[i]`` (shape ``(len(targets), n)``)."""
+        if not targets:
+            return np.zeros((0, self.n), dtype=np.int32)
+        self.precompute_dist_to(targets)
+        return np.vstack([self.dist_to(v) for v in targets])
+
     def precompute_dist_to(self, targets: Iterable[int]) -> None:
         """Fill the distance cache for many targets in one call into the C breadth-first search."""
         todo = sorted({int(t) for t in targets} - set(self._dist))

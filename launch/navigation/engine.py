@@ -261,18 +261,33 @@ class InProcessNetwork:
         """The action phase: the actions that arrive, and the node that sent each robot's."""
         actions: dict[int, Action] = {}
         sender: dict[int, int] = {}
+        self._to_robots(
+            rec, "action", lambda n: n.on_grants(inbox.get(n.node, {})), actions, sender
+        )
+        return actions, sender
+
+    def _to_robots(
+        self,
+        rec: CycleRecord,
+        phase: str,
+        acts_of: Callable[[NodePlanner], Mapping[int, Action]],
+        actions: dict[int, Action],
+        sender: dict[int, int] | None = None,
+    ) -> None:
+        """One phase from the nodes to their robots: what every running node sends
+        (``acts_of``); those that arrive go into ``actions`` (their node into ``sender``)."""
         t0 = time.perf_counter()
         for node in [self.nodes[k] for k in self.running]:
-            acts = node.on_grants(inbox.get(node.node, {}))
+            acts = acts_of(node)
             for rid in sorted(acts):
-                if self._arrives(f"node/{node.node}", f"robot/{rid}", "action"):
+                if self._arrives(f"node/{node.node}", f"robot/{rid}", phase):
                     actions[rid] = acts[rid]
-                    sender[rid] = node.node
-            rec.messages["action"] += len(acts)
+                    if sender is not None:
+                        sender[rid] = node.node
+            rec.messages[phase] += len(acts)
             if self.count_bytes:
-                rec.bytes["action"] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
-        rec.phase_ms["action"] += 1000.0 * (time.perf_counter() - t0)
-        return actions, sender
+                rec.bytes[phase] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
+        rec.phase_ms[phase] += 1000.0 * (time.perf_counter() - t0)
 
     def _follow(
         self,
@@ -304,13 +319,4 @@ class InProcessNetwork:
                 rec.bytes["confirm"] += len(msgpack.packb(to_plain(c)))
         rec.phase_ms["confirm"] += 1000.0 * (time.perf_counter() - t0)
         inbox = self._exchange(rec, "release", lambda n, m: n.on_confirms(confirms[n.node]), {})
-        t0 = time.perf_counter()
-        for node in [self.nodes[k] for k in self.running]:
-            acts = node.on_release(inbox.get(node.node, {}))
-            for rid in sorted(acts):
-                if self._arrives(f"node/{node.node}", f"robot/{rid}", "follow"):
-                    actions[rid] = acts[rid]
-            rec.messages["follow"] += len(acts)
-            if self.count_bytes:
-                rec.bytes["follow"] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
-        rec.phase_ms["follow"] += 1000.0 * (time.perf_counter() - t0)
+        self._to_robots(rec, "follow", lambda n: n.on_release(inbox.get(n.node, {})), actions)
