@@ -23,7 +23,7 @@ import numpy as np
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.protocol import Report
 from netguide.nodes.roadmap import Roadmap
-from netguide.runtime.keys import KeySchemeError, parse_key
+from netguide.runtime.keys import token_of
 from netguide.runtime.transport import LivelinessEvent
 
 
@@ -183,14 +183,9 @@ class LiveNodes:
                 ev = self.sink.get_nowait()
             except queue.Empty:
                 break
-            try:
-                name = parse_key(ev.key).name
-            except KeySchemeError:
+            n = token_of(ev.key, "node")
+            if n is None:
                 continue
-            role, _, ident = (name or "").partition("/")
-            if role != "node" or not ident.isdigit():
-                continue
-            n = int(ident)
             if ev.alive:
                 self.seen.add(n)
                 dead.discard(n)
