@@ -15,7 +15,7 @@ from netguide.nodes.failsafe import Occupancy
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.offers import CycleState
 from netguide.nodes.params import PlannerParams
-from netguide.nodes.protocol import Report
+from netguide.nodes.protocol import Report, Status
 from netguide.nodes.roadmap import Roadmap
 
 
@@ -34,6 +34,7 @@ class Custody:
     leaf_dists: npt.NDArray[np.int32]
     sightings: Sightings
     failsafe: bool
+    relay: tuple[tuple[int, Report], ...]
 
     def _use(self, network: SensorNetwork) -> None:
         """Plan on ``network``'s partition: own vertices, neighbours, leaves."""
@@ -53,7 +54,7 @@ class Custody:
         moved = {
             v for v, (_a, b) in changed_owners(self.network, network).items() if b != self.node
         }
-        self.sightings.hand_over(moved)
+        self.sightings.hand_over(moved, self.s.cycle + 1)
         self._use(network)
         self.mem.retarget(
             self.own_vertices,
@@ -71,13 +72,15 @@ class Custody:
         self.mem.retarget(own, gained=set(own), suspects=set(), awaiting=set(self.neighbours))
 
     def resumed(self) -> None:
-        """This node is back from a pause (navigate.md "Node failover"): it keeps its memory,
-        so a robot it may hold stays where it may stand until it is seen again (it may be
-        stale: such a vertex stays blocked, never the other way round); its region is dark
-        until every neighbour's info has come, naming the robots handed back if the region
-        was adopted meanwhile, and those robots have been seen."""
+        """This node is back from a pause (navigate.md "Node failover"): the robots it may
+        hold (its memory may be stale) become suspects, and its region is dark until every
+        neighbour's info has come, naming the robots handed back if the region was adopted
+        meanwhile, and every suspect has been seen since, here or relayed (dead robots keep
+        their vertices)."""
         own = self.own_vertices
-        self.mem.retarget(own, gained=set(own), suspects=set(), awaiting=set(self.neighbours))
+        held = {rid for rid in self.mem.may if rid not in self.mem.dead}
+        self.mem.may = {rid: vs for rid, vs in self.mem.may.items() if rid not in held}
+        self.mem.retarget(own, gained=set(own), suspects=held, awaiting=set(self.neighbours))
 
     def lose(self, robot: int) -> None:
         """``robot`` is dead (its process is gone): it stays where it may stand, for good, an
@@ -87,6 +90,66 @@ class Custody:
     def revive(self, robot: int) -> None:
         """``robot`` is back (restarted): heard from again, it is planned again."""
         self.mem.dead.discard(robot)
+
+    def _saw(self, r: Report) -> None:
+        """Where ``r``'s robot stands now, for :class:`Sightings`; a robot on its goal that
+        leaves the roadmap there (``on_arrival: exit``) is gone from the next cycle, so it
+        is nobody's suspect."""
+        if r.vertex is None:
+            return
+        if self.params.on_arrival == "exit" and r.vertex == r.goal and r.pending is None:
+            self.sightings.gone(r.robot)
+        else:
+            self.sightings.seen(r.robot, r.vertex)
+
+    def _handed_or_relayed(self, r: Report) -> bool:
+        """Take a neighbour's hand-over or relayed sighting (navigate.md "Node failover");
+        whether ``r`` was one. A hand-over on one of this node's vertices makes its robot a
+        suspect unless it was seen since; a sighting relayed from the last cycle, off this
+        node's vertices, accounts for a suspect."""
+        if r.status is Status.HANDED:
+            if r.vertex in self.own_vertices:
+                self.mem.suspect(r.robot, since=r.queued_since)
+            return True
+        if r.status is not Status.SEEN:
+            return False
+        mine = self.own_vertices
+        if r.vertex in mine or r.pending in mine:
+            self.mem.suspect(r.robot)
+        elif 0 <= r.queued_since < self.s.cycle and self._plausible(r) and r.vertex is not None:
+            self.mem.seen_elsewhere(r.robot, r.queued_since)
+            if r.robot not in self.s.known:  # where it may be now: one move on at most
+                self._saw(r)
+                if r.robot in self.sightings.where:
+                    self.sightings.sent(r.robot, (*self.roadmap.succ[r.vertex], r.pending))
+        return True
+
+    def _relay_to(self, node: int, told: set[int]) -> tuple[Report, ...]:
+        """The sightings to relay to neighbour ``node``: those not from it, of robots not
+        otherwise in the info."""
+        return tuple(r for src, r in self.relay if src != node and r.robot not in told)
+
+    def _relayed(self, s: CycleState) -> tuple[tuple[int, Report], ...]:
+        """The robots this node heard of this cycle on its neighbours' vertices, as sightings
+        to relay in its next info (status ``seen``, ``queued_since`` this cycle), each with
+        the neighbour it came from."""
+        return tuple(
+            (
+                k.owner,
+                Report(
+                    k.report.robot,
+                    k.report.vertex,
+                    None,
+                    k.report.goal,
+                    k.report.start,
+                    Status.SEEN,
+                    queued_since=s.cycle,
+                    pending=k.report.pending,
+                ),
+            )
+            for _rid, k in sorted(s.known.items())
+            if k.owner != self.node and k.report.vertex is not None
+        )
 
     def _plausible(self, r: Report) -> bool:
         """A pending move must be a move from the robot's vertex (else the report is not

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from netguide.nodes.network import SensorNetwork
-from netguide.nodes.protocol import Report
+from netguide.nodes.protocol import Report, Status
 from netguide.nodes.roadmap import Roadmap
 from netguide.runtime.keys import token_of
 from netguide.runtime.transport import LivelinessEvent
@@ -135,11 +135,17 @@ class Sightings:
 
     #: robot -> its last seen vertex and every vertex it was sent to since
     where: dict[int, set[int]] = field(default_factory=dict)
-    #: robot -> a vertex that changed hands where it may stand, told in every info until seen
-    handed: dict[int, int] = field(default_factory=dict)
+    #: robot -> a vertex that changed hands where it may stand, and the first cycle this
+    #: node planned without it, told in every info until seen
+    handed: dict[int, tuple[int, int]] = field(default_factory=dict)
 
     def seen(self, robot: int, vertex: int) -> None:
         self.where[robot] = {vertex}
+        self.handed.pop(robot, None)
+
+    def gone(self, robot: int) -> None:
+        """``robot`` leaves the roadmap (an exit at its goal): it stands nowhere."""
+        self.where.pop(robot, None)
         self.handed.pop(robot, None)
 
     def sent(self, robot: int, vertices: Iterable[int | None]) -> None:
@@ -150,19 +156,22 @@ class Sightings:
         """The robots that may stand on the vertices ``gained``."""
         return {rid for rid, vs in self.where.items() if vs & gained}
 
-    def hand_over(self, moved: set[int]) -> None:
-        """Vertices ``moved`` changed hands to other nodes: tell their new owners who may be
-        there."""
+    def hand_over(self, moved: set[int], since: int) -> None:
+        """Vertices ``moved`` changed hands to other nodes from cycle ``since`` on: tell their
+        new owners who may be there (what this node knows of them is older than ``since``)."""
         for rid, vs in sorted(self.where.items()):
             there = vs & moved
             if there:
-                self.handed[rid] = min(there)
+                self.handed[rid] = (min(there), since)
 
     def reports(self) -> tuple[Report, ...]:
-        """The handed robots as reports placed on those vertices: only their new owner takes
-        them, as suspects of its dark vertices (every other node ignores a report on a vertex
-        its sender does not own)."""
-        return tuple(Report(rid, v, None, v, v) for rid, v in sorted(self.handed.items()))
+        """The handed robots as reports (status ``handed``, ``queued_since`` the cycle the
+        knowledge is older than) placed on those vertices: only their new owner takes them, as
+        suspects of its dark vertices."""
+        return tuple(
+            Report(rid, v, None, v, v, Status.HANDED, queued_since=since)
+            for rid, (v, since) in sorted(self.handed.items())
+        )
 
 
 class LiveNodes:

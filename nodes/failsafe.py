@@ -55,6 +55,12 @@ class Occupancy:
     suspects: set[int] = field(default_factory=set)
     #: neighbours whose info (which names the robots they handed over) has not come since
     awaiting: set[int] = field(default_factory=set)
+    #: the first cycle planned with the dark vertices (``None``: not yet begun)
+    dark_since: int | None = None
+    #: the current cycle
+    cycle: int = -1
+    #: robot -> the last cycle it was seen (here, or relayed: navigate.md "Node failover")
+    seen_at: dict[int, int] = field(default_factory=dict)
 
     #: robots the node let into one of its vertices last cycle
     let_in_before: dict[int, set[int]] = field(default_factory=dict)
@@ -75,25 +81,52 @@ class Occupancy:
         self.dark = (self.dark & own) | gained
         self.suspects |= suspects
         self.awaiting = set(awaiting) if self.dark else set()
+        if gained:
+            self.dark_since = None  # the next cycle's
 
     def heard(self, node: int) -> None:
         """An info came from ``node``."""
         self.awaiting.discard(node)
 
-    def suspect(self, robot: int) -> None:
-        """``robot`` may stand on a dark vertex (the node that had it says so)."""
-        if self.dark and robot not in self.fresh:
-            self.suspects.add(robot)
+    def _accounted(self, robot: int, since: int) -> bool:
+        """Whether ``robot`` was seen at a cycle from ``since`` on and from the darkening on:
+        then it stood off the dark vertices, or on one and is held there, and nobody can have
+        let it onto one since (only this node could, and it lets nobody in)."""
+        at = self.seen_at.get(robot)
+        return at is not None and self.dark_since is not None and at >= max(since, self.dark_since)
+
+    def suspect(self, robot: int, since: int | None = None) -> None:
+        """``robot`` may stand on a dark vertex (the node that had it says so; ``since``: the
+        cycle the sender's knowledge is older than, for a hand-over)."""
+        if not self.dark or robot in self.fresh:
+            return
+        if since is not None and self._accounted(robot, since):
+            return
+        self.suspects.add(robot)
+
+    def seen_elsewhere(self, robot: int, cycle: int) -> None:
+        """A neighbour relays that ``robot`` stood at ``cycle`` on a vertex that is none of
+        this node's (navigate.md "Node failover")."""
+        if cycle > self.seen_at.get(robot, -1):
+            self.seen_at[robot] = cycle
+        if self._accounted(robot, cycle):
+            self.suspects.discard(robot)
 
     def settle_dark(self) -> None:
-        """After this cycle's reports and infos: the dark vertices clear once every suspect
-        has been seen."""
-        if self.dark and not self.awaiting and self.suspects <= self.fresh:
+        """After this cycle's reports and infos: a suspect seen since the darkening is
+        accounted for; the dark vertices clear once every suspect is and every awaited info
+        has come."""
+        self.suspects -= self.fresh
+        if self.dark and not self.awaiting and not self.suspects:
             self.dark = set()
-            self.suspects = set()
+            self.dark_since = None
 
-    def begin(self) -> None:
+    def begin(self, cycle: int | None = None) -> None:
         """A new cycle: nobody is heard from yet."""
+        if cycle is not None:
+            self.cycle = cycle
+            if self.dark and self.dark_since is None:
+                self.dark_since = cycle
         self.fresh = set()
         self.let_in_before = self.let_in
         self.let_in = {}
@@ -112,6 +145,7 @@ class Occupancy:
         if robot in self.dead:
             return
         self.fresh.add(robot)
+        self.seen_at[robot] = self.cycle
         if goal is not None:
             self.goals[robot] = goal
         held = {v for v in (vertex, pending) if v is not None and v in self.own}

@@ -90,6 +90,8 @@ class NodePlanner(Offers, Follow, Custody):
         self.mem = Occupancy(self.own_vertices, exits=params.on_arrival == "exit")
         #: where robots were last seen or sent (the suspects of an adopted region)
         self.sightings = Sightings()
+        #: the robots heard of in the neighbours' infos, told on in the next cycle's info
+        self.relay: tuple[tuple[int, Report], ...] = ()
 
     def assume(self, frame: Mapping[int, int]) -> None:
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
@@ -118,19 +120,18 @@ class NodePlanner(Offers, Follow, Custody):
                     s.own.append(r)
             elif r.status is Status.QUEUED and r.start in self.own_vertices:
                 s.queued.append(r)
-        self.mem.begin()
+        self.mem.begin(cycle)
         self.s = s
         for r in s.own:
             s.known[r.robot] = Known(r, self.node)
             self._sighted(r)
-            if r.vertex is not None:
-                self.sightings.seen(r.robot, r.vertex)
+            self._saw(r)
         for r in s.queued:
             self.mem.seen(r.robot, None)
         s.obstacles = self.mem.obstacles()
         lying = tuple(Report(rid, v, None, v, v, Status.LOST) for rid, v in self.mem.lying())
         own = (*s.own, *lying, *self.sightings.reports())
-        return {n: own for n in self.neighbours}
+        return {n: (*own, *self._relay_to(n, {r.robot for r in own})) for n in self.neighbours}
 
     def on_info(self, infos: Mapping[int, Sequence[Report]]) -> dict[int, tuple[CandidateSet, ...]]:
         s = self.s
@@ -139,7 +140,9 @@ class NodePlanner(Offers, Follow, Custody):
                 continue
             self.mem.heard(src)
             for r in reps:
-                if r.vertex in self.own_vertices:  # handed over with one of our vertices
+                if self._handed_or_relayed(r):
+                    continue
+                if r.vertex in self.own_vertices:  # held by a node that owned it
                     self.mem.suspect(r.robot)
                 if (
                     r.vertex is None
@@ -150,10 +153,11 @@ class NodePlanner(Offers, Follow, Custody):
                 if r.status is Status.LOST:  # where a dead robot lies, on src's vertices
                     s.obstacles.add(r.vertex)
                 elif r.robot not in s.known and r.robot not in self.mem.dead and self._plausible(r):
-                    self.sightings.seen(r.robot, r.vertex)
+                    self._saw(r)
                     s.known[r.robot] = Known(r, src)
                     self._sighted(r)
         self.mem.settle_dark()
+        self.relay = self._relayed(s)
         if self.failsafe:
             s.blocked = self.mem.blocked()
         for k in s.known.values():

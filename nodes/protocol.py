@@ -41,6 +41,11 @@ class Status(StrEnum):
     ACTIVE = "active"  # on the roadmap
     DONE = "done"  # left the roadmap at its goal
     LOST = "lost"  # dead where it stands: an obstacle (navigate.md "Robot faults")
+    # in a node's info only (navigate.md "Node failover"): a robot the sender may have on a
+    # vertex that changed hands, since cycle ``queued_since``; a robot the sender heard of
+    # from a neighbour, standing at cycle ``queued_since`` on that neighbour's vertex
+    HANDED = "handed"
+    SEEN = "seen"
 
 
 @dataclass(frozen=True)

@@ -250,6 +250,8 @@ class NodeShell(Accounting):
         """Plan on the partition without the nodes seen dead (runtime.md "Failover")."""
         if self.live is None or not self.live.take():
             return
+        if self.node in self.live.dead:  # its own token gone: its session lost the router
+            return
         net = self.parts.of(self.live.dead - {self.node})
         self.planner.repartition(net)
         self.neighbours = tuple(int(n) for n in net.neighbours[self.node])

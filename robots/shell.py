@@ -137,6 +137,10 @@ class RobotShell:
         dead (runtime.md "Failover")."""
         if self.live is None or not self.live.take():
             return
+        if len(self.live.dead) >= self.parts.base.m:
+            # every node's token gone at once: this robot's own session lost the router, not
+            # the nodes their lives; keep reporting where it did (runtime.md "Failover")
+            return
         net = self.parts.of(self.live.dead)
         self.owner, self.neighbours = net.owner, net.neighbours
         self._listen()

@@ -48,7 +48,7 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vertex: TypeAlias = int
 RobotId: TypeAlias = int
 #: the values of ``netguide.nodes.protocol.Status``
-Status = Literal["queued", "active", "done", "lost"]
+Status = Literal["queued", "active", "done", "lost", "handed", "seen"]
 
 
 class DecodeError(ValueError):

@@ -188,3 +188,51 @@ def test_a_node_back_from_a_pause_keeps_its_robots_vertices_blocked_until_they_a
     res = simulate(cfg, problem, build_network(cfg, problem), count_bytes=False)
     _, check = monitor_collisions(problem, res.frames)
     assert check.ok, check.describe()
+
+
+def test_suspects_are_accounted_one_by_one_and_a_stale_hand_over_is_not_taken() -> None:
+    w = Occupancy(frozenset({1, 2}))
+    w.retarget(frozenset({1, 2, 3}), gained={3}, suspects={7, 8}, awaiting=set())
+    w.begin(10)  # the first cycle with vertex 3 dark
+    w.seen(7, 9)
+    w.settle_dark()
+    assert w.blocked() == {3}  # robot 8 not seen yet
+    w.begin(11)
+    w.suspect(7, since=9)  # a hand-over older than the sighting of cycle 10: not taken
+    w.suspect(8, since=9)
+    w.settle_dark()
+    assert w.suspects == {8} and w.blocked() == {3}
+    w.begin(12)
+    w.seen_elsewhere(8, 9)  # before the darkening: says nothing
+    w.settle_dark()
+    assert w.blocked() == {3}
+    w.seen_elsewhere(8, 11)  # relayed: off this node's vertices at cycle 11
+    w.settle_dark()
+    assert w.blocked() == set()
+
+
+def test_a_pause_whose_adopters_waited_for_a_robot_gone_two_regions_on_now_ends() -> None:
+    """Node 6 paused: its neighbour node 7 had seen robot 2 leave node 6's region towards
+    node 3 and never saw it again (it went on to node 0 and left the roadmap), so it named
+    robot 2 to the adopters for good and their dark vertices never cleared (robots 0 and 6
+    stuck). The relayed sightings account for it now."""
+    from netguide.launch.config.model import load_config
+
+    data = {
+        "seed": 5682,
+        "roadmap": {"generator": "grid", "width": 6, "height": 6, "obstacles": 0.0},
+        "sensors": {"count": 9},
+        "robots": {"count": 8, "scenario": "random", "on_arrival": "exit"},
+        "planner": {"max_iterations": 8},
+        "runtime": {"phase_timeout_ms": 300.0},
+        "limits": {"max_cycles": 25, "stall_cycles": 15},
+        "faults": [{"kind": "pause", "target": "node/6", "cycles": [6, 13]}],
+    }
+    cfg = load_config(None, defaults=data)
+    problem = build_problem(cfg, None)
+    res = simulate(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    _, check = monitor_collisions(problem, res.frames)
+    assert check.ok, check.describe()
+    assert not res.stuck and res.stuck_robots == []
+    (failure,) = res.faults["failures"]
+    assert failure["adopted"] == 8
