@@ -119,6 +119,13 @@ class PlannerParams:
         ge=0.0,
     )
     acceleration: bool = knob(True)
+    progress_after: int | None = knob(
+        6,
+        "the progress rule: a robot whose lag (cycles it was away from its goal beyond its "
+        "distance to it) reaches this many cycles only moves closer to its goal or pushes the "
+        "robot in its way aside, ranked by how long it has been away (null: off)",
+        ge=1,
+    )
     time_limit_s: float = knob(10.0, "coupled/prioritized baselines", gt=0)
     on_arrival: OnArrival = knob("exit", key="robots.on_arrival")
     seed: int = knob(0, key="seed")

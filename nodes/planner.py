@@ -35,7 +35,6 @@ from netguide.nodes.arbitration import (
     acceleration_grants,
     check_claims,
     follow_vertex,
-    priority,
     queue_heads,
     ring,
     wanted,
@@ -53,6 +52,7 @@ from netguide.nodes.payoffs import (
     payoff_bound,
     prefixes,
 )
+from netguide.nodes.progress import Progress
 from netguide.nodes.protocol import (
     Action,
     CandidateSet,
@@ -65,7 +65,7 @@ from netguide.nodes.protocol import (
 from netguide.nodes.roadmap import Roadmap
 
 
-class NodePlanner(Offers, Follow, Custody):
+class NodePlanner(Offers, Follow, Custody, Progress):
     """The planning logic of sensor node ``node``.
 
     ``failsafe`` (on; off only in the tests that show what it prevents) enforces the fail-safe
@@ -90,6 +90,7 @@ class NodePlanner(Offers, Follow, Custody):
         self.mem = Occupancy(self.own_vertices, exits=params.on_arrival == "exit")
         #: where robots were last seen or sent (the suspects of an adopted region)
         self.sightings = Sightings()
+        self.pushes = {}
 
     def assume(self, frame: Mapping[int, int]) -> None:
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""
@@ -295,7 +296,10 @@ class NodePlanner(Offers, Follow, Custody):
                 and not self._late(r)
             ):
                 follow = follow_vertex(self.roadmap, v, r.goal, s.occupied)
-            sels.append(Selection(r.robot, v, target, follow, priority(self.roadmap, r)))
+            rank = self._rank_of(r)
+            if not self._exiting(r) and not self._late(r):
+                target, follow, rank = self._progress(r, target, follow)
+            sels.append(Selection(r.robot, v, target, follow, rank))
         for sel in sels:
             s.selections[sel.robot] = sel
         out = tuple(sels)
@@ -326,6 +330,7 @@ class NodePlanner(Offers, Follow, Custody):
                     s.selections[sel.robot] = sel
         for sel in s.selections.values():
             self.sightings.sent(sel.robot, (sel.target, sel.follow))
+        self._record_pushes()
         deny: set[int] = set()
         if self.failsafe:
             s.blocked = self.mem.blocked()

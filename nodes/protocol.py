@@ -65,6 +65,10 @@ class Report:
     waited: int = 0  # cycles since the robot last moved (0: it moved last cycle)
     #: a move the robot is still to carry out (late), to this vertex: it holds both
     pending: Vertex | None = None
+    #: cycles since the robot was last on its goal, and where it was when that count began
+    #: (its start, or its goal): the progress rule's lag and priority (navigate.md "Progress")
+    away: int = 0
+    origin: Vertex | None = None
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,8 @@ def report_entry(r: p.Report) -> m.RobotReport:
         queued_since=int(r.queued_since),
         waited=int(r.waited),
         pending=_opt(r.pending),
+        away=int(r.away),
+        origin=_opt(r.origin),
     )
 
 
@@ -81,6 +83,8 @@ def report_from_entry(e: m.RobotReport | m.Report) -> p.Report:
         queued_since=e.queued_since,
         waited=e.waited,
         pending=e.pending,
+        away=e.away,
+        origin=e.origin,
     )
 
 

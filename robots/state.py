@@ -40,11 +40,16 @@ class RobotState:
     pending: int | None = None
     #: moves skipped or carried out late (actuation faults applied)
     faulted: int = 0
+    #: cycles since the robot was last on its goal, counted from ``origin`` (its start, or
+    #: its goal when it leaves it): what the progress rule ranks robots by
+    away: int = 0
+    origin: int | None = None
 
     def place(self) -> None:
         """Put the robot on its start vertex (the MAPF convention: present from cycle 0)."""
         self.status = Status.ACTIVE
         self.vertex = self.start
+        self.origin = self.start
 
     def report(self) -> Report:
         return Report(
@@ -57,6 +62,8 @@ class RobotState:
             queued_since=self.queued_since,
             waited=self.waited,
             pending=self.pending,
+            away=self.away,
+            origin=self.origin,
         )
 
     @property
@@ -87,6 +94,20 @@ class RobotState:
         (``skip``, ``late``) is an actuation fault on a move of an active robot."""
         if self.status is Status.DONE:
             return
+        was_active = self.status is Status.ACTIVE
+        self._apply(action, succ, fault)
+        if self.status is not Status.ACTIVE:
+            return
+        if not was_active:  # entered: the count starts at the entry
+            self.away, self.origin = 0, self.start
+        elif self.vertex == self.goal:
+            self.away, self.origin = 0, self.goal
+        else:
+            self.away += 1
+
+    def _apply(
+        self, action: Action | None, succ: Sequence[Sequence[int]], fault: str | None
+    ) -> None:
         if self.pending is not None:  # the late move of the last cycle, whatever came now
             self.prev, self.vertex = self.vertex, self.pending
             self.pending = None

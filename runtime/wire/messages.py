@@ -15,9 +15,7 @@ Validation is strict (no coercion: ``"1"`` is not an int) and unknown fields are
 anything that decodes is exactly what the schema says. :func:`decode` raises
 :class:`DecodeError` (with a ``cause`` the shell counts drops by) for oversized, non-msgpack,
 unknown-kind, wrong-version and schema-violating payloads; it never raises anything else.
-
-To add a kind: subclass :class:`Envelope` with a ``kind: Literal["..."] = "..."`` field and
-decorate it with :func:`register`.
+A kind is a subclass of :class:`Envelope` with a ``kind`` literal, decorated :func:`register`.
 """
 
 from __future__ import annotations
@@ -31,8 +29,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 SCHEMA_VERSION = 1
-#: the packed form of a max-plus batch: ``(from_robot, to_robot, width)`` int32 triplets and
-#: the messages' values, float64, both little-endian
+#: a packed max-plus batch: ``(from_robot, to_robot, width)`` int32 triplets, float64 values
 PAIR_DTYPE = np.dtype("<i4")
 VALUE_DTYPE = np.dtype("<f8")
 PAIR_BYTES = 3 * PAIR_DTYPE.itemsize
@@ -103,12 +100,11 @@ def register(cls: M) -> M:
 
 
 class RobotReport(_Model):
-    """``robot, vertex, prev, goal, status: str, start, queued_since, waited, pending``.
-
-    ``vertex`` is ``None`` while the robot is not on the roadmap (queued or done);
+    """``robot, vertex, prev, goal, status: str, start, queued_since, waited, pending, away,
+    origin``. ``vertex`` is ``None`` while the robot is not on the roadmap (queued or done);
     ``queued_since`` orders an entry queue (the cycle the robot started waiting); ``waited``
-    counts the cycles since the robot last moved; ``pending``: a late move's target.
-    """
+    counts the cycles since the robot last moved; ``pending``: a late move's target; ``away``:
+    cycles since it was last on its goal, counted from ``origin``."""
 
     robot: RobotId
     vertex: Vertex | None
@@ -119,6 +115,8 @@ class RobotReport(_Model):
     queued_since: Count = 0
     waited: Count = 0
     pending: Vertex | None = None
+    away: Count = 0
+    origin: Vertex | None = None
 
 
 class CandidateSet(_Model):
@@ -182,6 +180,8 @@ class Report(Envelope):
     queued_since: Count = 0
     waited: Count = 0
     pending: Vertex | None = None
+    away: Count = 0
+    origin: Vertex | None = None
 
     def as_entry(self) -> RobotReport:
         return RobotReport.model_validate(self.model_dump(include=set(RobotReport.model_fields)))

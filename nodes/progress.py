@@ -1,0 +1,198 @@
+"""The progress rule (navigate.md "Progress"): priority inheritance across node boundaries,
+carried by the selections, on top of max-plus.
+
+A robot *lags* when it has been away from its goal for more cycles than it needed to come as
+close as it is: ``lag = away + d(v, g) - d(origin, g)`` (``away``: cycles since it was last on
+its goal or since it entered, ``origin``: where that count began). A move closer leaves the lag
+as it is, a wait adds 1, a move away 2, so the lag never falls until the robot is home. Once it
+reaches ``progress_after`` the robot is *in progress mode* until it is home:
+
+- it ranks above every robot not in that mode, and among them by ``away`` (the longest away
+  first: PIBT's dynamic priority), then by distance to its goal, then by lower id;
+- it moves only closer to its goal: max-plus's choice if that is such a move, else the free
+  successor closest to its goal; with none free it stays and asks to follow into the occupied
+  successor closest to its goal whose robot ranks below it (its ``follow``): a *push*;
+- the owner of a pushed robot's vertex records the push of highest rank; in the next cycle the
+  pushed robot inherits that rank and must leave: max-plus's move if it has one (not back to
+  its pusher), else the free successor closest to its goal, else it pushes on in turn.
+
+A push moves the robot in the way; the pusher follows it into the vacated vertex in the same
+cycle by the confirmed acceleration (``nodes/follow.py``), and a chain of pushes closes up one
+robot per cycle. Every move is still a claim the vertex owner arbitrates under the fail-safe
+rule: the progress rule only decides what is asked for and in which order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from netguide.nodes.arbitration import priority
+from netguide.nodes.offers import CycleState
+from netguide.nodes.params import PlannerParams
+from netguide.nodes.protocol import Report, Selection
+from netguide.nodes.roadmap import Roadmap
+
+Rank = tuple[int, int]
+Dist = npt.NDArray[np.integer]
+
+
+def lag(roadmap: Roadmap, r: Report) -> int:
+    """Cycles ``r`` spent away from its goal beyond what coming as close as it is needed."""
+    if r.vertex is None:
+        return 0
+    dg = roadmap.dist_to(r.goal)
+    origin = r.origin if r.origin is not None else r.start
+    return max(0, r.away + int(dg[r.vertex]) - int(dg[origin]))
+
+
+def in_mode(roadmap: Roadmap, r: Report, after: int | None) -> bool:
+    """Whether ``r`` follows the progress rule this cycle."""
+    return after is not None and r.vertex != r.goal and lag(roadmap, r) >= after
+
+
+def rank(roadmap: Roadmap, r: Report, mode: bool) -> Rank:
+    """Higher wins. Not in progress mode: longer remaining distance to the goal, then lower id
+    (the check's rule); in progress mode above all of those, by ``away`` first."""
+    base = priority(roadmap, r)
+    return ((1 + r.away) * roadmap.n + base[0], base[1]) if mode else base
+
+
+@dataclass(frozen=True)
+class Push:
+    """A robot on ``vertex`` asked to leave it by one on ``pusher`` of rank ``rank``."""
+
+    vertex: int
+    pusher: int
+    rank: Rank
+
+
+def closest_free(
+    roadmap: Roadmap, v: int, dg: Dist, taken: Collection[int], *, closer: bool
+) -> int | None:
+    """The successor of ``v`` not in ``taken`` closest to the goal of ``dg`` (its distances;
+    lowest id among equals); with ``closer`` only one closer to it than ``v``."""
+    best = [u for u in roadmap.succ[v] if u not in taken and (not closer or dg[u] < dg[v])]
+    return min(best, key=lambda u: (int(dg[u]), u)) if best else None
+
+
+def push_target(
+    roadmap: Roadmap,
+    v: int,
+    dg: Dist,
+    below: Mapping[int, Rank],
+    *,
+    mine: Rank,
+    closer: bool,
+    avoid: int | None = None,
+) -> int | None:
+    """The occupied successor of ``v`` closest to the goal of ``dg`` whose robot ranks below
+    ``mine`` (``below``: vertex -> the rank of the robot on it), not ``avoid``; with ``closer``
+    only one closer to the goal than ``v``."""
+    ok = [
+        u
+        for u in roadmap.succ[v]
+        if u in below and below[u] < mine and u != avoid and (not closer or dg[u] < dg[v])
+    ]
+    return min(ok, key=lambda u: (int(dg[u]), u)) if ok else None
+
+
+def record_pushes(
+    selections: Collection[Selection], occupants: Mapping[int, Selection], *, floor: int
+) -> dict[int, Push]:
+    """robot -> the push of highest rank on it: a staying selection of progress mode (or of a
+    rank inherited from it: ``priority[0] >= floor``) that asks to follow into the vertex of a
+    robot (``occupants``: vertex -> that robot's selection) ranking below it."""
+    out: dict[int, Push] = {}
+    for sel in sorted(selections, key=lambda x: x.priority, reverse=True):
+        if sel.target is not None or sel.follow is None or sel.priority[0] < floor:
+            continue
+        occ = occupants.get(sel.follow)
+        if occ is None or occ.robot in out or not occ.priority < sel.priority:
+            continue
+        out[occ.robot] = Push(sel.follow, sel.vertex, sel.priority)
+    return out
+
+
+class Progress:
+    """The progress rule's share of a node's cycle (mixed into the planner)."""
+
+    roadmap: Roadmap
+    params: PlannerParams
+    own_vertices: frozenset[int]
+    s: CycleState
+    #: robot -> the push on it recorded in the last cycle's check (own robots on own vertices)
+    pushes: dict[int, Push]
+
+    def _rank_of(self, r: Report) -> Rank:
+        return rank(self.roadmap, r, in_mode(self.roadmap, r, self.params.progress_after))
+
+    def _push_on(self, r: Report) -> Push | None:
+        """The push ``r`` must give way to this cycle, if any: it still stands where it was
+        pushed (it ranked below its pusher then)."""
+        push = self.pushes.get(r.robot)
+        if push is None or r.vertex != push.vertex:
+            return None
+        return push
+
+    def _progress(
+        self, r: Report, target: int | None, follow: int | None
+    ) -> tuple[int | None, int | None, Rank]:
+        """``r``'s move (``target``), push or follow vertex and rank under the progress rule,
+        given max-plus's ``target`` and the acceleration's ``follow``."""
+        mine = self._rank_of(r)
+        v = r.vertex
+        after = self.params.progress_after
+        if v is None or after is None:
+            return target, follow, mine
+        push = self._push_on(r)
+        mode = in_mode(self.roadmap, r, after)
+        if push is None and not mode:
+            return target, follow, mine
+        s = self.s
+        taken = {*s.occupied, *s.blocked, *s.obstacles}
+        below = {u: self._rank_of(s.known[rid].report) for u, rid in s.occupied.items()}
+        rm = self.roadmap
+        if push is not None:  # the pusher's rank, one cycle older (a cycle adds n to it)
+            mine = max(mine, (push.rank[0] + rm.n, push.rank[1]))
+            if target is not None and target != push.pusher:
+                return target, None, mine
+            taken.add(push.pusher)
+            dg = self._escape(r, push)
+            free = closest_free(rm, v, dg, taken, closer=False)
+            if free is not None:
+                return free, None, mine
+            way = push_target(rm, v, dg, below, mine=mine, closer=False, avoid=push.pusher)
+            return None, way, mine
+        dg = rm.dist_to(r.goal)
+        if target is not None and dg[target] < dg[v]:
+            return target, None, mine
+        free = closest_free(rm, v, dg, taken, closer=True)
+        if free is not None:
+            return free, None, mine
+        way = push_target(rm, v, dg, below, mine=mine, closer=True)
+        return None, way if way is not None else follow, mine
+
+    def _escape(self, r: Report, push: Push) -> Dist:
+        """How a pushed robot ranks the ways out: off its pusher's way first (a vertex that
+        brings the pusher no closer to its goal), then closer to its own goal."""
+        dg = self.roadmap.dist_to(r.goal).astype(np.int64)
+        k = self.s.known.get(-push.rank[1])
+        if k is None:
+            return dg
+        dp = self.roadmap.dist_to(k.report.goal)
+        on_way = dp < dp[push.pusher]
+        return dg + on_way * (2 * self.roadmap.n)
+
+    def _record_pushes(self) -> None:
+        """After the selections: the pushes on this node's robots, for the next cycle."""
+        s = self.s
+        occupants = {
+            v: s.selections[rid]
+            for v, rid in s.occupied.items()
+            if v in self.own_vertices and rid in s.selections
+        }
+        self.pushes = record_pushes(list(s.selections.values()), occupants, floor=self.roadmap.n)
