@@ -1,0 +1,61 @@
+"""The progress rule (navigate.md "Progress"): the lag a robot reports never falls until it is
+home, and the rule gets robots home where max-plus alone leaves them circling."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+from helpers_nav import check, config, grid, run
+
+from netguide.nodes.progress import in_mode, lag, rank
+from netguide.nodes.protocol import Action, Status
+from netguide.robots.state import RobotState
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_lag_never_falls_until_the_robot_is_home(seed):
+    rm = grid(5, 5)
+    rng = random.Random(seed)
+    rb = RobotState(robot=0, start=0, goal=24, on_arrival="stay")
+    rb.place()
+    last = 0
+    for _ in range(60):
+        nxt = rng.choice([None, *rm.succ[rb.vertex]])
+        rb.apply(Action(0, nxt, "move" if nxt is not None else "stay"), rm.succ)
+        now = lag(rm, rb.report())
+        if rb.vertex == rb.goal:
+            assert rb.away == 0 and rb.origin == rb.goal
+        else:
+            assert now >= last
+        last = now if rb.vertex != rb.goal else 0
+
+
+def test_a_lagging_robot_ranks_above_every_robot_not_lagging():
+    rm = grid(5, 5)
+    rb = RobotState(robot=3, start=0, goal=24, on_arrival="stay")
+    rb.place()
+    for _ in range(7):  # waits on its start: the lag grows by one a cycle
+        rb.apply(None, rm.succ)
+    r = rb.report()
+    assert lag(rm, r) == 7 and in_mode(rm, r, 6) and not in_mode(rm, r, 8)
+    far = RobotState(robot=1, start=24, goal=0, status=Status.ACTIVE, vertex=24)
+    assert rank(rm, r, True) > rank(rm, far.report(), False)
+
+
+@pytest.mark.parametrize("seed", [4])
+def test_the_rule_gets_home_robots_max_plus_alone_leaves_short(seed):
+    """An 8x8 one-shot instance (24 robots parked on arrival) that max-plus alone does not
+    solve within 120 cycles; with the rule every robot is home, with no collision."""
+    out = {}
+    for after in (None, 6):
+        cfg = config(
+            seed=seed,
+            robots={"count": 24},
+            planner={"max_iterations": 40, "progress_after": after},
+            limits={"max_cycles": 120, "stall_cycles": 30},
+        )
+        problem, _net, res = run(cfg)
+        check(problem, res)
+        out[after] = res.stuck
+    assert out == {None: True, 6: False}
