@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from netguide.launch.bench.anchors import ANALOG, RANDOM32
 from netguide.launch.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -65,25 +66,12 @@ SEED_FIGURES: dict[tuple[str, int, int, bool], dict[str, float]] = {
 }
 SEED_PLANNING_S = {("dense-grid", 25, 100): 2.07, ("sparse-random", 36, 100): 0.75}
 
-#: ANCHORS.md: soc/lb on random-32-32-10 (random-1..5), by N
-ANCHOR_RANDOM32: dict[str, dict[int, float]] = {
-    "PIBT": {50: 1.21, 100: 1.33, 200: 1.60},
-    "LaCAM (vanilla)": {50: 1.18, 100: 1.32, 200: 1.58},
-    "LaCAM3 first": {50: 1.02, 100: 1.04, 200: 1.17},
-    "LaCAM3, 10 s": {50: 1.008, 100: 1.021, 200: 1.095},
-    "EECBS w=1.2": {50: 1.011, 100: 1.030, 200: 1.134},
-}
-#: ANCHORS.md: paper-analog settings, (solver, solved/25, soc/lb, mean cost ratio)
+#: ANCHORS.md (anchors.py): soc/lb on random-32-32-10 by N; per paper-analog setting
+#: (solver, solved/25, soc/lb, mean cost ratio)
+ANCHOR_RANDOM32 = RANDOM32
 ANCHOR_ANALOG: dict[str, list[tuple[str, str, float | None, float | None]]] = {
-    "dense8": [("PIBT", "23/25", 1.305, 1.605), ("LaCAM3 2 s", "25/25", 1.062, 1.088)],
-    "dense4": [
-        ("PIBT", "24/25", 1.513, 2.021),
-        ("LaCAM3 2 s", "25/25", 1.096, 1.157),
-        ("EECBS", "25/25", 1.121, 1.178),
-    ],
-    "sparse4": [("PIBT", "19/25", 1.992, 2.806), ("LaCAM3 2 s", "25/25", 1.417, 1.730)],
-    "roadmap2c": [("PIBT", "19/25", 3.702, 5.728), ("LaCAM3 2 s", "24/25", 3.148, 4.599)],
-    "roadmap": [("PIBT", "1/25", None, None), ("LaCAM3 2 s", "22/25", 4.265, 7.949)],
+    k: [(a.solver, f"{a.solved}/{a.of}", a.soc_over_lb, a.mean_cost_ratio) for a in v]
+    for k, v in ANALOG.items()
 }
 ANALOG_AGENTS = {"dense8": 75, "dense4": 75, "sparse4": 100, "roadmap2c": 100, "roadmap": 100}
 
@@ -103,7 +91,8 @@ class Options:
     jobs: int = 2
     planner: dict[str, Any] = field(default_factory=dict)
     data: Path | None = None
-    instances: int = 25
+    instances: tuple[int, ...] = tuple(range(25))
+    settings: tuple[str, ...] = ()
     envs: tuple[str, ...] = ()
     sensors: tuple[int, ...] = ()
     robots: tuple[int, ...] = ()
@@ -186,7 +175,7 @@ def mapf_jobs(
     if analog:
         pa = data / "paper-analog"
         for setting, n in ANALOG_AGENTS.items():
-            for k in range(opt.instances):
+            for k in opt.instances:
                 agents = pa / setting / f"agents-{k:02d}.json"
                 if not agents.exists():
                     continue
@@ -247,6 +236,7 @@ def run_job(job: Job) -> dict[str, Any]:
         int(problem.roadmap.dist_to(g)[s0])
         for s0, g in zip(problem.starts, problem.goals, strict=True)
     ]
+    home = [sum(f.get(r) == g for r, g in enumerate(problem.goals)) for f in res.frames]
     row.update(
         {
             "solved": (not s["stuck"])
@@ -257,6 +247,10 @@ def run_job(job: Job) -> dict[str, Any]:
             "cycles": s["cycles"],
             "makespan": s["makespan"],
             "makespan_lb": max(lbs) if lbs else 0,
+            "home": home[-1],
+            "home_max": max(home),
+            "sum_of_costs": s["sum_of_costs"],
+            "lb": sum(lbs),
             "path_ratio": s["path_ratio"],
             "soc_over_lb": s["soc_over_lb"],
             "moves_over_lb": s["moves_over_lb"],
@@ -473,7 +467,11 @@ def navigate(suite: str, out: Path, opt: Options, progress: bool = True) -> list
         jobs = mapf_jobs(opt)
     elif suite == "quick":
         q = Options(
-            seeds=min(opt.seeds, 2), jobs=opt.jobs, planner=opt.planner, data=opt.data, instances=1
+            seeds=min(opt.seeds, 2),
+            jobs=opt.jobs,
+            planner=opt.planner,
+            data=opt.data,
+            instances=(0,),
         )
         jobs = paper_jobs(
             q, ["dense-grid"], sensors=(25,), robots=(25, 50), penalties=(True,), suite="quick"

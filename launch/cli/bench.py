@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -54,11 +55,23 @@ def register(sub: Any) -> None:
 
 
 def _navigate_args(nav: argparse.ArgumentParser) -> None:
-    nav.add_argument("--suite", default="quick", choices=["paper", "mapf", "scale", "quick"])
+    nav.add_argument(
+        "--suite", default="quick", choices=["paper", "mapf", "oneshot", "scale", "quick"]
+    )
     nav.add_argument("--out", type=Path, default=Path("bench-navigate"), help="output directory")
     nav.add_argument("--seeds", type=int, default=10, help="seeds per cell (paper, scale)")
     nav.add_argument(
-        "--instances", type=int, default=25, help="paper-analog instances (mapf; 0: none)"
+        "--instances",
+        default="25",
+        help="paper-analog instances (mapf, oneshot): N (the first N, 0: none), A-B or A,B,...",
+    )
+    nav.add_argument(
+        "--settings",
+        action="append",
+        default=[],
+        metavar="S[,S...]",
+        help="oneshot: only these settings (dense8, dense4, sparse4, roadmap2c, roadmap, "
+        "random-32-32-10, all; repeatable; default the five paper-analog ones)",
     )
     nav.add_argument(
         "--jobs", type=int, default=os.cpu_count() or 1, help="runs in parallel (1 for timing)"
@@ -76,7 +89,7 @@ def _navigate_args(nav: argparse.ArgumentParser) -> None:
         type=int,
         action="append",
         default=[],
-        help="paper: only these sensor counts (repeatable)",
+        help="paper: only these sensor counts (repeatable); oneshot: the sensor count (one)",
     )
     nav.add_argument(
         "--robots",
@@ -169,6 +182,19 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+def _instances(text: str) -> tuple[int, ...]:
+    """``--instances``: ``N`` (instances 0 to N-1; 0: none), ``A-B`` or ``A,B,...``."""
+    t = text.replace(" ", "")
+    span = re.fullmatch(r"(\d+)-(\d+)", t)
+    if re.fullmatch(r"\d+", t):
+        return tuple(range(int(t)))
+    if span and int(span[1]) <= int(span[2]):
+        return tuple(range(int(span[1]), int(span[2]) + 1))
+    if re.fullmatch(r"\d+(,\d+)+", t):
+        return tuple(dict.fromkeys(int(x) for x in t.split(",")))
+    raise InputError(f"--instances {text}: expected N, A-B or A,B,... (instances from 0)")
+
+
 def _planner(items: list[str]) -> dict[str, Any]:
     import yaml
 
@@ -191,25 +217,31 @@ def _planner(items: list[str]) -> dict[str, Any]:
 
 def cmd_navigate(args: argparse.Namespace) -> int:
     from netguide.launch.bench.navigate import Options, navigate
+    from netguide.launch.bench.oneshot import oneshot, parse_settings
 
     if args.seeds < 1 or args.jobs < 1:
         raise InputError("--seeds and --jobs must be at least 1")
-    if args.instances < 0:
-        raise InputError("--instances must be at least 0 (0: no paper-analog instances)")
+    if args.settings and args.suite != "oneshot":
+        raise InputError("--settings: only for --suite oneshot")
     opt = Options(
         seeds=args.seeds,
         jobs=args.jobs,
         planner=_planner(args.planner),
         data=args.data,
-        instances=args.instances,
+        instances=_instances(args.instances),
+        settings=parse_settings(args.settings),
         envs=tuple(args.env),
         sensors=tuple(args.sensors),
         robots=tuple(args.robots),
         penalty=tuple(p == "on" for p in args.penalty),
     )
-    rows = navigate(args.suite, args.out, opt, progress=True)
+    if args.suite == "oneshot":
+        rows = oneshot(args.out, opt, progress=True)
+    else:
+        rows = navigate(args.suite, args.out, opt, progress=True)
     bad = sum(r.get("collisions", 0) or 0 for r in rows)
-    print(f"{args.out}/bench.md: {len(rows)} runs, {bad} collisions")
+    solved = f", {sum(1 for r in rows if r['solved'])} solved" if args.suite == "oneshot" else ""
+    print(f"{args.out}/bench.md: {len(rows)} runs{solved}, {bad} collisions")
     return 0
 
 
