@@ -128,7 +128,10 @@ def oneshot_jobs(opt: Options) -> list[Job]:
     if data is None:
         raise InputError("bench --suite oneshot: cannot find shared/data (give --data DIR)")
     if not opt.instances:
-        raise InputError("bench --suite oneshot: --instances selects no instance")
+        raise InputError(
+            "bench --suite oneshot: --instances selects no instance (N counts instances: "
+            "instance 0 alone is --instances 0-0)"
+        )
     if len(opt.sensors) > 1:
         raise InputError("bench --suite oneshot: give one --sensors count (default 25, 36)")
     out = []
