@@ -8,7 +8,7 @@ as it is, a wait adds 1, a move away 2, so the lag never falls until the robot i
 reaches ``progress_after`` the robot is *in progress mode* until it is home:
 
 - it ranks above every robot not in that mode, and among them by ``away`` (the longest away
-  first: PIBT's dynamic priority), then by distance to its goal, then by lower id;
+  first: PIBT's dynamic priority), then by lower id;
 - it moves only closer to its goal: max-plus's choice if that is such a move, else the free
   successor closest to its goal; with none free it stays and asks to follow into the occupied
   successor closest to its goal whose robot ranks below it (its ``follow``): a *push*;
@@ -56,9 +56,11 @@ def in_mode(roadmap: Roadmap, r: Report, after: int | None) -> bool:
 
 def rank(roadmap: Roadmap, r: Report, mode: bool) -> Rank:
     """Higher wins. Not in progress mode: longer remaining distance to the goal, then lower id
-    (the check's rule); in progress mode above all of those, by ``away`` first."""
-    base = priority(roadmap, r)
-    return ((1 + r.away) * roadmap.n + base[0], base[1]) if mode else base
+    (the check's rule); in progress mode above all of those, by ``away``, then lower id: an
+    order that moves cannot change (PIBT's), so two robots cannot take turns pushing."""
+    if not mode:
+        return priority(roadmap, r)
+    return ((1 + r.away) * roadmap.n, -r.robot)
 
 
 @dataclass(frozen=True)
