@@ -120,7 +120,7 @@ class PlannerParams:
     )
     acceleration: bool = knob(True)
     progress_after: int | None = knob(
-        6,
+        10,
         "the progress rule: a robot whose lag (cycles it was away from its goal beyond its "
         "distance to it) reaches this many cycles only moves closer to its goal or pushes the "
         "robot in its way aside, ranked by how long it has been away (null: off)",

@@ -48,14 +48,14 @@ def test_the_rule_gets_home_robots_max_plus_alone_leaves_short(seed):
     """An 8x8 one-shot instance (24 robots parked on arrival) that max-plus alone does not
     solve within 120 cycles; with the rule every robot is home, with no collision."""
     out = {}
-    for after in (None, 6):
+    for rule in ({"progress_after": None}, {}):  # off, then the default
         cfg = config(
             seed=seed,
             robots={"count": 24},
-            planner={"max_iterations": 40, "progress_after": after},
+            planner={"max_iterations": 40, **rule},
             limits={"max_cycles": 120, "stall_cycles": 30},
         )
         problem, _net, res = run(cfg)
         check(problem, res)
-        out[after] = res.stuck
-    assert out == {None: True, 6: False}
+        out[bool(rule)] = res.stuck
+    assert out == {True: True, False: False}
