@@ -109,7 +109,12 @@ class NodeFaults:
                 continue
             self.applied[what] = self.applied.get(what, 0) + 1
             if what in ("kill", "pause"):
-                if n not in self.down:
+                if n in self.rejoining:  # back and out again in one cycle: the same outage
+                    self.rejoining.discard(n)
+                    self.resumed.discard(n)
+                    fresh.discard(n)
+                    self.down.add(n)
+                elif n not in self.down:
                     self.down.add(n)
                     self.failures.append(Failure(n, what, cycle))
                 if what == "kill":

@@ -236,3 +236,19 @@ def test_a_pause_whose_adopters_waited_for_a_robot_gone_two_regions_on_now_ends(
     assert not res.stuck and res.stuck_robots == []
     (failure,) = res.faults["failures"]
     assert failure["adopted"] == 8
+
+
+def test_a_node_restarted_and_killed_in_one_cycle_stays_one_outage() -> None:
+    """A restart and a kill of one node in the same cycle: the node never came back, so its
+    outage goes on (adopted one cycle after it died, not back), not a second outage that was
+    adopted before it began (found by the property test)."""
+    res, collisions = _run(
+        [
+            {"kind": "kill", "target": "node/4", "cycle": 5},
+            {"kind": "restart", "target": "node/4", "cycle": 8},
+            {"kind": "kill", "target": "node/4", "cycle": 8},
+        ]
+    )
+    assert collisions == 0
+    (failure,) = res.faults["failures"]
+    assert (failure["died"], failure["adopted"], failure["back"]) == (5, 6, None)
