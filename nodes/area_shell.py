@@ -21,6 +21,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from netguide.nodes.failover import Partitions
 from netguide.nodes.world import World
 from netguide.patrol.area.flood import (
     AckTo,
@@ -82,15 +83,24 @@ class PatrolNode:
     ) -> None:
         self.node = node
         self.name = proc_name("node", node)
+        parts: list[Partitions] = []
+
+        def owners(down: frozenset[int]) -> tuple[Any, list[int]]:
+            """The re-partition for the nodes ``down`` (computed when first needed)."""
+            if not parts:
+                parts.append(Partitions(world.problem.roadmap, world.network, precompute=False))
+            net = parts[0].of(down)
+            return net.owner, [int(n) for n in net.neighbours[node]]
+
         self.core = PatrolCore(
             node,
             area,
             owner=world.network.owner,
             neighbours=[int(n) for n in world.network.neighbours[node]],
             wall=wall,
+            owners=owners,
         )
         self.wall = wall
-        self.neighbours = self.core.neighbours
         self.t = transport
         self.links = links if links is not None else transport
         self.hold_s = hold_s
@@ -109,7 +119,7 @@ class PatrolNode:
             t.subscribe(k.inbox_expr(self.node, phase=phase), self.q)
         t.subscribe_liveliness(k.alive_expr("robot"), self.q)
         t.subscribe_liveliness(k.alive_expr("node"), self.q)
-        for nb in self.neighbours:
+        for nb in self.core.neighbours:
             for phase in LINK_PHASES:
                 t.declare_publisher(k.inbox(nb, self.node, phase))
         t.declare_publisher(k.metrics(self.name))
@@ -164,8 +174,9 @@ class PatrolNode:
         if isinstance(msg, PatrolStart):
             core.start(msg.ready)
         elif isinstance(msg, PatrolTick):
-            self.report_by = self.wall() + self.hold_s
-            self._send(core.tick(msg.cycle, msg.time))
+            if msg.cycle != core.ticked:
+                self.report_by = self.wall() + self.hold_s
+            self._send(core.tick(msg.cycle, msg.time, frozenset(msg.down)))
         elif isinstance(msg, Flood | Echo | FloodAck):
             nb = self._neighbour(item)
             if nb is None:
@@ -192,7 +203,7 @@ class PatrolNode:
         except KeySchemeError:
             self.core.count("dropped_misrouted")
             return None
-        if k.peer is None or not k.peer.isdigit() or int(k.peer) not in self.neighbours:
+        if k.peer is None or not k.peer.isdigit() or int(k.peer) not in self.core.neighbours:
             self.core.count("dropped_non_neighbour")
             return None
         if d.msg.src != proc_name("node", k.peer):

@@ -64,9 +64,10 @@ def _deployments() -> dict[str, Deployment]:
     return {
         "grid8-9-16": Deployment("grid8-9-16", "navigate", MODES, grid, 9, robots[:16]),
         "dense-25-50": Deployment("dense-25-50", "navigate", MODES, dense, 25, robots),
-        # 16x16 grid, 4 robots, 25 nodes, 3 events, robot 0 lost at patrol time 1500
+        # 16x16 grid, 4 robots, 25 nodes, 3 events, robot 0 lost at patrol time 1500; the
+        # seed places the robots (and draws the link faults)
         "area-patrol": Deployment(
-            "area-patrol", "area-patrol", ("run",), _default("area-patrol"), 25, robots[:4], False
+            "area-patrol", "area-patrol", ("run",), _default("area-patrol"), 25, robots[:4]
         ),
         # 5.40 m fence, 3 robots (robot/1 .. robot/3), the seed's delay table and noise
         "fence-patrol": Deployment(

@@ -129,6 +129,8 @@ class Report:
 
 Out = Moves | FloodTo | EchoTo | AckTo | Report
 Reliable = FloodTo | EchoTo
+#: the owners of every vertex and node ``n``'s neighbours when the nodes ``down`` are out
+Owners = Callable[[frozenset[int]], tuple[npt.NDArray[np.int32] | Sequence[int], Sequence[int]]]
 
 
 @dataclass
@@ -152,11 +154,22 @@ class PatrolCore:
         clock: Callable[[], float] = time.perf_counter,
         wall: Callable[[], float] = time.monotonic,
         outbox: Outbox[Reliable] | None = None,
+        owners: Owners | None = None,
     ) -> None:
         self.node = node
         self.area = area
         self.owner = owner
         self.neighbours = tuple(neighbours)
+        #: the re-partition for the nodes out (docs/area-patrol.md, "Node faults")
+        self.owners = owners
+        self.down: frozenset[int] = frozenset()
+        #: the cycle last ticked, and what this node detected in it
+        self.ticked: int | None = None
+        self.found: list[Disturbance] = []
+        #: the time the last ticked cycle began at (None before the first)
+        self.from_: float | None = None
+        #: the order keys of every disturbance offered to the replica
+        self.offered: set[int] = set()
         self.clock = clock
         self.schedule: Schedule | None = None
         self.k = 0
@@ -205,18 +218,43 @@ class PatrolCore:
         transit = [[(float(ready[r]), area.init.start_of(r).cell)] for r in range(self.k)]
         self.schedule = Schedule(area.grid, area.costs, area.cycle, area.init, transit=transit)
 
-    def tick(self, cycle: int, now: float) -> list[Out]:
-        """Patrol cycle ``cycle`` ends at ``now``: moves for the robots on my cells, floods of
-        what I detected, and my report once nothing of mine is still flooding."""
+    def tick(self, cycle: int, now: float, down: frozenset[int] = frozenset()) -> list[Out]:
+        """Patrol cycle ``cycle`` ends at ``now``, the nodes ``down`` being out: moves for the
+        robots on my cells, floods of what I detected, and my report once nothing of mine is
+        still flooding. The same cycle again with more nodes out (a re-tick) adds only what
+        the cells this node adopted need (docs/area-patrol.md, "Node faults")."""
         s = self.schedule
         if s is None:
             self.count("tick_before_start")
             return []
+        if self.node in down or self.node in self.down:
+            # out for good: what it still owed is somebody else's now
+            self.down = self.down | down
+            self.held = None
+            self.outbox.table.clear()
+            self.count("ticks_while_out")
+            return []
+        retick = self.ticked == cycle
+        if retick and not down > self.down:
+            self.count("ticks_repeated")
+            return []
+        if not retick and self.ticked is not None and cycle < self.ticked:
+            self.count("ticks_stale")
+            return []
         began = self.clock()
+        gained = self._adopt(down) if down != self.down else None
         self.cycle = cycle
-        s.advance(now)
-        out: list[Out] = self._moves(s, cycle, now)
+        out: list[Out] = self._track(self._left(gained[1])) if gained else []
+        if retick:
+            if gained is not None:
+                out += self._moves(s, cycle, self.from_, now, only=gained[0])
+        else:
+            self.found, self.from_ = [], self.prev
+            s.advance(now)
+            out += self._moves(s, cycle, self.from_, now)
         detected = self._detect(s, now)
+        self.found += detected
+        self.ticked = cycle
         live = self._live()
         for d in detected:
             self._offer(d)
@@ -230,7 +268,7 @@ class PatrolCore:
             cycle,
             self._next_time(s, now),
             self._end_time(s),
-            tuple(detected),
+            tuple(self.found),
             {},
             1000.0 * (self.clock() - began),
         )
@@ -246,6 +284,9 @@ class PatrolCore:
         key = (origin, d.order)
         if self.schedule is None:  # not acknowledged: the sender tries again after the start
             self.count("flood_before_start")
+            return []
+        if nb in self.down or self.node in self.down:  # a node out speaks for no region
+            self.count("dropped_from_out")
             return []
         ack: list[Out] = [AckTo(nb, "flood", origin, d.order, self.cycle)]
         if self._heard("flood", key, nb) or key in self.floods or key in self.done:
@@ -326,15 +367,27 @@ class PatrolCore:
 
     # -- the patrol --------------------------------------------------------------------------
 
-    def _moves(self, s: Schedule, cycle: int, now: float) -> list[Out]:
+    def _moves(
+        self,
+        s: Schedule,
+        cycle: int,
+        prev: float | None,
+        now: float,
+        *,
+        only: frozenset[int] | None = None,
+    ) -> list[Out]:
+        """Moves of ``cycle`` (from ``prev`` to ``now``) for the robots on my cells (``only``:
+        on these vertices)."""
         out: list[Out] = []
         for r in range(self.k):
             if not s.working(r):
                 continue
-            here = s.cell_at(r, self.prev if self.prev is not None else now)
+            here = s.cell_at(r, prev if prev is not None else now)
             if here is None or self._owner_of(here) != self.node:
                 continue
-            arrivals = s.arrivals(r, self.prev, now) if self.prev is not None else []
+            if only is not None and self.area.ids[here] not in only:
+                continue
+            arrivals = s.arrivals(r, prev, now) if prev is not None else []
             ids = self.area.ids
             out.append(Moves(r, cycle, tuple((t, ids[c]) for t, c in arrivals)))
             self.count("itineraries")
@@ -344,6 +397,8 @@ class PatrolCore:
         out: list[Disturbance] = []
         for i in self.mine:
             e = self.area.events[i]
+            if i in self.offered:  # flooded by its owner before it went out
+                continue
             if i not in self.detected_events and s.t0 + e.time <= now + EPS:
                 self.detected_events.add(i)
                 out.append(
@@ -389,13 +444,45 @@ class PatrolCore:
         return end
 
     def _offer(self, d: Disturbance) -> None:
-        if self.schedule is None:
+        """Offer ``d`` to the replica once, whatever the copies, origins and their order."""
+        if self.schedule is None or d.order in self.offered:
             return
         what = to_disturbance(d)
         if isinstance(what, RobotLoss):
             self.lost.add(what.robot)
         self.schedule.offer(what, d.order)
+        self.offered.add(d.order)
         self.count("disturbances")
+
+    # -- node faults -------------------------------------------------------------------------
+
+    def _adopt(self, down: frozenset[int]) -> tuple[frozenset[int], list[int]]:
+        """Take the owners and neighbours of the re-partition for ``down``: the vertices this
+        node gained, and the neighbours that went out."""
+        if self.owners is None:
+            raise ValueError(
+                f"nodes {sorted(down)} are out, and node {self.node} has no re-partition"
+            )
+        owner, neighbours = self.owners(down)
+        old = self.owner
+        gained = frozenset(
+            v for v in range(len(owner)) if int(owner[v]) == self.node and int(old[v]) != self.node
+        )
+        left = [nb for nb in self.neighbours if nb in down]
+        self.owner, self.neighbours, self.down = owner, tuple(neighbours), down
+        self.mine = [i for i, e in enumerate(self.area.events) if self._owner_of(e.at) == self.node]
+        self.count("vertices_adopted", len(gained))
+        return gained, left
+
+    def _left(self, gone: list[int]) -> list[Out]:
+        """The neighbours ``gone`` are out: nothing more to them, no echo awaited from them."""
+        out: list[Out] = []
+        for nb in gone:
+            self.count("unacked_to_dead", self.outbox.forget(nb))
+            self.dead.add(nb)
+            for key in sorted(self.floods):
+                out += self._echoed(nb, key)
+        return out
 
     # -- the echo algorithm ------------------------------------------------------------------
 

@@ -7,6 +7,11 @@ owning the cell it stands on sends its moves (``Itinerary``: arrivals ``(time, v
 robot executes them one by one, refusing (and counting) a move that is not to a neighbouring
 cell or goes back in time, and an itinerary from any other node; then it publishes where it
 went (``PatrolState``: the monitor's ground truth and the orchestrator's acknowledgement).
+
+An itinerary is carried out once: a copy, or one for a cycle already done (a node back from a
+pause sending what it owed), is dropped and counted. A cell's moves may come from its owner
+or, when that node is out, from the node that adopts the cell in the re-partition without it
+(docs/area-patrol.md, "Node faults").
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import queue
 from typing import Any
 
 from netguide.nodes.area_shell import AREA_KEY, IDLE_TIMEOUT_S, AreaWorld
+from netguide.nodes.failover import Partitions
 from netguide.nodes.world import World
 from netguide.runtime.keys import Keys, proc_name
 from netguide.runtime.transport import Delivery, Transport
@@ -35,6 +41,9 @@ class PatrolRobot:
         self.name = proc_name("robot", robot)
         self.succ = world.problem.roadmap.succ
         self.owner = world.network.owner
+        self.parts = Partitions(world.problem.roadmap, world.network, precompute=False)
+        #: the last cycle whose itinerary was carried out
+        self.done_cycle = -1
         self.t = transport
         self.keys = Keys(run)
         self.make = MessageFactory(run, self.name)
@@ -63,6 +72,13 @@ class PatrolRobot:
             done.append((when, v))
         return done
 
+    def senders(self) -> set[str]:
+        """Who may send the moves of the cell the robot stands on: its owner, and the node
+        that adopts it when the owner is out."""
+        base = int(self.owner[self.vertex])
+        adopter = int(self.parts.of({base}).owner[self.vertex]) if self.parts.base.m > 1 else base
+        return {proc_name("node", base), proc_name("node", adopter)}
+
     def serve(self) -> None:
         while True:
             try:
@@ -78,9 +94,13 @@ class PatrolRobot:
             if msg.robot != self.robot:
                 self.dropped["foreign"] = self.dropped.get("foreign", 0) + 1
                 continue
-            if msg.src != proc_name("node", int(self.owner[self.vertex])):
+            if msg.src not in self.senders():
                 self.dropped["spoofed"] = self.dropped.get("spoofed", 0) + 1
                 continue
+            if msg.cycle <= self.done_cycle:
+                self.dropped["repeated"] = self.dropped.get("repeated", 0) + 1
+                continue
+            self.done_cycle = msg.cycle
             done = self.execute(msg)
             self.t.publish(
                 self.keys.state(self.robot),

@@ -54,10 +54,13 @@ class PatrolStart(Envelope):
 
 @register
 class PatrolTick(Envelope):
-    """Orchestrator -> all: patrol cycle ``cycle`` ends at ``time``."""
+    """Orchestrator -> all: patrol cycle ``cycle`` ends at ``time``; ``down``: the nodes out
+    (killed, or silent past the bound), whose cells the others adopt (docs/area-patrol.md,
+    "Node faults"). The same cycle again with more nodes out is a re-tick."""
 
     kind: Literal["patrol_tick"] = "patrol_tick"
     time: Time
+    down: list[Count] = Field(default_factory=list, max_length=4096)
 
 
 @register

@@ -40,10 +40,22 @@ def test_link_faults_on_node_links_and_robot_kills_are_taken() -> None:
     assert parse_faults(got.links)[1].cycles == (3, 9)  # handed to the nodes as config items
 
 
+def test_node_kills_and_pauses_are_taken() -> None:
+    got = _split(
+        [
+            {"kind": "kill", "target": "node/1", "cycle": 3},
+            {"kind": "pause", "target": "node/2", "cycles": [5, 9]},
+        ]
+    )
+    assert [(f.kind, f.target) for f in got.nodes] == [("kill", "node/1"), ("pause", "node/2")]
+    assert got.kills == [] and got.links == []
+
+
 @pytest.mark.parametrize(
     ("item", "named"),
     [
-        ({"kind": "kill", "target": "node/1", "cycle": 3}, "faults[0] (kill)"),
+        ({"kind": "restart", "target": "node/1", "cycle": 3}, "faults[0] (restart)"),
+        ({"kind": "kill", "target": "node/4", "cycle": 3}, "no node/4"),
         ({"kind": "pause", "target": "robot/1", "cycles": [3, 5]}, "faults[0] (pause)"),
         ({"kind": "restart", "target": "robot/1", "cycle": 3}, "faults[0] (restart)"),
         ({"kind": "kill", "target": "robot/x", "cycle": 3}, "robot/x is not a robot"),

@@ -7,8 +7,8 @@ One deployment, two stages, the same processes throughout: the **transit**, a na
 orchestrator announces the starts (``PatrolStart``), ticks patrol cycles (``PatrolTick``) and
 kills the robots of ``area_patrol.losses``. Its monitor records the robots' own ``PatrolState``
 telemetry: the figures come from those measured visits, and ``collisions`` checks their paths.
-The config's link faults apply to the patrol's node links (docs/area-patrol.md, "A flood that
-survives loss"); kill faults on robots are losses at a patrol cycle.
+Link faults apply to the node links ("A flood that survives loss"), robot kills are losses,
+node kills and pauses put the node out, its cells adopted ("Node faults").
 """
 
 from __future__ import annotations
@@ -26,6 +26,13 @@ from netguide.launch.config.area import AreaPatrolConfig
 from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError, RunFailed
 from netguide.launch.missions.area.faults import PatrolFaults, flood_figures, patrol_faults
+from netguide.launch.missions.area.measured import measured_result
+from netguide.launch.missions.area.outages import (
+    SILENT_S,
+    Outages,
+    event_lateness,
+    merge_reports,
+)
 from netguide.launch.missions.area.plan import Setup, prepare
 from netguide.launch.missions.area.simulate import SECTION, area_config, roadmap_of, write_area_run
 from netguide.launch.missions.area.summary import summary_of
@@ -39,11 +46,10 @@ from netguide.nodes.roadmap import Roadmap
 from netguide.patrol.area.finegraph import FineGraph
 from netguide.patrol.area.grid import Cell
 from netguide.patrol.area.initialization import initialize
-from netguide.patrol.area.metrics import Visit, cell_intervals, frequency_figures
-from netguide.patrol.area.simulate import Schedule, SimulationResult, event_impacts
+from netguide.patrol.area.simulate import Schedule
 from netguide.patrol.area.timeline import EPS
 from netguide.runtime.access import Security
-from netguide.runtime.faults import FaultSpec, parse_faults
+from netguide.runtime.faults import FaultSpec, parse_faults, process_actions
 from netguide.runtime.transport import Delivery
 from netguide.runtime.wire.area import (
     PatrolMetrics,
@@ -126,6 +132,14 @@ class AreaDeployment(Deployment):
         self.tick_times: list[float] = []
         #: (node, origin, order, cycle detected, cycle learned) of every flood learned
         self.learned: list[tuple[str, int, int, int, int]] = []
+        #: kill and pause faults on nodes (patrol cycles), the nodes out, the ticks' wall
+        #: times and when each detection's report came
+        self.node_faults: list[FaultSpec] = []
+        self.nodes_out = Outages()
+        self.tick_walls: list[float] = []
+        self.detect_walls: dict[int, float] = {}
+        self.states_seen: set[tuple[int, int]] = set()
+        self.report_rounds: Counter[tuple[int, str]] = Counter()
 
     def shares(self) -> dict[str, Any]:
         return {**super().shares(), AREA_KEY: self.area}
@@ -146,15 +160,75 @@ class AreaDeployment(Deployment):
                 return
             if isinstance(msg, PatrolMetrics):
                 self.inbox.received[msg.kind] += 1
-                self.patrol_metrics.setdefault(msg.cycle, {})[msg.src] = msg
+                self._metrics(msg)
                 return
             if isinstance(msg, PatrolState):
                 self.inbox.received[msg.kind] += 1
                 self.patrol_acks.setdefault(msg.cycle, set()).add(msg.robot)
-                self.measured.setdefault(msg.robot, []).extend(msg.arrivals())
+                if (msg.robot, msg.cycle) not in self.states_seen:  # a copy adds no visit
+                    self.states_seen.add((msg.robot, msg.cycle))
+                    self.measured.setdefault(msg.robot, []).extend(msg.arrivals())
                 self.refused[msg.robot] = msg.refused
                 return
         super().handle(item)
+
+    def _metrics(self, msg: PatrolMetrics) -> None:
+        mine = self.patrol_metrics.setdefault(msg.cycle, {})
+        mine[msg.src] = merge_reports(mine.get(msg.src), msg)
+        self.report_rounds[(msg.cycle, msg.src)] += 1
+
+    # -- node faults -----------------------------------------------------------------------
+
+    def _node_faults(self, n: int) -> None:
+        """Kill or pause the nodes whose fault falls at patrol cycle ``n``; a killed node is
+        out once its token is gone (docs/area-patrol.md, "Node faults")."""
+        sup = self.sup
+        for action, target in process_actions(self.node_faults, n):
+            node = int(target.split("/")[1])
+            if sup is None or target not in sup.running():
+                continue
+            if action == "kill":
+                if self._end(target):
+                    self.nodes_out.killed(node, n)
+                continue
+            self.applied[action] += 1
+            if action == "pause":
+                sup.pause(target)
+                self.nodes_out.paused[node] = n
+            else:
+                sup.resume(target)
+
+    def _answers(self, n: int, now: float, want: set[int]) -> None:
+        """Tick cycle ``n`` and wait for the robots ``want`` and a report of every live node
+        to each tick; a node silent past ``SILENT_S`` is out and the cycle is ticked again
+        without it."""
+        keys, rounds = self.keys, 0
+
+        def complete() -> bool:
+            return want <= self.patrol_acks.get(n, set()) and all(
+                self.report_rounds[(n, m)] >= rounds for m in self._live_nodes()
+            )
+
+        while True:
+            rounds += 1
+            down = sorted(self.nodes_out.down)
+            tick = self.make(PatrolTick, cycle=n, phase="ctl", time=now, down=down)
+            self.orch.publish(keys.ctl("patrol"), tick)
+            began = time.perf_counter()
+            end = began + SILENT_S
+            while not complete() and self.pump(end):
+                pass
+            if complete():
+                return
+            silent = [m for m in self._live_nodes() if self.report_rounds[(n, m)] < rounds]
+            if not silent:
+                break
+            for m in silent:
+                self.nodes_out.silent(int(m.split("/")[1]), n, time.perf_counter() - began)
+        self.wait_for(complete, f"patrol cycle {n}'s answers", CYCLE_TIMEOUT_S)
+
+    def _live_nodes(self) -> set[str]:
+        return {m for m in self.nodes if int(m.split("/")[1]) not in self.nodes_out.down}
 
     # -- the patrol ------------------------------------------------------------------------
 
@@ -171,14 +245,18 @@ class AreaDeployment(Deployment):
         return out
 
     def _kill(self, robot: int, now: float) -> None:
+        if self._end(f"robot/{robot}"):
+            self.killed[robot] = now
+
+    def _end(self, name: str) -> bool:
+        """SIGKILL ``name`` and wait until its token is gone; False if it was not running."""
         sup = self.sup
-        name = f"robot/{robot}"
         if sup is None or name not in sup.running():
-            return
+            return False
         sup.kill(name)
-        self.killed[robot] = now
         self.applied["kill"] += 1
         self.wait_for(lambda: name not in self.inbox.alive, f"the end of {name}", 30.0)
+        return True
 
     def _patrol(self) -> None:
         k = len(self.problem.starts)
@@ -204,19 +282,14 @@ class AreaDeployment(Deployment):
                 self._kill(kills.pop(0)[1], now)
             for _, r in [x for x in self.kill_at if x[0] == n]:
                 self._kill(r, now)
+            self._node_faults(n)
             replica.advance(now)
             self.tick_times.append(now - t0)
             began = time.perf_counter()
-            orch.publish(keys.ctl("patrol"), self.make(PatrolTick, cycle=n, phase="ctl", time=now))
+            self.tick_walls.append(began)
             want = {r for r in range(k) if replica.working(r) and r not in self.killed}
-            nodes = set(self.nodes)
 
-            def complete(n: int = n, want: set[int] = want, nodes: set[str] = nodes) -> bool:
-                return want <= self.patrol_acks.get(n, set()) and nodes <= set(
-                    self.patrol_metrics.get(n, {})
-                )
-
-            self.wait_for(complete, f"patrol cycle {n}'s answers", CYCLE_TIMEOUT_S)
+            self._answers(n, now, want)
             self.tick_ms.append(1000.0 * (time.perf_counter() - began))
             self.patrol_acks.pop(n, None)
             got = self.patrol_metrics.pop(n, {})
@@ -224,6 +297,9 @@ class AreaDeployment(Deployment):
             for src in sorted(got):
                 m = got[src]
                 for d in m.detected:
+                    if d.order in self.detect_walls:  # one detection, however many reports
+                        continue
+                    self.detect_walls[d.order] = time.perf_counter()
                     replica.offer(to_disturbance(d), d.order)
                     self.detections.append(
                         {"node": src, "cycle": n, "detected_at": now, **d.model_dump(mode="json")}
@@ -259,62 +335,6 @@ class AreaDeployment(Deployment):
 
     # -- the run directory -----------------------------------------------------------------
 
-    def _measured_result(self) -> tuple[SimulationResult, int]:
-        replica = self.replica
-        if replica is None:
-            raise RuntimeError("no patrol")
-        area = self.area
-        cycle, t0 = area.cycle, replica.t0
-        model = replica.finish(area.laps)
-        end = model.end
-        paths: list[tuple[tuple[float, Cell], ...]] = []
-        ends: list[float] = []
-        visits: list[Visit] = []
-        for r in range(len(self.problem.starts)):
-            arr = [(self.ready[r], area.init.start_of(r).cell)]
-            arr += [(t, area.cells[v]) for t, v in self.measured.get(r, []) if t > self.ready[r]]
-            paths.append(tuple(arr))
-            ends.append(self.killed[r] if r in self.killed else model.ends[r])
-            visits.extend(Visit(t, r, c) for t, c in arr)
-        visits.sort(key=lambda v: (v.time, v.robot))
-        covered = list(cycle.cells)
-        first = min(replica.first_disturbance, end)
-        figures = {
-            "overall": frequency_figures(visits, covered, t0, end),
-            "before": frequency_figures(visits, covered, t0, first),
-            "during": frequency_figures(
-                visits, covered, first, min(replica.busy_until + cycle.length, end)
-            ),
-            "after": frequency_figures(
-                visits, covered, min(replica.busy_until + cycle.length, end), end
-            ),
-        }
-        events = event_impacts(
-            model.events,
-            windows=replica.state.windows,
-            settles=replica.state.settles,
-            visits=visits,
-            cycle=cycle,
-            t0=t0,
-        )
-        planned = {(round(v.time, 6), v.robot, v.cell) for v in model.visits}
-        seen = {(round(v.time, 6), v.robot, v.cell) for v in visits}
-        deviations = len(planned ^ seen)
-        result = SimulationResult(
-            cycle,
-            area.init,
-            t0,
-            end,
-            tuple(paths),
-            tuple(ends),
-            tuple(visits),
-            tuple(events),
-            model.losses,
-            figures,
-            cell_intervals(visits, t0, end),
-        )
-        return result, deviations
-
     def write(self, wall_s: float) -> dict[str, Any]:
         records, stuck, transit_s, wall = self.records, self.stuck, self.loop_s, wall_s
         mon = self.monitor
@@ -343,7 +363,16 @@ class AreaDeployment(Deployment):
             failed = {"mission": "area-patrol", "stuck": True, "failed": True, "failure": reason}
             (self.root / "summary.json").write_text(json.dumps(failed, indent=2) + "\n")
             raise RunFailed(f"{reason} (run directory {self.root})")
-        result, deviations = self._measured_result()
+        if self.replica is None:
+            raise RuntimeError("no patrol")
+        result, deviations = measured_result(
+            self.area,
+            self.replica,
+            ready=self.ready,
+            measured=self.measured,
+            killed=self.killed,
+            robots=len(self.problem.starts),
+        )
         summary = summary_of(result, self.setup.plan, wall)
         ms = np.asarray(self.tick_ms) if self.tick_ms else np.zeros(1)
         floods = sum(v for key, v in self.node_counts.items() if key.endswith(":disturbances"))
@@ -373,10 +402,19 @@ class AreaDeployment(Deployment):
                 "refused_moves": sum(self.refused.values()),
                 "plan_deviations": deviations,
                 "flood": flood_figures(self.node_counts, self.learned, self.tick_times),
+                "node_outages": self.nodes_out.records,
+                "event_lateness": event_lateness(
+                    self.detections,
+                    self.tick_times,
+                    self.tick_walls,
+                    walls=self.detect_walls,
+                    t0=self.replica.t0,
+                ),
                 **self.memory,
             },
         )
         summary["faults"] = dict(self.applied) | summary["runtime"]["flood"]["faults"]
+        summary["failures"] = self.nodes_out.records
         if self.failure is not None:
             summary["failed"] = True
             summary["failure"] = self.failure
@@ -459,5 +497,6 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
         out=out,
     )
     deployment.kill_at = sorted(chosen.kills)
+    deployment.node_faults = chosen.nodes
     deployment.link_faults = chosen.links
     return deployment.run()

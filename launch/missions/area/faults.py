@@ -5,9 +5,9 @@ flood (docs/area-patrol.md, "A flood that survives loss").
 ``delay``, ``duplicate``, ``reorder``, ``garbage``, ``partition``) apply to what the nodes
 send their neighbours during the patrol (``Flood``, ``Echo``, ``FloodAck``; cycles are patrol
 cycles; a partition, or a certain drop, needs a window). ``kill`` faults on robots are robot
-losses at a patrol cycle. Faults on node
-processes, and pauses and restarts, are refused with one line: no node adopts a dead node's
-cells in this mission. :func:`flood_figures` sums what the nodes reported.
+losses at a patrol cycle; ``kill`` and ``pause`` faults on nodes put the node out of the
+patrol, its cells adopted (docs/area-patrol.md, "Node faults"). Restarts, and pauses of
+robots, are refused with one line. :func:`flood_figures` sums what the nodes reported.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from netguide.runtime.faults import (
     FaultSpec,
     KillFault,
     PartitionFault,
+    PauseFault,
     parse_links,
 )
 
@@ -44,10 +45,12 @@ FLOOD_COUNTS = (
 
 @dataclass
 class PatrolFaults:
-    """``kills``: ``(patrol cycle, robot)``; ``links``: the link faults as config items."""
+    """``kills``: ``(patrol cycle, robot)``; ``links``: the link faults as config items;
+    ``nodes``: the kills and pauses of nodes."""
 
     kills: list[tuple[int, int]] = field(default_factory=list)
     links: list[dict[str, Any]] = field(default_factory=list)
+    nodes: list[FaultSpec] = field(default_factory=list)
 
 
 def _where(i: int, f: FaultSpec) -> str:
@@ -95,11 +98,20 @@ def patrol_faults(faults: Sequence[FaultSpec], *, nodes: int, robots: int) -> Pa
             _check_link(i, f, names)
             out.links.append(f.model_dump(mode="json"))
             continue
-        if not isinstance(f, KillFault) or not f.target.startswith("robot/"):
+        target = getattr(f, "target", "")
+        if isinstance(f, KillFault | PauseFault) and target.startswith("node/"):
+            ident = target.split("/", 1)[1]
+            if not ident.isdigit() or int(ident) >= nodes:
+                raise InputError(f"{_where(i, f)}: no {target} (node/0 .. node/{nodes - 1})")
+            if nodes < 2:
+                raise InputError(f"{_where(i, f)}: nobody adopts the cells of the only node")
+            out.nodes.append(f)
+            continue
+        if not isinstance(f, KillFault) or not target.startswith("robot/"):
             raise InputError(
                 f"{_where(i, f)}: mission area-patrol under netguide run takes link faults on "
-                f"node links and kill faults on robots (no node adopts a dead or paused "
-                f"node's cells, no robot comes back)"
+                f"node links, kill and pause faults on nodes and kill faults on robots (a node "
+                f"out stays out, its cells adopted; no process comes back)"
             )
         ident = f.target.split("/", 1)[1]
         if not ident.isdigit():
