@@ -205,9 +205,20 @@ def figures(dep: Deployment, s: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
-def _visits(root: Path, job_out: str) -> list[str] | None:
-    path = root / job_out / "visits.csv"
-    return path.read_text().splitlines() if path.is_file() else None
+def _visits(root: Path, job_out: str) -> list[tuple[float, str, str]] | None:
+    """The area patrol's visits after the transit, on the patrol clock (0 at the patrol start:
+    the transit's length depends on the planner's deadlines, the patrol does not)."""
+    path, summary = root / job_out / "visits.csv", root / job_out / "summary.json"
+    if not path.is_file() or not summary.is_file():
+        return None
+    t0 = float(json.loads(summary.read_text()).get("transit_time") or 0.0)
+    with path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    return sorted(
+        (round(float(r["time"]) - t0, 6), r["robot"], r["cell_or_point"])
+        for r in rows
+        if float(r["time"]) >= t0 - 1e-9
+    )
 
 
 def _compare(

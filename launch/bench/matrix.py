@@ -153,7 +153,7 @@ CELLS: list[Cell] = [
     Cell(
         "node pause 10 cycles",
         lambda d: [{"kind": "pause", "target": _mid(d), "cycles": [5, 14]}],
-        NAV,
+        NAV + ("area-patrol",),
     ),
     Cell(
         "node restart",
@@ -161,7 +161,7 @@ CELLS: list[Cell] = [
             {"kind": "kill", "target": _mid(d), "cycle": 5},
             {"kind": "restart", "target": _mid(d), "cycle": 15},
         ],
-        NAV,
+        NAV + ("area-patrol",),
     ),
     Cell("robot kill", _robot_kill),
     Cell(

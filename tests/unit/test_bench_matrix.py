@@ -4,9 +4,12 @@ replays from its seed (bench.md "netguide bench faults")."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import pytest
 
-from netguide.launch.bench.faults import adoption, plan
+from netguide.launch.bench.faults import _visits, adoption, plan
 from netguide.launch.bench.matrix import CELLS, DEPLOYMENTS, LOSS, PHASES
 from netguide.launch.bench.schedules import RandomChooser, schedule
 from netguide.runtime.faults import parse_faults
@@ -46,6 +49,30 @@ def test_the_matrix_rows() -> None:
     # a patrol runs in run mode only, once a cell, on the cells that apply to it
     fence = plan(["fence-patrol"], ["simulate", "run"], ["loss 10%*"], [1, 2, 3])
     assert [(j.mode, j.cell, j.seed) for j in fence] == [("run", "none", 1), ("run", "loss 10%", 1)]
+    # the area patrol's seed places its robots: three runs a cell
+    area = plan(["area-patrol"], ["run"], ["duplicate*"], [1, 2, 3])
+    assert [(j.cell, j.seed) for j in area] == [("none", s) for s in (1, 2, 3)] + [
+        ("duplicate 10%", s) for s in (1, 2, 3)
+    ]
+
+
+def test_area_visits_are_compared_after_the_transit(tmp_path: Path) -> None:
+    """Two runs whose transits took 7 and 9 time units and whose patrols are the same."""
+
+    def write(name: str, t0: float, rows: list[tuple[float, str]]) -> None:
+        out = tmp_path / name
+        out.mkdir(exist_ok=True)
+        (out / "summary.json").write_text(json.dumps({"transit_time": t0}))
+        lines = ["time,robot,cell_or_point"] + [f'{t},0,"{c}"' for t, c in rows]
+        (out / "visits.csv").write_text("\n".join(lines) + "\n")
+
+    write("a", 7.0, [(5.0, "1,1"), (7.0, "2,2"), (8.0, "3,2")])
+    write("b", 9.0, [(2.0, "0,1"), (9.0, "2,2"), (10.0, "3,2")])
+    assert (
+        _visits(tmp_path, "a") == _visits(tmp_path, "b") == [(0.0, "0", "2,2"), (1.0, "0", "3,2")]
+    )
+    write("b", 9.0, [(9.0, "2,2"), (10.0, "3,3")])
+    assert _visits(tmp_path, "a") != _visits(tmp_path, "b")
 
 
 def test_schedules_replay_from_their_seed() -> None:
