@@ -227,9 +227,10 @@ class PatrolCore:
         if s is None:
             self.count("tick_before_start")
             return []
-        if self.node in down or self.node in self.down:
+        down = down | self.down  # a node out stays out
+        if self.node in down:
             # out for good: what it still owed is somebody else's now
-            self.down = self.down | down
+            self.down = down
             self.held = None
             self.outbox.table.clear()
             self.count("ticks_while_out")

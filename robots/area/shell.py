@@ -25,7 +25,7 @@ from netguide.nodes.failover import Partitions
 from netguide.nodes.world import World
 from netguide.runtime.keys import Keys, proc_name
 from netguide.runtime.transport import Delivery, Transport
-from netguide.runtime.wire.area import Itinerary, PatrolReady, PatrolState
+from netguide.runtime.wire.area import Itinerary, PatrolReady, PatrolState, PatrolTick
 from netguide.runtime.wire.messages import MessageFactory, Stop
 
 log = logging.getLogger(__name__)
@@ -42,8 +42,9 @@ class PatrolRobot:
         self.succ = world.problem.roadmap.succ
         self.owner = world.network.owner
         self.parts = Partitions(world.problem.roadmap, world.network, precompute=False)
-        #: the last cycle whose itinerary was carried out
+        #: the last cycle whose itinerary was carried out; the nodes the ticks named out
         self.done_cycle = -1
+        self.down: frozenset[int] = frozenset()
         self.t = transport
         self.keys = Keys(run)
         self.make = MessageFactory(run, self.name)
@@ -56,6 +57,7 @@ class PatrolRobot:
     def open(self) -> None:
         k, t = self.keys, self.t
         t.subscribe(k.action_expr(self.robot), self.q)
+        t.subscribe(k.ctl("patrol"), self.q)
         t.subscribe(k.ctl("end"), self.q)
         t.declare_publisher(k.state(self.robot))
         t.declare_publisher(k.metrics(self.name))
@@ -73,11 +75,15 @@ class PatrolRobot:
         return done
 
     def senders(self) -> set[str]:
-        """Who may send the moves of the cell the robot stands on: its owner, and the node
-        that adopts it when the owner is out."""
-        base = int(self.owner[self.vertex])
-        adopter = int(self.parts.of({base}).owner[self.vertex]) if self.parts.base.m > 1 else base
-        return {proc_name("node", base), proc_name("node", adopter)}
+        """Who may send the moves of the cell the robot stands on: its owner, the node that
+        adopts it when the owner alone is out, and its owner with the nodes the ticks named
+        out."""
+        v = self.vertex
+        base = int(self.owner[v])
+        ids = {base, int(self.parts.of(self.down).owner[v])}
+        if self.parts.base.m > 1:
+            ids.add(int(self.parts.of({base}).owner[v]))
+        return {proc_name("node", n) for n in ids}
 
     def serve(self) -> None:
         while True:
@@ -89,6 +95,9 @@ class PatrolRobot:
             msg = d.msg
             if isinstance(msg, Stop):
                 return
+            if isinstance(msg, PatrolTick):
+                self.down = self.down | frozenset(msg.down)
+                continue
             if not isinstance(msg, Itinerary):
                 continue
             if msg.robot != self.robot:

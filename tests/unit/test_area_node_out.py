@@ -1,0 +1,103 @@
+"""A node out of the area patrol (docs/area-patrol.md, "Node faults"), on three cores by hand:
+when the middle node goes silent in a cycle and the cycle is ticked again without it, its
+neighbours adopt its cells, the robots get the moves they get without faults, one itinerary
+each a cycle, and the event on the silent node's cell is detected in its cycle by an adopter
+and reaches every live replica."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from netguide.patrol.area.events import Event
+from netguide.patrol.area.flood import AreaWorld, Moves, Out, PatrolCore, Report
+from tests.helpers_area import Clock, Net, area, owner
+
+LINE = {0: [1], 1: [0, 2], 2: [1]}
+SILENT_AT = 3
+
+
+def _world() -> AreaWorld:
+    a = area(3)
+    cell = next(c for c in a.cycle.cells if c[0] == 3)  # a cell of node 1 (columns 2, 3)
+    return replace(a, events=(Event(cell, 4.0, 1.0, 50.0),))
+
+
+def _owners(a: AreaWorld) -> Callable[[frozenset[int]], tuple[np.ndarray, list[int]]]:
+    base = owner(a)
+
+    def owners(down: frozenset[int]) -> tuple[np.ndarray, list[int]]:
+        if not down:
+            return base, []
+        # node 1's column 2 goes to node 0, column 3 to node 2; they become neighbours
+        cols = np.array([c[0] for c in a.cells])
+        out = base.copy()
+        out[cols == 2], out[cols == 3] = 0, 2
+        return out, []
+
+    return owners
+
+
+def _run(
+    silent: bool, cycles: int = 9
+) -> tuple[dict[tuple[int, int], list[tuple[int, Moves]]], Net]:
+    a = _world()
+    clock = Clock()
+    owners = _owners(a)
+    made = {}
+    for n, nb in LINE.items():
+
+        def mine(down: frozenset[int], n: int = n) -> tuple[np.ndarray, list[int]]:
+            own, _ = owners(down)
+            nbs = [m for m in (0, 2) if m != n] if down else LINE[n]
+            return own, nbs
+
+        c = PatrolCore(n, a, owner=owner(a), neighbours=nb, wall=clock, owners=mine)
+        c.start([0.0, 0.0])
+        made[n] = c
+    net = Net(made, clock)
+    moves: dict[tuple[int, int], list[tuple[int, Moves]]] = {}
+
+    def post(n: int, outs: list[Out]) -> None:
+        for o in outs:
+            if isinstance(o, Moves):
+                moves.setdefault((o.robot, o.cycle), []).append((n, o))
+        net.post(n, [o for o in outs if not isinstance(o, Moves)])
+
+    for cycle in range(cycles):
+        now = made[0].schedule.t0 + cycle  # type: ignore[union-attr]
+        out_now = silent and cycle >= SILENT_AT
+        for n, c in made.items():
+            if not (out_now and n == 1):  # the silent node answers nothing
+                post(
+                    n,
+                    c.tick(
+                        cycle, now, frozenset({1}) if cycle > SILENT_AT and silent else frozenset()
+                    ),
+                )
+        if out_now and cycle == SILENT_AT:  # the re-tick without it
+            for n in (0, 2):
+                post(n, made[n].tick(cycle, now, frozenset({1})))
+        net.run()
+    return moves, net
+
+
+def test_the_adopters_move_the_robots_as_without_faults_and_detect_the_event() -> None:
+    clean, _ = _run(silent=False)
+    faulty, net = _run(silent=True)
+    assert all(len(v) == 1 for v in faulty.values())  # one itinerary a robot a cycle
+    assert {k: v[0][1].arrivals for k, v in faulty.items()} == {
+        k: v[0][1].arrivals for k, v in clean.items()
+    }
+    # node 1 guided robots before it went silent; from then on, its adopters did
+    took = {k for k, v in faulty.items() if v[0][0] != clean[k][0][0]}
+    assert took and all(clean[k][0][0] == 1 and k[1] >= SILENT_AT for k in took)
+    assert all(v[0][0] != 1 for k, v in faulty.items() if k[1] >= SILENT_AT)
+    detected = {n: [d.order for r in rs for d in r.detected] for n, rs in net.reports.items()}
+    assert detected[0] + detected[2] == [0] and 0 not in detected.get(1, [])
+    for n in (0, 2):
+        assert net.cores[n].counts["disturbances"] == 1
+        assert net.cores[n].counts["vertices_adopted"] > 0
+    assert isinstance(net.reports[0][-1], Report)
