@@ -177,8 +177,6 @@ class AreaDeployment(Deployment):
         mine[msg.src] = merge_reports(mine.get(msg.src), msg)
         self.report_rounds[(msg.cycle, msg.src)] += 1
 
-    # -- node faults -----------------------------------------------------------------------
-
     def _node_faults(self, n: int) -> None:
         """Kill or pause the nodes whose fault falls at patrol cycle ``n``; a killed node is
         out once its token is gone (docs/area-patrol.md, "Node faults")."""
