@@ -7,7 +7,8 @@ The patrol's logic is :class:`~netguide.patrol.area.flood.PatrolCore`; this shel
 screens what arrives (messages from non-neighbours or with a spoofed source are dropped and
 counted), feeds the core and publishes what it returns: ``Itinerary`` to robots, ``Flood`` /
 ``Echo`` / ``FloodAck`` to neighbours, ``PatrolMetrics`` to the orchestrator (sent anyway when
-the echoes do not come back within ``ECHO_TIMEOUT_S``). It sends the core's overdue floods and
+the echoes do not come back within ``ECHO_TIMEOUT_S``); a node restarted in the patrol skips
+the transit and catches up from ``PatrolHistory``. It sends the core's overdue floods and
 echoes again when their retry falls due (docs/area-patrol.md, "A flood that survives loss") and
 tells the core when a neighbour's liveliness token goes. Messages to neighbours go through
 ``links``: the transport the patrol's link faults are applied on.
@@ -42,6 +43,7 @@ from netguide.runtime.wire.area import (
     Flood,
     FloodAck,
     Itinerary,
+    PatrolHistory,
     PatrolMetrics,
     PatrolReady,
     PatrolStart,
@@ -173,6 +175,9 @@ class PatrolNode:
             return False
         if isinstance(msg, PatrolStart):
             core.start(msg.ready)
+        elif isinstance(msg, PatrolHistory):
+            if msg.node == self.node:
+                core.catch_up(msg.ready, msg.disturbances, cycle=msg.cycle, prev=msg.prev)
         elif isinstance(msg, PatrolTick):
             if msg.cycle != core.ticked:
                 self.report_by = self.wall() + self.hold_s
@@ -274,7 +279,8 @@ def main(cfg: dict[str, Any]) -> None:
         raise RuntimeError("an area-patrol node needs the shared patrol data")
     faults = parse_faults(cfg.get("patrol_faults") or [])
     with shell.opened(cfg) as (node_shell, transport):
-        node_shell.serve()
+        if not cfg.get("patrol_only"):  # a node restarted in the patrol has no transit
+            node_shell.serve()
         links = FaultyTransport(transport, faults, int(cfg.get("seed", 0))) if faults else None
         try:
             patrol = PatrolNode(

@@ -134,7 +134,11 @@ class PatrolCore:
             self.alive.discard(robot)
 
     def start(self, ready: Sequence[float]) -> None:
-        """The transit is over: robot ``r`` reached its start point at ``ready[r]``."""
+        """The transit is over: robot ``r`` reached its start point at ``ready[r]`` (once: a
+        second start changes nothing)."""
+        if self.schedule is not None:
+            self.count("starts_repeated")
+            return
         area = self.area
         self.k = len(ready)
         transit = [[(float(ready[r]), area.init.start_of(r).cell)] for r in range(self.k)]
@@ -149,10 +153,10 @@ class PatrolCore:
         if s is None:
             self.count("tick_before_start")
             return []
-        down = down | self.down  # a node out stays out
-        if self.node in down:
-            # out for good: what it still owed is somebody else's now
-            self.down = down
+        if self.node in down or self.node in self.down:
+            # out for good: what it still owed is somebody else's now (a restarted node is a
+            # new process)
+            self.down = self.down | down
             self.held = None
             self.outbox.table.clear()
             self.count("ticks_while_out")
@@ -379,9 +383,27 @@ class PatrolCore:
 
     # -- node faults -------------------------------------------------------------------------
 
+    def catch_up(
+        self,
+        ready: Sequence[float],
+        disturbances: Sequence[Disturbance],
+        *,
+        cycle: int,
+        prev: float,
+    ) -> None:
+        """Restarted after cycle ``cycle`` (ticked at ``prev``): start, and offer the replica
+        every disturbance detected so far, so the next tick finds the schedule of the others."""
+        self.start(ready)
+        for d in sorted(disturbances, key=lambda d: d.order):
+            self._offer(d)
+            if d.what == "event":
+                self.detected_events.add(d.order)
+        self.prev, self.ticked, self.cycle = prev, cycle, cycle
+        self.count("caught_up", len(disturbances))
+
     def _adopt(self, down: frozenset[int]) -> tuple[frozenset[int], list[int]]:
         """Take the owners and neighbours of the re-partition for ``down``: the vertices this
-        node gained, and the neighbours that went out."""
+        node gained, and the neighbours that went out (those back are live again)."""
         if self.owners is None:
             raise ValueError(
                 f"nodes {sorted(down)} are out, and node {self.node} has no re-partition"
@@ -392,6 +414,7 @@ class PatrolCore:
             v for v in range(len(owner)) if int(owner[v]) == self.node and int(old[v]) != self.node
         )
         left = [nb for nb in self.neighbours if nb in down]
+        self.dead -= self.down - down
         self.owner, self.neighbours, self.down = owner, tuple(neighbours), down
         self.mine = [i for i, e in enumerate(self.area.events) if self._owner_of(e.at) == self.node]
         self.count("vertices_adopted", len(gained))

@@ -96,7 +96,7 @@ class PatrolRobot:
             if isinstance(msg, Stop):
                 return
             if isinstance(msg, PatrolTick):
-                self.down = self.down | frozenset(msg.down)
+                self.down = frozenset(msg.down)
                 continue
             if not isinstance(msg, Itinerary):
                 continue

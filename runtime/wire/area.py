@@ -152,3 +152,16 @@ class PatrolMetrics(Envelope):
         default_factory=list, max_length=1000
     )
     busy_ms: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+
+
+@register
+class PatrolHistory(Envelope):
+    """Orchestrator -> a restarted node: the patrol so far, for it to take its region back
+    (docs/area-patrol.md, "Node faults"): the robots' ``ready`` times, every disturbance the
+    nodes detected, the time ``prev`` of the last cycle ticked (``cycle`` is that cycle)."""
+
+    kind: Literal["patrol_history"] = "patrol_history"
+    node: Count
+    ready: list[Finite] = Field(max_length=100_000)
+    disturbances: list[Disturbance] = Field(default_factory=list, max_length=100_000)
+    prev: Time

@@ -1,6 +1,7 @@
-"""``mission: area-patrol`` under ``netguide run`` with a node killed and another paused
-(docs/area-patrol.md, "Node faults"): their cells are adopted, every event is detected and
-handled, its lateness reported, the patrol is the one without faults, nothing is left behind."""
+"""``mission: area-patrol`` under ``netguide run`` with a node killed and restarted and another
+paused (docs/area-patrol.md, "Node faults"): their cells are adopted, the restarted node takes
+its region back, every event is detected and handled, its lateness reported, the patrol is the
+one without faults, nothing is left behind."""
 
 from __future__ import annotations
 
@@ -36,6 +37,7 @@ BASE: dict[str, Any] = {
 }
 FAULTS = [
     {"kind": "kill", "target": "node/0", "cycle": 5},
+    {"kind": "restart", "target": "node/0", "cycle": 45},
     {"kind": "pause", "target": "node/3", "cycles": [50, 60]},
 ]
 
@@ -51,7 +53,7 @@ def _visits(out: Path, t0: float) -> list[tuple[float, int, str]]:
 
 
 @pytest.mark.timeout(300)
-def test_a_killed_and_a_paused_node_cost_no_event_and_no_visit(tmp_path: Path) -> None:
+def test_killed_restarted_and_paused_nodes_cost_no_event_and_no_visit(tmp_path: Path) -> None:
     faulty = load_config(None, [], None, defaults={**BASE, "faults": FAULTS})
     run = run_deployment(faulty, None, tmp_path / "run")
     sim = simulate_to(load_config(None, [], None, defaults=BASE), None, tmp_path / "sim")
@@ -61,8 +63,11 @@ def test_a_killed_and_a_paused_node_cost_no_event_and_no_visit(tmp_path: Path) -
     outs = {o["node"]: o for o in run["failures"]}
     assert outs.keys() == {"node/0", "node/3"}
     assert outs["node/0"]["how"] == "kill" and outs["node/0"]["cycles_to_adopt"] == 0
+    assert outs["node/0"]["back_cycle"] == 45
     assert outs["node/3"]["how"] == "pause" and outs["node/3"]["down_cycle"] == 50
+    assert "back_cycle" not in outs["node/3"]  # a node out stays out until restarted
     assert run["faults"]["kill"] == 1 and run["faults"]["pause"] == 1
+    assert run["faults"]["restart"] == 1
     # every event was detected by a live node, on time, and its lateness reported
     assert len(rt["detections"]) == 4
     late = rt["event_lateness"]
@@ -70,7 +75,8 @@ def test_a_killed_and_a_paused_node_cost_no_event_and_no_visit(tmp_path: Path) -
     for e in late:
         assert e["lateness_cycles"] == 0 and e["lateness"] == pytest.approx(0.0)
     by = {d["order"]: d["node"] for d in rt["detections"]}
-    assert by[0] != "node/0"  # every event fell due after node/0 was out
+    assert by[0] != "node/0"  # node/0 was out when the first event fell due
+    assert "node/3" not in {by[1], by[2], by[3]}  # nor node/3 when the others did
     assert all(e["handled_on_time"] for e in run["events"])
     # the patrol is the one without faults
     assert run["collisions"] == 0 and rt["refused_moves"] == 0 and rt["plan_deviations"] == 0

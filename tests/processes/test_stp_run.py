@@ -168,11 +168,11 @@ def test_a_killed_robot_is_detected_by_its_node_and_the_survivors_respace(
     ("over", "named"),
     [
         ({"area_patrol": {**EVENTS["area_patrol"], "tick": 0}}, "tick"),
-        ({"faults": [{"kind": "restart", "target": "node/1", "cycle": 3}]}, "(restart)"),
+        ({"faults": [{"kind": "restart", "target": "robot/1", "cycle": 3}]}, "(restart)"),
         ({"faults": [{"kind": "drop", "links": "robot/*->*", "probability": 0.1}]}, "robot/*"),
         ({"faults": [{"kind": "kill", "target": "robot/7", "cycle": 3}]}, "robot/7"),
     ],
-    ids=["tick", "node-restart", "robot-link", "no-such-robot"],
+    ids=["tick", "robot-restart", "robot-link", "no-such-robot"],
 )
 def test_a_bad_area_patrol_config_is_one_line(
     tmp_path: Path, over: dict[str, Any], named: str

@@ -45,16 +45,20 @@ def test_node_kills_and_pauses_are_taken() -> None:
         [
             {"kind": "kill", "target": "node/1", "cycle": 3},
             {"kind": "pause", "target": "node/2", "cycles": [5, 9]},
+            {"kind": "restart", "target": "node/1", "cycle": 8},
         ]
     )
-    assert [(f.kind, f.target) for f in got.nodes] == [("kill", "node/1"), ("pause", "node/2")]
+    assert [(f.kind, f.target) for f in got.nodes] == [
+        ("kill", "node/1"),
+        ("pause", "node/2"),
+        ("restart", "node/1"),
+    ]
     assert got.kills == [] and got.links == []
 
 
 @pytest.mark.parametrize(
     ("item", "named"),
     [
-        ({"kind": "restart", "target": "node/1", "cycle": 3}, "faults[0] (restart)"),
         ({"kind": "kill", "target": "node/4", "cycle": 3}, "no node/4"),
         ({"kind": "pause", "target": "robot/1", "cycles": [3, 5]}, "faults[0] (pause)"),
         ({"kind": "restart", "target": "robot/1", "cycle": 3}, "faults[0] (restart)"),

@@ -101,3 +101,20 @@ def test_the_adopters_move_the_robots_as_without_faults_and_detect_the_event() -
         assert net.cores[n].counts["disturbances"] == 1
         assert net.cores[n].counts["vertices_adopted"] > 0
     assert isinstance(net.reports[0][-1], Report)
+
+
+def test_a_restarted_node_that_caught_up_moves_the_robots_as_if_it_never_left() -> None:
+    clean, net = _run(silent=False)
+    a = _world()
+    fresh = PatrolCore(1, a, owner=owner(a), neighbours=LINE[1], wall=Clock())
+    event = next(d for r in net.reports[1] for d in r.detected)  # what the others knew
+    t0 = net.cores[1].schedule.t0  # type: ignore[union-attr]
+    fresh.catch_up([0.0, 0.0], [event], cycle=5, prev=t0 + 5)
+    again: dict[tuple[int, int], tuple[tuple[float, int], ...]] = {}
+    for cycle in range(6, 9):
+        for o in fresh.tick(cycle, t0 + cycle):
+            if isinstance(o, Moves):
+                again[(o.robot, o.cycle)] = o.arrivals
+    before = {k: v[0][1].arrivals for k, v in clean.items() if v[0][0] == 1 and k[1] >= 6}
+    assert again == before and before
+    assert fresh.counts["disturbances"] == 1 and not fresh.floods  # nothing detected again

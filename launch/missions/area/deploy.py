@@ -27,8 +27,8 @@ from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError, RunFailed
 from netguide.launch.missions.area.faults import PatrolFaults, flood_figures, patrol_faults
 from netguide.launch.missions.area.measured import measured_result
+from netguide.launch.missions.area.node_faults import NodeFaults
 from netguide.launch.missions.area.outages import (
-    SILENT_S,
     Outages,
     event_lateness,
     merge_reports,
@@ -36,7 +36,7 @@ from netguide.launch.missions.area.outages import (
 from netguide.launch.missions.area.plan import Setup, prepare
 from netguide.launch.missions.area.simulate import SECTION, area_config, roadmap_of, write_area_run
 from netguide.launch.missions.area.summary import summary_of
-from netguide.launch.navigation.deploy import PRELOAD, Deployment
+from netguide.launch.navigation.deploy import PRELOAD
 from netguide.launch.navigation.outputs import write_navigation
 from netguide.launch.navigation.simulate import NavResult, build_network
 from netguide.nodes.area_shell import AREA_KEY, AreaWorld, to_disturbance
@@ -49,21 +49,17 @@ from netguide.patrol.area.initialization import initialize
 from netguide.patrol.area.simulate import Schedule
 from netguide.patrol.area.timeline import EPS
 from netguide.runtime.access import Security
-from netguide.runtime.faults import FaultSpec, parse_faults, process_actions
+from netguide.runtime.faults import FaultSpec, parse_faults
 from netguide.runtime.transport import Delivery
 from netguide.runtime.wire.area import (
     PatrolMetrics,
     PatrolReady,
     PatrolStart,
     PatrolState,
-    PatrolTick,
 )
 from netguide.runtime.wire.messages import Stop
 
 log = logging.getLogger(__name__)
-
-#: wall seconds a patrol cycle may take before the run fails
-CYCLE_TIMEOUT_S = 60.0
 
 
 def _roadmap(setup: Setup) -> tuple[Roadmap, dict[Cell, int], tuple[Cell, ...]]:
@@ -75,7 +71,7 @@ def _roadmap(setup: Setup) -> tuple[Roadmap, dict[Cell, int], tuple[Cell, ...]]:
     return rm, ids, cells
 
 
-class AreaDeployment(Deployment):
+class AreaDeployment(NodeFaults):
     """The two-stage deployment of the module docstring."""
 
     node_target = "netguide.nodes.area_shell:main"
@@ -140,6 +136,8 @@ class AreaDeployment(Deployment):
         self.detect_walls: dict[int, float] = {}
         self.states_seen: set[tuple[int, int]] = set()
         self.report_rounds: Counter[tuple[int, str]] = Counter()
+        self.known = []
+        self.patrol_only = False
 
     def shares(self) -> dict[str, Any]:
         return {**super().shares(), AREA_KEY: self.area}
@@ -177,57 +175,6 @@ class AreaDeployment(Deployment):
         mine[msg.src] = merge_reports(mine.get(msg.src), msg)
         self.report_rounds[(msg.cycle, msg.src)] += 1
 
-    def _node_faults(self, n: int) -> None:
-        """Kill or pause the nodes whose fault falls at patrol cycle ``n``; a killed node is
-        out once its token is gone (docs/area-patrol.md, "Node faults")."""
-        sup = self.sup
-        for action, target in process_actions(self.node_faults, n):
-            node = int(target.split("/")[1])
-            if sup is None or target not in sup.running():
-                continue
-            if action == "kill":
-                if self._end(target):
-                    self.nodes_out.killed(node, n)
-                continue
-            self.applied[action] += 1
-            if action == "pause":
-                sup.pause(target)
-                self.nodes_out.paused[node] = n
-            else:
-                sup.resume(target)
-
-    def _answers(self, n: int, now: float, want: set[int]) -> None:
-        """Tick cycle ``n`` and wait for the robots ``want`` and a report of every live node
-        to each tick; a node silent past ``SILENT_S`` is out and the cycle is ticked again
-        without it."""
-        keys, rounds = self.keys, 0
-
-        def complete() -> bool:
-            return want <= self.patrol_acks.get(n, set()) and all(
-                self.report_rounds[(n, m)] >= rounds for m in self._live_nodes()
-            )
-
-        while True:
-            rounds += 1
-            down = sorted(self.nodes_out.down)
-            tick = self.make(PatrolTick, cycle=n, phase="ctl", time=now, down=down)
-            self.orch.publish(keys.ctl("patrol"), tick)
-            began = time.perf_counter()
-            end = began + SILENT_S
-            while not complete() and self.pump(end):
-                pass
-            if complete():
-                return
-            silent = [m for m in self._live_nodes() if self.report_rounds[(n, m)] < rounds]
-            if not silent:
-                break
-            for m in silent:
-                self.nodes_out.silent(int(m.split("/")[1]), n, time.perf_counter() - began)
-        self.wait_for(complete, f"patrol cycle {n}'s answers", CYCLE_TIMEOUT_S)
-
-    def _live_nodes(self) -> set[str]:
-        return {m for m in self.nodes if int(m.split("/")[1]) not in self.nodes_out.down}
-
     # -- the patrol ------------------------------------------------------------------------
 
     def _ready_times(self) -> list[float]:
@@ -243,18 +190,8 @@ class AreaDeployment(Deployment):
         return out
 
     def _kill(self, robot: int, now: float) -> None:
-        if self._end(f"robot/{robot}"):
+        if self.end_process(f"robot/{robot}"):
             self.killed[robot] = now
-
-    def _end(self, name: str) -> bool:
-        """SIGKILL ``name`` and wait until its token is gone; False if it was not running."""
-        sup = self.sup
-        if sup is None or name not in sup.running():
-            return False
-        sup.kill(name)
-        self.applied["kill"] += 1
-        self.wait_for(lambda: name not in self.inbox.alive, f"the end of {name}", 30.0)
-        return True
 
     def _patrol(self) -> None:
         k = len(self.problem.starts)
@@ -280,14 +217,14 @@ class AreaDeployment(Deployment):
                 self._kill(kills.pop(0)[1], now)
             for _, r in [x for x in self.kill_at if x[0] == n]:
                 self._kill(r, now)
-            self._node_faults(n)
+            self.node_faults_at(n, t0 + self.tick_times[-1] if self.tick_times else now)
             replica.advance(now)
             self.tick_times.append(now - t0)
             began = time.perf_counter()
             self.tick_walls.append(began)
             want = {r for r in range(k) if replica.working(r) and r not in self.killed}
 
-            self._answers(n, now, want)
+            self.answers(n, now, want)
             self.tick_ms.append(1000.0 * (time.perf_counter() - began))
             self.patrol_acks.pop(n, None)
             got = self.patrol_metrics.pop(n, {})
@@ -298,6 +235,7 @@ class AreaDeployment(Deployment):
                     if d.order in self.detect_walls:  # one detection, however many reports
                         continue
                     self.detect_walls[d.order] = time.perf_counter()
+                    self.known.append(d)
                     replica.offer(to_disturbance(d), d.order)
                     self.detections.append(
                         {"node": src, "cycle": n, "detected_at": now, **d.model_dump(mode="json")}

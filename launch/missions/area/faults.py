@@ -6,8 +6,8 @@ flood (docs/area-patrol.md, "A flood that survives loss").
 send their neighbours during the patrol (``Flood``, ``Echo``, ``FloodAck``; cycles are patrol
 cycles; a partition, or a certain drop, needs a window). ``kill`` faults on robots are robot
 losses at a patrol cycle; ``kill`` and ``pause`` faults on nodes put the node out of the
-patrol, its cells adopted (docs/area-patrol.md, "Node faults"). Restarts, and pauses of
-robots, are refused with one line. :func:`flood_figures` sums what the nodes reported.
+patrol, its cells adopted, and a ``restart`` brings it back (docs/area-patrol.md, "Node
+faults"). Pauses and restarts of robots are refused with one line. :func:`flood_figures` sums what the nodes reported.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from netguide.runtime.faults import (
     KillFault,
     PartitionFault,
     PauseFault,
+    RestartFault,
     parse_links,
 )
 
@@ -99,7 +100,7 @@ def patrol_faults(faults: Sequence[FaultSpec], *, nodes: int, robots: int) -> Pa
             out.links.append(f.model_dump(mode="json"))
             continue
         target = getattr(f, "target", "")
-        if isinstance(f, KillFault | PauseFault) and target.startswith("node/"):
+        if isinstance(f, KillFault | PauseFault | RestartFault) and target.startswith("node/"):
             ident = target.split("/", 1)[1]
             if not ident.isdigit() or int(ident) >= nodes:
                 raise InputError(f"{_where(i, f)}: no {target} (node/0 .. node/{nodes - 1})")
@@ -110,8 +111,8 @@ def patrol_faults(faults: Sequence[FaultSpec], *, nodes: int, robots: int) -> Pa
         if not isinstance(f, KillFault) or not target.startswith("robot/"):
             raise InputError(
                 f"{_where(i, f)}: mission area-patrol under netguide run takes link faults on "
-                f"node links, kill and pause faults on nodes and kill faults on robots (a node "
-                f"out stays out, its cells adopted; no process comes back)"
+                f"node links, kill, pause and restart faults on nodes and kill faults on robots "
+                f"(a lost robot does not come back)"
             )
         ident = f.target.split("/", 1)[1]
         if not ident.isdigit():

@@ -4,7 +4,8 @@ and why, and how late each event was detected (docs/area-patrol.md, "Node faults
 The orchestrator is the patrol's failure detector, since it waits for every node's report each
 cycle: a node it killed is out once its liveliness token is gone; a node that has not answered
 a tick within :data:`SILENT_S` is out from that cycle on, and the cycle is ticked again with it
-out. A node out stays out (its cells stay adopted) even when it answers again. :class:`Outages`
+out. A node out stays out (its cells stay adopted) even when it answers again, until it is
+restarted and has caught up. :class:`Outages`
 keeps that record; :func:`event_lateness` reads the detections against the ticks.
 """
 
@@ -39,6 +40,14 @@ class Outages:
         """``node`` did not answer ``cycle``'s tick within ``waited_s``."""
         how = "pause" if node in self.paused else "silent"
         self._out(node, self.paused.get(node, cycle), how=how, cycle=cycle, waited_s=waited_s)
+
+    def back(self, node: int, cycle: int) -> None:
+        """``node`` was restarted and caught up: it takes its region back in ``cycle``."""
+        self.down.discard(node)
+        self.paused.pop(node, None)
+        for r in self.records:
+            if r["node"] == f"node/{node}" and r.get("back_cycle") is None:
+                r["back_cycle"] = cycle
 
     def _out(self, node: int, began: int, *, how: str, cycle: int, waited_s: float) -> None:
         if node in self.down:
