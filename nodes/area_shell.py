@@ -181,7 +181,7 @@ class PatrolNode:
         elif isinstance(msg, PatrolTick):
             if msg.cycle != core.ticked:
                 self.report_by = self.wall() + self.hold_s
-            self._send(core.tick(msg.cycle, msg.time, frozenset(msg.down)))
+            self._send(core.tick(msg.cycle, msg.time, frozenset(msg.down), msg.gone))
         elif isinstance(msg, Flood | Echo | FloodAck):
             nb = self._neighbour(item)
             if nb is None:

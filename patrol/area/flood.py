@@ -144,15 +144,25 @@ class PatrolCore:
         transit = [[(float(ready[r]), area.init.start_of(r).cell)] for r in range(self.k)]
         self.schedule = Schedule(area.grid, area.costs, area.cycle, area.init, transit=transit)
 
-    def tick(self, cycle: int, now: float, down: frozenset[int] = frozenset()) -> list[Out]:
-        """Patrol cycle ``cycle`` ends at ``now``, the nodes ``down`` being out: moves for the
-        robots on my cells, floods of what I detected, and my report once nothing of mine is
-        still flooding. The same cycle again with more nodes out (a re-tick) adds only what
-        the cells this node adopted need (docs/area-patrol.md, "Node faults")."""
+    def tick(
+        self,
+        cycle: int,
+        now: float,
+        down: frozenset[int] = frozenset(),
+        gone: Sequence[int] = (),
+    ) -> list[Out]:
+        """Patrol cycle ``cycle`` ends at ``now``, the nodes ``down`` being out and the robots
+        ``gone`` lost: moves for the robots on my cells, floods of what I detected, and my
+        report once nothing of mine is still flooding. The same cycle again with more nodes
+        out (a re-tick) adds only what the cells this node adopted need (docs/area-patrol.md,
+        "Node faults")."""
         s = self.schedule
         if s is None:
             self.count("tick_before_start")
             return []
+        for r in gone:  # the token went before this tick, whenever this node hears of it
+            self.ever_alive.add(r)
+            self.alive.discard(r)
         if self.node in down or self.node in self.down:
             # out for good: what it still owed is somebody else's now (a restarted node is a
             # new process)

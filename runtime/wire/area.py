@@ -56,11 +56,15 @@ class PatrolStart(Envelope):
 class PatrolTick(Envelope):
     """Orchestrator -> all: patrol cycle ``cycle`` ends at ``time``; ``down``: the nodes out
     (killed, or silent past the bound), whose cells the others adopt (docs/area-patrol.md,
-    "Node faults"). The same cycle again with more nodes out is a re-tick."""
+    "Node faults"); ``gone``: the robots lost so far, so that the node owning a lost robot's
+    cell detects the loss in this cycle whenever its own view of the token catches up. The
+    same cycle again with more nodes out is a re-tick."""
 
     kind: Literal["patrol_tick"] = "patrol_tick"
     time: Time
     down: list[Count] = Field(default_factory=list, max_length=4096)
+    #: the robots whose liveliness token the orchestrator saw go before this tick
+    gone: list[RobotId] = Field(default_factory=list, max_length=100_000)
 
 
 @register

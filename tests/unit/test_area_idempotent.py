@@ -13,7 +13,7 @@ import numpy as np
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.roadmap import Roadmap
 from netguide.nodes.world import World
-from netguide.patrol.area.flood import FloodTo, PatrolCore
+from netguide.patrol.area.flood import FloodTo, PatrolCore, Report
 from netguide.robots.area.shell import PatrolRobot
 from netguide.runtime.keys import Keys
 from netguide.runtime.transport import Delivery, InMemoryBus
@@ -89,3 +89,26 @@ def test_a_node_out_sends_nothing_and_forgets_what_it_retried() -> None:
     assert any(isinstance(o, FloodTo) for o in out) and len(core.outbox) > 0
     assert core.tick(1, 1.0, frozenset({1})) == []
     assert len(core.outbox) == 0 and not core.holding and core.resend() == []
+
+
+def test_a_loss_is_detected_in_the_cycle_the_tick_names_it_gone() -> None:
+    """The orchestrator saw robot 0's token go before the tick; the node owning its cell has
+    not heard of it yet, and still detects the loss in that cycle (so the replicas, and the
+    visits, do not depend on when the token's deletion reaches each node)."""
+    clock = Clock()
+    nodes = cores(area(3), {0: [1], 1: [0, 2], 2: [1]}, clock)
+    s0 = nodes[0].schedule
+    assert s0 is not None
+    here = s0.cell_at(0, s0.t0 + 2)
+    assert here is not None
+    mine = nodes[next(n for n, c in nodes.items() if c._owner_of(here) == n)]
+    for c in nodes.values():
+        c.liveliness(0, True)
+        c.liveliness(1, True)
+    t0 = s0.t0
+    for cycle in range(2):
+        mine.tick(cycle, t0 + cycle)
+    out = mine.tick(2, t0 + 2, gone=[0])
+    (report,) = [o for o in out if isinstance(o, Report)] or [mine.held]
+    assert report is not None
+    assert [(d.what, d.robot) for d in report.detected] == [("loss", 0)]

@@ -104,7 +104,8 @@ class NodeFaults(Deployment):
         while True:
             rounds += 1
             down = sorted(self.nodes_out.down)
-            tick = self.make(PatrolTick, cycle=n, phase="ctl", time=now, down=down)
+            gone = sorted(int(r.split("/")[1]) for r in self.robots if r not in self.inbox.alive)
+            tick = self.make(PatrolTick, cycle=n, phase="ctl", time=now, down=down, gone=gone)
             self.orch.publish(keys.ctl("patrol"), tick)
             began = time.perf_counter()
             end = began + SILENT_S
