@@ -319,7 +319,9 @@ class PatrolCore:
         for r in range(self.k):
             if not s.working(r):
                 continue
-            here = s.cell_at(r, prev if prev is not None else now)
+            # where the moves sent so far left it: an arrival within EPS of ``prev`` was sent
+            # in the cycle before (``arrivals`` takes ``(prev + EPS, now + EPS]``)
+            here = s.cell_at(r, prev + EPS if prev is not None else now)
             if here is None or self._owner_of(here) != self.node:
                 continue
             if only is not None and self.area.ids[here] not in only:

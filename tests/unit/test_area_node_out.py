@@ -118,3 +118,31 @@ def test_a_restarted_node_that_caught_up_moves_the_robots_as_if_it_never_left() 
     before = {k: v[0][1].arrivals for k, v in clean.items() if v[0][0] == 1 and k[1] >= 6}
     assert again == before and before
     assert fresh.counts["disturbances"] == 1 and not fresh.floods  # nothing detected again
+
+
+def test_a_robot_that_just_crossed_into_a_region_gets_its_moves_from_that_region() -> None:
+    """A tick a hair before an arrival (float error): the arrival went out in the cycle
+    before, so the robot stands on the new cell, and the new cell's owner sends its moves."""
+    a = area(3)
+    own = owner(a)
+    made = {n: PatrolCore(n, a, owner=own, neighbours=nb, wall=Clock()) for n, nb in LINE.items()}
+    for c in made.values():
+        c.start([0.0, 0.0])
+    s = made[0].schedule
+    assert s is not None
+    arr = s.arrivals(0, s.t0, s.t0 + 30)
+    i = next(
+        i
+        for i in range(1, len(arr))
+        if own[a.ids[arr[i][1]]] != own[a.ids[arr[i - 1][1]]] and arr[i][0] > s.t0 + 2
+    )
+    when, cell = arr[i]
+    prev, now = when - 1e-12, when + 1.0
+    senders = set()
+    for n, c in made.items():
+        cs = c.schedule
+        assert cs is not None
+        cs.advance(now)
+        if any(isinstance(m, Moves) and m.robot == 0 for m in c._moves(cs, 9, prev, now)):
+            senders.add(n)
+    assert senders == {int(own[a.ids[cell]])}

@@ -118,7 +118,15 @@ class NodeFaults(Deployment):
                 break
             for m in silent:
                 self.nodes_out.silent(int(m.split("/")[1]), n, time.perf_counter() - began)
-        self.wait_for(complete, f"patrol cycle {n}'s answers", CYCLE_TIMEOUT_S)
+        end = time.perf_counter() + CYCLE_TIMEOUT_S
+        while not complete():
+            if not self.pump(end):
+                robots = sorted(want - self.patrol_acks.get(n, set()))
+                nodes = sorted(m for m in self.live_nodes() if self.report_rounds[(n, m)] < rounds)
+                self.fail(
+                    f"patrol cycle {n}'s answers did not come within {CYCLE_TIMEOUT_S:.0f} s "
+                    f"(robots {robots}, nodes {nodes})"
+                )
 
     def live_nodes(self) -> set[str]:
         return {m for m in self.nodes if int(m.split("/")[1]) not in self.nodes_out.down}
