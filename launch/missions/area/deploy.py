@@ -271,8 +271,9 @@ class AreaDeployment(NodeFaults):
 
     # -- the run directory -----------------------------------------------------------------
 
-    def write(self, wall_s: float) -> dict[str, Any]:
-        records, stuck, transit_s, wall = self.records, self.stuck, self.loop_s, wall_s
+    def _write_transit(self) -> dict[str, Any]:
+        """The transit's navigation run directory (``<out>/transit/``); its summary."""
+        records, stuck, transit_s = self.records, self.stuck, self.loop_s
         mon = self.monitor
         if not mon.frames:
             mon.frames = [{r: None for r in mon.robots}]
@@ -284,23 +285,25 @@ class AreaDeployment(NodeFaults):
             wall_s=transit_s,
             refused=mon.refused() if mon.last else 0,
         )
-        processes = self.processes or (2 + len(self.nodes) + len(self.robots))
-        transit = write_navigation(
+        return write_navigation(
             self.cfg,
             self.problem,
             network=self.network,
             result=nav,
             out=self.out,
-            processes=processes,
+            processes=self.processes or (2 + len(self.nodes) + len(self.robots)),
             extra={"stage": "transit"},
         )
+
+    def write(self, wall_s: float) -> dict[str, Any]:
+        records, transit_s, wall = self.records, self.loop_s, wall_s
+        transit = self._write_transit()
+        processes = self.processes or (2 + len(self.nodes) + len(self.robots))
         if self.replica is None or self.ticks == 0:
             reason = self.failure or "the patrol never started"
             failed = {"mission": "area-patrol", "stuck": True, "failed": True, "failure": reason}
             (self.root / "summary.json").write_text(json.dumps(failed, indent=2) + "\n")
             raise RunFailed(f"{reason} (run directory {self.root})")
-        if self.replica is None:
-            raise RuntimeError("no patrol")
         result, deviations = measured_result(
             self.area,
             self.replica,
