@@ -188,11 +188,14 @@ def figures(dep: Deployment, s: dict[str, Any]) -> dict[str, Any]:
         )
     elif dep.mission == "area-patrol":
         events = s.get("events") or []
-        flood = (s.get("runtime") or {}).get("flood") or {}
-        row["cycles"] = (s.get("runtime") or {}).get("patrol_cycles")
+        rt = s.get("runtime") or {}
+        flood = rt.get("flood") or {}
+        late = [e.get("lateness_cycles", 0) for e in rt.get("event_lateness") or []]
+        row["cycles"] = rt.get("patrol_cycles")
         row["patrol"] = (
             f"events handled {sum(1 for e in events if e.get('handled') is not None)}/"
             f"{len(events)}, on time {sum(1 for e in events if e.get('handled_on_time'))}, "
+            f"detected late by at most {max(late, default=0)} cycles, "
             f"late floods {len(flood.get('late') or [])}, "
             f"max lateness {flood.get('max_lateness_cycles')} cycles"
         )
