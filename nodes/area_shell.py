@@ -7,7 +7,8 @@ The patrol's logic is :class:`~netguide.patrol.area.flood.PatrolCore`; this shel
 screens what arrives (messages from non-neighbours or with a spoofed source are dropped and
 counted), feeds the core and publishes what it returns: ``Itinerary`` to robots, ``Flood`` /
 ``Echo`` / ``FloodAck`` to neighbours, ``PatrolMetrics`` to the orchestrator (sent anyway when
-the echoes do not come back within ``ECHO_TIMEOUT_S``). It sends the core's overdue floods and
+the echoes do not come back within ``ECHO_TIMEOUT_S``); a node restarted in the patrol skips
+the transit and catches up from ``PatrolHistory``. It sends the core's overdue floods and
 echoes again when their retry falls due (docs/area-patrol.md, "A flood that survives loss") and
 tells the core when a neighbour's liveliness token goes. Messages to neighbours go through
 ``links``: the transport the patrol's link faults are applied on.
@@ -21,6 +22,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from netguide.nodes.failover import Partitions
 from netguide.nodes.world import World
 from netguide.patrol.area.flood import (
     AckTo,
@@ -41,6 +43,7 @@ from netguide.runtime.wire.area import (
     Flood,
     FloodAck,
     Itinerary,
+    PatrolHistory,
     PatrolMetrics,
     PatrolReady,
     PatrolStart,
@@ -82,15 +85,24 @@ class PatrolNode:
     ) -> None:
         self.node = node
         self.name = proc_name("node", node)
+        parts: list[Partitions] = []
+
+        def owners(down: frozenset[int]) -> tuple[Any, list[int]]:
+            """The re-partition for the nodes ``down`` (computed when first needed)."""
+            if not parts:
+                parts.append(Partitions(world.problem.roadmap, world.network, precompute=False))
+            net = parts[0].of(down)
+            return net.owner, [int(n) for n in net.neighbours[node]]
+
         self.core = PatrolCore(
             node,
             area,
             owner=world.network.owner,
             neighbours=[int(n) for n in world.network.neighbours[node]],
             wall=wall,
+            owners=owners,
         )
         self.wall = wall
-        self.neighbours = self.core.neighbours
         self.t = transport
         self.links = links if links is not None else transport
         self.hold_s = hold_s
@@ -109,7 +121,7 @@ class PatrolNode:
             t.subscribe(k.inbox_expr(self.node, phase=phase), self.q)
         t.subscribe_liveliness(k.alive_expr("robot"), self.q)
         t.subscribe_liveliness(k.alive_expr("node"), self.q)
-        for nb in self.neighbours:
+        for nb in self.core.neighbours:
             for phase in LINK_PHASES:
                 t.declare_publisher(k.inbox(nb, self.node, phase))
         t.declare_publisher(k.metrics(self.name))
@@ -163,9 +175,13 @@ class PatrolNode:
             return False
         if isinstance(msg, PatrolStart):
             core.start(msg.ready)
+        elif isinstance(msg, PatrolHistory):
+            if msg.node == self.node:
+                core.catch_up(msg.ready, msg.disturbances, cycle=msg.cycle, prev=msg.prev)
         elif isinstance(msg, PatrolTick):
-            self.report_by = self.wall() + self.hold_s
-            self._send(core.tick(msg.cycle, msg.time))
+            if msg.cycle != core.ticked:
+                self.report_by = self.wall() + self.hold_s
+            self._send(core.tick(msg.cycle, msg.time, frozenset(msg.down), msg.gone))
         elif isinstance(msg, Flood | Echo | FloodAck):
             nb = self._neighbour(item)
             if nb is None:
@@ -192,7 +208,7 @@ class PatrolNode:
         except KeySchemeError:
             self.core.count("dropped_misrouted")
             return None
-        if k.peer is None or not k.peer.isdigit() or int(k.peer) not in self.neighbours:
+        if k.peer is None or not k.peer.isdigit() or int(k.peer) not in self.core.neighbours:
             self.core.count("dropped_non_neighbour")
             return None
         if d.msg.src != proc_name("node", k.peer):
@@ -263,7 +279,8 @@ def main(cfg: dict[str, Any]) -> None:
         raise RuntimeError("an area-patrol node needs the shared patrol data")
     faults = parse_faults(cfg.get("patrol_faults") or [])
     with shell.opened(cfg) as (node_shell, transport):
-        node_shell.serve()
+        if not cfg.get("patrol_only"):  # a node restarted in the patrol has no transit
+            node_shell.serve()
         links = FaultyTransport(transport, faults, int(cfg.get("seed", 0))) if faults else None
         try:
             patrol = PatrolNode(

@@ -17,118 +17,42 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
-from netguide.patrol.area.cycle import Cycle
-from netguide.patrol.area.events import Event
-from netguide.patrol.area.grid import Cell, CostLayers, Grid
-from netguide.patrol.area.initialization import Initialization
+from netguide.patrol.area.grid import Cell
 from netguide.patrol.area.reliable import Outbox
+from netguide.patrol.area.sends import (
+    AckTo,
+    AreaWorld,
+    EchoTo,
+    FloodTo,
+    Learned,
+    Moves,
+    Out,
+    Owners,
+    Reliable,
+    Report,
+    to_disturbance,
+)
 from netguide.patrol.area.simulate import RobotLoss, Schedule
 from netguide.patrol.area.timeline import EPS
 from netguide.runtime.wire.area import Disturbance
 
-
-@dataclass(frozen=True)
-class AreaWorld:
-    """The read-only patrol data every process of the deployment shares."""
-
-    grid: Grid
-    costs: CostLayers
-    cycle: Cycle
-    init: Initialization
-    #: every event of the run; its index is its order key
-    events: tuple[Event, ...]
-    #: robot -> order key of its loss: after the events, the config's losses in their order,
-    #: then any other robot (the order the one-process simulation uses)
-    loss_order: dict[int, int]
-    laps: float
-    tick: float
-    #: vertex id -> cell and back
-    cells: tuple[Cell, ...]
-    ids: dict[Cell, int]
-
-
-def to_disturbance(d: Disturbance) -> Event | RobotLoss:
-    if d.what == "event":
-        if d.cell is None or d.handle is None or d.deadline is None:
-            raise ValueError("an event needs cell, handle and deadline")
-        return Event((d.cell[0], d.cell[1]), d.time, d.handle, d.deadline)
-    if d.robot is None:
-        raise ValueError("a loss needs a robot")
-    return RobotLoss(d.robot, d.time)
-
-
-# ---------------------------------------------------------------- what the node sends
-
-
-@dataclass(frozen=True)
-class Moves:
-    """To robot ``robot``: its arrivals ``(time, vertex)`` in ``cycle``."""
-
-    robot: int
-    cycle: int
-    arrivals: tuple[tuple[float, int], ...]
-
-
-@dataclass(frozen=True)
-class FloodTo:
-    """To neighbour ``dst``, sent in ``cycle``: the disturbance ``origin`` detected in cycle
-    ``detected``."""
-
-    dst: int
-    cycle: int
-    origin: int
-    disturbance: Disturbance
-    detected: int
-
-
-@dataclass(frozen=True)
-class EchoTo:
-    """To neighbour ``dst`` (the one the flood came from first), sent in ``cycle``: my
-    subtree has it."""
-
-    dst: int
-    origin: int
-    order: int
-    cycle: int = 0
-
-
-@dataclass(frozen=True)
-class AckTo:
-    """To neighbour ``dst``: its ``what`` message of flood ``(origin, order)`` arrived."""
-
-    dst: int
-    what: Literal["flood", "echo"]
-    origin: int
-    order: int
-    cycle: int = 0
-
-
-#: (origin, order, cycle detected, cycle learned): when a node learned a flooded disturbance
-Learned = tuple[int, int, int, int]
-
-
-@dataclass(frozen=True)
-class Report:
-    """To the orchestrator after ``cycle``: when something must happen next, when the run
-    ends, what the node detected, its counters and how long the cycle's work took."""
-
-    cycle: int
-    next_time: float
-    end_time: float
-    detected: tuple[Disturbance, ...]
-    counts: dict[str, int]
-    busy_ms: float
-    #: the disturbances learned from floods since the last report
-    learned: tuple[Learned, ...] = ()
-
-
-Out = Moves | FloodTo | EchoTo | AckTo | Report
-Reliable = FloodTo | EchoTo
+__all__ = [
+    "AckTo",
+    "AreaWorld",
+    "EchoTo",
+    "FloodTo",
+    "Learned",
+    "Moves",
+    "Out",
+    "Owners",
+    "PatrolCore",
+    "Report",
+    "to_disturbance",
+]
 
 
 @dataclass
@@ -152,11 +76,22 @@ class PatrolCore:
         clock: Callable[[], float] = time.perf_counter,
         wall: Callable[[], float] = time.monotonic,
         outbox: Outbox[Reliable] | None = None,
+        owners: Owners | None = None,
     ) -> None:
         self.node = node
         self.area = area
         self.owner = owner
         self.neighbours = tuple(neighbours)
+        #: the re-partition for the nodes out (docs/area-patrol.md, "Node faults")
+        self.owners = owners
+        self.down: frozenset[int] = frozenset()
+        #: the cycle last ticked, and what this node detected in it
+        self.ticked: int | None = None
+        self.found: list[Disturbance] = []
+        #: the time the last ticked cycle began at (None before the first)
+        self.from_: float | None = None
+        #: the order keys of every disturbance offered to the replica
+        self.offered: set[int] = set()
         self.clock = clock
         self.schedule: Schedule | None = None
         self.k = 0
@@ -199,24 +134,64 @@ class PatrolCore:
             self.alive.discard(robot)
 
     def start(self, ready: Sequence[float]) -> None:
-        """The transit is over: robot ``r`` reached its start point at ``ready[r]``."""
+        """The transit is over: robot ``r`` reached its start point at ``ready[r]`` (once: a
+        second start changes nothing)."""
+        if self.schedule is not None:
+            self.count("starts_repeated")
+            return
         area = self.area
         self.k = len(ready)
         transit = [[(float(ready[r]), area.init.start_of(r).cell)] for r in range(self.k)]
         self.schedule = Schedule(area.grid, area.costs, area.cycle, area.init, transit=transit)
 
-    def tick(self, cycle: int, now: float) -> list[Out]:
-        """Patrol cycle ``cycle`` ends at ``now``: moves for the robots on my cells, floods of
-        what I detected, and my report once nothing of mine is still flooding."""
+    def tick(
+        self,
+        cycle: int,
+        now: float,
+        down: frozenset[int] = frozenset(),
+        gone: Sequence[int] = (),
+    ) -> list[Out]:
+        """Patrol cycle ``cycle`` ends at ``now``, the nodes ``down`` being out and the robots
+        ``gone`` lost: moves for the robots on my cells, floods of what I detected, and my
+        report once nothing of mine is still flooding. The same cycle again with more nodes
+        out (a re-tick) adds only what the cells this node adopted need (docs/area-patrol.md,
+        "Node faults")."""
         s = self.schedule
         if s is None:
             self.count("tick_before_start")
             return []
+        for r in gone:  # the token went before this tick, whenever this node hears of it
+            self.ever_alive.add(r)
+            self.alive.discard(r)
+        if self.node in down or self.node in self.down:
+            # out for good: what it still owed is somebody else's now (a restarted node is a
+            # new process)
+            self.down = self.down | down
+            self.held = None
+            self.outbox.table.clear()
+            self.count("ticks_while_out")
+            return []
+        retick = self.ticked == cycle
+        if retick and not down > self.down:
+            self.count("ticks_repeated")
+            return []
+        if not retick and self.ticked is not None and cycle < self.ticked:
+            self.count("ticks_stale")
+            return []
         began = self.clock()
+        gained = self._adopt(down) if down != self.down else None
         self.cycle = cycle
-        s.advance(now)
-        out: list[Out] = self._moves(s, cycle, now)
+        out: list[Out] = self._track(self._left(gained[1])) if gained else []
+        if retick:
+            if gained is not None:
+                out += self._moves(s, cycle, self.from_, now, only=gained[0])
+        else:
+            self.found, self.from_ = [], self.prev
+            s.advance(now)
+            out += self._moves(s, cycle, self.from_, now)
         detected = self._detect(s, now)
+        self.found += detected
+        self.ticked = cycle
         live = self._live()
         for d in detected:
             self._offer(d)
@@ -230,7 +205,7 @@ class PatrolCore:
             cycle,
             self._next_time(s, now),
             self._end_time(s),
-            tuple(detected),
+            tuple(self.found),
             {},
             1000.0 * (self.clock() - began),
         )
@@ -246,6 +221,9 @@ class PatrolCore:
         key = (origin, d.order)
         if self.schedule is None:  # not acknowledged: the sender tries again after the start
             self.count("flood_before_start")
+            return []
+        if nb in self.down or self.node in self.down:  # a node out speaks for no region
+            self.count("dropped_from_out")
             return []
         ack: list[Out] = [AckTo(nb, "flood", origin, d.order, self.cycle)]
         if self._heard("flood", key, nb) or key in self.floods or key in self.done:
@@ -326,15 +304,29 @@ class PatrolCore:
 
     # -- the patrol --------------------------------------------------------------------------
 
-    def _moves(self, s: Schedule, cycle: int, now: float) -> list[Out]:
+    def _moves(
+        self,
+        s: Schedule,
+        cycle: int,
+        prev: float | None,
+        now: float,
+        *,
+        only: frozenset[int] | None = None,
+    ) -> list[Out]:
+        """Moves of ``cycle`` (from ``prev`` to ``now``) for the robots on my cells (``only``:
+        on these vertices)."""
         out: list[Out] = []
         for r in range(self.k):
             if not s.working(r):
                 continue
-            here = s.cell_at(r, self.prev if self.prev is not None else now)
+            # where the moves sent so far left it: an arrival within EPS of ``prev`` was sent
+            # in the cycle before (``arrivals`` takes ``(prev + EPS, now + EPS]``)
+            here = s.cell_at(r, prev + EPS if prev is not None else now)
             if here is None or self._owner_of(here) != self.node:
                 continue
-            arrivals = s.arrivals(r, self.prev, now) if self.prev is not None else []
+            if only is not None and self.area.ids[here] not in only:
+                continue
+            arrivals = s.arrivals(r, prev, now) if prev is not None else []
             ids = self.area.ids
             out.append(Moves(r, cycle, tuple((t, ids[c]) for t, c in arrivals)))
             self.count("itineraries")
@@ -344,6 +336,8 @@ class PatrolCore:
         out: list[Disturbance] = []
         for i in self.mine:
             e = self.area.events[i]
+            if i in self.offered:  # flooded by its owner before it went out
+                continue
             if i not in self.detected_events and s.t0 + e.time <= now + EPS:
                 self.detected_events.add(i)
                 out.append(
@@ -389,13 +383,64 @@ class PatrolCore:
         return end
 
     def _offer(self, d: Disturbance) -> None:
-        if self.schedule is None:
+        """Offer ``d`` to the replica once, whatever the copies, origins and their order."""
+        if self.schedule is None or d.order in self.offered:
             return
         what = to_disturbance(d)
         if isinstance(what, RobotLoss):
             self.lost.add(what.robot)
         self.schedule.offer(what, d.order)
+        self.offered.add(d.order)
         self.count("disturbances")
+
+    # -- node faults -------------------------------------------------------------------------
+
+    def catch_up(
+        self,
+        ready: Sequence[float],
+        disturbances: Sequence[Disturbance],
+        *,
+        cycle: int,
+        prev: float,
+    ) -> None:
+        """Restarted after cycle ``cycle`` (ticked at ``prev``): start, and offer the replica
+        every disturbance detected so far, so the next tick finds the schedule of the others."""
+        self.start(ready)
+        for d in sorted(disturbances, key=lambda d: d.order):
+            self._offer(d)
+            if d.what == "event":
+                self.detected_events.add(d.order)
+        self.prev, self.ticked, self.cycle = prev, cycle, cycle
+        self.count("caught_up", len(disturbances))
+
+    def _adopt(self, down: frozenset[int]) -> tuple[frozenset[int], list[int]]:
+        """Take the owners and neighbours of the re-partition for ``down``: the vertices this
+        node gained, and the neighbours that went out (those back are live again)."""
+        if self.owners is None:
+            raise ValueError(
+                f"nodes {sorted(down)} are out, and node {self.node} has no re-partition"
+            )
+        owner, neighbours = self.owners(down)
+        old = self.owner
+        gained = frozenset(
+            v for v in range(len(owner)) if int(owner[v]) == self.node and int(old[v]) != self.node
+        )
+        left = [nb for nb in self.neighbours if nb in down]
+        self.dead -= self.down - down
+        self.owner, self.neighbours, self.down = owner, tuple(neighbours), down
+        self.mine = [i for i, e in enumerate(self.area.events) if self._owner_of(e.at) == self.node]
+        self.count("vertices_adopted", len(gained))
+        return gained, left
+
+    def _left(self, gone: list[int]) -> list[Out]:
+        """The neighbours ``gone`` are out: nothing more to them, no echo awaited from them."""
+        out: list[Out] = []
+        for nb in gone:
+            self.count("unacked_to_dead", self.outbox.forget(nb))
+            self.dead.add(nb)
+            for key in sorted(self.floods):
+                out += self._echoed(nb, key)
+        return out
 
     # -- the echo algorithm ------------------------------------------------------------------
 

@@ -54,10 +54,17 @@ class PatrolStart(Envelope):
 
 @register
 class PatrolTick(Envelope):
-    """Orchestrator -> all: patrol cycle ``cycle`` ends at ``time``."""
+    """Orchestrator -> all: patrol cycle ``cycle`` ends at ``time``; ``down``: the nodes out
+    (killed, or silent past the bound), whose cells the others adopt (docs/area-patrol.md,
+    "Node faults"); ``gone``: the robots lost so far, so that the node owning a lost robot's
+    cell detects the loss in this cycle whenever its own view of the token catches up. The
+    same cycle again with more nodes out is a re-tick."""
 
     kind: Literal["patrol_tick"] = "patrol_tick"
     time: Time
+    down: list[Count] = Field(default_factory=list, max_length=4096)
+    #: the robots whose liveliness token the orchestrator saw go before this tick
+    gone: list[RobotId] = Field(default_factory=list, max_length=100_000)
 
 
 @register
@@ -149,3 +156,16 @@ class PatrolMetrics(Envelope):
         default_factory=list, max_length=1000
     )
     busy_ms: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+
+
+@register
+class PatrolHistory(Envelope):
+    """Orchestrator -> a restarted node: the patrol so far, for it to take its region back
+    (docs/area-patrol.md, "Node faults"): the robots' ``ready`` times, every disturbance the
+    nodes detected, the time ``prev`` of the last cycle ticked (``cycle`` is that cycle)."""
+
+    kind: Literal["patrol_history"] = "patrol_history"
+    node: Count
+    ready: list[Finite] = Field(max_length=100_000)
+    disturbances: list[Disturbance] = Field(default_factory=list, max_length=100_000)
+    prev: Time
