@@ -300,8 +300,9 @@ class NodePlanner(Offers, Follow, Custody, Progress):
                 and not self._late(r)
             ):
                 follow = follow_vertex(self.roadmap, v, r.goal, s.occupied)
-            rank = self._rank_of(r)
-            if not self._exiting(r) and not self._late(r):
+            if self._exiting(r) or self._late(r):
+                rank = self._rank_of(r)
+            else:
                 target, follow, rank = self._progress(r, target, follow)
             sels.append(Selection(r.robot, v, target, follow, rank))
         for sel in sels:

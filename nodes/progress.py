@@ -24,7 +24,7 @@ rule: the progress rule only decides what is asked for and in which order.
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,13 +72,21 @@ class Push:
     rank: Rank
 
 
+def _closest(
+    roadmap: Roadmap, v: int, dg: Dist, keep: Callable[[int], bool], *, closer: bool
+) -> int | None:
+    """The successor ``u`` of ``v`` with ``keep(u)`` closest to the goal of ``dg`` (its
+    distances; lowest id among equals); with ``closer`` only one closer to it than ``v``."""
+    ok = [u for u in roadmap.succ[v] if keep(u) and (not closer or dg[u] < dg[v])]
+    return min(ok, key=lambda u: (int(dg[u]), u)) if ok else None
+
+
 def closest_free(
     roadmap: Roadmap, v: int, dg: Dist, taken: Collection[int], *, closer: bool
 ) -> int | None:
-    """The successor of ``v`` not in ``taken`` closest to the goal of ``dg`` (its distances;
-    lowest id among equals); with ``closer`` only one closer to it than ``v``."""
-    best = [u for u in roadmap.succ[v] if u not in taken and (not closer or dg[u] < dg[v])]
-    return min(best, key=lambda u: (int(dg[u]), u)) if best else None
+    """The successor of ``v`` not in ``taken`` closest to the goal of ``dg``; with ``closer``
+    only one closer to it than ``v``."""
+    return _closest(roadmap, v, dg, lambda u: u not in taken, closer=closer)
 
 
 def push_target(
@@ -94,12 +102,9 @@ def push_target(
     """The occupied successor of ``v`` closest to the goal of ``dg`` whose robot ranks below
     ``mine`` (``below``: vertex -> the rank of the robot on it), not ``avoid``; with ``closer``
     only one closer to the goal than ``v``."""
-    ok = [
-        u
-        for u in roadmap.succ[v]
-        if u in below and below[u] < mine and u != avoid and (not closer or dg[u] < dg[v])
-    ]
-    return min(ok, key=lambda u: (int(dg[u]), u)) if ok else None
+    return _closest(
+        roadmap, v, dg, lambda u: u in below and below[u] < mine and u != avoid, closer=closer
+    )
 
 
 def record_pushes(
@@ -145,19 +150,18 @@ class Progress:
     ) -> tuple[int | None, int | None, Rank]:
         """``r``'s move (``target``), push or follow vertex and rank under the progress rule,
         given max-plus's ``target`` and the acceleration's ``follow``."""
-        mine = self._rank_of(r)
+        rm = self.roadmap
+        mode = in_mode(rm, r, self.params.progress_after)
+        mine = rank(rm, r, mode)
         v = r.vertex
-        after = self.params.progress_after
-        if v is None or after is None:
-            return target, follow, mine
         push = self._push_on(r)
-        mode = in_mode(self.roadmap, r, after)
-        if push is None and not mode:
+        if v is None or (push is None and not mode):
             return target, follow, mine
         s = self.s
         taken = {*s.occupied, *s.blocked, *s.obstacles}
-        below = {u: self._rank_of(s.known[rid].report) for u, rid in s.occupied.items()}
-        rm = self.roadmap
+        below = {  # the rank of the robot on each occupied successor
+            u: self._rank_of(s.known[s.occupied[u]].report) for u in rm.succ[v] if u in s.occupied
+        }
         if push is not None:  # the pusher's rank, one cycle older (a cycle adds n to it)
             mine = max(mine, (push.rank[0] + rm.n, push.rank[1]))
             if target is not None and target != push.pusher:
