@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from netguide.launch.bench.anchors import ANALOG, RANDOM32
+from netguide.launch.bench.instances import mapf_config
 from netguide.launch.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -161,14 +162,15 @@ def mapf_jobs(
     counts = counts or opt.robots or (50, 100, 200)
     for n, k in itertools.product(counts, range(1, scens + 1)):
         scen = mp_dir / "scen" / f"random-32-32-10-random-{k}.scen"
-        cfg = {
-            "seed": k,
-            "roadmap": {"file": str(mp_dir / "maps" / "random-32-32-10.map")},
-            "sensors": {"count": 36},
-            "robots": {"count": n, "scen": str(scen), "on_arrival": "stay", "entry": "present"},
-            "planner": dict(opt.planner),
-            "limits": {"stall_cycles": 20, "max_cycles": 300},
-        }
+        cfg = mapf_config(
+            mp_dir / "maps" / "random-32-32-10.map",
+            {"scen": str(scen)},
+            seed=k,
+            sensors=36,
+            count=n,
+            planner=opt.planner,
+            limits={"stall_cycles": 20, "max_cycles": 300},
+        )
         out.append(
             Job("mapf", "random-32-32-10", {"map": "random-32-32-10", "scen": k, "robots": n}, cfg)
         )
@@ -179,19 +181,15 @@ def mapf_jobs(
                 agents = pa / setting / f"agents-{k:02d}.json"
                 if not agents.exists():
                     continue
-                cfg = {
-                    "seed": k + 1,
-                    "roadmap": {"file": str(pa / f"{setting}.roadmap.json")},
-                    "sensors": {"count": 25},
-                    "robots": {
-                        "count": n,
-                        "agents": str(agents),
-                        "on_arrival": "stay",
-                        "entry": "present",
-                    },
-                    "planner": dict(opt.planner),
-                    "limits": {"stall_cycles": 20, "max_cycles": 200},
-                }
+                cfg = mapf_config(
+                    pa / f"{setting}.roadmap.json",
+                    {"agents": str(agents)},
+                    seed=k + 1,
+                    sensors=25,
+                    count=n,
+                    planner=opt.planner,
+                    limits={"stall_cycles": 20, "max_cycles": 200},
+                )
                 out.append(Job("mapf", setting, {"map": setting, "instance": k, "robots": n}, cfg))
     return out
 

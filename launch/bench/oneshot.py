@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from netguide.launch.bench.anchors import ANALOG, ANCHORS_FILE, RANDOM32
+from netguide.launch.bench.instances import mapf_config
 from netguide.launch.bench.navigate import (
     ANALOG_AGENTS,
     Job,
@@ -99,27 +100,23 @@ def _config(setting: str, k: int, data: Path, opt: Options) -> dict[str, Any]:
     if setting == RANDOM:
         mp_dir = data / "movingai"
         scen = mp_dir / "scen" / f"random-32-32-10-random-{k + 1}.scen"
-        roadmap, sensors, robots = str(mp_dir / "maps" / "random-32-32-10.map"), 36, RANDOM_AGENTS
+        roadmap, sensors, robots = mp_dir / "maps" / "random-32-32-10.map", 36, RANDOM_AGENTS
         source = {"scen": str(scen)}
     else:
         pa = data / "paper-analog"
         agents = pa / setting / f"agents-{k:02d}.json"
-        roadmap, sensors, robots = str(pa / f"{setting}.roadmap.json"), 25, _count(agents)
+        roadmap, sensors, robots = pa / f"{setting}.roadmap.json", 25, _count(agents)
         source = {"agents": str(agents)}
     cap = CAP.get(setting, ANALOG_CAP)
-    return {
-        "seed": k + 1,
-        "roadmap": {"file": roadmap},
-        "sensors": {"count": opt.sensors[0] if opt.sensors else sensors},
-        "robots": {
-            "count": robots,
-            **source,
-            "on_arrival": "stay",
-            "entry": "present",
-        },
-        "planner": dict(opt.planner),
-        "limits": {"max_cycles": cap, "stall_cycles": cap},
-    }
+    return mapf_config(
+        roadmap,
+        source,
+        seed=k + 1,
+        sensors=opt.sensors[0] if opt.sensors else sensors,
+        count=robots,
+        planner=opt.planner,
+        limits={"max_cycles": cap, "stall_cycles": cap},
+    )
 
 
 def oneshot_jobs(opt: Options) -> list[Job]:
