@@ -8,12 +8,11 @@ from typing import Any
 
 import numpy as np
 import pytest
-from helpers_nav import config
+from helpers_nav import config, run
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netguide.launch.navigation.simulate import build_network, monitor_collisions
-from netguide.launch.navigation.simulate import simulate_navigation as simulate
 from netguide.launch.roadmaps import plain_grid, sparse_random
 from netguide.launch.scenarios import build_problem
 from netguide.nodes.failover import Heartbeats, NoSurvivor, Partitions, repartition
@@ -117,9 +116,7 @@ CASE: dict[str, Any] = {
 
 
 def _run(faults: list[dict[str, Any]]) -> tuple[Any, int]:
-    cfg = config(**CASE, faults=faults)
-    problem = build_problem(cfg, None)
-    res = simulate(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    problem, _net, res = run(config(**CASE, faults=faults))
     return res, monitor_collisions(problem, res.frames)[0]
 
 
@@ -183,9 +180,7 @@ def test_a_node_back_from_a_pause_keeps_its_robots_vertices_blocked_until_they_a
             {"kind": "pause", "target": "node/1", "cycles": [10, 10]},
         ],
     }  # fmt: skip
-    cfg = load_config(None, defaults=data)
-    problem = build_problem(cfg, None)
-    res = simulate(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    problem, _net, res = run(load_config(None, defaults=data))
     _, check = monitor_collisions(problem, res.frames)
     assert check.ok, check.describe()
 
@@ -228,9 +223,7 @@ def test_a_pause_whose_adopters_waited_for_a_robot_gone_two_regions_on_now_ends(
         "limits": {"max_cycles": 25, "stall_cycles": 15},
         "faults": [{"kind": "pause", "target": "node/6", "cycles": [6, 13]}],
     }
-    cfg = load_config(None, defaults=data)
-    problem = build_problem(cfg, None)
-    res = simulate(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    problem, _net, res = run(load_config(None, defaults=data))
     _, check = monitor_collisions(problem, res.frames)
     assert check.ok, check.describe()
     assert not res.stuck and res.stuck_robots == []

@@ -4,6 +4,7 @@ route round, and a robot that skips a move or carries it out a cycle late is pla
 from __future__ import annotations
 
 import pytest
+from helpers_nav import run
 
 from netguide.launch.config.model import load_config
 from netguide.launch.errors import InputError
@@ -66,8 +67,7 @@ def test_simulate_kills_a_robot_and_a_node_in_one_schedule() -> None:
             {"kind": "kill", "target": "robot/0", "cycle": 2},
         ]
     )
-    problem = build_problem(cfg, None)
-    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    problem, _net, res = run(cfg)
     assert res.lost_robots == [0]
     assert res.faults is not None and res.faults["faults"]["kill"] == 2
     assert [f["node"] for f in res.faults["failures"]] == [1]
@@ -219,8 +219,7 @@ def _small(**over: object):
 
 def test_simulate_lists_a_killed_robot_as_lost_and_the_others_arrive() -> None:
     cfg = _small(faults=[{"kind": "kill", "target": "robot/0", "cycle": 2}])
-    problem = build_problem(cfg, None)
-    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    problem, _net, res = run(cfg)
     assert res.lost_robots == [0]
     assert res.faults is not None and res.faults["faults"] == {"kill": 1}
     last = res.frames[-1]
@@ -273,9 +272,7 @@ def test_a_robot_killed_while_a_node_is_paused_is_routed_round_on_the_new_partit
             {"kind": "pause", "target": "node/3", "cycles": [2, 5]},
         ],
     }
-    cfg = load_config(None, defaults=data)
-    problem = build_problem(cfg, None)
-    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    problem, _net, res = run(load_config(None, defaults=data))
     assert res.lost_robots == [4]
     _, check = monitor_collisions(problem, res.frames)
     assert check.ok
