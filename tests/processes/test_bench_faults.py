@@ -89,15 +89,18 @@ def test_tiny_cells_in_simulate_and_run(tmp_path: Path) -> None:
 def test_fence_patrol_cell_in_run(tmp_path: Path) -> None:
     out = tmp_path / "bench"
     args = ["bench", "faults", "--out", str(out), "--deployment", "fence-patrol"]
-    done = _cli(*args, "--select", "loss 10%", "--seeds", "1")
+    done = _cli(*args, "--select", "loss 10%", "--select", "delay 50 ms", "--seeds", "1")
     assert done.returncode == 0, done.stderr
     with (out / "bench.csv").open() as fh:
         rows = {r["cell"]: r for r in csv.DictReader(fh)}
-    assert set(rows) == {"none", "loss 10%"}
+    assert set(rows) == {"none", "loss 10%", "delay 50 ms"}
     for r in rows.values():
         assert r["status"] == "ok" and r["collisions"] == "0" and r["left_behind"] == "0"
         assert r["patrol"].startswith("overlaps 0")
-    assert int(rows["loss 10%"]["faults_applied"]) > 0
+    # a short patrol sends a few dozen robot-to-robot messages, so 10 % loss may drop none of
+    # them; the delay applies to every one, so its count shows the faults reached the robots
+    assert int(rows["none"]["faults_applied"]) == 0
+    assert int(rows["delay 50 ms"]["faults_applied"]) > 0
     assert DEPLOYMENTS["fence-patrol"].modes == ("run",)
 
 
