@@ -27,6 +27,7 @@ import re
 import shutil
 import socket
 import tempfile
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
@@ -40,6 +41,17 @@ Mode = Literal["router", "client", "peer"]
 _ENDPOINT = re.compile(r"^(tcp|udp|tls|quic|unixsock-stream)/.+$")
 #: a frozen process is declared dead after this lease (the Zenoh default is 10 s)
 DEFAULT_LEASE_MS = 2000
+#: how many sessions the router takes, and how many handshakes it holds at once (Zenoh's
+#: defaults, 1,000 and 100, refuse the connection storm of a large deployment's start-up)
+ROUTER_MAX_SESSIONS = 4096
+ROUTER_ACCEPT_PENDING = 4096
+#: how long the router gives one handshake (Zenoh's default 10 s is too short when hundreds
+#: of processes connect at once on two cores)
+ROUTER_ACCEPT_TIMEOUT_MS = 60_000
+#: a client that cannot open its session tries again after these pauses (seconds), then gives
+#: up with the last error: a refused password fails in about 1 s, a handshake lost in a
+#: start-up storm gets two more chances
+OPEN_RETRY_S = (0.25, 1.0)
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -70,14 +82,20 @@ def zenoh_config(
     dictionary_file: str | None = None,
     multicast: bool = False,
     gossip: bool = False,
-    shared_memory: bool | None = None,
+    shared_memory: bool = False,
     tls_root_ca: str | None = None,
     tls_listen: tuple[str, str] | None = None,
 ) -> Any:
     """Build the ``zenoh.Config`` of one process (the only place configs are made).
 
     ``tls_root_ca`` (a client's) is the base64 PEM of the CA to trust; ``tls_listen`` (the
-    router's) the base64 PEM key and certificate it listens with."""
+    router's) the base64 PEM key and certificate it listens with.
+
+    Shared memory is off unless asked for: every session that negotiates it takes 8 of the
+    router's shared-memory counters, and the router has about 2,800, so from about the 350th
+    client every handshake is refused (docs/runtime.md "Scale on one host"). A router holds
+    :data:`ROUTER_ACCEPT_PENDING` handshakes for up to :data:`ROUTER_ACCEPT_TIMEOUT_MS` each
+    and takes :data:`ROUTER_MAX_SESSIONS` sessions."""
     import zenoh
 
     if mode not in ("router", "client", "peer"):
@@ -105,8 +123,11 @@ def zenoh_config(
         put("transport/auth/usrpwd/password", password)
     if dictionary_file is not None:
         put("transport/auth/usrpwd/dictionary_file", dictionary_file)
-    if shared_memory is not None:
-        put("transport/shared_memory/enabled", shared_memory)
+    put("transport/shared_memory/enabled", bool(shared_memory))
+    if mode == "router":
+        put("transport/unicast/max_sessions", ROUTER_MAX_SESSIONS)
+        put("transport/unicast/accept_pending", ROUTER_ACCEPT_PENDING)
+        put("transport/unicast/accept_timeout", ROUTER_ACCEPT_TIMEOUT_MS)
     if tls_root_ca is not None:
         put("transport/link/tls/root_ca_certificate_base64", tls_root_ca)
     if tls_listen is not None:
@@ -128,7 +149,7 @@ class SessionSpec:
     dictionary_file: str | None = None
     multicast: bool = False
     gossip: bool = False
-    shared_memory: bool | None = None
+    shared_memory: bool = False
     tls_root_ca: str | None = field(default=None, repr=False)
 
     def to_config(self) -> Any:
@@ -147,10 +168,19 @@ class SessionSpec:
         )
 
     def open(self) -> Any:
-        """Open a ``zenoh.Session`` with this spec."""
+        """Open a ``zenoh.Session`` with this spec; a failed open is tried again after each
+        pause of :data:`OPEN_RETRY_S`, then its last error is raised."""
         import zenoh
 
-        return zenoh.open(self.to_config())
+        for pause in (*OPEN_RETRY_S, None):
+            try:
+                return zenoh.open(self.to_config())
+            except zenoh.ZError as err:
+                if pause is None:
+                    raise
+                log.debug("zenoh open failed (%s); again in %.2f s", err, pause)
+                time.sleep(pause)
+        raise AssertionError("unreachable")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
