@@ -78,7 +78,11 @@ def _execute(args: argparse.Namespace, entry: Entry) -> int:
     t0 = time.monotonic()
     summary = entry(cfg, base, out)
     _report(summary, out, time.monotonic() - t0)
-    return _status(summary, out)
+    status = _status(summary, out)
+    page = out / "report.html"
+    if page.is_file():
+        print(f"page: {page}")
+    return status
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:

@@ -25,6 +25,7 @@ PLOTS = (
     ("max-plus iterations", ("iterations",)),
     ("robots on the roadmap / moved", ("on_roadmap", "moved")),
     ("enforcements", ("enforcements",)),
+    ("idleness (time since the last visit)", ("average_idleness", "worst_idleness")),
 )
 SERIES_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd")
 
@@ -78,6 +79,7 @@ class Geometry:
         nodes = [nd for nd in rm.get("nodes", []) if isinstance(nd, Mapping) and "id" in nd]
         raw_edges = rm.get("edges", rm.get("links", []))
         self.directed = bool(rm.get("directed", False))
+        self.nodes: list[Mapping[str, Any]] = nodes
         self.ids: list[Any] = [nd["id"] for nd in nodes]
         self.index: dict[str, int] = {str(v): i for i, v in enumerate(self.ids)}
         pts = [_node_xy(nd) for nd in nodes]
@@ -206,7 +208,7 @@ def map_svg(geo: Geometry) -> str:
     return "".join(out)
 
 
-def _plot_svg(
+def plot_svg(
     title: str, xs: Sequence[float], series: Sequence[tuple[str, list[float | None]]]
 ) -> str:
     w, h, left, right, top, bottom = 360, 130, 46, 8, 20, 20
@@ -248,7 +250,8 @@ def _plot_svg(
     return "".join(out)
 
 
-def plots_html(metrics: Sequence[Mapping[str, str]]) -> str:
+def plots_html(metrics: Sequence[Mapping[str, str]], extra: Sequence[str] = ()) -> str:
+    """``metrics.csv`` as line plots, after the ``extra`` ones (SVG drawn by the caller)."""
     if not metrics:
         return ""
     xs = [num(r.get("cycle")) for r in metrics]
@@ -258,7 +261,8 @@ def plots_html(metrics: Sequence[Mapping[str, str]]) -> str:
         series = [(c, [num(r.get(c)) for r in metrics]) for c in cols if c in metrics[0]]
         series = [(c, ys) for c, ys in series if any(y is not None for y in ys)]
         if series:
-            plots.append(_plot_svg(title, cycles, series))
+            plots.append(plot_svg(title, cycles, series))
+    plots = [*extra, *plots]
     if not plots:
         return ""
     return (

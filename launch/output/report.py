@@ -1,4 +1,6 @@
-"""``report.html`` of a run directory (interfaces.md "Run directory"): one self-contained page.
+"""``report.html`` of a run directory (interfaces.md "Run directory"): one self-contained page,
+drawn per mission as docs/interfaces.md "Report pages" describes (the area and fence patrols'
+parts are :mod:`.page_area` and :mod:`.page_fence`).
 
 The page replays ``trace.jsonl`` over ``roadmap.json`` (the roadmap and the sensors' partitions
 are drawn in SVG by :mod:`.plots`; inline JavaScript moves the robots frame by frame), and shows
@@ -18,6 +20,7 @@ import csv
 import io
 import json
 import logging
+import math
 import statistics
 from collections import Counter, defaultdict
 from collections.abc import Mapping, Sequence
@@ -27,13 +30,15 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.errors import InputError
-from netguide.launch.output.plots import Geometry, esc, fmt, map_svg, num, plots_html
+from netguide.launch.output.charts import histogram_svg
+from netguide.launch.output.page_area import area_data, area_sections, frame_times
+from netguide.launch.output.page_fence import fence_sections
+from netguide.launch.output.plots import Geometry, esc, map_svg, num, plots_html
 from netguide.launch.output.rundir import RunDir
+from netguide.launch.output.tables import headline, kv_table, summary_html
 
 log = logging.getLogger(__name__)
 
-#: summary keys that hold one figure per phase; they go into the per-phase table
-PHASE_KEYS = ("phase_ms", "messages", "bytes")
 #: summary keys shown as headline figures above the tables, when present
 HEADLINE = (
     "mission",
@@ -61,6 +66,9 @@ class Run:
     metrics: list[dict[str, str]] = field(default_factory=list)
     robots: list[dict[str, str]] = field(default_factory=list)
     visits: list[dict[str, str]] = field(default_factory=list)
+    #: ``trajectory.json`` of a fence patrol; ``patrol_cycle.json`` of an area patrol
+    trajectory: dict[str, Any] | None = None
+    patrol_cycle: dict[str, Any] | None = None
 
 
 def write_report(run_dir: Path) -> Path:
@@ -88,6 +96,10 @@ def load_run(run_dir: Path) -> Run:
     p = run_dir / "trace.jsonl"
     if p.is_file():
         run.header, run.frames = _read_trace(p)
+    for name, attr in (("trajectory.json", "trajectory"), ("patrol_cycle.json", "patrol_cycle")):
+        p = run_dir / name
+        if p.is_file():
+            setattr(run, attr, _json_object(p))
     for name, attr in (
         ("metrics.csv", "metrics"),
         ("robots.csv", "robots"),
@@ -134,6 +146,17 @@ def _read_trace(path: Path) -> tuple[dict[str, Any] | None, list[tuple[int, dict
 # ---------------------------------------------------------------------------------------------
 # the page
 
+#: replay speeds offered (cycles or frames per second); the default fits the run's length
+SPEEDS = (1, 2, 4, 10, 25, 60, 100, 250, 600)
+#: the default speed plays the whole replay in about this many seconds
+REPLAY_S = 40.0
+
+
+def default_speed(n: int) -> int:
+    """The offered speed closest (in ratio) to playing ``n`` frames in ``REPLAY_S`` seconds."""
+    want = max(n, 1) / REPLAY_S
+    return min(SPEEDS, key=lambda v: abs(math.log(v / want)))
+
 
 def render_html(run: Run) -> str:
     """The page for ``run``: a pure function of what :func:`load_run` read."""
@@ -144,6 +167,32 @@ def render_html(run: Run) -> str:
         map_name = summary["roadmap"].get("name")
     mission = summary.get("mission")
     title = " - ".join(str(s) for s in (mission, map_name, run.name) if s not in (None, ""))
+    if mission == "fence-patrol":
+        sub, body, data = _fence_body(run, summary)
+    else:
+        sub, body, data = _graph_body(run, summary, mission)
+    parts = [
+        "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>",
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
+        f"<title>netguide run {esc(title)}</title><style>{_CSS}</style></head><body>",
+        f"<header><h1>netguide run <span>{esc(title)}</span></h1>",
+        f"<p class='sub'>{esc(', '.join(sub))}</p></header>",
+        headline(summary, HEADLINE),
+        "<main>",
+        *body,
+        "</main>",
+        f"<script type='application/json' id='run-data'>{_json_for_script(data)}</script>",
+        "<pre id='drawn' hidden></pre>",
+        f"<script>{_JS}</script>",
+        "</body></html>\n",
+    ]
+    return "".join(parts).encode("ascii", "xmlcharrefreplace").decode("ascii")
+
+
+def _graph_body(
+    run: Run, summary: Mapping[str, Any], mission: object
+) -> tuple[list[str], list[str], dict[str, Any]]:
+    """A navigation or area patrol page: the replay over the roadmap, plots, tables."""
     geo = Geometry(run.roadmap, (run.header or {}).get("sensors"))
     data, robot_count = _replay_data(run, geo)
     n = len(run.frames)
@@ -152,24 +201,120 @@ def render_html(run: Run) -> str:
         sub.append("no roadmap.json")
     else:
         sub.append(f"{len(geo.ids)} vertices, {len(geo.edges)} edges")
-    parts = [
-        "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>",
-        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-        f"<title>netguide run {esc(title)}</title><style>{_CSS}</style></head><body>",
-        f"<header><h1>netguide run <span>{esc(title)}</span></h1>",
-        f"<p class='sub'>{esc(', '.join(sub))}</p></header>",
-        _headline(summary),
-        "<main>",
-        _player_html(geo, n) if (n or run.roadmap is not None) else "",
-        plots_html(run.metrics),
+    data["mission"] = str(mission) if mission is not None else ""
+    data["speed"] = default_speed(n)
+    extra: list[str] = []
+    tail: list[str] = []
+    skip: tuple[str, ...] = ()
+    if mission == "area-patrol":
+        step = num(summary.get("trace_step")) or 1.0
+        times = frame_times(run.metrics, n, step)
+        slot = {r: i for i, r in enumerate(data["ids"])}
+        data.update(area_data(summary, cycle=run.patrol_cycle, times=times, slot=slot, geo=geo))
+        data["times"] = [round(t, 3) for t in times]
+        extra, intervals = area_sections(summary, run.visits, data=data, times=times, geo=geo)
+        tail.append(intervals)
+        skip = ("intervals", "phases")
+    else:
+        extra = [_path_ratio_svg(run.robots)] if run.robots else []
+        extra = [e for e in extra if e]
+    kind = "area" if mission == "area-patrol" else "navigate"
+    body = [
+        _player_html(map_svg(geo), n, speed=data["speed"], legend=_legend(kind))
+        if (n or run.roadmap is not None)
+        else "",
+        plots_html(run.metrics, extra),
+        *tail,
         _visits_html(run.visits),
-        _summary_html(summary),
-        "</main>",
-        f"<script type='application/json' id='run-data'>{_json_for_script(data)}</script>",
-        f"<script>{_JS}</script>",
-        "</body></html>\n",
+        summary_html(summary, skip=skip),
     ]
-    return "".join(parts).encode("ascii", "xmlcharrefreplace").decode("ascii")
+    return sub, body, data
+
+
+def _fence_body(
+    run: Run, summary: Mapping[str, Any]
+) -> tuple[list[str], list[str], dict[str, Any]]:
+    """A fence patrol page: the replay along the fence, the space-time diagram, tables."""
+    replay, data, sections = fence_sections(summary, run.trajectory, run.visits)
+    if data is None:
+        sub = ["no trajectory.json"]
+        data = {"ids": [], "cycles": [], "frames": []}
+        player = ""
+    else:
+        n = len(data["frames"])
+        sub = [f"{n} frames", f"{len(data['ids'])} robots", f"{num(summary.get('length'))} m fence"]
+        data["mission"] = "fence-patrol"
+        data["speed"] = default_speed(n)
+        data["moff"] = 0
+        player = _player_html(replay, n, speed=data["speed"], legend=_legend("fence"))
+    body = [player, *sections, summary_html(summary, skip=("epochs",))]
+    return sub, body, data
+
+
+#: the legend's entries: (swatch SVG, label) per kind of page
+_SWATCH = {
+    "vertex": "<circle cx='9' cy='7' r='2.5' fill='#5b6069'/>",
+    "edge": "<path d='M1 7H17' stroke='#9aa0a8' stroke-width='1.5'/>",
+    "sensor": "<path d='M9 1L15 7L9 13L3 7z' fill='hsl(200,55%,36%)' stroke='#fff'/>",
+    "region": "<circle cx='9' cy='7' r='6' fill='hsl(200,65%,82%)'/>",
+    "robot": "<circle cx='9' cy='7' r='5' fill='hsl(137,65%,42%)' stroke='#fff'/>",
+    "stop": "<circle cx='9' cy='7' r='5' fill='hsl(137,65%,42%)' stroke='#111' stroke-width='2'/>",
+    "queue": "<rect x='2' y='1' width='14' height='12' rx='3' fill='#333'/><text x='9' y='11'"
+    " font-size='10' fill='#fff' text-anchor='middle'>3</text>",
+    "goal": "<path d='M4 2L14 12M4 12L14 2' stroke='hsl(137,65%,42%)' stroke-width='2'/>",
+    "trail": "<path d='M1 7H17' stroke='hsl(137,65%,42%)' stroke-width='3'/>",
+    "cycle": "<path d='M1 7H17' stroke='#f0a020' stroke-width='2' stroke-dasharray='4 2'/>",
+    "event": "<path d='M9 1L11 6L16 6L12 9L13 14L9 11L5 14L6 9L2 6L7 6z' fill='#e0206a'/>",
+    "loss": "<path d='M3 1L15 13M3 13L15 1' stroke='#000' stroke-width='2.5'/>",
+    "fence": "<path d='M1 7H17' stroke='#5b6069' stroke-width='3'/>",
+    "point": "<path d='M9 1V13' stroke='#2ca02c' stroke-dasharray='2 2' stroke-width='1.5'/>",
+}
+_LEGEND = {
+    "navigate": (
+        ("vertex", "vertex"),
+        ("edge", "edge"),
+        ("sensor", "sensor node"),
+        ("region", "its region (the vertices it plans for)"),
+        ("robot", "robot (click: its path)"),
+        ("stop", "robot that stayed this cycle, off its goal (a stop)"),
+        ("queue", "robots queued to enter at a start vertex"),
+        ("goal", "goal of the selected robot"),
+        ("trail", "path so far of the selected robot"),
+    ),
+    "area": (
+        ("vertex", "cell"),
+        ("edge", "move"),
+        ("cycle", "the patrol cycle"),
+        ("robot", "robot (click: its path)"),
+        ("event", "event (bright while it is handled)"),
+        ("loss", "robot lost here"),
+        ("trail", "path so far of the selected robot"),
+    ),
+    "fence": (
+        ("fence", "the fence (metres from the left end)"),
+        ("point", "sample point"),
+        ("robot", "robot, on its own lane"),
+    ),
+}
+
+
+def _legend(kind: str) -> str:
+    items = "".join(
+        f"<span><svg viewBox='0 0 18 14' width='18' height='14'>{_SWATCH[key]}</svg>"
+        f"{esc(label)}</span>"
+        for key, label in _LEGEND[kind]
+    )
+    return f"<div id='legend'>{items}</div>"
+
+
+def _path_ratio_svg(robots: Sequence[Mapping[str, str]]) -> str:
+    """The histogram of ``steps / lb`` over the arrived robots (``robots.csv``)."""
+    ratios = []
+    for r in robots:
+        steps, lb = num(r.get("steps")), num(r.get("lb"))
+        if steps is not None and lb is not None and lb > 0:
+            ratios.append(steps / lb)
+    return histogram_svg("path ratio (steps / shortest path) of arrived robots", ratios)
 
 
 def _json_for_script(obj: object) -> str:
@@ -178,7 +323,7 @@ def _json_for_script(obj: object) -> str:
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
-def _player_html(geo: Geometry, n: int) -> str:
+def _player_html(svg: str, n: int, *, speed: int, legend: str) -> str:
     controls = ""
     if n:
         controls = (
@@ -189,8 +334,8 @@ def _player_html(geo: Geometry, n: int) -> str:
             f"<input id='slider' type='range' min='0' max='{max(n - 1, 0)}' step='1' value='0'>"
             "<label>speed <select id='speed'>"
             + "".join(
-                f"<option value='{v}'{' selected' if v == 4 else ''}>{v} cycles/s</option>"
-                for v in (1, 2, 4, 10, 25, 60)
+                f"<option value='{v}'{' selected' if v == speed else ''}>{v} per s</option>"
+                for v in SPEEDS
             )
             + "</select></label></div>"
             "<p id='status'></p>"
@@ -200,8 +345,10 @@ def _player_html(geo: Geometry, n: int) -> str:
         )
     hint = "wheel: zoom, drag: pan, double click: whole map"
     return (
-        "<section id='replay'><h2>Replay</h2><div id='mapbox'>"
-        + map_svg(geo)
+        "<section id='replay'><h2>Replay</h2>"
+        + legend
+        + "<div id='mapbox'>"
+        + svg
         + f"</div>{controls}<p class='hint'>{hint}</p></section>"
     )
 
@@ -251,7 +398,9 @@ def _replay_data(run: Run, geo: Geometry) -> tuple[dict[str, Any], int]:
             "trace.jsonl: %d vertices not in roadmap.json, e.g. %s", len(unknown), min(unknown)
         )
     metric_cycles = [c for c in (num(r.get("cycle")) for r in run.metrics) if c is not None]
-    data = {
+    # metrics.csv row c is the cycle that produced frame c + 1 when it has a row fewer
+    moff = 1 if metric_cycles and len(metric_cycles) == len(run.frames) - 1 else 0
+    data: dict[str, Any] = {
         "ids": ids,
         "cycles": [c for c, _ in run.frames],
         "frames": frames,
@@ -264,19 +413,19 @@ def _replay_data(run: Run, geo: Geometry) -> tuple[dict[str, Any], int]:
         "goalv": [None if v is None else str(v) for v in goals],
         "info": info if run.robots else None,
         "r": round(max(0.3 * geo.unit, 1.5), 2),
-        # metrics.csv row c is the cycle that produced frame c + 1 when it has a row fewer
-        "moff": 1 if metric_cycles and len(metric_cycles) == len(run.frames) - 1 else 0,
+        "moff": moff,
+        "first": next((f for f, row in enumerate(frames) if any(v >= 0 for v in row)), 0),
     }
+    data["enf"] = _per_frame(run, "enforcements", moff)
     return data, len(ids)
 
 
-def _headline(summary: Mapping[str, Any]) -> str:
-    cells = [
-        f"<div><b>{esc(fmt(summary[k]))}</b><span>{esc(k)}</span></div>"
-        for k in HEADLINE
-        if k in summary and not isinstance(summary[k], Mapping | list)
-    ]
-    return f"<div id='headline'>{''.join(cells)}</div>" if cells else ""
+def _per_frame(run: Run, column: str, moff: int) -> list[float | None] | None:
+    """``metrics.csv``'s ``column`` per frame (the row of the cycle that produced the frame)."""
+    if not run.metrics or column not in run.metrics[0]:
+        return None
+    by_cycle = {num(r.get("cycle")): num(r.get(column)) for r in run.metrics}
+    return [by_cycle.get(float(c - moff)) for c, _ in run.frames]
 
 
 def _visits_html(visits: Sequence[Mapping[str, str]]) -> str:
@@ -307,51 +456,10 @@ def _visits_html(visits: Sequence[Mapping[str, str]]) -> str:
     )
     return (
         "<section id='visits'><h2>Visits</h2>"
-        + _kv_table(figures)
+        + kv_table(figures)
         + "<table class='grid'><thead><tr><th>robot</th><th>visits</th><th>distinct cells</th>"
         + f"</tr></thead><tbody>{rows}</tbody></table></section>"
     )
-
-
-def _kv_table(items: Mapping[str, Any]) -> str:
-    rows = "".join(f"<tr><th>{esc(k)}</th><td>{esc(fmt(v))}</td></tr>" for k, v in items.items())
-    return f"<table class='kv'>{rows}</table>"
-
-
-def _summary_html(summary: Mapping[str, Any]) -> str:
-    if not summary:
-        return "<section id='summary'><h2>Summary</h2><p>no summary.json</p></section>"
-    main = {k: v for k, v in summary.items() if not (k in PHASE_KEYS and isinstance(v, Mapping))}
-    out = ["<section id='summary'><h2>Summary</h2>", _kv_table(main)]
-    tables = {k: summary[k] for k in PHASE_KEYS if isinstance(summary.get(k), Mapping)}
-    if tables:
-        phases: list[str] = []
-        for t in tables.values():
-            phases += [str(p) for p in t if str(p) not in phases]
-        cols: list[tuple[str, str, str | None]] = []  # (heading, table, sub key)
-        for key, t in tables.items():
-            subs: list[str] = []
-            for v in t.values():
-                if isinstance(v, Mapping):
-                    subs += [str(s) for s in v if str(s) not in subs]
-            label = "ms" if key == "phase_ms" else key
-            cols += [(f"{label} {s}", key, s) for s in subs] if subs else [(label, key, None)]
-        head = "".join(f"<th>{esc(h)}</th>" for h, _, _ in cols)
-        body = []
-        for p in phases:
-            cells = []
-            for _, key, sub in cols:
-                v = tables[key].get(p)
-                if sub is not None:
-                    v = v.get(sub) if isinstance(v, Mapping) else None
-                cells.append(f"<td>{esc(fmt(v))}</td>")
-            body.append(f"<tr><th>{esc(p)}</th>{''.join(cells)}</tr>")
-        out.append(
-            f"<h3>Per phase</h3><table class='grid'><thead><tr><th>phase</th>{head}</tr></thead>"
-            f"<tbody>{''.join(body)}</tbody></table>"
-        )
-    out.append("</section>")
-    return "".join(out)
 
 
 def _asset(name: str) -> str:

@@ -250,6 +250,11 @@ def write_area_run(
     rd.write_text("config.yaml", dump_config(resolved_config(cfg, section, len(result.paths))))
     roadmap, ids = roadmap_of(plan)
     rd.write_json("roadmap.json", roadmap)
+    cycle = plan.cycle
+    rd.write_json(
+        "patrol_cycle.json",
+        {"vertices": [ids[c] for c in cycle.cells], "length": float(sum(cycle.costs))},
+    )
     step = trace_step(result)
     times, frames = frames_of(result, ids, step)
     starts = [ids[path[0][1]] for path in result.paths]

@@ -34,6 +34,7 @@ from netguide.launch.missions.fence.simulate import (
     fence_config,
     json_safe,
     resolved_config,
+    trajectory_json,
     visits_rows,
 )
 from netguide.launch.output.rundir import RunDir
@@ -267,6 +268,8 @@ class FenceDeployment(MissionDeployment):
                     f"stuck in cycle {self.pacer.ticked + 1}: no progress for "
                     f"{self.stall_s:.0f} s (not at the gate: robots {waiting})"
                 )
+        # the last cycle ends when the team finishes: no tick follows it
+        self.tick_wall.setdefault(self.pacer.ticked + 1, time.perf_counter())
         return time.perf_counter() - t0
 
     # -- running ---------------------------------------------------------------------------
@@ -423,28 +426,8 @@ class FenceDeployment(MissionDeployment):
 
 
 def _trajectory_json(run: Assembled) -> dict[str, Any]:
-    t = run.trajectory
     return {
-        "robots": t.patrol.robots,
-        "releases": list(t.releases),
-        "legs": [
-            {
-                "robot": g.robot,
-                "cycle": g.cycle,
-                "forward": g.forward,
-                "start": g.start,
-                "end": g.end,
-                "depart": g.depart,
-                "arrive": g.arrive,
-                "speed": g.motion.speed,
-                "delay": g.motion.delay,
-            }
-            for g in t.legs
-        ],
-        "stays": [
-            {"robot": s.robot, "position": s.position, "since": s.since, "until": s.until}
-            for s in t.stays
-        ],
+        **trajectory_json(run.trajectory),
         "leave": {str(r): (x if math.isfinite(x) else None) for r, x in run.leave.items()},
         "decisions": [d.to_wire().model_dump() for d in run.decisions],
     }

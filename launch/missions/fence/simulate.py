@@ -163,6 +163,32 @@ def visits_rows(
     ]
 
 
+def trajectory_json(t: Trajectory) -> dict[str, Any]:
+    """``trajectory.json``'s legs, stays and releases (docs/fence-patrol.md, "As a mission")."""
+    return {
+        "robots": t.patrol.robots,
+        "releases": list(t.releases),
+        "legs": [
+            {
+                "robot": g.robot,
+                "cycle": g.cycle,
+                "forward": g.forward,
+                "start": g.start,
+                "end": g.end,
+                "depart": g.depart,
+                "arrive": g.arrive,
+                "speed": g.motion.speed,
+                "delay": g.motion.delay,
+            }
+            for g in t.legs
+        ],
+        "stays": [
+            {"robot": s.robot, "position": s.position, "since": s.since, "until": s.until}
+            for s in t.stays
+        ],
+    }
+
+
 def json_safe(data: Any) -> Any:
     """JSON has no infinities or NaN: they become ``null``."""
     if isinstance(data, float):
@@ -301,6 +327,7 @@ def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any
             for c, (a, b) in enumerate(zip(releases, releases[1:], strict=False))
         ],
     )
+    rd.write_json("trajectory.json", json_safe(trajectory_json(trajectory)))
     summary["wall_s"] = time.perf_counter() - start
     summary = json_safe(summary)
     rd.write_json("summary.json", summary)

@@ -39,21 +39,77 @@ window.addEventListener("pointerup", function () { drag = null; });
 svg.addEventListener("dblclick", function () { vb = vb0.slice(); setVB(); });
 if (!n) { return; }
 
+/* where a robot is drawn: a vertex of the roadmap, or (fence) millimetres along a line */
+var L = D.line || null, NAV = D.mission === "navigate", AREA = D.mission === "area-patrol";
+function X(v) { return L ? L.x0 + (L.x1 - L.x0) * v / 1000 / L.len : D.xs[v]; }
+function Y(v, k) { return L ? L.y + L.lane * k : D.ys[v]; }
+function posName(v) { return L ? (v / 1000).toFixed(3) + " m" : D.vid[v]; }
+if (!D.start) { D.start = D.ids.map(function () { return -1; }); D.goal = D.start; D.startv = D.ids.map(function () { return null; }); D.goalv = D.startv; }
+
 /* robots */
 var gRobots = $("robots"), gTrail = $("trail"), gGoals = $("goals"), gMarks = $("marks");
-var circles = [], shown = [], i, f;
+var gOver = make("g", {id: "overlay"}), circles = [], shown = [], i, f;
+svg.insertBefore(gOver, gTrail);
 for (i = 0; i < R; i++) {
   var c = make("circle", {r: D.r, fill: colour(i), "class": "robot", "data-i": i, "stroke-width": D.r * 0.25}, gRobots);
   make("title", {}, c).textContent = "robot " + D.ids[i];
   c.style.display = "none"; circles.push(c); shown.push(false);
 }
-var onRoad = [], moved = [];
+var onRoad = [], moved = [], entered = [];
+for (i = 0; i < R; i++) { entered.push(n); }
 for (f = 0; f < n; f++) {
   var a = D.frames[f], b = f ? D.frames[f - 1] : null, on = 0, mv = 0;
   for (i = 0; i < R; i++) {
-    if (a[i] >= 0) { on++; if (b && b[i] >= 0 && b[i] !== a[i]) { mv++; } }
+    if (a[i] >= 0) { on++; if (entered[i] === n) { entered[i] = f; } if (b && b[i] >= 0 && b[i] !== a[i]) { mv++; } }
   }
   onRoad.push(on); moved.push(mv);
+}
+/* the patrol cycle, events and losses (area patrol) */
+if (D.cycle && D.cycle.length > 1) {
+  var cd = "";
+  D.cycle.forEach(function (v, k) { cd += (k ? "L" : "M") + D.xs[v].toFixed(1) + " " + D.ys[v].toFixed(1); });
+  make("path", {d: cd + "Z", "class": "cycle", "stroke-width": D.r * 0.3}, gOver);
+}
+var eventMarks = (D.events || []).map(function (e, k) {
+  var x = D.xs[e.v], y = D.ys[e.v], s = D.r * 1.6, d = "", j;
+  for (j = 0; j < 10; j++) {
+    var rr = j % 2 ? s * 0.45 : s, an = Math.PI * j / 5 - Math.PI / 2;
+    d += (j ? "L" : "M") + (x + rr * Math.cos(an)).toFixed(1) + " " + (y + rr * Math.sin(an)).toFixed(1);
+  }
+  var m = make("path", {d: d + "Z", "class": "event"}, gOver);
+  make("title", {}, m).textContent = "event " + (k + 1) + " (" + e.kind + ") at " + D.vid[e.v] + ", frames " + e.f0 + " to " + e.f1;
+  return m;
+});
+var lossMarks = (D.losses || []).map(function (l) {
+  var g = make("g", {"class": "loss"}, gOver); g.style.display = "none"; return g;
+});
+function drawLosses(f0) {
+  (D.losses || []).forEach(function (l, k) {
+    var g = lossMarks[k], h = Math.max(0, l.f - 1), v = D.frames[Math.min(h, n - 1)][l.i];
+    while (v < 0 && h > 0) { h--; v = D.frames[h][l.i]; }
+    if (f0 < l.f || v < 0) { g.style.display = "none"; return; }
+    if (!g.firstChild) {
+      var x = X(v), y = Y(v, l.i), s = D.r * 1.3;
+      make("path", {d: "M" + (x - s) + " " + (y - s) + "L" + (x + s) + " " + (y + s) + "M" + (x - s) + " " + (y + s) + "L" + (x + s) + " " + (y - s), "stroke-width": D.r * 0.4}, g);
+      make("title", {}, g).textContent = "robot " + D.ids[l.i] + " lost at frame " + l.f;
+    }
+    g.style.display = "";
+  });
+}
+/* entry queues (navigate): robots not on the roadmap yet, counted at their start vertex */
+var gQueue = make("g", {"class": "queues"}, gOver);
+function drawQueues(f0) {
+  while (gQueue.firstChild) { gQueue.removeChild(gQueue.firstChild); }
+  var at = {}, q = 0;
+  for (var k = 0; k < R; k++) {
+    if (f0 < entered[k] && D.start[k] >= 0) { at[D.start[k]] = (at[D.start[k]] || 0) + 1; q++; }
+  }
+  for (var v in at) {
+    var x = D.xs[v], y = D.ys[v], s = D.r * 1.1;
+    make("rect", {x: x - s, y: y - s * 2.6, width: 2 * s, height: 1.7 * s, rx: s * 0.4}, gQueue);
+    make("text", {x: x, y: y - s * 1.3, "font-size": s * 1.4, "text-anchor": "middle"}, gQueue).textContent = at[v];
+  }
+  return q;
 }
 
 var t = 0, shownFrame = -1, playing = false, last = 0, sel = -1;
@@ -63,17 +119,40 @@ function place(tt) {
   for (var k = 0; k < R; k++) {
     var v = A[k], c = circles[k];
     if (v < 0) { if (shown[k]) { c.style.display = "none"; shown[k] = false; } continue; }
-    var x = D.xs[v], y = D.ys[v];
-    if (B && s > 0 && B[k] >= 0) { x += (D.xs[B[k]] - x) * s; y += (D.ys[B[k]] - y) * s; }
+    var x = X(v), y = Y(v, k);
+    if (B && s > 0 && B[k] >= 0) { x += (X(B[k]) - x) * s; y += (Y(B[k], k) - y) * s; }
     c.setAttribute("cx", x.toFixed(1)); c.setAttribute("cy", y.toFixed(1));
     if (!shown[k]) { c.style.display = ""; shown[k] = true; }
   }
 }
-function vertexName(v) { return v >= 0 ? D.vid[v] : "off the roadmap"; }
+function vertexName(v) { return v >= 0 ? posName(v) : (L ? "off the fence" : "off the roadmap"); }
+/* the drawn state, for a reader of the DOM: every robot's frame value and drawn centre */
+function publish(f0) {
+  var pos = [];
+  for (var k = 0; k < R; k++) {
+    var c = circles[k], v = D.frames[f0][k];
+    c.setAttribute("data-v", v >= 0 ? posName(v) : "");
+    pos.push(shown[k] ? [D.ids[k], L ? v : D.vid[v], +c.getAttribute("cx"), +c.getAttribute("cy")] : [D.ids[k], null, null, null]);
+  }
+  $("drawn").textContent = JSON.stringify({frame: f0, cycle: D.cycles[f0], robots: pos});
+}
 function frameChanged(f0) {
   shownFrame = f0; slider.value = f0;
-  $("status").textContent = "cycle " + D.cycles[f0] + "  (frame " + (f0 + 1) + " of " + n + ")  \u00b7  on the roadmap " +
-    onRoad[f0] + "  \u00b7  moved " + moved[f0];
+  var extra = "", stops = 0, k;
+  if (NAV) {
+    var prevF = f0 ? D.frames[f0 - 1] : null;
+    for (k = 0; k < R; k++) {
+      var v = D.frames[f0][k], stop = !!prevF && v >= 0 && prevF[k] === v && v !== D.goal[k];
+      circles[k].classList.toggle("stop", stop); if (stop) { stops++; }
+    }
+    extra = "  \u00b7  queued " + drawQueues(f0) + "  \u00b7  stopped " + stops +
+      (D.enf && D.enf[f0] !== null && D.enf[f0] !== undefined ? "  \u00b7  enforcements " + D.enf[f0] : "");
+  }
+  eventMarks.forEach(function (m, j) { m.classList.toggle("on", f0 >= D.events[j].f0 && f0 <= D.events[j].f1); });
+  drawLosses(f0);
+  var when = D.times ? "time " + D.times[f0].toFixed(1) + (L ? " s" : "") : "cycle " + D.cycles[f0];
+  $("status").textContent = when + "  (frame " + (f0 + 1) + " of " + n + ")  \u00b7  " + (L ? "on the fence " : "on the roadmap ") +
+    onRoad[f0] + "  \u00b7  moved " + moved[f0] + extra;
   var mc = D.cycles[f0] - D.moff;
   plots.forEach(function (p) {
     var c0 = +p.dataset.c0, c1 = +p.dataset.c1, l = +p.dataset.left, w = +p.dataset.width;
@@ -87,11 +166,12 @@ function render() {
   place(t);
   var f0 = Math.floor(t);
   if (f0 !== shownFrame) { frameChanged(f0); }
+  if (t === f0) { publish(f0); }
 }
 function seek(f0) { t = Math.max(0, Math.min(n - 1, f0)); render(); }
 function setPlaying(on) {
   playing = on; playBtn.innerHTML = on ? "&#10074;&#10074; pause" : "&#9654; play";
-  if (on) { if (t >= n - 1) { t = 0; } last = performance.now(); requestAnimationFrame(tick); }
+  if (on) { if (t >= n - 1) { t = D.first || 0; } last = performance.now(); requestAnimationFrame(tick); }
 }
 function tick(now) {
   if (!playing) { return; }
@@ -106,7 +186,7 @@ function pathD(k, upto) {
   for (var g = 0; g <= upto; g++) {
     var v = D.frames[g][k];
     if (v < 0) { pen = false; continue; }
-    d += (pen ? "L" : "M") + D.xs[v].toFixed(1) + " " + D.ys[v].toFixed(1); pen = true;
+    d += (pen ? "L" : "M") + X(v).toFixed(1) + " " + Y(v, k).toFixed(1); pen = true;
   }
   return d;
 }
@@ -180,8 +260,11 @@ plots.forEach(function (p) {
     setPlaying(false); seek(Math.round(c + D.moff - D.cycles[0]));
   });
 });
+/* the start: #frame=F, or the first frame with robots; #step=K then steps on K times */
 var m = /frame=(\d+)/.exec(location.hash);
-seek(m ? +m[1] : 0);
+seek(m ? +m[1] : (D.first || 0));
+var st = /step=(\d+)/.exec(location.hash);
+for (var j = 0; st && j < +st[1]; j++) { $("next").click(); }
 var rs = /robot=(\d+)/.exec(location.hash);
 if (rs && +rs[1] < R) { select(+rs[1]); }
 })();
