@@ -74,8 +74,8 @@ def bars_svg(
     for k, (name, vs, errs) in enumerate(series):
         colour = SERIES_COLOURS[k % len(SERIES_COLOURS)]
         out.append(
-            f"<text x='{LEFT + pw - 4}' y='{TOP + 12 + 11 * k}' class='tick' text-anchor='end'"
-            f" style='fill:{colour}'>{esc(name)}</text>"
+            f"<text x='{W - RIGHT - 60 * (len(series) - 1 - k)}' y='{H - 4}' class='tick'"
+            f" text-anchor='end' style='fill:{colour}'>&#9632; {esc(name)}</text>"
         )
         for i, v in enumerate(vs):
             if v is None:

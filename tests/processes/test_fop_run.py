@@ -127,6 +127,8 @@ def test_without_faults_the_run_is_the_simulation(tmp_path: Path) -> None:
     assert s["barrier_latency_ms"]["p50"] is not None and s["messages_total"] > 0
     for name in ("config.yaml", "metrics.csv", "report.html", "summary.json"):
         assert (tmp_path / "run" / name).is_file()
+    rows = list(csv.DictReader((tmp_path / "run" / "metrics.csv").open()))
+    assert rows and all(float(r["wall_s"]) > 0 for r in rows)  # the last cycle's too
 
 
 @pytest.mark.timeout(120)

@@ -68,7 +68,7 @@ for (f = 0; f < n; f++) {
 if (D.cycle && D.cycle.length > 1) {
   var cd = "";
   D.cycle.forEach(function (v, k) { cd += (k ? "L" : "M") + D.xs[v].toFixed(1) + " " + D.ys[v].toFixed(1); });
-  make("path", {d: cd + "Z", "class": "cycle", "stroke-width": D.r * 0.3}, gOver);
+  make("path", {d: cd + "Z", "class": "cycle", "stroke-width": D.r * 0.4, "stroke-dasharray": D.r * 0.9 + " " + D.r * 0.4}, gOver);
 }
 var eventMarks = (D.events || []).map(function (e, k) {
   var x = D.xs[e.v], y = D.ys[e.v], s = D.r * 1.6, d = "", j;
