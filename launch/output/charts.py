@@ -12,7 +12,7 @@ from netguide.launch.output.plots import SERIES_COLOURS, esc, fmt
 W, H, LEFT, RIGHT, TOP, BOTTOM = 360, 150, 46, 8, 20, 30
 
 
-def _frame(title: str, lo: float, hi: float, x0: str, x1: str) -> list[str]:
+def _frame(title: str, lo: float, hi: float, *, x0: str, x1: str) -> list[str]:
     pw, ph = W - LEFT - RIGHT, H - TOP - BOTTOM
     return [
         f"<svg class='chart' viewBox='0 0 {W} {H}'>",
@@ -36,7 +36,7 @@ def histogram_svg(title: str, values: Sequence[float], *, bins: int = 20, unit: 
         counts[min(int((v - lo) / width), bins - 1)] += 1
     top = max(counts)
     pw, ph = W - LEFT - RIGHT, H - TOP - BOTTOM
-    out = _frame(title, 0, top, fmt(lo), f"{fmt(lo + bins * width)} {unit}".strip())
+    out = _frame(title, 0, top, x0=fmt(lo), x1=f"{fmt(lo + bins * width)} {unit}".strip())
     bw = pw / bins
     for i, c in enumerate(counts):
         h = c / top * ph
@@ -68,7 +68,7 @@ def bars_svg(
         return ""
     hi = max(vals) or 1.0
     pw, ph = W - LEFT - RIGHT, H - TOP - BOTTOM
-    out = _frame(title, 0, hi, "", "")
+    out = _frame(title, 0, hi, x0="", x1="")
     gw = pw / len(labels)
     bw = gw * 0.8 / max(len(series), 1)
     for k, (name, vs, errs) in enumerate(series):
