@@ -50,19 +50,11 @@ def register(sub: Any) -> None:
     p.set_defaults(func=cmd_run)
 
 
-DEFAULT_RUN: dict[str, Any] = {
-    "mission": "navigate",
-    "roadmap": {"generator": "dense-grid"},
-    "sensors": {"count": 25},
-    "robots": {"count": 50, "scenario": "boundary", "on_arrival": "exit"},
-}
-
-
-def _load(
-    args: argparse.Namespace, defaults: dict[str, Any] | None = None
-) -> tuple[Config, Path | None]:
+def _load(args: argparse.Namespace) -> tuple[Config, Path | None]:
+    """The config of ``args``; with no file, the built-in default, which is the model's
+    defaults (an empty file gives the same)."""
     base = Path(args.config).resolve().parent if args.config else None
-    cfg = load_config(args.config, args.set, args.seed, defaults=None if args.config else defaults)
+    cfg = load_config(args.config, args.set, args.seed)
     return cfg, base
 
 
@@ -73,7 +65,7 @@ def simulate_to(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
 
 def _execute(args: argparse.Namespace, entry: Entry) -> int:
     """Load the config, run ``entry`` on it, print the one-line report; the exit status."""
-    cfg, base = _load(args, DEFAULT_RUN)
+    cfg, base = _load(args)
     out = args.out or default_out(cfg.mission)
     t0 = time.monotonic()
     summary = entry(cfg, base, out)

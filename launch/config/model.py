@@ -43,7 +43,7 @@ class SensorsConfig(_Strict):
 
 
 class RobotsConfig(_Strict):
-    count: int = Field(default=75, ge=1, le=100000)
+    count: int = Field(default=50, ge=1, le=100000)
     scenario: Literal["boundary", "west-east", "random"] = "boundary"
     scen: str | None = None
     agents: str | None = None
@@ -174,8 +174,32 @@ def load_config(
     return cfg
 
 
+#: the ``roadmap`` keys that only the ``grid`` generator reads
+GRID_KEYS = ("width", "height", "obstacles", "connectivity")
+
+
+def resolved(cfg: Config) -> dict[str, Any]:
+    """Every field of ``cfg`` (defaults included) except the alternatives it did not select
+    (docs/configs.md, "The resolved config"): the roadmap source not given, the grid
+    generator's keys under another generator or a file, and the sections of the other
+    missions. Loading the result gives ``cfg`` back."""
+    data = cfg.model_dump(mode="json")
+    roadmap = data["roadmap"]
+    for key in ("generator", "file"):
+        if roadmap.get(key) is None:
+            roadmap.pop(key, None)
+    if roadmap.get("generator") != "grid":
+        for key in GRID_KEYS:
+            roadmap.pop(key, None)
+    for mission, section in (("area-patrol", "area_patrol"), ("fence-patrol", "fence_patrol")):
+        if cfg.mission != mission and data.get(section) is None:
+            data.pop(section, None)
+    return data
+
+
 def dump_config(cfg: Config) -> str:
-    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
+    """The resolved config as YAML (:func:`resolved`)."""
+    return yaml.safe_dump(resolved(cfg), sort_keys=False)
 
 
 def check_top_level(cfg: Config, section: str) -> None:
