@@ -25,6 +25,7 @@ from typing import Any
 
 from netguide.launch.bench.faults_report import loss_svg, markdown
 from netguide.launch.bench.matrix import CELLS, DEPLOYMENTS, Deployment
+from netguide.launch.progress import reporter
 
 COLUMNS = [
     "deployment", "mode", "cell", "seed", "status", "error", "robots", "arrived", "stuck",
@@ -273,13 +274,13 @@ def bench_faults(
                     rows.append(row)
                     log.write(json.dumps(row) + "\n")
                     log.flush()
-                    if progress:
-                        print(
-                            f"{len(rows)}/{len(jobs)} {row['deployment']} {row['mode']} "
+                    if progress:  # every run's line: a run takes seconds
+                        reporter().step(
+                            f"bench: {len(rows)}/{len(jobs)} {row['deployment']} {row['mode']} "
                             f"{row['cell']} seed {row['seed']}: {row['status']} "
                             f"arrived {row['arrived']} cycles {row['cycles']} "
                             f"collisions {row['collisions']} wall {row['wall_s']} s",
-                            flush=True,
+                            force=True,
                         )
     _compare(rows, {(j.dep.name, j.mode, j.cell, j.seed): j for j in jobs}, out)
     with (out / "bench.csv").open("w", newline="") as fh:

@@ -24,7 +24,6 @@ import json
 import logging
 import multiprocessing as mp
 import os
-import sys
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -34,8 +33,10 @@ from typing import Any
 import numpy as np
 
 from netguide.launch.bench.anchors import ANALOG, RANDOM32
+from netguide.launch.bench.cells import seeds_per_cell
 from netguide.launch.bench.instances import mapf_config
 from netguide.launch.errors import InputError
+from netguide.launch.progress import reporter
 
 log = logging.getLogger(__name__)
 
@@ -206,6 +207,7 @@ def run_job(job: Job) -> dict[str, Any]:
     from netguide.launch.scenarios import build_problem
 
     row: dict[str, Any] = {"suite": job.suite, "group": job.group, **job.label}
+    row.setdefault("seed", job.config.get("seed"))
     t0 = time.perf_counter()
     try:
         cfg = load_config(None, defaults=job.config)
@@ -284,7 +286,6 @@ def run_jobs(
     so an interrupted suite keeps what it measured."""
     rows: list[dict[str, Any]] = []
     sink = open(log_path, "a") if log_path is not None else None  # noqa: SIM115
-    t0 = time.monotonic()
     if n_jobs <= 1:
         it: Iterable[dict[str, Any]] = map(run_job, jobs)
         pool = None
@@ -300,16 +301,14 @@ def run_jobs(
                 sink.write(json.dumps(row, default=str) + "\n")
                 sink.flush()
             if progress:
-                sys.stderr.write(f"\rbench: {k}/{len(jobs)} runs, {time.monotonic() - t0:6.0f} s ")
-                sys.stderr.flush()
+                reporter().step(f"bench: {k}/{len(jobs)} runs", force=k == len(jobs))
     finally:
         if sink is not None:
             sink.close()
         if pool is not None:
             pool.terminate()
             pool.join()
-    if progress:
-        sys.stderr.write("\n")
+    reporter().done()
     return rows
 
 
@@ -399,7 +398,7 @@ def write_outputs(
         w.writerows(rows)
     md = [f"# netguide bench navigate --suite {suite}", ""]
     md.append(
-        f"{len(rows)} runs, {opt.seeds} seeds per cell (paper) / instances as listed (mapf), "
+        f"{len(rows)} runs; seeds per cell: {seeds_per_cell(rows)}; "
         f"{opt.jobs} jobs in parallel, {wall:.0f} s wall. Planner overrides: "
         f"{json.dumps(opt.planner) if opt.planner else 'none'}. Per-environment planner "
         "settings (paper suite): "

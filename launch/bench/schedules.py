@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
+from netguide.launch.progress import reporter
 from netguide.nodes.protocol import PHASES as CYCLE_PHASES
 
 #: every phase a link fault may name: the ping and the planning cycle's phases
@@ -226,12 +227,11 @@ def bench_schedules(
             if fh is not None:
                 fh.write(json.dumps({**row, "wall_s": round(time.monotonic() - t0, 1)}) + "\n")
                 fh.flush()
-            if progress and k % 20 == 0:
-                print(f"\r{k}/{n} schedules", end="", flush=True)
+            if progress:
+                reporter().step(f"bench: {k}/{n} schedules", force=k == n)
     if fh is not None:
         fh.close()
-    if progress:
-        print()
+    reporter().done()
     robots = sum(r["robots"] for r in rows) or 1
     colliding = sorted(r["index"] for r in rows if r["collisions"] or r["illegal"])
     return {

@@ -4,13 +4,40 @@
 from __future__ import annotations
 
 import argparse
+import datetime as _dt
 import json
 import os
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from netguide.launch.cli.final import final_lines
+from netguide.launch.cli.progress import progress_args, reporter_of
 from netguide.launch.errors import InputError
+from netguide.launch.progress import reporting
+
+OUT_HELP = "output directory (default runs/bench-<suite>-<timestamp>/)"
+
+
+def bench_out(args: argparse.Namespace, name: str) -> Path:
+    """``--out``, or a fresh ``runs/bench-<name>-<timestamp>/`` (``runs/`` is git-ignored);
+    set on ``args`` so every later use sees the same folder."""
+    if args.out is None:
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        args.out = Path("runs") / f"bench-{name}-{stamp}"
+    out: Path = args.out
+    return out
+
+
+def _reported(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """``cmd`` with the progress reporter of its options active."""
+
+    def run(args: argparse.Namespace) -> int:
+        with reporting(reporter_of(args)):
+            return cmd(args)
+
+    return run
 
 
 def register(sub: Any) -> None:
@@ -29,15 +56,17 @@ def register(sub: Any) -> None:
         "anchor solvers' figures beside ours).",
     )
     _navigate_args(nav)
-    nav.set_defaults(func=cmd_navigate)
+    progress_args(nav)
+    nav.set_defaults(func=_reported(cmd_navigate))
     rt = bsub.add_parser(
         "runtime",
         help="profile the multi-process runtime as the number of processes grows",
         description="Start-up time, cycle latency, messages/s and memory per process.",
     )
-    rt.add_argument("--out", type=Path, default=Path("bench-runtime"))
+    rt.add_argument("--out", type=Path, help=OUT_HELP)
     rt.add_argument("--children", type=int, nargs="*", default=[25, 75, 125])
-    rt.set_defaults(func=cmd_runtime)
+    progress_args(rt)
+    rt.set_defaults(func=_reported(cmd_runtime))
     fl = bsub.add_parser(
         "faults",
         help="navigation and the patrols under faults: fault kind x intensity, or random "
@@ -50,7 +79,8 @@ def register(sub: Any) -> None:
         "schedules, collisions and the fraction arrived.",
     )
     _faults_args(fl)
-    fl.set_defaults(func=cmd_faults)
+    progress_args(fl)
+    fl.set_defaults(func=_reported(cmd_faults))
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
@@ -58,7 +88,7 @@ def _navigate_args(nav: argparse.ArgumentParser) -> None:
     nav.add_argument(
         "--suite", default="quick", choices=["paper", "mapf", "oneshot", "scale", "quick"]
     )
-    nav.add_argument("--out", type=Path, default=Path("bench-navigate"), help="output directory")
+    nav.add_argument("--out", type=Path, help=OUT_HELP)
     nav.add_argument("--seeds", type=int, default=10, help="seeds per cell (paper, scale)")
     nav.add_argument(
         "--instances",
@@ -117,7 +147,7 @@ def _navigate_args(nav: argparse.ArgumentParser) -> None:
 def _faults_args(fl: argparse.ArgumentParser) -> None:
     from netguide.launch.bench.matrix import DEPLOYMENTS
 
-    fl.add_argument("--out", type=Path, default=Path("bench-faults"), help="output directory")
+    fl.add_argument("--out", type=Path, help=OUT_HELP)
     fl.add_argument(
         "--seeds",
         help="seeds per cell: N (1..N), A-B or A,B,... (default 3); --schedules: the seed of "
@@ -235,13 +265,18 @@ def cmd_navigate(args: argparse.Namespace) -> int:
         robots=tuple(args.robots),
         penalty=tuple(p == "on" for p in args.penalty),
     )
+    bench_out(args, args.suite)
     if args.suite == "oneshot":
         rows = oneshot(args.out, opt, progress=True)
     else:
         rows = navigate(args.suite, args.out, opt, progress=True)
     bad = sum(r.get("collisions", 0) or 0 for r in rows)
     solved = f", {sum(1 for r in rows if r['solved'])} solved" if args.suite == "oneshot" else ""
-    print(f"{args.out}/bench.md: {len(rows)} runs{solved}, {bad} collisions")
+    final_lines(
+        f"{args.out}/bench.md: {len(rows)} runs{solved}, {bad} collisions",
+        args.out,
+        what="bench folder",
+    )
     return 0
 
 
@@ -261,14 +296,16 @@ def cmd_faults(args: argparse.Namespace) -> int:
     )
     if not jobs:
         raise InputError("bench faults: no cell matches --deployment, --mode and --select")
-    rows = bench_faults(args.out, jobs, workers=args.jobs, progress=True)
+    rows = bench_faults(bench_out(args, "faults"), jobs, workers=args.jobs, progress=True)
     bad = unsafe(rows)
     refused = sum(1 for r in rows if r["status"] == "refused")
     failed = sum(1 for r in rows if r["status"] == "error")
     left = sum(r["left_behind"] or 0 for r in rows)
-    print(
+    final_lines(
         f"{args.out}/bench.md: {len(rows)} runs ({refused} refused, {failed} failed), "
-        f"{bad} collisions or illegal moves, {left} processes left behind"
+        f"{bad} collisions or illegal moves, {left} processes left behind",
+        args.out,
+        what="bench folder",
     )
     return 1 if bad else 0
 
@@ -281,7 +318,7 @@ def _schedules(args: argparse.Namespace) -> int:
     if args.seeds is not None and not args.seeds.isdigit():
         raise InputError(f"--seeds {args.seeds}: --schedules takes one seed, a number")
     seed = int(args.seeds or 1)
-    args.out.mkdir(parents=True, exist_ok=True)
+    bench_out(args, "schedules").mkdir(parents=True, exist_ok=True)
     res = bench_schedules(
         args.schedules,
         seed=seed,
@@ -292,13 +329,14 @@ def _schedules(args: argparse.Namespace) -> int:
     )
     (args.out / "schedules.json").write_text(json.dumps(res, indent=2) + "\n")
     print(json.dumps(res))
+    final_lines(None, args.out, what="bench folder")
     return 1 if res["collisions"] or res["illegal_moves"] else 0
 
 
 def cmd_runtime(args: argparse.Namespace) -> int:
     from netguide.launch.bench.runtime import measure
 
-    args.out.mkdir(parents=True, exist_ok=True)
+    bench_out(args, "runtime").mkdir(parents=True, exist_ok=True)
     results = []
     for n in args.children:
         if n < 1:
@@ -306,4 +344,5 @@ def cmd_runtime(args: argparse.Namespace) -> int:
         results.append(measure(n))
     (args.out / "bench-runtime.json").write_text(json.dumps(results, indent=2, default=str) + "\n")
     print(json.dumps(results, indent=2, default=str))
+    final_lines(None, args.out, what="bench folder")
     return 0

@@ -9,9 +9,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+from netguide.launch.cli.final import final_lines
+from netguide.launch.cli.progress import progress_args, reporter_of
 from netguide.launch.config.model import Config, dump_config, load_config
+from netguide.launch.deploy.capacity import check_processes
 from netguide.launch.missions import Entry, run_deployment, simulate_mission
 from netguide.launch.output.rundir import RunDir, default_out
+from netguide.launch.progress import reporting
 from netguide.launch.scenarios import build_problem
 
 log = logging.getLogger(__name__)
@@ -28,6 +32,7 @@ def _common(p: argparse.ArgumentParser) -> None:
         metavar="KEY.PATH=VALUE",
         help="override any config field, e.g. --set robots.count=50 (repeatable)",
     )
+    progress_args(p)
 
 
 def register(sub: Any) -> None:
@@ -66,11 +71,23 @@ def simulate_to(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
 def _execute(args: argparse.Namespace, entry: Entry) -> int:
     """Load the config, run ``entry`` on it, print the one-line report; the exit status."""
     cfg, base = _load(args)
+    if entry is run_deployment:
+        _check_planned(cfg)
     out = args.out or default_out(cfg.mission)
     t0 = time.monotonic()
-    summary = entry(cfg, base, out)
+    with reporting(reporter_of(args)):
+        summary = entry(cfg, base, out)
     _report(summary, out, time.monotonic() - t0)
     return _status(summary, out)
+
+
+def _check_planned(cfg: Config) -> None:
+    """Refuse at once a navigation with more processes than the machine can run (the
+    deployment checks its exact count again before it starts: docs/runtime.md, "Capacity")."""
+    robots = cfg.robots
+    if cfg.mission == "navigate" and robots.scen is None and robots.agents is None:
+        what = f"sensors.count {cfg.sensors.count} + robots.count {robots.count}"
+        check_processes(cfg.sensors.count + robots.count, what)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -122,7 +139,7 @@ def _report(summary: dict[str, Any], out: Path, wall: float) -> None:
         for k in keys
         if k in summary
     ]
-    print(f"{out}: " + " ".join(bits) + f" wall={wall:.1f}s")
+    final_lines(f"{out}: " + " ".join(bits) + f" wall={wall:.1f}s", out)
 
 
 def cmd_run(args: argparse.Namespace) -> int:

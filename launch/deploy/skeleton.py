@@ -27,8 +27,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from netguide.launch.deploy.capacity import cause_in_log, check_processes
 from netguide.launch.deploy.memory import memory_kib
-from netguide.launch.deploy.supervisor import ChildExited, NotReady, Supervisor
+from netguide.launch.deploy.supervisor import ChildExited, ExitEvent, NotReady, Supervisor
+from netguide.launch.progress import reporter
 from netguide.runtime.access import Gate, Security
 from netguide.runtime.backoff import Backoff
 from netguide.runtime.faults import LINK_KINDS, FaultSpec, FaultyTransport, process_actions
@@ -194,6 +196,9 @@ class MissionDeployment(ABC):
         #: every child forked so far, by name
         self.children: dict[str, Child] = {}
         self.gate: Gate | None = None
+        #: exit events, looked at between two forks of the start-up (a child that cannot
+        #: connect stops the start-up at once)
+        self.exit_events: queue.Queue[Any] = queue.Queue()
 
     # -- what a mission fills in -----------------------------------------------------------
 
@@ -222,6 +227,12 @@ class MissionDeployment(ABC):
     def describe(self) -> str:
         """What the deployment is made of, for the log (``"4 nodes, 5 robots"``)."""
         return f"{len(self.children)} processes"
+
+    @staticmethod
+    def describe_planned(names: Sequence[str]) -> str:
+        """The processes ``names`` by role (``"25 nodes, 50 robots"``)."""
+        roles = Counter(name.split("/")[0] for name in names)
+        return ", ".join(f"{n} {role}{'s' if n != 1 else ''}" for role, n in roles.items())
 
     def after_ready(self) -> None:
         """Wait for whatever else the mission needs before its first cycle."""
@@ -311,29 +322,60 @@ class MissionDeployment(ABC):
             elif action == "restart":
                 self.restart(target, cycle)
 
+    def exited_early(self, event: ExitEvent) -> None:
+        """Fail the start-up on ``event``, with the cause its child's log ends with."""
+        role, ident = event.name.split("/")
+        cause = cause_in_log(self.logs / f"{role}-{ident}.log")
+        self.fail(
+            f"{event.name} exited with {event.returncode} before it was ready"
+            + (f": {cause}" if cause else "")
+            + f" (log {self.logs / f'{role}-{ident}.log'})"
+        )
+
+    def _forked(self, done: int, total: int) -> None:
+        """Between two forks: stop at the first child that exited; the progress line."""
+        while True:
+            try:
+                item = self.exit_events.get_nowait()
+            except queue.Empty:
+                break
+            if isinstance(item, ExitEvent) and not item.expected:
+                self.exited_early(item)
+        reporter().step(f"starting: {done}/{total} processes forked", force=done == total)
+
     def _start(self, t_begin: float) -> None:
         sup = self.sup
         if sup is None:
             raise RuntimeError("no supervisor")
+        stages = self.stages()
+        total = sum(len(stage) for stage in stages)
+        done = 0
         try:
-            for stage in self.stages():
+            for stage in stages:
                 for child in stage:
                     self.spawn(child)
+                    done += 1
+                    self._forked(done, total)
                 want = {self.keys.alive(*_role_id(child.name)) for child in stage}
                 sup.wait_ready(self.ready_q, want, READY_TIMEOUT_S)
         except ChildExited as err:
-            self.fail(f"{err} before it was ready")
+            self.exited_early(err.event)
         except NotReady as err:
             self.fail(str(err))
         self.after_ready()
         self.startup_s = time.perf_counter() - t_begin
+        reporter().done()
         log.info("deployment %s ready: %s in %.2f s", self.run_id, self.describe(), self.startup_s)
 
     def run(self) -> dict[str, Any]:
         """Start, run, stop and write (see the module docstring); returns the summary."""
         t_begin = time.perf_counter()
+        principals = self.principals()
+        planned = self.describe_planned(principals)
+        check_processes(len(principals), planned)
+        reporter().note(f"starting {len(principals)} processes ({planned})")
         self.logs.mkdir(parents=True, exist_ok=True)
-        self.gate = Gate(self.security, self.keys, self.principals())
+        self.gate = Gate(self.security, self.keys, principals)
         with control_session(
             self.run_id,
             self.keys,
@@ -350,6 +392,7 @@ class MissionDeployment(ABC):
                 self.sup = sup
                 sup.watch_exits(self.ready_q)
                 sup.watch_exits(self.q)
+                sup.watch_exits(self.exit_events)
                 for key, value in self.shares().items():
                     sup.share(key, value)
                 try:

@@ -10,7 +10,6 @@ directory from the robots' own states and the nodes' metrics.
 from __future__ import annotations
 
 import logging
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -33,6 +32,7 @@ from netguide.launch.navigation.simulate import (
     terminal_progress,
 )
 from netguide.launch.output.account import summary_counts
+from netguide.launch.progress import reporter
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import Status
@@ -274,8 +274,7 @@ class Deployment(MissionDeployment):
             if self.start_msg is None:
                 self._mend_gaps(len(self.records))
         finally:
-            if terminal_progress(1) is not None:
-                sys.stderr.write("\n")
+            reporter().done()
 
     def _cycles(self, records: list[CycleRecord]) -> tuple[bool, float]:
         """Run cycles until done; returns (stuck, wall seconds of the loop)."""

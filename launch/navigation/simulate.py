@@ -11,7 +11,6 @@ The config's ``faults:`` are applied to the engine's messages, seeded by the run
 from __future__ import annotations
 
 import logging
-import sys
 import time
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
@@ -23,6 +22,7 @@ from netguide.launch.navigation.engine import CycleRecord, InProcessNetwork
 from netguide.launch.navigation.linkfaults import SimFaults
 from netguide.launch.navigation.nodefaults import NodeFaults
 from netguide.launch.navigation.robotfaults import RobotFaults
+from netguide.launch.progress import cycle_text, reporter
 from netguide.launch.scenarios import Problem
 from netguide.launch.validate import validate_plan
 from netguide.nodes.network import SensorNetwork, lattice_layout
@@ -93,16 +93,15 @@ Progress = Callable[[int, int, int, float], None]
 
 
 def terminal_progress(total: int) -> Progress | None:
-    """A live progress line on a terminal (stderr), for runs longer than a moment."""
-    if not sys.stderr.isatty():
+    """The navigation loops' progress callback: the active reporter's line
+    (:mod:`netguide.launch.progress`); ``None`` when it is quiet."""
+    rep = reporter()
+    if not rep.active:
         return None
-    t0 = time.monotonic()
 
     def show(cycle: int, arrived: int, robots: int, ms: float) -> None:
-        if time.monotonic() - t0 < 2.0 and cycle < total:
-            return
-        sys.stderr.write(f"\rcycle {cycle}  arrived {arrived}/{robots}  planning {ms:7.1f} ms ")
-        sys.stderr.flush()
+        text = cycle_text(cycle, total, arrived=f"{arrived}/{robots}", planning=f"{ms:.0f} ms")
+        rep.step(text, force=cycle >= total)
 
     return show
 

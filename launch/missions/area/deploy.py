@@ -39,6 +39,7 @@ from netguide.launch.missions.area.summary import summary_of
 from netguide.launch.navigation.deploy import PRELOAD
 from netguide.launch.navigation.outputs import write_navigation
 from netguide.launch.navigation.simulate import NavResult, build_network
+from netguide.launch.progress import cycle_text, reporter
 from netguide.nodes.area_shell import AREA_KEY, AreaWorld, to_disturbance
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.problem import Problem
@@ -248,6 +249,15 @@ class AreaDeployment(NodeFaults):
                     self.node_counts[f"{m.src}:{c}"] = v
                 self.learned += [(m.src, x[0], x[1], x[2], x[3]) for x in m.learned]
             self.ticks = n + 1
+            reporter().step(
+                cycle_text(
+                    n + 1,
+                    None,
+                    patrol_time=f"{now - t0:.0f}/{end_time - t0:.0f}",
+                    robots=f"{len(want)} patrolling",
+                    events=f"{len(self.known)} detected",
+                )
+            )
             if kills:  # a loss still to come: the run lasts until laps cycles after it
                 end_time = max(end_time, kills[-1][0] + area.laps * area.cycle.length)
                 nxt = min(nxt, kills[0][0])

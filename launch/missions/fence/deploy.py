@@ -37,6 +37,7 @@ from netguide.launch.missions.fence.simulate import (
     visits_rows,
 )
 from netguide.launch.output.rundir import RunDir
+from netguide.launch.progress import cycle_text, reporter
 from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.fop import Decision
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
@@ -237,6 +238,9 @@ class FenceDeployment(MissionDeployment):
             self.pacer.ticked = cycle
             self.tick_wall[cycle] = time.perf_counter()
             self.progress = time.perf_counter()
+            reporter().step(
+                cycle_text(cycle, self.team.cycles, robots=f"{len(self.alive)} patrolling")
+            )
 
     def on_killed(self, target: str, cycle: int) -> None:
         robot = int(target.partition("/")[2])
@@ -272,6 +276,7 @@ class FenceDeployment(MissionDeployment):
     # -- running ---------------------------------------------------------------------------
     def cycles(self) -> None:
         self.patrol_s = self._patrol()
+        reporter().done()
 
     # -- the run directory -----------------------------------------------------------------
     def _runtime(self, run: Assembled, startup_s: float, patrol_s: float) -> dict[str, Any]:
