@@ -255,7 +255,7 @@ class AreaDeployment(NodeFaults):
                     None,
                     patrol_time=f"{now - t0:.0f}/{end_time - t0:.0f}",
                     robots=f"{len(want)} patrolling",
-                    events=f"{len(self.known)} detected",
+                    detections=str(len(self.known)),
                 )
             )
             if kills:  # a loss still to come: the run lasts until laps cycles after it

@@ -239,7 +239,7 @@ class FenceDeployment(MissionDeployment):
             self.tick_wall[cycle] = time.perf_counter()
             self.progress = time.perf_counter()
             reporter().step(
-                cycle_text(cycle, self.team.cycles, robots=f"{len(self.alive)} patrolling")
+                cycle_text(cycle + 1, self.team.cycles, robots=f"{len(self.alive)} patrolling")
             )
 
     def on_killed(self, target: str, cycle: int) -> None:
