@@ -6,12 +6,14 @@ On a terminal (stderr a tty) :meth:`Reporter.step` keeps one line up to date, ov
 seconds (0: at every step), so a log shows the run moving without a line per cycle.
 :meth:`Reporter.note` writes one plain line (``starting 75 processes``). The command line makes
 the reporter and makes it the active one (:func:`reporting`); library code and tests that do
-not get the quiet one, which writes nothing.
+not get the quiet one, which writes nothing, and so do the processes forked from the
+command (the benches' workers).
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -41,6 +43,7 @@ class Reporter:
         self.quiet = quiet
         self.clock = clock
         self.t0 = clock()
+        self.pid = os.getpid()
         self._last: float | None = None
         self._pending = 0  # width of the terminal line now shown (0: none)
 
@@ -101,8 +104,10 @@ _active: list[Reporter] = [_QUIET]
 
 
 def reporter() -> Reporter:
-    """The active reporter (the quiet one outside :func:`reporting`)."""
-    return _active[-1]
+    """The active reporter: the quiet one outside :func:`reporting`, and in a process forked
+    from the one that made it (a bench's worker reports through its parent's loop)."""
+    rep = _active[-1]
+    return rep if rep.pid == os.getpid() else _QUIET
 
 
 @contextlib.contextmanager

@@ -327,7 +327,7 @@ class MissionDeployment(ABC):
         role, ident = event.name.split("/")
         cause = cause_in_log(self.logs / f"{role}-{ident}.log")
         self.fail(
-            f"{event.name} exited with {event.returncode} before it was ready"
+            f"{event.name} (pid {event.pid}) exited with {event.returncode} before it was ready"
             + (f": {cause}" if cause else "")
             + f" (log {self.logs / f'{role}-{ident}.log'})"
         )

@@ -93,6 +93,6 @@ def test_a_child_that_cannot_connect_stops_the_run_with_its_cause(tmp_path: Path
         dep.run()
     assert children_of(os.getpid()) <= before
     failure = dep.failure or ""
-    assert failure.startswith("robot/2 exited with 1 before it was ready: "), failure
+    assert re.match(r"robot/2 \(pid \d+\) exited with 1 before it was ready: ", failure), failure
     assert "Unable to connect" in failure, failure
     assert "\n" not in failure and "robot/2" in str(err.value)

@@ -189,3 +189,13 @@ def test_a_bench_writes_under_runs_by_default(
     assert out.parent == Path("runs") and out.name.startswith("bench-quick-")
     assert bench_out(args, "quick") == out  # set once
     assert bench_out(Namespace(out=tmp_path / "b"), "quick") == tmp_path / "b"
+
+
+def test_a_forked_worker_reports_nothing() -> None:
+    import os
+
+    loud = Reporter(io.StringIO(), every_s=0.0)
+    with reporting(loud):
+        assert reporter() is loud
+        loud.pid = os.getpid() + 1  # as seen from a process forked after it was made
+        assert not reporter().active
