@@ -9,9 +9,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+from netguide.launch.cli.final import final_lines
+from netguide.launch.cli.progress import progress_args, reporter_of
 from netguide.launch.config.model import Config, dump_config, load_config
+from netguide.launch.deploy.capacity import check_processes
 from netguide.launch.missions import Entry, run_deployment, simulate_mission
 from netguide.launch.output.rundir import RunDir, default_out
+from netguide.launch.progress import reporting
 from netguide.launch.scenarios import build_problem
 
 log = logging.getLogger(__name__)
@@ -28,6 +32,7 @@ def _common(p: argparse.ArgumentParser) -> None:
         metavar="KEY.PATH=VALUE",
         help="override any config field, e.g. --set robots.count=50 (repeatable)",
     )
+    progress_args(p)
 
 
 def register(sub: Any) -> None:
@@ -50,19 +55,11 @@ def register(sub: Any) -> None:
     p.set_defaults(func=cmd_run)
 
 
-DEFAULT_RUN: dict[str, Any] = {
-    "mission": "navigate",
-    "roadmap": {"generator": "dense-grid"},
-    "sensors": {"count": 25},
-    "robots": {"count": 50, "scenario": "boundary", "on_arrival": "exit"},
-}
-
-
-def _load(
-    args: argparse.Namespace, defaults: dict[str, Any] | None = None
-) -> tuple[Config, Path | None]:
+def _load(args: argparse.Namespace) -> tuple[Config, Path | None]:
+    """The config of ``args``; with no file, the built-in default, which is the model's
+    defaults (an empty file gives the same)."""
     base = Path(args.config).resolve().parent if args.config else None
-    cfg = load_config(args.config, args.set, args.seed, defaults=None if args.config else defaults)
+    cfg = load_config(args.config, args.set, args.seed)
     return cfg, base
 
 
@@ -73,16 +70,28 @@ def simulate_to(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
 
 def _execute(args: argparse.Namespace, entry: Entry) -> int:
     """Load the config, run ``entry`` on it, print the one-line report; the exit status."""
-    cfg, base = _load(args, DEFAULT_RUN)
+    cfg, base = _load(args)
+    if entry is run_deployment:
+        _check_planned(cfg)
     out = args.out or default_out(cfg.mission)
     t0 = time.monotonic()
-    summary = entry(cfg, base, out)
+    with reporting(reporter_of(args)):
+        summary = entry(cfg, base, out)
     _report(summary, out, time.monotonic() - t0)
     status = _status(summary, out)
     page = out / "report.html"
     if page.is_file():
         print(f"page: {page}")
     return status
+
+
+def _check_planned(cfg: Config) -> None:
+    """Refuse at once a navigation with more processes than the machine can run (the
+    deployment checks its exact count again before it starts: docs/runtime.md, "Capacity")."""
+    robots = cfg.robots
+    if cfg.mission == "navigate" and robots.scen is None and robots.agents is None:
+        what = f"sensors.count {cfg.sensors.count} + robots.count {robots.count}"
+        check_processes(cfg.sensors.count + robots.count, what)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -134,7 +143,7 @@ def _report(summary: dict[str, Any], out: Path, wall: float) -> None:
         for k in keys
         if k in summary
     ]
-    print(f"{out}: " + " ".join(bits) + f" wall={wall:.1f}s")
+    final_lines(f"{out}: " + " ".join(bits) + f" wall={wall:.1f}s", out)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
