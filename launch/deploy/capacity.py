@@ -54,6 +54,13 @@ def _mem_available_mib(meminfo: Path = Path("/proc/meminfo")) -> float | None:
     return None
 
 
+def _kernel_int(path: Path) -> int | None:
+    try:
+        return int(path.read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def limits() -> list[Limit]:
     """Every bound this machine and the runtime put on the number of children."""
     out: list[Limit] = []
@@ -67,6 +74,11 @@ def limits() -> list[Limit]:
     if nproc != resource.RLIM_INFINITY and os.geteuid() != 0:
         n = max(0, nproc // CHILD_THREADS)
         out.append(Limit(n, f"RLIMIT_NPROC {nproc} at {CHILD_THREADS} threads per child"))
+    for name in ("pid_max", "threads-max"):  # every thread of every process takes a pid
+        cap = _kernel_int(Path("/proc/sys/kernel") / name)
+        if cap is not None:
+            n = max(0, cap // CHILD_THREADS)
+            out.append(Limit(n, f"kernel.{name} {cap} at {CHILD_THREADS} threads per child"))
     mib = _mem_available_mib()
     if mib is not None:
         n = int(mib // CHILD_MIB)
