@@ -2,9 +2,9 @@
 
 Checked before anything starts: every child is a Zenoh client of the orchestrator's router,
 so the router's session limit, the orchestrator's open-file limit (its sockets), the user's
-and the kernel's process limits (threads count) and the memory available bound the number of children. Each
-bound is derived from the machine and the runtime when the check runs; the per-child costs
-are the measured ones of docs/runtime.md, "Capacity".
+and the kernel's process limits (threads count) and the memory available bound the number
+of children. Each bound is derived from the machine and the runtime when the check runs; the
+per-child costs are the measured ones of docs/runtime.md, "Capacity".
 """
 
 from __future__ import annotations
