@@ -93,6 +93,7 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         #: the robots heard of in the neighbours' infos, told on in the next cycle's info
         self.relay: tuple[tuple[int, Report], ...] = ()
         self.pushes = {}
+        self.failed = {}
 
     def assume(self, frame: Mapping[int, int]) -> None:
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""

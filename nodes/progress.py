@@ -97,13 +97,13 @@ def push_target(
     *,
     mine: Rank,
     closer: bool,
-    avoid: int | None = None,
+    avoid: Collection[int] = (),
 ) -> int | None:
     """The occupied successor of ``v`` closest to the goal of ``dg`` whose robot ranks below
-    ``mine`` (``below``: vertex -> the rank of the robot on it), not ``avoid``; with ``closer``
-    only one closer to the goal than ``v``."""
+    ``mine`` (``below``: vertex -> the rank of the robot on it), not in ``avoid``; with
+    ``closer`` only one closer to the goal than ``v``."""
     return _closest(
-        roadmap, v, dg, lambda u: u in below and below[u] < mine and u != avoid, closer=closer
+        roadmap, v, dg, lambda u: u in below and below[u] < mine and u not in avoid, closer=closer
     )
 
 
@@ -124,6 +124,29 @@ def record_pushes(
     return out
 
 
+def failed_pushes(
+    own: Collection[Selection],
+    selections: Mapping[int, Selection],
+    occupied: Mapping[int, int],
+    *,
+    floor: int,
+) -> dict[int, int]:
+    """robot -> the vertex it pushed into whose robot cannot leave (PIBT's failed inheritance):
+    that robot carries at least the pusher's rank and stays with no way out (``follow=None``).
+    ``own``: the selections of this node's robots, ``selections``: every known robot's."""
+    out: dict[int, int] = {}
+    for sel in own:
+        if sel.target is not None or sel.follow is None or sel.priority[0] < floor:
+            continue
+        rid = occupied.get(sel.follow)
+        occ = None if rid is None else selections.get(rid)
+        if occ is None or occ.target is not None or occ.follow is not None:
+            continue
+        if occ.priority >= sel.priority:
+            out[sel.robot] = sel.follow
+    return out
+
+
 class Progress:
     """The progress rule's share of a node's cycle (mixed into the planner)."""
 
@@ -133,6 +156,14 @@ class Progress:
     s: CycleState
     #: robot -> the push on it recorded in the last cycle's check (own robots on own vertices)
     pushes: dict[int, Push]
+    #: robot -> (the vertex it stands on, the vertices its pushes from there failed into)
+    failed: dict[int, tuple[int, frozenset[int]]]
+
+    def pushes_failed(self, r: Report) -> frozenset[int]:
+        """The vertices ``r``'s pushes from where it stands failed into (tried again once every
+        other way has failed too)."""
+        got = self.failed.get(r.robot)
+        return got[1] if got is not None and got[0] == r.vertex else frozenset()
 
     def _rank_of(self, r: Report) -> Rank:
         return rank(self.roadmap, r, in_mode(self.roadmap, r, self.params.progress_after))
@@ -167,31 +198,58 @@ class Progress:
             if target is not None and target != push.pusher:
                 return target, None, mine
             taken.add(push.pusher)
-            dg = self._escape(r, push)
-            free = closest_free(rm, v, dg, taken, closer=False)
-            if free is not None:
-                return free, None, mine
-            way = push_target(rm, v, dg, below, mine=mine, closer=False, avoid=push.pusher)
-            return None, way, mine
+            target, way = self._way_out(r, push, taken, below, mine)
+            return target, way, mine
         dg = rm.dist_to(r.goal)
         if target is not None and dg[target] < dg[v]:
             return target, None, mine
         free = closest_free(rm, v, dg, taken, closer=True)
         if free is not None:
             return free, None, mine
-        way = push_target(rm, v, dg, below, mine=mine, closer=True)
-        return None, way if way is not None else follow, mine
+        failed = self.pushes_failed(r)
+        way = push_target(rm, v, dg, below, mine=mine, closer=True, avoid=failed)
+        if way is None and failed:  # every way failed: start over (and say so upstream)
+            self.failed.pop(r.robot, None)
+            return None, None, mine
+        if way is None and follow not in failed:
+            way = follow
+        return None, way, mine
+
+    def _way_out(
+        self, r: Report, push: Push, taken: Collection[int], below: Mapping[int, Rank], mine: Rank
+    ) -> tuple[int | None, int | None]:
+        """A pushed robot's move (``target``) or push on (``follow``): a free successor before
+        a push, both off the pusher's way first; the pusher's goal only when nothing else is
+        left (navigate.md "Progress")."""
+        rm = self.roadmap
+        v = r.vertex
+        assert v is not None
+        dg = self._escape(r, push)
+        last = 4 * rm.n  # the escape cost of the pusher's goal
+        free = closest_free(rm, v, dg, taken, closer=False)
+        failed = self.pushes_failed(r)
+        way = push_target(rm, v, dg, below, mine=mine, closer=False, avoid={push.pusher, *failed})
+        if free is not None and (dg[free] < last or way is None):
+            return free, None
+        if way is None and failed:  # every way failed: start over (and say so upstream)
+            self.failed.pop(r.robot, None)
+        return None, way
 
     def _escape(self, r: Report, push: Push) -> Dist:
-        """How a pushed robot ranks the ways out: off its pusher's way first (a vertex that
-        brings the pusher no closer to its goal), then closer to its own goal."""
-        dg = self.roadmap.dist_to(r.goal).astype(np.int64)
+        """How a pushed robot ranks the ways out: off the pusher's way
+        first (a vertex that brings the pusher no closer to its goal), then on it, the
+        pusher's goal last; among equals closer to its own goal."""
+        rm = self.roadmap
+        dg = rm.dist_to(r.goal).astype(np.int64)
         k = self.s.known.get(-push.rank[1])
         if k is None:
             return dg
-        dp = self.roadmap.dist_to(k.report.goal)
+        goal = k.report.goal
+        dp = rm.dist_to(goal)
         on_way = dp < dp[push.pusher]
-        return dg + on_way * (2 * self.roadmap.n)
+        cost = dg + on_way * (2 * rm.n)
+        cost[goal] = dg[goal] + 4 * rm.n
+        return cost
 
     def _record_pushes(self) -> None:
         """After the selections: the pushes on this node's robots, for the next cycle."""
@@ -202,3 +260,8 @@ class Progress:
             if v in self.own_vertices and rid in s.selections
         }
         self.pushes = record_pushes(list(s.selections.values()), occupants, floor=self.roadmap.n)
+        own = [sel for rid, sel in s.selections.items() if s.known[rid].owner == self.node]
+        for rid, u in failed_pushes(own, s.selections, s.occupied, floor=self.roadmap.n).items():
+            v = s.selections[rid].vertex
+            got = self.pushes_failed(s.known[rid].report)
+            self.failed[rid] = (v, got | {u})
