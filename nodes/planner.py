@@ -94,6 +94,7 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         self.relay: tuple[tuple[int, Report], ...] = ()
         self.pushes = {}
         self.failed = {}
+        self.last_own = {}
 
     def assume(self, frame: Mapping[int, int]) -> None:
         """Before the first cycle: robot -> the vertex it stands on (the fail-safe memory)."""

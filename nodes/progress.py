@@ -133,7 +133,8 @@ def failed_pushes(
 ) -> dict[int, int]:
     """robot -> the vertex it pushed into whose robot cannot leave (PIBT's failed inheritance):
     that robot carries at least the pusher's rank and stays with no way out (``follow=None``).
-    ``own``: the selections of this node's robots, ``selections``: every known robot's."""
+    ``own``: the selections of this node's robots, this cycle's and the last (the push is
+    inherited a cycle after it is made), ``selections``: every known robot's this cycle."""
     out: dict[int, int] = {}
     for sel in own:
         if sel.target is not None or sel.follow is None or sel.priority[0] < floor:
@@ -158,6 +159,8 @@ class Progress:
     pushes: dict[int, Push]
     #: robot -> (the vertex it stands on, the vertices its pushes from there failed into)
     failed: dict[int, tuple[int, frozenset[int]]]
+    #: this node's robots' selections in the last cycle
+    last_own: dict[int, Selection]
 
     def pushes_failed(self, r: Report) -> frozenset[int]:
         """The vertices ``r``'s pushes from where it stands failed into (tried again once every
@@ -260,8 +263,12 @@ class Progress:
             if v in self.own_vertices and rid in s.selections
         }
         self.pushes = record_pushes(list(s.selections.values()), occupants, floor=self.roadmap.n)
-        own = [sel for rid, sel in s.selections.items() if s.known[rid].owner == self.node]
-        for rid, u in failed_pushes(own, s.selections, s.occupied, floor=self.roadmap.n).items():
-            v = s.selections[rid].vertex
+        own = {rid: sel for rid, sel in s.selections.items() if s.known[rid].owner == self.node}
+        last = [sel for rid, sel in self.last_own.items() if rid in own]
+        tried = [*last, *own.values()]
+        for rid, u in failed_pushes(tried, s.selections, s.occupied, floor=self.roadmap.n).items():
+            v = own[rid].vertex
             got = self.pushes_failed(s.known[rid].report)
-            self.failed[rid] = (v, got | {u})
+            if u not in got:
+                self.failed[rid] = (v, got | {u})
+        self.last_own = own

@@ -1,0 +1,57 @@
+"""The progress rule's answers to its two hard cases (navigate.md "Progress"): two robots
+whose goals are neighbours no longer push each other off in turn, and a push into a dead end
+is given up for the pusher's other ways (PIBT's backtracking)."""
+
+from __future__ import annotations
+
+from helpers_nav import check, config, grid
+
+from netguide.launch.navigation.simulate import build_network, simulate_navigation
+from netguide.nodes.problem import Problem
+
+
+def test_two_robots_with_neighbouring_goals_do_not_push_each_other_off_in_turn():
+    """8x8 grid, 9 nodes, 16 robots parked on arrival (``bench faults``' ``grid8-9-16``), seed
+    3: robots 0 and 1 have the neighbouring goals 3 and 4 on the top row, the vertices below
+    them hold parked robots. Robot 1, home, pushed by robot 0 from the east, used to step onto
+    robot 0's goal and from there away west; back from the west it pushed robot 0 off again
+    (the cycle ran to the cap). Now it pushes the parked robot below it aside instead."""
+    from helpers_nav import run
+
+    cfg = config(
+        seed=3,
+        roadmap={"generator": "grid", "width": 8, "height": 8, "obstacles": 0.0},
+        sensors={"count": 9},
+        robots={"count": 16},
+        planner={},
+        limits={"max_cycles": 150, "stall_cycles": 150},
+    )
+    problem, _net, res = run(cfg)
+    check(problem, res)
+    assert problem.goals[0] == 3 and problem.goals[1] == 4
+    assert not res.stuck
+    assert res.frames[-1] == dict(enumerate(problem.goals))
+
+
+def test_a_push_into_a_dead_end_is_given_up_for_another_way():
+    """Robot 0 must pass through the corridor 1-3-5 held by the parked robots 1 and 3; robot
+    1 also has the dead end 2 beside it, held by robot 2. Pushed, robot 1 first pushes robot 2
+    (off robot 0's way), which cannot leave; without backtracking it pushed robot 2 for ever.
+
+        0 1 2 #        robots: 0 on 0 (goal 6), 1 on 1, 2 on 2, 3 on 3 (parked)
+        # 3 # #
+        4 5 6 7
+    """
+    rm = grid(3, 4, blocked=[(0, 1), (2, 1)])
+    problem = Problem(
+        roadmap=rm, starts=(0, 1, 2, 3), goals=(9, 1, 2, 3), queue=False, on_arrival="stay"
+    )
+    cfg = config(
+        sensors={"count": 2},
+        robots={"count": 4},
+        limits={"max_cycles": 80, "stall_cycles": 80},
+    )
+    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    check(problem, res)
+    assert not res.stuck
+    assert res.frames[-1] == dict(enumerate(problem.goals))
