@@ -14,7 +14,12 @@ reaches ``progress_after`` the robot is *in progress mode* until it is home:
   successor closest to its goal whose robot ranks below it (its ``follow``): a *push*;
 - the owner of a pushed robot's vertex records the push of highest rank; in the next cycle the
   pushed robot inherits that rank and must leave: max-plus's move if it has one (not back to
-  its pusher), else the free successor closest to its goal, else it pushes on in turn.
+  its pusher), else a free successor (off the pusher's way first), else it pushes on in turn;
+  onto the chain leader's goal only when nothing else is left;
+- a push whose robot carries the pusher's rank and still has no way out has failed (PIBT's
+  backtracking): the pusher's node sees it in that robot's selection and the pusher tries its
+  next way; a robot whose every way failed starts over and has no way out itself, so the
+  failure travels back up the chain one robot per cycle.
 
 A push moves the robot in the way; the pusher follows it into the vacated vertex in the same
 cycle by the confirmed acceleration (``nodes/follow.py``), and a chain of pushes closes up one
@@ -151,6 +156,7 @@ def failed_pushes(
 class Progress:
     """The progress rule's share of a node's cycle (mixed into the planner)."""
 
+    node: int
     roadmap: Roadmap
     params: PlannerParams
     own_vertices: frozenset[int]
@@ -210,13 +216,33 @@ class Progress:
         if free is not None:
             return free, None, mine
         failed = self.pushes_failed(r)
-        way = push_target(rm, v, dg, below, mine=mine, closer=True, avoid=failed)
+        way = push_target(
+            rm, v, self._detour(v, dg, taken), below, mine=mine, closer=True, avoid=failed
+        )
         if way is None and failed:  # every way failed: start over (and say so upstream)
             self.failed.pop(r.robot, None)
             return None, None, mine
         if way is None and follow not in failed:
             way = follow
         return None, way, mine
+
+    def _detour(self, v: int, dg: Dist, taken: Collection[int]) -> Dist:
+        """Distances that rank the robots a push could move, among equally close successors:
+        one away from its goal first, then one with a free successor of its own (a detour of
+        two moves), then the others."""
+        rm = self.roadmap
+        s = self.s
+        cost = dg.astype(np.int64) * 4
+        for u in rm.succ[v]:
+            rid = s.occupied.get(u)
+            if rid is None:
+                continue
+            rep = s.known[rid].report
+            if rep.vertex == rep.goal:
+                cost[u] += 2
+            if not any(w != v and w not in taken for w in rm.succ[u]):
+                cost[u] += 1
+        return cost
 
     def _way_out(
         self, r: Report, push: Push, taken: Collection[int], below: Mapping[int, Rank], mine: Rank
