@@ -265,9 +265,9 @@ class Progress:
         return None, way
 
     def _escape(self, r: Report, push: Push) -> Dist:
-        """How a pushed robot ranks the ways out: off the pusher's way
-        first (a vertex that brings the pusher no closer to its goal), then on it, the
-        pusher's goal last; among equals closer to its own goal."""
+        """How a pushed robot ranks the ways out: off the pusher's way first (a vertex that
+        brings the chain's leader no closer to its goal), then on it, the leader's goal last;
+        among equals closer to its own goal."""
         rm = self.roadmap
         dg = rm.dist_to(r.goal).astype(np.int64)
         k = self.s.known.get(-push.rank[1])
@@ -290,7 +290,7 @@ class Progress:
         }
         self.pushes = record_pushes(list(s.selections.values()), occupants, floor=self.roadmap.n)
         own = {rid: sel for rid, sel in s.selections.items() if s.known[rid].owner == self.node}
-        last = [sel for rid, sel in self.last_own.items() if rid in own]
+        last = [x for rid, x in self.last_own.items() if rid in own and x.vertex == own[rid].vertex]
         tried = [*last, *own.values()]
         for rid, u in failed_pushes(tried, s.selections, s.occupied, floor=self.roadmap.n).items():
             v = own[rid].vertex
