@@ -216,33 +216,13 @@ class Progress:
         if free is not None:
             return free, None, mine
         failed = self.pushes_failed(r)
-        way = push_target(
-            rm, v, self._detour(v, dg, taken), below, mine=mine, closer=True, avoid=failed
-        )
+        way = push_target(rm, v, dg, below, mine=mine, closer=True, avoid=failed)
         if way is None and failed:  # every way failed: start over (and say so upstream)
             self.failed.pop(r.robot, None)
             return None, None, mine
         if way is None and follow not in failed:
             way = follow
         return None, way, mine
-
-    def _detour(self, v: int, dg: Dist, taken: Collection[int]) -> Dist:
-        """Distances that rank the robots a push could move, among equally close successors:
-        one away from its goal first, then one with a free successor of its own (a detour of
-        two moves), then the others."""
-        rm = self.roadmap
-        s = self.s
-        cost = dg.astype(np.int64) * 4
-        for u in rm.succ[v]:
-            rid = s.occupied.get(u)
-            if rid is None:
-                continue
-            rep = s.known[rid].report
-            if rep.vertex == rep.goal:
-                cost[u] += 2
-            if not any(w != v and w not in taken for w in rm.succ[u]):
-                cost[u] += 1
-        return cost
 
     def _way_out(
         self, r: Report, push: Push, taken: Collection[int], below: Mapping[int, Rank], mine: Rank
