@@ -27,7 +27,7 @@ from netguide.nodes.failover import LiveNodes, Partitions
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import Action, MaxPlusBatch, Report, Status
 from netguide.nodes.reports import ReportDesk
-from netguide.nodes.shell_metrics import Accounting, CycleLog
+from netguide.nodes.shell_metrics import Accounting, CycleLog, PhaseTimer
 from netguide.nodes.world import World, load_world, world_bounds
 from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
@@ -198,14 +198,8 @@ class NodeShell(Accounting):
         opt_at = t0 + self.timing.budget
         if end is not None:
             opt_at = min(opt_at, end)
-        mark = clock.now()
-
-        def lap(phase: str) -> None:
-            nonlocal mark
-            now = clock.now()
-            cyc.phase_ms[phase] = cyc.phase_ms.get(phase, 0.0) + 1000.0 * (now - mark)
-            mark = now
-
+        timer = PhaseTimer(clock, cyc)
+        lap = timer.lap
         self._robot_liveliness()
         self.t.publish(k.ping(self.node), self.make(Ping, cycle=cycle, phase="ping"))
         got = self.reports.collect(cycle, self._deadline(end))
@@ -244,6 +238,7 @@ class NodeShell(Accounting):
         self.reports.predict(reports, verdicts, let_in, acted, leaves_at_goal=leaves_at_goal)
         if self.reports.expect is not None:  # and those it did not hear from, but may hold
             self.reports.expect |= p.mem.unheard()
+        timer.close()
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
 
     def _follow_partition(self) -> None:
@@ -300,6 +295,7 @@ class NodeShell(Accounting):
             out = p.on_maxplus(batches)
             rnd += 1
             self._send("maxplus", out, cycle, rnd)
+        cyc.rounds = rnd
 
     def _follow(
         self, cyc: CycleLog, cycle: int, end: float | None, lap: Callable[[str], None]

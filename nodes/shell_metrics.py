@@ -1,11 +1,15 @@
 """What a node's process shell measures and reports each cycle (runtime.md "Observability"):
 the time in each phase, deadline misses, messages and bytes by phase, drops by cause, and the
 running totals the orchestrator adds up. :class:`Accounting` is mixed into
-:class:`~netguide.nodes.shell.NodeShell`.
+:class:`~netguide.nodes.shell.NodeShell`; :class:`PhaseTimer` takes the per phase wall, CPU
+and run-queue times ``netguide profile`` reads (runtime.md "Profiling").
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import time
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
@@ -15,12 +19,15 @@ from netguide.nodes.failover import LiveNodes
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES
 from netguide.nodes.reports import ReportDesk
-from netguide.runtime.deadlines import Mailbox
+from netguide.runtime.deadlines import Clock, Mailbox
 from netguide.runtime.faults import fault_account
 from netguide.runtime.keys import Keys
 from netguide.runtime.screen import ScreenedQueue
 from netguide.runtime.transport import Transport
 from netguide.runtime.wire.messages import Heartbeat, MessageFactory, Metrics
+
+#: this thread's scheduler figures: CPU ns, ns runnable but waiting for a core, time slices
+SCHEDSTAT = "/proc/thread-self/schedstat"
 
 
 @dataclass
@@ -35,6 +42,59 @@ class CycleLog:
     #: messages robots sent this node, by phase, other than reports (``confirm``)
     reports_by: Counter[str] = field(default_factory=Counter)
     cut: bool = False
+    #: the max-plus exchange rounds of the cycle
+    rounds: int = 0
+    #: what ``Metrics.profile`` carries (:class:`PhaseTimer`)
+    profile: dict[str, float] = field(default_factory=dict)
+
+
+class PhaseTimer:
+    """The time of each phase of one cycle on the planning thread (runtime.md "Profiling"):
+    wall ms on the shell's clock, CPU ms of this thread (``cpu.<phase>``), ms it was runnable
+    but waited for a core (``runq.<phase>``, where ``/proc`` tells), the cycle's start as Unix
+    seconds (``start_s``) and the whole process's CPU ms (``process_cpu``, the Zenoh threads'
+    decoding included). The rest of a phase's wall time it waited for messages."""
+
+    def __init__(self, clock: Clock, cyc: CycleLog) -> None:
+        self.clock = clock
+        self.cyc = cyc
+        self._fd: int | None = None
+        with contextlib.suppress(OSError):
+            self._fd = os.open(SCHEDSTAT, os.O_RDONLY)
+        self.mark = clock.now()
+        self.cpu = time.thread_time()
+        self.process = time.process_time()
+        self.runq = self._runq()
+        cyc.profile["start_s"] = time.time()
+
+    def _runq(self) -> float:
+        if self._fd is None:
+            return 0.0
+        try:
+            return int(os.pread(self._fd, 96, 0).split()[1]) / 1e9
+        except (OSError, ValueError, IndexError):
+            self.close()
+            return 0.0
+
+    def lap(self, phase: str) -> None:
+        """The phase ``phase`` ended now (a phase may lap more than once: they add up)."""
+        now, cpu, runq = self.clock.now(), time.thread_time(), self._runq()
+        cyc, prof = self.cyc, self.cyc.profile
+        cyc.phase_ms[phase] = cyc.phase_ms.get(phase, 0.0) + 1000.0 * (now - self.mark)
+        prof[f"cpu.{phase}"] = prof.get(f"cpu.{phase}", 0.0) + 1000.0 * max(0.0, cpu - self.cpu)
+        if self._fd is not None:
+            prof[f"runq.{phase}"] = prof.get(f"runq.{phase}", 0.0) + 1000.0 * max(
+                0.0, runq - self.runq
+            )
+        self.mark, self.cpu, self.runq = now, cpu, runq
+
+    def close(self) -> None:
+        """The cycle ended: the process's CPU time, and the ``/proc`` file closed."""
+        self.cyc.profile["process_cpu"] = 1000.0 * max(0.0, time.process_time() - self.process)
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
+            self._fd = None
 
 
 class Accounting:
@@ -123,6 +183,11 @@ class Accounting:
             },
             busy_ms=max(0.0, 1000.0 * busy_s),
             account=self.account(),
+            profile={
+                **{k: max(0.0, v) for k, v in cyc.profile.items()},
+                "rounds": float(cyc.rounds),
+                "cut": float(cyc.cut),
+            },
         )
         self.last_metrics = metrics
         key = self.keys.metrics(self.name)

@@ -33,6 +33,8 @@ from netguide.launch.navigation.simulate import (
     terminal_progress,
 )
 from netguide.launch.output.account import summary_counts
+from netguide.launch.output.profile_log import NodeLog
+from netguide.launch.output.rundir import RunDir
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import Status
@@ -110,6 +112,8 @@ class Deployment(MissionDeployment):
         self.loop_s = 0.0
         #: called once every process is ready, before the first cycle (tests inject here)
         self.on_ready: Callable[[Deployment], None] | None = None
+        #: every node's metrics, cycle by cycle, for ``profile.csv``
+        self.node_log = NodeLog(network.neighbours)
 
     # -- children --------------------------------------------------------------------------
 
@@ -333,6 +337,7 @@ class Deployment(MissionDeployment):
             ib.acks.pop(cycle, None)
             frame = mon.close(cycle)
             records.append(aggregate(got, planning_ms))
+            self.node_log.add(cycle, got, planning_ms)
             self.outages.observe(cycle, [m.counts.get("dead_nodes", 0) for m in got.values()])
             changed = frame != mon.frames[-2]
             still = 0 if changed else still + 1
@@ -480,6 +485,7 @@ class Deployment(MissionDeployment):
             extra["failed"] = True
             extra["failure"] = self.failure
         processes = self.processes or (2 + len(self.nodes) + len(self.robots))
+        self.node_log.write(RunDir(self.out))
         summary = write_navigation(
             self.cfg,
             self.problem,

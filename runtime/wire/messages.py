@@ -42,6 +42,7 @@ Chunk = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.\-]+$", max_length=64)]
 ProcName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.\-]+/[A-Za-z0-9_.\-]+$", max_length=96)]
 Count = Annotated[int, Field(ge=0)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
+Ms = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 Vertex: TypeAlias = int
 RobotId: TypeAlias = int
 #: the values of ``netguide.nodes.protocol.Status``
@@ -272,13 +273,11 @@ class Metrics(Envelope):
     ``dropped: {cause: int}`` (this cycle), ``counts: {name: int}`` (planner figures:
     ``enforcements``, ``accelerations``, ``candidates``, ``edges``), ``busy_ms: float`` (wall
     time of the process's cycle), ``account`` (the running totals, :data:`Account`; phase
-    ``final``: the last totals, sent as the process stops).
-    """
+    ``final``: the last totals, sent as the process stops), ``profile: {name: float}`` (what
+    ``netguide profile`` reads, optional; names in docs/runtime.md "Profiling")."""
 
     kind: Literal["metrics"] = "metrics"
-    phase_ms: dict[Chunk, Annotated[float, Field(ge=0, allow_inf_nan=False)]] = Field(
-        default_factory=dict
-    )
+    phase_ms: dict[Chunk, Ms] = Field(default_factory=dict)
     iterations: Count = 0
     converged: bool = True
     settled: bool = True
@@ -289,6 +288,7 @@ class Metrics(Envelope):
     counts: dict[Chunk, Count] = Field(default_factory=dict)
     busy_ms: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
     account: Account = Field(default_factory=dict)
+    profile: dict[Chunk, Ms] = Field(default_factory=dict)
 
 
 @register
