@@ -8,6 +8,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from netguide.launch.bench.matrix import LOSS
+from netguide.launch.output.chart import Chart, line_svg
 
 
 def _mean(xs: Iterable[float | None]) -> float:
@@ -102,29 +103,14 @@ def loss_svg(rows: list[dict[str, Any]]) -> str:
     """Cycles to finish (mean over seeds) against the loss rate, one line per deployment and
     mode."""
     rates = (0.0, *LOSS)
-    series = loss_curve(rows)
-    finite = [v for vs in series.values() for v in vs if v == v]
-    top = max(finite, default=1.0) or 1.0
-    w, h, m = 480, 300, 40
-
-    def xy(p: float, v: float) -> str:
-        return f"{m + p / max(rates) * (w - 2 * m):.1f},{h - m - v / top * (h - 2 * m):.1f}"
-
-    colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"]
-    parts = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-size="11">',
-        f'<line x1="{m}" y1="{h - m}" x2="{w - m}" y2="{h - m}" stroke="black"/>',
-        f'<line x1="{m}" y1="{m}" x2="{m}" y2="{h - m}" stroke="black"/>',
-        f'<text x="{w / 2}" y="{h - 8}" text-anchor="middle">loss on every link</text>',
-        f'<text x="8" y="{m - 10}">cycles to finish (max {top:.0f})</text>',
-    ]
-    for p in rates:
-        x = xy(p, 0).split(",")[0]
-        parts.append(f'<text x="{x}" y="{h - m + 14}" text-anchor="middle">{p:.0%}</text>')
-    for i, (d, vs) in enumerate(series.items()):
-        c = colours[i % len(colours)]
-        pts = " ".join(xy(p, v) for p, v in zip(rates, vs, strict=True) if v == v)
-        parts.append(f'<polyline fill="none" stroke="{c}" stroke-width="2" points="{pts}"/>')
-        parts.append(f'<text x="{w - m - 140}" y="{m + 14 * i}" fill="{c}">{d}</text>')
-    parts.append("</svg>")
-    return "\n".join(parts) + "\n"
+    series = {
+        name: [(p, v) for p, v in zip(rates, vs, strict=True) if v == v]
+        for name, vs in loss_curve(rows).items()
+    }
+    chart = Chart(
+        series,
+        x_label="loss on every link",
+        y_label="cycles to finish",
+        x_ticks=[(p, f"{p:.0%}") for p in rates],
+    )
+    return line_svg(chart)

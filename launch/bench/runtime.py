@@ -6,10 +6,12 @@
   processes sharing them) summed over the children, and of the fork server;
 - fan-out: ``ctl/tick`` to all ``N`` children and their ``N`` heartbeats back, rounds per
   second and messages delivered per second;
-- point to point: one client publishing to another through the router (BLOCK), messages/s.
+- point to point: one client publishing to another through the router (BLOCK), messages/s;
+- the network floor (:func:`network_floor`): one client's message to another through the
+  router and straight back, half the round trip (one hop, the codec included), median ms.
 
-:func:`measure` returns the figures as a dict (for ``netguide bench runtime``); :func:`main`
-prints them.
+:func:`measure` returns the figures as a dict (for ``netguide bench runtime --children``);
+:func:`main` prints them. The scaling table of whole runs is :mod:`netguide.launch.bench.scaling`.
 """
 
 from __future__ import annotations
@@ -17,7 +19,9 @@ from __future__ import annotations
 import argparse
 import json
 import queue
+import statistics
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -92,6 +96,46 @@ def measure(children: int = 125, rounds: int = 200, messages: int = 20000) -> di
             a.close()
             b.close()
     return out
+
+
+def network_floor(hops: int = 1000) -> float:
+    """One hop through a local router in ms: the median of half a round trip of a small
+    message from one client session to another and back (each way encoded and decoded)."""
+    run = "floor"
+    keys = Keys(run)
+    with Router() as router:
+        a = ZenohTransport.open(router.client_spec(), "node/1", run)
+        b = ZenohTransport.open(router.client_spec(), "node/2", run)
+        try:
+            at_b = b.subscribe(keys.inbox_expr(2))
+            at_a: queue.Queue[Delivery] = a.subscribe(keys.inbox_expr(1))
+            there, back = keys.inbox(2, 1, "info"), keys.inbox(1, 2, "info")
+            if not (a.wait_matching(there, 30) and b.wait_matching(back, 30)):
+                raise RuntimeError("the floor's subscribers never matched")
+            reply = MessageFactory(run, "node/2")(Ping, cycle=0, phase="info")
+
+            def echo() -> None:
+                for _ in range(hops + 1):
+                    at_b.get(timeout=30)
+                    b.publish(back, reply)
+
+            th = threading.Thread(target=echo, daemon=True)
+            th.start()
+            make = MessageFactory(run, "node/1")
+            a.publish(there, make(Ping, cycle=0, phase="info"))  # a first one to warm up
+            at_a.get(timeout=30)
+            rtt = []
+            for c in range(hops):
+                msg = make(Ping, cycle=c, phase="info")
+                t0 = time.perf_counter()
+                a.publish(there, msg)
+                at_a.get(timeout=30)
+                rtt.append(time.perf_counter() - t0)
+            th.join(30)
+        finally:
+            a.close()
+            b.close()
+    return 1000.0 * statistics.median(rtt) / 2
 
 
 def main(argv: Sequence[str] | None = None) -> int:

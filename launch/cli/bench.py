@@ -33,10 +33,17 @@ def register(sub: Any) -> None:
     rt = bsub.add_parser(
         "runtime",
         help="profile the multi-process runtime as the number of processes grows",
-        description="Start-up time, cycle latency, messages/s and memory per process.",
+        description="The scaling table: one `netguide run` per row of --grid (seed: robots 25 "
+        "-> 250 and sensors 16 -> 64 on the seed's environments; tiny: two small grids), "
+        "start-up, planning p50/p95, messages/s, bytes per cycle, PSS; writes "
+        "bench-runtime.csv, bench.md and planning.svg. --children N ...: also the probe "
+        "figures (start-up, memory, fan-out) of N bare children.",
     )
     rt.add_argument("--out", type=Path, default=Path("bench-runtime"))
-    rt.add_argument("--children", type=int, nargs="*", default=[25, 75, 125])
+    rt.add_argument("--grid", default="seed", choices=["seed", "tiny", "none"])
+    rt.add_argument("--cycles", type=int, default=12, help="cycles per run (the first ones)")
+    rt.add_argument("--seed", type=int, default=1)
+    rt.add_argument("--children", type=int, nargs="*", default=[])
     rt.set_defaults(func=cmd_runtime)
     fl = bsub.add_parser(
         "faults",
@@ -297,13 +304,28 @@ def _schedules(args: argparse.Namespace) -> int:
 
 def cmd_runtime(args: argparse.Namespace) -> int:
     from netguide.launch.bench.runtime import measure
+    from netguide.launch.bench.scaling import bench, line
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    results = []
+    if args.cycles < 1:
+        raise InputError(f"--cycles: {args.cycles} is not a positive count")
     for n in args.children:
         if n < 1:
             raise InputError(f"--children: {n} is not a positive count")
-        results.append(measure(n))
-    (args.out / "bench-runtime.json").write_text(json.dumps(results, indent=2, default=str) + "\n")
-    print(json.dumps(results, indent=2, default=str))
+    args.out.mkdir(parents=True, exist_ok=True)
+    if args.grid != "none":
+        rows = bench(
+            args.grid,
+            args.out,
+            cycles=args.cycles,
+            seed=args.seed,
+            progress=lambda r: print(line(r)),
+        )
+        if any(r.get("error") for r in rows):
+            return 1
+    if args.children:
+        results = [measure(n) for n in args.children]
+        (args.out / "bench-runtime.json").write_text(
+            json.dumps(results, indent=2, default=str) + "\n"
+        )
+        print(json.dumps(results, indent=2, default=str))
     return 0

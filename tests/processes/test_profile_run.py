@@ -44,3 +44,22 @@ def test_a_run_profiles(tmp_path: Path, capsys) -> None:
     assert fig["maxplus"]["messages"] == summary["messages"]["maxplus"]
     assert main(["profile", str(out)]) == 0
     assert "held everyone up" in capsys.readouterr().out
+
+
+@pytest.mark.timeout(180)
+def test_the_runtime_bench_writes_its_table_and_plot(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "bench"
+    assert main(["bench", "runtime", "--grid", "tiny", "--cycles", "3", "--out", str(out)]) == 0
+    assert capsys.readouterr().out.count("planning p50") == 2
+    with (out / "bench-runtime.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["sensors"], r["robots"]) for r in rows] == [("4", "2"), ("4", "4")]
+    for r in rows:
+        assert r["error"] == "" and int(r["cycles"]) == 3 and int(r["processes"]) >= 6
+        assert float(r["planning_p95_ms"]) >= float(r["planning_p50_ms"]) > 0
+    floor = json.loads((out / "floor.json").read_text())["one_hop_ms"]
+    assert 0 < floor < float(rows[0]["planning_p50_ms"])
+    svg = (out / "planning.svg").read_text()
+    assert svg.startswith("<svg") and "tiny: x = robots" in svg and "network floor" in svg
+    assert "seed dense-grid 25/100: 2.07 s" in svg
+    assert "| tiny | 4 | 4 |" in (out / "bench.md").read_text()
