@@ -40,7 +40,11 @@ def register(sub: Any) -> None:
         "figures (start-up, memory, fan-out) of N bare children.",
     )
     rt.add_argument("--out", type=Path, default=Path("bench-runtime"))
-    rt.add_argument("--grid", default="seed", choices=["seed", "tiny", "none"])
+    rt.add_argument(
+        "--grid",
+        choices=["seed", "tiny", "none"],
+        help="the rows (default: seed, or none when --children is given)",
+    )
     rt.add_argument("--cycles", type=int, default=12, help="cycles per run (the first ones)")
     rt.add_argument("--seed", type=int, default=1)
     rt.add_argument("--children", type=int, nargs="*", default=[])
