@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -88,8 +90,9 @@ def render(fig: dict[str, Any], *, nodes: int = 8) -> list[str]:
 
 def cmd_profile(args: argparse.Namespace) -> int:
     fig = profile(load(args.run_dir))
-    if args.json:
-        print(json.dumps(fig, indent=2))
-    else:
-        print("\n".join(render(fig, nodes=args.nodes)))
+    text = json.dumps(fig, indent=2) if args.json else "\n".join(render(fig, nodes=args.nodes))
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:  # the reader stopped early (``| head``): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
