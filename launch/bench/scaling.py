@@ -127,7 +127,8 @@ def line(r: dict[str, Any]) -> str:
     """One row as a progress line."""
     what = f"{r['env']} {r['sensors']}/{r['robots']}"
     if r.get("error"):
-        return f"{what}: failed: {r['error']}"
+        skipped = r["error"].startswith("skipped")
+        return f"{what}: {'' if skipped else 'failed: '}{r['error']}"
     return (
         f"{what}: {r['processes']} processes, start-up {r['startup_s']} s, planning p50 "
         f"{r['planning_p50_ms']} ms p95 {r['planning_p95_ms']} ms, {r['messages_per_s']} msgs/s, "
@@ -196,11 +197,13 @@ def bench(
     *,
     cycles: int = 12,
     seed: int = 1,
+    max_processes: int | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the rows of ``grid`` one after the other; write ``bench-runtime.csv``,
-    ``bench.md`` and ``planning.svg`` into ``out`` (after every row, so a stopped bench
-    keeps what it measured)."""
+    """Run the rows of ``grid`` one after the other (a row of more than ``max_processes``
+    processes is listed as skipped); write ``bench-runtime.csv``, ``bench.md`` and
+    ``planning.svg`` into ``out`` (after every row, so a stopped bench keeps what it
+    measured)."""
     from netguide.launch.bench.runtime import network_floor
 
     out.mkdir(parents=True, exist_ok=True)
@@ -208,7 +211,18 @@ def bench(
     rows: list[dict[str, Any]] = []
     for row in GRIDS[grid]:
         name = f"{row.env}-{row.sensors}-{row.robots}"
-        rows.append(run_row(row, cycles=cycles, seed=seed, out=out / "runs" / name))
+        procs = row.sensors + row.robots + 2
+        if max_processes is not None and procs > max_processes:
+            rows.append(
+                {
+                    "env": row.env,
+                    "sensors": row.sensors,
+                    "robots": row.robots,
+                    "error": f"skipped: {procs} processes > --max-processes {max_processes}",
+                }
+            )
+        else:
+            rows.append(run_row(row, cycles=cycles, seed=seed, out=out / "runs" / name))
         if progress is not None:
             progress(rows[-1])
         buf = io.StringIO()

@@ -47,6 +47,9 @@ def register(sub: Any) -> None:
     )
     rt.add_argument("--cycles", type=int, default=12, help="cycles per run (the first ones)")
     rt.add_argument("--seed", type=int, default=1)
+    rt.add_argument(
+        "--max-processes", type=int, help="skip the rows of more processes (a loaded machine)"
+    )
     rt.add_argument("--children", type=int, nargs="*", default=[])
     rt.set_defaults(func=cmd_runtime)
     fl = bsub.add_parser(
@@ -316,15 +319,17 @@ def cmd_runtime(args: argparse.Namespace) -> int:
         if n < 1:
             raise InputError(f"--children: {n} is not a positive count")
     args.out.mkdir(parents=True, exist_ok=True)
-    if args.grid != "none":
+    grid = args.grid or ("none" if args.children else "seed")
+    if grid != "none":
         rows = bench(
-            args.grid,
+            grid,
             args.out,
             cycles=args.cycles,
             seed=args.seed,
-            progress=lambda r: print(line(r)),
+            max_processes=args.max_processes,
+            progress=lambda r: print(line(r), flush=True),
         )
-        if any(r.get("error") for r in rows):
+        if any(r.get("error") and not r["error"].startswith("skipped") for r in rows):
             return 1
     if args.children:
         results = [measure(n) for n in args.children]
