@@ -78,11 +78,7 @@ def _execute(args: argparse.Namespace, entry: Entry) -> int:
     with reporting(reporter_of(args)):
         summary = entry(cfg, base, out)
     _report(summary, out, time.monotonic() - t0)
-    status = _status(summary, out)
-    page = out / "report.html"
-    if page.is_file():
-        print(f"page: {page}")
-    return status
+    return _status(summary, out)
 
 
 def _check_planned(cfg: Config) -> None:

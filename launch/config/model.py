@@ -21,7 +21,9 @@ class _Strict(BaseModel):
 
 
 class RoadmapConfig(_Strict):
-    """``generator`` (seeded by the run's seed) or ``file`` (.map, node-link .json, .graphml)."""
+    """``generator`` (seeded by the run's seed) or ``file`` (.map, node-link .json, .graphml);
+    with neither, the ``dense-grid`` generator (so ``--set roadmap.width=48`` on the built-in
+    config keeps its generator)."""
 
     generator: Literal["dense-grid", "sparse-random", "sparse-urban", "grid"] | None = None
     file: str | None = None
@@ -32,8 +34,10 @@ class RoadmapConfig(_Strict):
 
     @model_validator(mode="after")
     def _one_source(self) -> RoadmapConfig:
-        if (self.generator is None) == (self.file is None):
-            raise ValueError("give exactly one of roadmap.generator and roadmap.file")
+        if self.generator is not None and self.file is not None:
+            raise ValueError("give only one of roadmap.generator and roadmap.file")
+        if self.generator is None and self.file is None:
+            self.generator = "dense-grid"
         return self
 
 

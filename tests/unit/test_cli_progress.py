@@ -162,6 +162,14 @@ def test_the_resolved_config_leaves_out_the_alternatives_not_selected(tmp_path: 
     assert yaml.safe_load(dump_config(mapped))["roadmap"] == {"file": "x.map"}
 
 
+def test_a_roadmap_override_keeps_the_default_generator() -> None:
+    cfg = load_config(None, ["roadmap.width=20"])
+    assert cfg.roadmap.generator == "dense-grid" and cfg.roadmap.width == 20
+    assert load_config(None, ["roadmap.file=x.map"]).roadmap.generator is None
+    with pytest.raises(InputError, match="only one of roadmap.generator and roadmap.file"):
+        load_config(None, ["roadmap.file=x.map", "roadmap.generator=grid"])
+
+
 # -- bench folders ---------------------------------------------------------------------------
 
 
