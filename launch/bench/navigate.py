@@ -49,12 +49,15 @@ PAPER_ENVS: dict[str, dict[str, Any]] = {
         # two-way traffic on a roadmap of mean degree 4: opposite flows keep apart, and a robot
         # waits a few cycles rather than back away (on the dense grid and on the MAPF suite
         # keep_right and follow_waits cost more than they gain)
+        # and the progress rule is off: robots exit at their goals, and with the rule on 2 of
+        # seeds 1-5 got stuck (docs/bench.md "The paper suite")
         "planner": {
             "keep_right": 1.0,
             "follow_waits": True,
             "stay_payoff": "wait",
             "stay_cost": 6.0,
             "stay_patience": 3,
+            "progress_after": None,
         },
     },
 }
