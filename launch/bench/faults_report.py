@@ -8,7 +8,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from netguide.launch.bench.matrix import LOSS
-from netguide.launch.output.chart import Chart, line_svg
+from netguide.launch.output.charts import Chart, line_svg
 
 
 def _mean(xs: Iterable[float | None]) -> float:

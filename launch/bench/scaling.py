@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.bench.navigate import SEED_PLANNING_S, Options, paper_jobs
-from netguide.launch.output.chart import Chart, line_svg
+from netguide.launch.output.charts import Chart, line_svg
 
 log = logging.getLogger(__name__)
 
