@@ -435,6 +435,7 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[NodeShell, Transport]]:
     timing = Timing(
         phase_timeout=float(tm.get("phase_timeout_ms", 2000.0)) / 1000.0,
         budget=float(tm.get("budget_ms", 1500.0)) / 1000.0,
+        ready_timeout=float(cfg.get("ready_s", Timing.ready_timeout)),
     )
     transport = child_transport(cfg, proc_name("node", node))
     try:
@@ -455,6 +456,7 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[NodeShell, Transport]]:
 
 def main(cfg: dict[str, Any]) -> None:
     """The node process: ``cfg`` = ``{"spec", "run", "id", "world" | "config", "timing":
-    {"phase_timeout_ms", "budget_ms"}, "initial": [robot ids] | None, "faults", "seed"}``."""
+    {"phase_timeout_ms", "budget_ms"}, "initial": [robot ids] | None, "faults", "seed",
+    "ready_s"}``."""
     with opened(cfg) as (shell, _):
         shell.serve()

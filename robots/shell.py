@@ -65,6 +65,9 @@ log = logging.getLogger(__name__)
 
 #: deliveries queued per sender at most (a node sends a robot a ping and an action a cycle)
 QUEUED_PER_SENDER = 64
+#: seconds the robot waits for its node's subscription when the orchestrator names no bound
+#: (``cfg["ready_s"]``, which grows with the deployment: docs/runtime.md "Scale on one host")
+READY_S = 60.0
 
 
 class RobotShell:
@@ -76,7 +79,7 @@ class RobotShell:
         *,
         run: str,
         state: RobotState,
-        ready_timeout: float = 60.0,
+        ready_timeout: float = READY_S,
         bounds: Bounds | None = None,
         faults: Sequence[object] = (),
         seed: int = 0,
@@ -404,6 +407,7 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[RobotShell, Transport]]:
             bounds=world_bounds(world, cfg.get("max_cycles")),
             faults=parse_faults(cfg.get("faults") or []),
             seed=int(cfg.get("seed", 0)),
+            ready_timeout=float(cfg.get("ready_s", READY_S)),
         )
         shell.open()
         yield shell, transport

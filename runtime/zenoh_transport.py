@@ -1,6 +1,8 @@
 """The :class:`~netguide.runtime.transport.Transport` on a Zenoh session (runtime.md, "Transport").
 
-Publishers use congestion control BLOCK; the subscriber callbacks only decode and enqueue.
+Puts go through the session on declared key expressions, with congestion control BLOCK (no
+standing Zenoh publishers: see :meth:`ZenohTransport._keyexpr`); the subscriber callbacks only
+decode and enqueue.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ class ZenohTransport(Transport):
         self._owns = owns_session
         self._express = express
         self._lock = threading.Lock()
-        self._publishers: dict[str, Any] = {}
+        self._keyexprs: dict[str, Any] = {}
         self._entities: list[Any] = []
         self._subs: dict[tuple[str, int], list[Any]] = {}
         self._closed = False
@@ -66,26 +68,33 @@ class ZenohTransport(Transport):
         if self._closed:
             raise RuntimeError(f"transport {self.name} is closed")
 
-    def _publisher(self, key: str) -> Any:
-        pub = self._publishers.get(key)
-        if pub is None:
+    def _keyexpr(self, key: str) -> Any:
+        """The declared key expression of ``key`` (wire-optimised, declared once).
+
+        Publishing does not declare a Zenoh publisher: a publisher of a client session is a
+        standing *interest* in the router, which the router matches against every subscriber
+        declared afterwards, and every new interest against every subscriber declared before.
+        With hundreds of processes declaring both at start-up that matching is quadratic and
+        stalls the router (docs/runtime.md "Scale on one host"). A put through the session
+        always reaches the router, which routes it to the subscribers it has."""
+        ke = self._keyexprs.get(key)
+        if ke is None:
             with self._lock:
                 self._live()
-                pub = self._publishers.get(key)
-                if pub is None:
-                    pub = self.session.declare_publisher(
-                        key,
-                        congestion_control=self._zenoh.CongestionControl.BLOCK,
-                        express=self._express,
-                    )
-                    self._publishers[key] = pub
-        return pub
+                ke = self._keyexprs.get(key)
+                if ke is None:
+                    ke = self._keyexprs[key] = self.session.declare_keyexpr(key)
+        return ke
 
     def declare_publisher(self, key: str) -> None:
-        self._publisher(key)
+        self._keyexpr(key)
 
     def wait_matching(self, key: str, timeout: float) -> bool:
-        pub = self._publisher(key)
+        """Whether a subscriber matches ``key`` within ``timeout``: a publisher declared for
+        the wait only (its interest goes with it)."""
+        with self._lock:
+            self._live()
+            pub = self.session.declare_publisher(key)
         changes: queue.Queue[bool] = queue.Queue()
 
         def on_change(status: Any) -> None:
@@ -107,10 +116,16 @@ class ZenohTransport(Transport):
                     continue
         finally:
             listener.undeclare()
+            pub.undeclare()
 
     def publish_bytes(self, key: str, payload: bytes) -> None:
         self._live()
-        self._publisher(key).put(bytes(payload))
+        self.session.put(
+            self._keyexpr(key),
+            bytes(payload),
+            congestion_control=self._zenoh.CongestionControl.BLOCK,
+            express=self._express,
+        )
 
     def _callback(self, sink: queue.Queue[Delivery]) -> Callable[[Any], None]:
         def on_sample(sample: Any) -> None:
@@ -183,8 +198,9 @@ class ZenohTransport(Transport):
             if self._closed:
                 return
             self._closed = True
-            entities = list(self._publishers.values()) + self._entities
-            self._publishers.clear()
+            entities = list(self._entities)
+            keyexprs = list(self._keyexprs.values())
+            self._keyexprs.clear()
             self._entities.clear()
             self._subs.clear()
         for e in reversed(entities):
@@ -192,5 +208,10 @@ class ZenohTransport(Transport):
                 e.undeclare()
             except self._zenoh.ZError as err:  # already gone with a closed session
                 log.debug("%s: undeclare: %s", self.name, err)
+        for ke in keyexprs:
+            try:
+                self.session.undeclare(ke)
+            except self._zenoh.ZError as err:
+                log.debug("%s: undeclare key: %s", self.name, err)
         if self._owns and not self.session.is_closed():
             self.session.close()

@@ -15,6 +15,7 @@ to record (:meth:`~MissionDeployment.write`).
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import os
 import queue
@@ -35,13 +36,45 @@ from netguide.runtime.access import Gate, Security
 from netguide.runtime.backoff import Backoff
 from netguide.runtime.faults import LINK_KINDS, FaultSpec, FaultyTransport, process_actions
 from netguide.runtime.keys import Keys
+from netguide.runtime.session import DEFAULT_LEASE_MS
 from netguide.runtime.wire.messages import MessageFactory, Stop
 from netguide.runtime.zenoh_transport import ZenohTransport
 
 log = logging.getLogger(__name__)
 
-#: wall seconds every process of a stage has to show its liveliness token
+#: wall seconds every process of a stage has to show its liveliness token, at the least
 READY_TIMEOUT_S = 120.0
+#: and this much more for every child of the deployment: the router's work on the sessions'
+#: declarations grows faster than their number (docs/runtime.md "Scale on one host")
+READY_PER_CHILD_S = 0.5
+
+
+def _what(stage: Sequence[Child]) -> str:
+    """What a stage's children are, for the progress line: ``nodes``, ``robots``, ..."""
+    roles = sorted({_role_id(c.name)[0] for c in stage})
+    return " and ".join(f"{r}s" for r in roles) or "processes"
+
+
+#: the session lease grows by this much for every child past the first 200: a router busy
+#: with a large start-up's declarations reads its sessions' keep-alives late, and a lease that
+#: expires then closes sessions that are alive (docs/runtime.md "Scale on one host")
+LEASE_PER_CHILD_MS = 10
+LEASE_FREE_CHILDREN = 200
+
+
+def lease_ms(children: int) -> int:
+    """The Zenoh session lease of a deployment of ``children`` children (router and
+    clients): :data:`~netguide.runtime.session.DEFAULT_LEASE_MS` up to 200 children."""
+    extra = LEASE_PER_CHILD_MS * max(0, children - LEASE_FREE_CHILDREN)
+    return DEFAULT_LEASE_MS + extra
+
+
+def ready_timeout_s(children: int) -> float:
+    """How long a deployment of ``children`` children has for each readiness wait: a
+    stage's tokens, a child's own wait for its peers' subscriptions (``cfg["ready_s"]``)."""
+    return READY_TIMEOUT_S + READY_PER_CHILD_S * max(0, children)
+
+
 #: wall seconds the children have, in all, to exit after ``ctl/stop``
 STOP_TIMEOUT_S = 15.0
 
@@ -85,6 +118,7 @@ def control_session(
     faults: Sequence[FaultSpec] = (),
     seed: int = 0,
     gate: Gate | None = None,
+    lease_ms: int = DEFAULT_LEASE_MS,
 ) -> Iterator[tuple[dict[str, Any], Any]]:
     """The deployment's router on 127.0.0.1 and the orchestrator's session on it: liveliness
     tokens (of ``alive_role``, or every role) to ``ready_q`` (with history) and ``q``, robot
@@ -95,7 +129,7 @@ def control_session(
     "Security"); the spec yielded is anonymous, :meth:`Gate.spec_for` gives a child its own."""
     if gate is None:
         gate = Gate(Security(auth=False, acl=False), keys, ())
-    with gate.router() as router:
+    with gate.router(lease_ms=lease_ms) as router:
         spec = router.client_spec().to_dict()
         orch: Any = ZenohTransport.on_router(router, "orchestrator/0", run_id)
         if any(f.kind in LINK_KINDS for f in faults):
@@ -193,6 +227,8 @@ class MissionDeployment(ABC):
         self.sup: Supervisor | None = None
         self.orch: Any = None
         self.spec: dict[str, Any] = {}
+        #: each readiness wait's bound (:func:`ready_timeout_s` of the deployment's size)
+        self.ready_s = READY_TIMEOUT_S
         #: every child forked so far, by name
         self.children: dict[str, Child] = {}
         self.gate: Gate | None = None
@@ -282,9 +318,9 @@ class MissionDeployment(ABC):
             raise RuntimeError("no supervisor")
         self.children[child.name] = child
         role, ident = child.name.split("/")
-        cfg = child.cfg
+        cfg = {**child.cfg, "ready_s": self.ready_s}
         if self.gate is not None:  # its own credentials, in memory through the fork server
-            cfg = {**cfg, "spec": self.gate.spec_for(self.spec, child.name)}
+            cfg["spec"] = self.gate.spec_for(self.spec, child.name)
         self.sup.spawn(child.name, child.target, cfg, log_path=self.logs / f"{role}-{ident}.log")
 
     def sample_memory(self) -> None:
@@ -343,6 +379,10 @@ class MissionDeployment(ABC):
                 self.exited_early(item)
         reporter().step(f"starting: {done}/{total} processes forked", force=done == total)
 
+    def _ready(self, n: int, *, total: int, what: str) -> None:
+        """The progress line while a stage shows its tokens."""
+        reporter().step(f"starting: {n}/{total} {what} ready", force=n == total)
+
     def _start(self, t_begin: float) -> None:
         sup = self.sup
         if sup is None:
@@ -357,7 +397,12 @@ class MissionDeployment(ABC):
                     done += 1
                     self._forked(done, total)
                 want = {self.keys.alive(*_role_id(child.name)) for child in stage}
-                sup.wait_ready(self.ready_q, want, READY_TIMEOUT_S)
+                sup.wait_ready(
+                    self.ready_q,
+                    want,
+                    self.ready_s,
+                    on_ready=functools.partial(self._ready, total=len(want), what=_what(stage)),
+                )
         except ChildExited as err:
             self.exited_early(err.event)
         except NotReady as err:
@@ -373,6 +418,7 @@ class MissionDeployment(ABC):
         principals = self.principals()
         planned = self.describe_planned(principals)
         check_processes(len(principals), planned)
+        self.ready_s = ready_timeout_s(len(principals))
         reporter().note(f"starting {len(principals)} processes ({planned})")
         self.logs.mkdir(parents=True, exist_ok=True)
         self.gate = Gate(self.security, self.keys, principals)
@@ -386,6 +432,7 @@ class MissionDeployment(ABC):
             faults=self.faults if self.faulty_control else (),
             seed=self.seed,
             gate=self.gate,
+            lease_ms=lease_ms(len(principals)),
         ) as session:
             self.spec, self.orch = session
             with Supervisor(preload=self.preload) as sup:

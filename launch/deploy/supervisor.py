@@ -353,11 +353,16 @@ class Supervisor:
         return self.spawn(name, child.target, child.cfg, log_path=child.log, env=child.env)
 
     def wait_ready(
-        self, q: queue.Queue[Any], expected: Collection[str], timeout: float
+        self,
+        q: queue.Queue[Any],
+        expected: Collection[str],
+        timeout: float,
+        on_ready: Callable[[int], None] | None = None,
     ) -> set[str]:
         """Consume ``q`` (fed by a liveliness subscription and :meth:`watch_exits`) until a
         token has appeared for every key in ``expected``; return them. Raise
-        :class:`ChildExited` if a child exits first, :class:`NotReady` on timeout."""
+        :class:`ChildExited` if a child exits first, :class:`NotReady` on timeout.
+        ``on_ready(n)`` is told how many of ``expected`` are up after each change."""
         from netguide.runtime.transport import LivelinessEvent
 
         want = set(expected)
@@ -378,6 +383,8 @@ class Supervisor:
                     alive.add(item.key)
                 else:
                     alive.discard(item.key)
+                if on_ready is not None and item.key in want:
+                    on_ready(len(want & alive))
         return want
 
     # -- shutdown ------------------------------------------------------------------------------

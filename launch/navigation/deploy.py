@@ -164,14 +164,14 @@ class Deployment(MissionDeployment):
     def after_ready(self) -> None:
         """Wait for every robot's initial state, asking the missing ones again with a bounded
         back-off (docs/runtime.md, "Loss-tolerant control")."""
-        end = time.perf_counter() + READY_TIMEOUT_S
+        end = time.perf_counter() + self.ready_s
         backoff = Backoff()
         while self.monitor.initial_missing():
             if not self.pump(min(backoff.due(), end)):
                 if time.perf_counter() >= end:
                     self.fail(
                         f"no initial state from robots {sorted(self.monitor.initial_missing())}"
-                        f" within {READY_TIMEOUT_S:.0f} s"
+                        f" within {self.ready_s:.0f} s"
                     )
                 missing = sorted(self.monitor.initial_missing())
                 self.orch.publish(
