@@ -43,6 +43,9 @@ def test_a_piped_run_prints_its_start_progress_and_pointers(tmp_path: Path) -> N
     assert p.returncode == 0, p.stderr
     err = p.stderr.splitlines()
     assert "starting 8 processes (4 nodes, 4 robots)" in err
+    ready = [ln for ln in err if re.fullmatch(r"starting: \d/4 (node|robot)s ready  .*", ln)]
+    assert any(ln.startswith("starting: 4/4 nodes ready") for ln in ready), p.stderr
+    assert any(ln.startswith("starting: 4/4 robots ready") for ln in ready), p.stderr
     cycles = [
         ln for ln in err if re.fullmatch(r"cycle \d+/\d+  arrived \d/4  .* elapsed \d+ s", ln)
     ]
