@@ -10,22 +10,18 @@ from typing import Any
 CELL_KEYS = ("group", "map", "sensors", "robots", "penalty", "scen", "instance")
 
 
-def _cell(row: dict[str, Any]) -> tuple[Any, ...]:
+def _cell(row: dict[str, Any], keys: Sequence[str] = CELL_KEYS) -> tuple[Any, ...]:
     """A row's cell: its label without the seed."""
     skip = {"seed", "suite"}
-    return tuple(
-        (k, row.get(k))
-        for k in ("group", "map", "sensors", "robots", "penalty", "scen", "instance")
-        if k not in skip and k in row
-    )
+    return tuple((k, row.get(k)) for k in keys if k not in skip and k in row)
 
 
-def seeds_per_cell(rows: Sequence[dict[str, Any]]) -> str:
-    """The seeds the rows ran, per cell, as a phrase: ``2 seeds (1, 2) in 2 cells; 1 seed (1)
-    in 2 cells``."""
+def seeds_per_cell(rows: Sequence[dict[str, Any]], keys: Sequence[str] = CELL_KEYS) -> str:
+    """The seeds the rows ran, per cell (the label ``keys``), as a phrase: ``2 seeds (1, 2)
+    in 2 cells; 1 seed (1) in 2 cells``."""
     seeds: dict[tuple[Any, ...], set[Any]] = {}
     for r in rows:
-        seeds.setdefault(_cell(r), set()).add(r.get("seed"))
+        seeds.setdefault(_cell(r, keys), set()).add(r.get("seed"))
     groups: dict[tuple[Any, ...], int] = {}
     for got in seeds.values():
         key = tuple(sorted(got, key=str))

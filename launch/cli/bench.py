@@ -8,7 +8,7 @@ import datetime as _dt
 import json
 import os
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,22 @@ def bench_out(args: argparse.Namespace, name: str) -> Path:
         args.out = Path("runs") / f"bench-{name}-{stamp}"
     out: Path = args.out
     return out
+
+
+def write_page(
+    args: argparse.Namespace,
+    suite: str,
+    *,
+    seeds: str,
+    plots: Sequence[str] = (),
+    notes: Sequence[tuple[str, str]] = (),
+) -> Path:
+    """``bench.html`` beside ``bench.md`` in ``args.out``, with the command as typed."""
+    from netguide.launch.output.bench_page import BenchHead, write_bench_page
+
+    command = getattr(args, "command_line", None) or f"netguide bench {suite}"
+    head = BenchHead(suite=suite, command=command, seeds=seeds, notes=notes)
+    return write_bench_page(args.out, head, plots)
 
 
 def _reported(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
@@ -280,10 +296,16 @@ def cmd_navigate(args: argparse.Namespace) -> int:
         penalty=tuple(p == "on" for p in args.penalty),
     )
     bench_out(args, args.suite)
+    from netguide.launch.bench.cells import seeds_per_cell
+    from netguide.launch.bench.plots import navigate_plots, oneshot_plots
+
     if args.suite == "oneshot":
         rows = oneshot(args.out, opt, progress=True)
+        plots = oneshot_plots(rows)
     else:
         rows = navigate(args.suite, args.out, opt, progress=True)
+        plots = navigate_plots(rows)
+    write_page(args, f"navigate --suite {args.suite}", seeds=seeds_per_cell(rows), plots=plots)
     bad = sum(r.get("collisions", 0) or 0 for r in rows)
     solved = f", {sum(1 for r in rows if r['solved'])} solved" if args.suite == "oneshot" else ""
     final_lines(
@@ -311,6 +333,9 @@ def cmd_faults(args: argparse.Namespace) -> int:
     if not jobs:
         raise InputError("bench faults: no cell matches --deployment, --mode and --select")
     rows = bench_faults(bench_out(args, "faults"), jobs, workers=args.jobs, progress=True)
+    from netguide.launch.bench.cells import seeds_per_cell
+
+    write_page(args, "faults", seeds=seeds_per_cell(rows, ("deployment", "mode", "cell")))
     bad = unsafe(rows)
     refused = sum(1 for r in rows if r["status"] == "refused")
     failed = sum(1 for r in rows if r["status"] == "error")
@@ -342,6 +367,17 @@ def _schedules(args: argparse.Namespace) -> int:
         progress=True,
     )
     (args.out / "schedules.json").write_text(json.dumps(res, indent=2) + "\n")
+    from netguide.launch.output.bench_page import kv_markdown
+
+    (args.out / "bench.md").write_text(
+        kv_markdown(f"`netguide bench faults --schedules {args.schedules}`", res)
+    )
+    write_page(
+        args,
+        "faults --schedules",
+        seeds=f"{args.schedules} random schedules drawn from seed {seed}",
+        notes=[("fail-safe rule", args.rule)],
+    )
     print(json.dumps(res))
     final_lines(None, args.out, what="bench folder")
     return 1 if res["collisions"] or res["illegal_moves"] else 0
@@ -367,13 +403,28 @@ def cmd_runtime(args: argparse.Namespace) -> int:
             max_processes=args.max_processes,
             progress=lambda r: print(line(r), flush=True),
         )
-        if any(r.get("error") and not r["error"].startswith("skipped") for r in rows):
+        failed = any(r.get("error") and not r["error"].startswith("skipped") for r in rows)
+        if failed:
+            _runtime_page(args, grid)
             return 1
     if args.children:
+        from netguide.launch.output.bench_page import records_markdown
+
         results = [measure(n) for n in args.children]
         (args.out / "bench-runtime.json").write_text(
             json.dumps(results, indent=2, default=str) + "\n"
         )
+        probes = records_markdown("Bare children: start-up and memory", results)
+        md = args.out / "bench.md"
+        before = md.read_text() + "\n" if grid != "none" and md.is_file() else ""
+        md.write_text(before + probes)
         print(json.dumps(results, indent=2, default=str))
+    _runtime_page(args, grid)
     final_lines(None, args.out, what="bench folder")
     return 0
+
+
+def _runtime_page(args: argparse.Namespace, grid: str) -> None:
+    rows = "none" if grid == "none" else f"one run per row of --grid {grid}, seed {args.seed}"
+    kids = f"; probes of {', '.join(map(str, args.children))} children" if args.children else ""
+    write_page(args, "runtime", seeds=rows + kids, notes=[("cycles per run", str(args.cycles))])

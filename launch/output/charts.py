@@ -2,7 +2,7 @@
 pages"): a histogram, grouped bars with error bars, and a colour scale. For the benchmarks'
 pages (docs/bench.md): a self-contained line chart, :func:`line_svg`, with an optional
 log-scaled y axis, horizontal reference lines (a target, a floor) and single marked points
-(the seed's figures). Pure functions from values to SVG text; the shared formatting is
+(the seed's figures), every point with its figures as a tooltip. Pure functions from values to SVG text; the shared formatting is
 :mod:`.plots`'."""
 
 from __future__ import annotations
@@ -192,10 +192,17 @@ def line_svg(ch: Chart) -> str:
         c = COLOURS[i % len(COLOURS)]
         xy = " ".join(f"{px(x):.1f},{py(y):.1f}" for x, y in pts if y == y)
         parts.append(f'<polyline fill="none" stroke="{c}" stroke-width="2" points="{xy}"/>')
+        parts += [
+            f'<circle class="pt" cx="{px(x):.1f}" cy="{py(y):.1f}" r="2.5" fill="{c}">'
+            f"<title>{esc(name)}: {fmt(x)}, {fmt(y)}</title></circle>"
+            for x, y in pts
+            if y == y and (not ch.log_y or y > 0)
+        ]
         parts.append(f'<text x="{w - m - 140}" y="{m + 14 * i}" fill="{c}">{esc(name)}</text>')
     for name, (x, y) in ch.marks.items():
         parts.append(
-            f'<circle cx="{px(x):.1f}" cy="{py(y):.1f}" r="4" fill="black"/>'
+            f'<circle class="mark" cx="{px(x):.1f}" cy="{py(y):.1f}" r="4" fill="black">'
+            f"<title>{esc(name)}: {fmt(x)}, {fmt(y)}</title></circle>"
             f'<text x="{px(x) + 6:.1f}" y="{py(y) - 6:.1f}">{esc(name)}</text>'
         )
     parts.append("</svg>")
