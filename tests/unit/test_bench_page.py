@@ -156,7 +156,9 @@ def test_the_header_is_the_runs_own(tmp_path: Path) -> None:
 
 
 def test_markdown_subset() -> None:
-    out = md_html("# T\n\nsome `code` <b>\nmore\n\n- one\n- two\n\n    pre <x>\n\n| a |\n|---|\n| 1 |")
+    out = md_html(
+        "# T\n\nsome `code` <b>\nmore\n\n- one\n- two\n\n    pre <x>\n\n| a |\n|---|\n| 1 |"
+    )
     assert out.startswith("<h2>T</h2><p>some <code>code</code> &lt;b&gt; more</p>")
     assert "<ul><li>one</li><li>two</li></ul>" in out
     assert "<pre>pre &lt;x&gt;</pre>" in out
