@@ -17,6 +17,7 @@ from typing import Any, Literal
 
 from pydantic import ValidationError
 
+from netguide.launch.cli.final import final_lines
 from netguide.launch.config.area import (
     DEFAULT_STP_CONFIG,
     AreaRobots,
@@ -154,10 +155,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
     out = Path(args.out) if args.out else Path("runs") / f"{stamp}-area-patrol"
     write_stp_run(out, head, section, result=result, summary=summary)
-    print(
+    final_lines(
         f"area patrol: {summary['robots']} robots, cycle {summary['cycle_length']:g}, interval "
         f"{summary['theorem5_interval']:g}, {len(summary['events'])} events, "
-        f"{len(summary['losses'])} losses, {summary['collisions']} collisions -> {out}"
+        f"{len(summary['losses'])} losses, {summary['collisions']} collisions -> {out}",
+        out,
     )
     return 0
 

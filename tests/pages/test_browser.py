@@ -235,3 +235,34 @@ def test_a_250_robot_300_cycle_page_is_small_and_steps(browser: str, tmp_path: P
     dom, requested = open_page(browser, page, f"#step={K}", tmp_path / "b")
     check_graph_page(run, drawn(dom))
     assert requested == []
+
+
+def test_a_bench_page_opens_and_draws(browser: str, tmp_path: Path) -> None:
+    """A bench page from a stubbed set of rows (the page writer of every bench): the browser
+    draws every plotted point with a size on screen, shows the tables of bench.md, and
+    requests nothing."""
+    from netguide.launch.bench.navigate import Options, write_outputs
+    from netguide.launch.bench.plots import navigate_plots
+    from netguide.launch.output.bench_page import BenchHead, write_bench_page
+
+    rows = [
+        {"suite": "paper", "group": "dense-grid", "env": "dense-grid", "sensors": 25,
+         "robots": n, "penalty": True, "seed": s, "solved": True, "stuck": False, "arrived": n,
+         "cycles": 40, "makespan": 39 + s, "makespan_lb": 20, "path_ratio": 1.1 + 0.01 * n,
+         "soc_over_lb": 1.2, "moves_over_lb": 1.1, "deadlocks": 0, "enforcements": 1,
+         "collisions": 0, "planning_p50_ms": 90.0, "planning_p95_ms": 200.0, "wall_s": 3.0}
+        for n in (25, 50, 75)
+        for s in (1, 2)
+    ]  # fmt: skip
+    out = tmp_path / "bench"
+    write_outputs(out, "paper", rows, opt=Options(seeds=2, jobs=1), wall=1.0)
+    plots = navigate_plots(rows)
+    page = write_bench_page(out, BenchHead(suite="paper", command="c", seeds="2"), plots)
+    dom, requested = open_page(browser, page, "", tmp_path / "b")
+    state = drawn(dom)
+    points = sum(svg.count("<circle") for svg in plots)  # our means and the seed's figures
+    assert state["charts"] == len(plots) == 2
+    assert state["points"] == points == 2 * 3 + 2
+    assert "ours, 25 sensors, penalty on: 75, 1.85" in state["titles"]
+    assert state["tables"] == 1
+    assert requested == []

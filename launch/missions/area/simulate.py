@@ -27,6 +27,7 @@ from netguide.launch.errors import InputError
 from netguide.launch.missions.area.plan import Plan, prepare
 from netguide.launch.missions.area.summary import summary_of
 from netguide.launch.output.rundir import RunDir
+from netguide.launch.progress import reporter
 from netguide.patrol.area.errors import STPError
 from netguide.patrol.area.finegraph import FineGraph
 from netguide.patrol.area.grid import Cell
@@ -229,8 +230,15 @@ def metrics_rows(
 def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     """Run the area patrol of ``cfg`` in one process and write the run directory ``out``."""
     start = time.perf_counter()
+    rep = reporter()
     section = area_config(cfg, base or Path.cwd())
+    rep.step(f"area patrol: planning and simulating (seed {cfg.seed})", force=True)
     result, plan, wall = run_simulation(section, cfg.seed, base or Path.cwd(), SECTION)
+    rep.step(
+        f"area patrol: {len(result.paths)} robots, {len(result.visits)} visits up to "
+        f"t = {result.end:.0f}, simulated in {wall:.1f} s; writing {out}",
+        force=True,
+    )
     summary = summary_of(result, plan, wall)
     return write_area_run(out, cfg, section, result=result, plan=plan, summary=summary, start=start)
 
@@ -280,6 +288,7 @@ def write_area_run(
     rd.write_json("summary.json", summary)
     from netguide.launch.output.report import write_report
 
+    reporter().step(f"area patrol: {len(frames)} frames written; drawing report.html", force=True)
     write_report(out)
     return summary
 

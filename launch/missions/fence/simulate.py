@@ -42,6 +42,7 @@ from netguide.launch.config.model import Config, check_top_level, dump_config, t
 from netguide.launch.errors import InputError
 from netguide.launch.missions.fence.inputs import build_experiment
 from netguide.launch.output.rundir import RunDir
+from netguide.launch.progress import reporter
 from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.evaluate import (
     Method,
@@ -263,6 +264,8 @@ def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any
     start = time.perf_counter()
     sec, exp = fence_config(cfg, base)
     o = sec.overlap
+    rep = reporter()
+    rep.step(f"fence patrol: {sec.robots} robots, {exp.cycles} cycles: simulating", force=True)
     patrol = exp.patrol.with_overlap(o)
     noisy = any(v > 0 for v in (exp.noise.speed, exp.noise.delay, exp.noise.turn))
     points = list(exp.points)
@@ -280,6 +283,10 @@ def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any
     releases = trajectory.releases
     measured_cycles = [b - a for a, b in zip(releases[1:], releases[2:], strict=False)]
 
+    rep.step(
+        f"fence patrol: {len(trajectory.legs)} legs simulated and scored; writing {out}",
+        force=True,
+    )
     point_rows = _point_rows(patrol, sampled, prediction, score, noisy=noisy)
     summary: dict[str, Any] = {
         "mission": "fence-patrol",
