@@ -101,13 +101,14 @@ def trace_frames(run: Path) -> list[dict[str, int | None]]:
     return [json.loads(ln)["pos"] for ln in lines[1:] if ln.strip()]
 
 
-def check_graph_page(run: Path, state: dict[str, Any]) -> None:
-    """Every robot drawn on the trace's vertex of that frame, at that vertex's place on the
-    map (the map an affine image of roadmap.json's coordinates, y flipped)."""
+def check_graph_page(run: Path, state: dict[str, Any], k: int = K) -> None:
+    """Every robot drawn on the trace's vertex of the frame ``k`` steps after the first one
+    with a robot, at that vertex's place on the map (the map an affine image of
+    roadmap.json's coordinates, y flipped)."""
     frames = trace_frames(run)
     first = next(f for f, pos in enumerate(frames) if any(v is not None for v in pos.values()))
-    assert state["frame"] == first + K
-    want = frames[first + K]
+    assert state["frame"] == first + k
+    want = frames[first + k]
     data = page_data(run / "report.html")
     nodes = {str(nd["id"]): nd for nd in json.loads((run / "roadmap.json").read_text())["nodes"]}
     at = {v: (data["xs"][i], data["ys"][i]) for i, v in enumerate(data["vid"])}
@@ -228,12 +229,18 @@ def big_run(d: Path, robots: int = 250, cycles: int = 300) -> Path:
     return d
 
 
-def test_a_250_robot_300_cycle_page_is_small_and_steps(browser: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize("k", [K, 250])
+def test_a_250_robot_300_cycle_page_is_small_and_steps(
+    browser: str, tmp_path: Path, k: int
+) -> None:
+    """A page of a generated trace of 250 robots x 300 cycles (a real run of that size takes
+    minutes: docs/interfaces.md "Report pages" gives its size), stepped early and late."""
     run = big_run(tmp_path / "big")
     page = write_report(run)
     assert page.stat().st_size < 10_000_000
-    dom, requested = open_page(browser, page, f"#step={K}", tmp_path / "b")
-    check_graph_page(run, drawn(dom))
+    assert len(page_data(page)["frames"]) == 300 and len(page_data(page)["ids"]) == 250
+    dom, requested = open_page(browser, page, f"#step={k}", tmp_path / "b")
+    check_graph_page(run, drawn(dom), k)
     assert requested == []
 
 
