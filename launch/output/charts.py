@@ -154,7 +154,8 @@ def line_svg(ch: Chart) -> str:
     ys += [*ch.lines.values(), *(y for _, y in ch.marks.values())]
     ys = [y for y in ys if not ch.log_y or y > 0]
     x0, x1 = min(xs, default=0.0), max(xs, default=1.0)
-    x1 = x1 if x1 > x0 else x0 + 1.0
+    if x1 <= x0:  # one x value: in the middle
+        x0, x1 = x0 - 1.0, x0 + 1.0
 
     def ty(v: float) -> float:
         return math.log10(v) if ch.log_y else v

@@ -186,3 +186,26 @@ def test_the_bench_command_writes_the_page_and_names_it(
     assert json.loads(json.dumps(parse(out / "bench.html").tables)) == md_tables(
         (out / "bench.md").read_text()
     )
+
+
+def test_schedules_and_probes_get_a_page_of_their_figures(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import netguide.launch.bench.runtime as rt
+    import netguide.launch.bench.schedules as sch
+
+    res = {"schedules": 3, "seed": 4, "collisions": 0, "illegal_moves": 0, "arrived_fraction": 0.97}
+    monkeypatch.setattr(sch, "bench_schedules", lambda n, **kw: {**res, "schedules": n})
+    monkeypatch.setattr(rt, "measure", lambda n: {"children": n, "ready_s": 0.5 * n})
+    out = tmp_path / "s"
+    assert main(["bench", "faults", "--schedules", "3", "--seeds", "4", "--out", str(out)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == f"page: {out / 'bench.html'}"
+    got = parse(out / "bench.html")
+    assert ["arrived_fraction", "0.97"] in got.tables[0]
+    assert "3 random schedules drawn from seed 4" in (out / "bench.html").read_text()
+    out = tmp_path / "r"
+    assert main(["bench", "runtime", "--children", "2", "4", "--out", str(out)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == f"page: {out / 'bench.html'}"
+    assert parse(out / "bench.html").tables == [
+        [["children", "ready_s"], ["2", "1.0"], ["4", "2.0"]]
+    ]
