@@ -46,14 +46,15 @@ def _paper_chart(env: str, rows: Sequence[Row], key: str, seed_key: str, label: 
         for (e, sm, n, p), fig in SEED_FIGURES.items():
             if e == env and sm == m and p == (not nopen):
                 marks[f"seed {m}/{n} penalty {pen}"] = (float(n), fig[seed_key])
-    robots = sorted({r["robots"] for r in rows})
+    robots = sorted({float(r["robots"]) for r in rows} | {x for x, _ in marks.values()})
     return line_svg(
         Chart(
             series,
             x_label=f"{env}: robots",
             y_label=label,
-            x_ticks=[(float(n), str(n)) for n in robots],
+            x_ticks=[(n, f"{n:g}") for n in robots],
             marks=marks,
+            zero=False,
         )
     )
 
@@ -73,6 +74,7 @@ def _random32_chart(rows: Sequence[Row]) -> str:
             x_label="random-32-32-10: agents",
             y_label="soc / lb",
             x_ticks=[(float(n), str(n)) for n in counts],
+            zero=False,
         )
     )
 

@@ -132,7 +132,8 @@ COLOURS = (*SERIES_COLOURS, "#ff7f0e", "#8c564b")
 @dataclass
 class Chart:
     """What :func:`line_svg` draws: ``series`` name -> points, ``x_ticks`` (value, label),
-    ``lines`` name -> y of a dashed horizontal line, ``marks`` name -> one (x, y) point."""
+    ``lines`` name -> y of a dashed horizontal line, ``marks`` name -> one (x, y) point;
+    ``zero``: the linear y axis starts at 0 (else a little below the lowest value)."""
 
     series: Mapping[str, Sequence[tuple[float, float]]]
     x_label: str
@@ -141,12 +142,25 @@ class Chart:
     lines: Mapping[str, float] = field(default_factory=dict)
     marks: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     log_y: bool = False
+    zero: bool = True
     width: int = 480
     height: int = 300
 
 
+def _y_range(ch: Chart, ys: Sequence[float]) -> tuple[float, float]:
+    """The y axis' ends, in the axis' own scale (log10 on a log axis)."""
+    if ch.log_y:
+        lo, hi = (math.log10(min(ys)), math.log10(max(ys))) if ys else (0.0, 1.0)
+    else:
+        top = max(ys, default=1.0)
+        low = min(ys, default=0.0)
+        lo, hi = (0.0, top) if ch.zero else (low - 0.08 * (top - low or abs(top) or 1.0), top)
+    return lo, hi if hi > lo else lo + 1.0
+
+
 def line_svg(ch: Chart) -> str:
-    """``ch`` as an SVG document (one string)."""
+    """``ch`` as an SVG document (one string): the axes with their end values, the lines and
+    marks, and the legend below the plot."""
     w, h, m = ch.width, ch.height, 40
     xs = [p[0] for pts in ch.series.values() for p in pts] + [x for x, _ in ch.x_ticks]
     xs += [x for x, _ in ch.marks.values()]
@@ -156,28 +170,29 @@ def line_svg(ch: Chart) -> str:
     x0, x1 = min(xs, default=0.0), max(xs, default=1.0)
     if x1 <= x0:  # one x value: in the middle
         x0, x1 = x0 - 1.0, x0 + 1.0
-
-    def ty(v: float) -> float:
-        return math.log10(v) if ch.log_y else v
-
-    y0 = ty(min(ys)) if ch.log_y and ys else 0.0
-    y1 = ty(max(ys, default=1.0)) if ys else 1.0
-    y1 = y1 if y1 > y0 else y0 + 1.0
+    y0, y1 = _y_range(ch, ys)
 
     def px(x: float) -> float:
         return m + (x - x0) / (x1 - x0) * (w - 2 * m)
 
     def py(y: float) -> float:
-        return h - m - (ty(y) - y0) / (y1 - y0) * (h - 2 * m)
+        v = math.log10(y) if ch.log_y else y
+        return h - m - (v - y0) / (y1 - y0) * (h - 2 * m)
 
-    top = f"{max(ys, default=1.0):.3g}"
+    def ytick(v: float) -> str:
+        return f"{10**v if ch.log_y else v:.3g}"
+
+    legend = [*ch.series, *ch.marks]
+    full = h + 14 * len(legend)
     parts = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-size="11">',
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{full}" '
+        f'viewBox="0 0 {w} {full}" font-size="11">',
         f'<line x1="{m}" y1="{h - m}" x2="{w - m}" y2="{h - m}" stroke="black"/>',
         f'<line x1="{m}" y1="{m}" x2="{m}" y2="{h - m}" stroke="black"/>',
         f'<text x="{w / 2}" y="{h - 8}" text-anchor="middle">{esc(ch.x_label)}</text>',
-        f'<text x="8" y="{m - 10}">{esc(ch.y_label)} (max {top}{", log scale" if ch.log_y else ""})'
-        "</text>",
+        f'<text x="8" y="{m - 10}">{esc(ch.y_label)}{" (log scale)" if ch.log_y else ""}</text>',
+        f'<text x="{m - 3}" y="{m + 4}" text-anchor="end" font-size="9">{ytick(y1)}</text>',
+        f'<text x="{m - 3}" y="{h - m}" text-anchor="end" font-size="9">{ytick(y0)}</text>',
     ]
     for x, label in ch.x_ticks:
         parts.append(
@@ -191,20 +206,20 @@ def line_svg(ch: Chart) -> str:
         )
     for i, (name, pts) in enumerate(ch.series.items()):
         c = COLOURS[i % len(COLOURS)]
-        xy = " ".join(f"{px(x):.1f},{py(y):.1f}" for x, y in pts if y == y)
+        shown = [(x, y) for x, y in pts if y == y and (not ch.log_y or y > 0)]
+        xy = " ".join(f"{px(x):.1f},{py(y):.1f}" for x, y in shown)
         parts.append(f'<polyline fill="none" stroke="{c}" stroke-width="2" points="{xy}"/>')
         parts += [
             f'<circle class="pt" cx="{px(x):.1f}" cy="{py(y):.1f}" r="2.5" fill="{c}">'
             f"<title>{esc(name)}: {fmt(x)}, {fmt(y)}</title></circle>"
-            for x, y in pts
-            if y == y and (not ch.log_y or y > 0)
+            for x, y in shown
         ]
-        parts.append(f'<text x="{w - m - 140}" y="{m + 14 * i}" fill="{c}">{esc(name)}</text>')
-    for name, (x, y) in ch.marks.items():
+        parts.append(f'<text x="{m}" y="{h + 14 * i + 4}" fill="{c}">&#9632; {esc(name)}</text>')
+    for i, (name, (x, y)) in enumerate(ch.marks.items(), start=len(ch.series)):
         parts.append(
             f'<circle class="mark" cx="{px(x):.1f}" cy="{py(y):.1f}" r="4" fill="black">'
             f"<title>{esc(name)}: {fmt(x)}, {fmt(y)}</title></circle>"
-            f'<text x="{px(x) + 6:.1f}" y="{py(y) - 6:.1f}">{esc(name)}</text>'
+            f'<text x="{m}" y="{h + 14 * i + 4}">&#9679; {esc(name)}: {fmt(y)}</text>'
         )
     parts.append("</svg>")
     return "\n".join(parts) + "\n"
