@@ -23,6 +23,7 @@ from typing import Any
 
 from netguide.launch.errors import InputError
 from netguide.launch.output.profile_log import PROFILE_CSV
+from netguide.launch.stats import percentile, spread
 from netguide.nodes.protocol import PHASES
 
 #: phase -> the phases of the neighbours whose messages it waits for (a message is taken as
@@ -147,25 +148,6 @@ def load(run_dir: Path) -> dict[int, list[NodeCycle]]:
     return out
 
 
-def percentile(values: Sequence[float], q: float) -> float:
-    """The ``q``-th percentile, linear between the closest ranks (numpy's default)."""
-    if not values:
-        return 0.0
-    s = sorted(values)
-    k = (len(s) - 1) * q / 100.0
-    lo = math.floor(k)
-    hi = min(lo + 1, len(s) - 1)
-    return s[lo] + (s[hi] - s[lo]) * (k - lo)
-
-
-def _stats(values: Sequence[float]) -> dict[str, float]:
-    return {
-        "p50": percentile(values, 50),
-        "p95": percentile(values, 95),
-        "max": max(values, default=0.0),
-    }
-
-
 def windows(nodes: Iterable[NodeCycle]) -> dict[int, list[tuple[float, float]]]:
     """Each node's phases as (start, end) ms after the first node's cycle start."""
     nodes = list(nodes)
@@ -231,7 +213,7 @@ def _phase_figures(cycles: Mapping[int, list[NodeCycle]]) -> dict[str, Any]:
             parts.append(nc.split(ph, nc.wall[ph]))
             slowest[nc.node] += 1
         out[ph] = {
-            "wall_ms": _stats(walls),
+            "wall_ms": spread(walls),
             "cpu_ms_p50": percentile([p[0] for p in parts], 50),
             "runq_ms_p50": percentile([p[1] for p in parts], 50),
             "wait_ms_p50": percentile([p[2] for p in parts], 50),
@@ -280,7 +262,7 @@ def _path_figures(paths: Mapping[int, list[Segment]]) -> dict[str, Any]:
             held_phase[h.phase] += 1
     n = max(1, len(paths))
     return {
-        "length_ms": _stats(lengths),
+        "length_ms": spread(lengths),
         "by_phase_ms_per_cycle": {
             ph: {k: v / n for k, v in d.items()} for ph, d in by_phase.items() if d["ms"] > 0
         },
@@ -319,8 +301,8 @@ def profile(cycles: Mapping[int, list[NodeCycle]]) -> dict[str, Any]:
     return {
         "cycles": len(cycles),
         "nodes": len({nc.node for ns in cycles.values() for nc in ns}),
-        "planning_ms": _stats(planning),
-        "node_cpu_ms_per_cycle": {"planning_threads": _stats(cpu), "processes": _stats(proc)},
+        "planning_ms": spread(planning),
+        "node_cpu_ms_per_cycle": {"planning_threads": spread(cpu), "processes": spread(proc)},
         "phases": _phase_figures(cycles),
         "nodes_ms": {str(k): v for k, v in _node_figures(cycles, paths).items()},
         "critical_path": _path_figures(paths),

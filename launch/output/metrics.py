@@ -16,18 +16,13 @@ from typing import Any
 
 import numpy as np
 
+from netguide.launch.stats import spread
 from netguide.nodes.roadmap import Roadmap
 
 
 def percentiles(values: Sequence[float]) -> dict[str, float]:
-    if not values:
-        return {"p50": 0.0, "p95": 0.0, "max": 0.0}
-    a = np.asarray(values, dtype=np.float64)
-    return {
-        "p50": float(np.percentile(a, 50)),
-        "p95": float(np.percentile(a, 95)),
-        "max": float(a.max()),
-    }
+    """p50 / p95 / max of ``values`` (0 for none)."""
+    return spread(values)
 
 
 def robot_figures(

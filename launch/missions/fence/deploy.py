@@ -20,8 +20,6 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from netguide.launch.config.fence import BarrierConfig, FencePatrolConfig
 from netguide.launch.config.model import Config, dump_config
 from netguide.launch.deploy.skeleton import Child, Failed, MissionDeployment
@@ -39,6 +37,7 @@ from netguide.launch.missions.fence.simulate import (
 )
 from netguide.launch.output.rundir import RunDir
 from netguide.launch.progress import cycle_text, reporter
+from netguide.launch.stats import spread
 from netguide.patrol.fence import experiment as fexp
 from netguide.patrol.fence.fop import Decision
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
@@ -56,10 +55,6 @@ ROBOT_TARGET = "netguide.robots.fence.shell:main"
 PRELOAD = ("netguide.robots.fence.shell", "netguide.patrol.fence.simulate")
 #: a run with no new decision, piece or tick for this long is stuck (at least)
 STALL_S = 30.0
-
-
-def _percentile(values: list[float], q: float) -> float | None:
-    return float(np.percentile(values, q)) if values else None
 
 
 def build_team(cfg: Config, base: Path | None) -> FenceTeam:
@@ -321,11 +316,7 @@ class FenceDeployment(MissionDeployment):
             "retries": dict(retries),
             "retries_total": sum(retries.values()),
             "barriers": len(run.decisions) - 1,
-            "barrier_latency_ms": {
-                "p50": _percentile(latencies, 50),
-                "p95": _percentile(latencies, 95),
-                "max": max(latencies) if latencies else None,
-            },
+            "barrier_latency_ms": spread(latencies, empty=None),
             "membership_changes": changes,
             "killed": {f"robot/{r}": c for r, c in sorted(self.killed.items())},
             "left": [f"robot/{r}" for r in sorted(left)],
