@@ -124,11 +124,29 @@ class Gate:
     dictionary once); a restarted process gets the credentials it had.
     """
 
-    def __init__(self, security: Security, keys: Keys, procs: Iterable[str]) -> None:
+    def __init__(
+        self,
+        security: Security,
+        keys: Keys,
+        procs: Iterable[str],
+        *,
+        hosts: Mapping[str, Iterable[str]] | None = None,
+        host_secret: str | None = None,
+    ) -> None:
         self.security = security
         self.keys = keys
         self.procs = tuple(sorted(set(procs)))
         self._creds = fresh_credentials(self.procs) if security.auth else {}
+        #: other hosts (name -> the processes placed there) and their shared password
+        #: (docs/runtime.md, "Across hosts")
+        self.hosts = {name: tuple(p) for name, p in (hosts or {}).items()}
+        self._host_secret = host_secret
+        if self.hosts and not (security.auth and host_secret):
+            raise ValueError("hosts need security.auth and the hosts' shared password")
+
+    def credentials(self, procs: Iterable[str]) -> dict[str, str]:
+        """The ``{user: password}`` of the processes ``procs`` (a host router's dictionary)."""
+        return dictionary({p: self._creds[p] for p in procs if p in self._creds})
 
     def router(self, **kw: Any) -> Any:
         """Open the run's router (a :class:`~netguide.runtime.session.Router`)."""
@@ -141,12 +159,15 @@ class Gate:
 
             given = None if sec.tls_ca is None else (sec.tls_ca, sec.tls_ca_key or "")
             tls = run_authority(ca=given)
-        return Router(
-            credentials=dictionary(self._creds) if sec.auth else None,
-            access=access_rules(self.keys, self.procs) if sec.acl else None,
-            tls=tls,
-            **kw,
-        )
+        creds = dictionary(self._creds) if sec.auth else None
+        access = access_rules(self.keys, self.procs) if sec.acl else None
+        if self.hosts:
+            from netguide.runtime.hostlink import host_grant, host_user
+
+            creds = {**(creds or {}), **{host_user(h): str(self._host_secret) for h in self.hosts}}
+            if access is not None:
+                access = host_grant(access, self.keys, self.hosts)
+        return Router(credentials=creds, access=access, tls=tls, **kw)
 
     def spec_for(self, spec: Mapping[str, Any], proc: str) -> dict[str, Any]:
         """``spec`` (a client spec as a dict) with the credentials of ``proc``."""

@@ -199,6 +199,20 @@ class SessionSpec:
         return cls(**kw)
 
 
+@dataclass(frozen=True)
+class RouterLinks:
+    """How a router joins other hosts' routers (docs/runtime.md, "Across hosts"): the
+    endpoints it also listens on for them, those it connects to, and the
+    ``user``/``password`` it authenticates with where it connects; ``local``, when given, is
+    the endpoint its own clients connect to (instead of ``tcp/<host>:<port>``)."""
+
+    local: str | None = None
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    user: str | None = None
+    password: str | None = field(default=None, repr=False)
+
+
 class Router:
     """The deployment's router: a Python Zenoh session in ``router`` mode.
 
@@ -206,7 +220,8 @@ class Router:
     scouting off. ``credentials`` (``{user: password}``) turns user/password authentication on;
     ``access`` is an ``access_control`` config; ``tls`` (the run's
     :class:`~netguide.runtime.tls.Authority`) makes it listen on ``tls/<host>:<port>`` and
-    hands its clients the CA to trust.
+    hands its clients the CA to trust. ``links`` (:class:`RouterLinks`) links it to the routers
+    of other hosts.
     Use :meth:`client_spec` for the spec every client gets, and
     :meth:`netguide.runtime.zenoh_transport.ZenohTransport.on_router` to use the
     router's own session as a transport (the orchestrator's subscriptions).
@@ -222,6 +237,7 @@ class Router:
         tls: Authority | None = None,
         lease_ms: int | None = DEFAULT_LEASE_MS,
         attempts: int = 5,
+        links: RouterLinks | None = None,
     ) -> None:
         import zenoh
 
@@ -241,11 +257,16 @@ class Router:
                         raise ValueError(f"router credentials: bad user name {user!r}")
                     f.write(f"{user}:{pw}\n")
         last: Exception | None = None
-        for _ in range(1 if port is not None else attempts):
+        links = links or RouterLinks()
+        for _ in range(1 if port is not None or links.local else attempts):
             p = port if port is not None else free_port(host)
+            local = links.local or f"{proto}/{host}:{p}"
             conf = zenoh_config(
                 "router",
-                listen=(f"{proto}/{host}:{p}",),
+                listen=(local, *links.listen),
+                connect=links.connect,
+                user=links.user,
+                password=links.password,
                 lease_ms=lease_ms,
                 dictionary_file=dictionary,
                 tls_listen=None
@@ -261,7 +282,7 @@ class Router:
                 log.debug("router on port %s: %s", p, err)
                 continue
             self.port = p
-            self.endpoint = f"{proto}/{host}:{p}"
+            self.endpoint = local
             break
         else:
             self._cleanup()

@@ -27,6 +27,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "stp": ("netguide.launch.cli.area", "area patrol: spanning-tree patrol cycles and simulation"),
     "fop": ("netguide.launch.cli.fence", "fence patrol: FOP predictions and the overlap optimiser"),
     "bench": ("netguide.launch.cli.bench", "benchmark and profiling suites"),
+    "host": (
+        "netguide.launch.cli.host",
+        "serve one host of a deployment across hosts: its router and fork server",
+    ),
     "profile": (
         "netguide.launch.cli.profile",
         "where a run's cycles spent their time: per phase, per node, the critical path",

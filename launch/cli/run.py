@@ -85,6 +85,8 @@ def _check_planned(cfg: Config) -> None:
     """Refuse at once a navigation with more processes than the machine can run (the
     deployment checks its exact count again before it starts: docs/runtime.md, "Capacity")."""
     robots = cfg.robots
+    if cfg.hosts:  # each host's share is checked where it runs
+        return
     if cfg.mission == "navigate" and robots.scen is None and robots.agents is None:
         what = f"sensors.count {cfg.sensors.count} + robots.count {robots.count}"
         check_processes(cfg.sensors.count + robots.count, what)

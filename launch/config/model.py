@@ -8,10 +8,18 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from netguide.launch.config.area import AreaPatrolConfig
 from netguide.launch.config.fence import FencePatrolConfig
+from netguide.launch.config.hosts import HostConfig, check_hosts
 from netguide.launch.config.navigate import PlannerConfig
 from netguide.launch.errors import InputError
 
@@ -112,6 +120,13 @@ class Config(_Strict):
     security: SecurityConfig = Field(default_factory=SecurityConfig)
     area_patrol: AreaPatrolConfig | None = None
     fence_patrol: FencePatrolConfig | None = None
+    #: the machines of a deployment across hosts (docs/runtime.md, "Across hosts")
+    hosts: list[HostConfig] = Field(default_factory=list)
+
+    @field_validator("hosts")
+    @classmethod
+    def _hosts(cls, v: list[HostConfig]) -> list[HostConfig]:
+        return check_hosts(v)
 
 
 def _set_path(data: dict[str, Any], dotted: str, raw: str) -> None:
@@ -188,6 +203,8 @@ def resolved(cfg: Config) -> dict[str, Any]:
     generator's keys under another generator or a file, and the sections of the other
     missions. Loading the result gives ``cfg`` back."""
     data = cfg.model_dump(mode="json")
+    if not data.get("hosts"):
+        data.pop("hosts", None)
     roadmap = data["roadmap"]
     for key in ("generator", "file"):
         if roadmap.get(key) is None:

@@ -29,12 +29,21 @@ from typing import Any
 
 from netguide.launch.deploy.capacity import cause_in_log, check_processes
 from netguide.launch.deploy.memory import memory_kib
-from netguide.launch.deploy.supervisor import ChildExited, ExitEvent, NotReady, Supervisor
+from netguide.launch.deploy.remote import Spread
+from netguide.launch.deploy.supervisor import (
+    ChildExited,
+    ExitEvent,
+    NotReady,
+    Supervisor,
+    SupervisorError,
+)
 from netguide.launch.progress import reporter
 from netguide.runtime.access import Gate, Security
 from netguide.runtime.backoff import Backoff
 from netguide.runtime.faults import LINK_KINDS, FaultSpec, FaultyTransport, process_actions
+from netguide.runtime.hostlink import control_endpoint
 from netguide.runtime.keys import Keys
+from netguide.runtime.session import Router, RouterLinks
 from netguide.runtime.wire.messages import MessageFactory, Stop
 from netguide.runtime.zenoh_transport import ZenohTransport
 
@@ -85,17 +94,20 @@ def control_session(
     faults: Sequence[FaultSpec] = (),
     seed: int = 0,
     gate: Gate | None = None,
-) -> Iterator[tuple[dict[str, Any], Any]]:
+    links: RouterLinks | None = None,
+) -> Iterator[tuple[dict[str, Any], Any, Router]]:
     """The deployment's router on 127.0.0.1 and the orchestrator's session on it: liveliness
     tokens (of ``alive_role``, or every role) to ``ready_q`` (with history) and ``q``, robot
     states and metrics to ``q``, a publisher for each ``ctl/<verb>``. The link faults of
     ``faults`` apply to what the orchestrator sends, as to every process. Yields the clients'
     session spec and the orchestrator's transport; both are closed on the way out. With a
     ``gate`` the router checks the run's credentials and access rules (docs/runtime.md,
-    "Security"); the spec yielded is anonymous, :meth:`Gate.spec_for` gives a child its own."""
+    "Security"); the spec yielded is anonymous, :meth:`Gate.spec_for` gives a child its own.
+    ``links`` are the router's links to other hosts (docs/runtime.md, "Across hosts"); the
+    router is yielded third."""
     if gate is None:
         gate = Gate(Security(auth=False, acl=False), keys, ())
-    with gate.router() as router:
+    with gate.router(links=links) as router:
         spec = router.client_spec().to_dict()
         orch: Any = ZenohTransport.on_router(router, "orchestrator/0", run_id)
         if any(f.kind in LINK_KINDS for f in faults):
@@ -107,7 +119,7 @@ def control_session(
             orch.subscribe(keys.metrics_expr(), q)
             for verb in verbs:
                 orch.declare_publisher(keys.ctl(verb))
-            yield spec, orch
+            yield spec, orch, router
         finally:
             orch.close()
 
@@ -175,6 +187,12 @@ class MissionDeployment(ABC):
     seed: int = 0
     #: authentication and access rules (a mission sets it from its config)
     security: Security = Security()
+    #: the hosts of a run across hosts, ``(name, endpoint)``, the orchestrator's first (empty:
+    #: one host), where each process runs (process -> host name) and the hosts' password
+    #: (docs/runtime.md, "Across hosts"); a mission that supports hosts sets them
+    hosts: tuple[tuple[str, str], ...] = ()
+    placement: dict[str, str] = {}  # noqa: RUF012 (replaced, never mutated)
+    host_secret: str | None = None
 
     def __init__(self, faults: list[FaultSpec], out: Path, logs: Path) -> None:
         self.faults = faults
@@ -293,7 +311,13 @@ class MissionDeployment(ABC):
         if sup is None:
             return
         pids = list(sup.running().values()) + [sup.server_pid or 0, os.getpid()]
+        if isinstance(sup, Spread):  # the other hosts report their own
+            pids = [*sup.local_pids(), os.getpid()]
         mem = memory_kib(pids)
+        if isinstance(sup, Spread):
+            remote = sup.memory()
+            mem = {k: v + remote[k] for k, v in mem.items()}
+            pids += [0] * remote["processes"]
         self.processes = max(self.processes, len(pids))
         for key, kib in (("rss_total_mib", mem["rss_kib"]), ("pss_total_mib", mem["pss_kib"])):
             self.memory[key] = max(self.memory.get(key, 0.0), kib / 1024)
@@ -367,15 +391,60 @@ class MissionDeployment(ABC):
         reporter().done()
         log.info("deployment %s ready: %s in %.2f s", self.run_id, self.describe(), self.startup_s)
 
+    def router_links(self) -> RouterLinks | None:
+        """Where the orchestrator's router listens for the other hosts (``None``: one host)."""
+        if not self.hosts:
+            return None
+        link = self.hosts[0][1]
+        return RouterLinks(listen=tuple(dict.fromkeys((link, control_endpoint(link)))))
+
+    @contextlib.contextmanager
+    def spread(self, local: Supervisor, router: Router) -> Iterator[Any]:
+        """``local``, or on several hosts a :class:`Spread` over them (its hosts end their
+        children on the way out)."""
+        if not self.hosts:
+            yield local
+            return
+        spread = Spread(
+            local,
+            router.session,
+            keys=self.keys,
+            gate=self.gate or Gate(self.security, self.keys, ()),
+            hosts=dict(self.hosts[1:]),
+            placement=self.placement,
+        )
+        try:
+            yield spread
+        finally:
+            spread.shutdown()
+
+    def join_hosts(self) -> None:
+        """Have the other hosts join and set up (a no-op on one host)."""
+        if isinstance(self.sup, Spread):
+            try:
+                self.sup.start(preload=self.preload, lease_ms=None)
+            except SupervisorError as err:
+                self.fail(str(err))
+
     def run(self) -> dict[str, Any]:
         """Start, run, stop and write (see the module docstring); returns the summary."""
         t_begin = time.perf_counter()
         principals = self.principals()
         planned = self.describe_planned(principals)
-        check_processes(len(principals), planned)
+        here = (
+            [p for p in principals if self.placement.get(p, "") in ("", self.hosts[0][0])]
+            if self.hosts
+            else principals
+        )
+        check_processes(len(here), planned)
         reporter().note(f"starting {len(principals)} processes ({planned})")
         self.logs.mkdir(parents=True, exist_ok=True)
-        self.gate = Gate(self.security, self.keys, principals)
+        remote = {
+            name: [p for p, h in self.placement.items() if h == name] for name, _ in self.hosts[1:]
+        }
+        self.gate = Gate(
+            self.security, self.keys, principals, hosts=remote, host_secret=self.host_secret
+        )
         with control_session(
             self.run_id,
             self.keys,
@@ -386,16 +455,18 @@ class MissionDeployment(ABC):
             faults=self.faults if self.faulty_control else (),
             seed=self.seed,
             gate=self.gate,
+            links=self.router_links(),
         ) as session:
-            self.spec, self.orch = session
-            with Supervisor(preload=self.preload) as sup:
+            self.spec, self.orch, router = session
+            with Supervisor(preload=self.preload) as local, self.spread(local, router) as sup:
                 self.sup = sup
                 sup.watch_exits(self.ready_q)
                 sup.watch_exits(self.q)
                 sup.watch_exits(self.exit_events)
-                for key, value in self.shares().items():
-                    sup.share(key, value)
                 try:
+                    self.join_hosts()
+                    for key, value in self.shares().items():
+                        sup.share(key, value)
                     self._start(t_begin)
                     self.cycles()
                 except Failed:

@@ -87,4 +87,6 @@ def simulate_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any
 def run_deployment(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     """``netguide run``: launch ``cfg`` as processes and write the run directory ``out``; raise
     ``RunFailed`` when a process crashed (the run directory is written first)."""
+    if cfg.hosts and cfg.mission != "navigate":
+        raise InputError(f"field 'hosts': mission {cfg.mission} runs on one host only")
     return mission_of(cfg).deploy(cfg, base, out)

@@ -3,10 +3,13 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
 from netguide.launch.config.model import Config
+from netguide.launch.deploy.hostserver import SECRET_ENV
+from netguide.launch.deploy.placement import place
 from netguide.launch.errors import InputError
 from netguide.launch.navigation.deploy import Deployment
 from netguide.launch.navigation.robotfaults import RobotFaults
@@ -33,4 +36,21 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
     except ValueError as err:
         raise InputError(f"field 'faults': {err}") from err
     network = build_network(cfg, problem)
-    return Deployment(cfg, problem, network=network, faults=faults, out=out).run()
+    dep = Deployment(cfg, problem, network=network, faults=faults, out=out)
+    if cfg.hosts:
+        spread_over_hosts(dep, cfg)
+    return dep.run()
+
+
+def spread_over_hosts(dep: Deployment, cfg: Config) -> None:
+    """Place ``dep``'s processes on the hosts of ``cfg`` (docs/runtime.md, "Across hosts")."""
+    if not cfg.security.auth:
+        raise InputError("field 'hosts': needs security.auth (hosts join with credentials)")
+    if cfg.security.tls:
+        raise InputError("field 'hosts': not supported with security.tls yet")
+    secret = os.environ.get(SECRET_ENV)
+    if not secret:
+        raise InputError(f"field 'hosts': set ${SECRET_ENV} (the password the hosts share)")
+    dep.hosts = tuple((h.name, h.endpoint) for h in cfg.hosts)
+    dep.host_secret = secret
+    dep.placement = place(dep.network.neighbours, dep.initial, [h.name for h in cfg.hosts])
