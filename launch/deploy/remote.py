@@ -223,6 +223,13 @@ class Spread:
         """As :meth:`Supervisor.wait_ready`: the tokens of every host come through the routers."""
         return self.local.wait_ready(q, expected, timeout)
 
+    def pids(self) -> dict[str, int]:
+        """Every child ever spawned, on every host: name -> pid (0: not reported yet)."""
+        out = self.local.pids()
+        with self._lock:
+            out.update(self._pids)
+        return out
+
     def running(self) -> dict[str, int]:
         out = self.local.running()
         with self._lock:
