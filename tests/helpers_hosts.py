@@ -20,6 +20,8 @@ from pathlib import Path
 from typing import Any
 
 SUBNET = "10.77.0"
+#: ``PORT:PERCENT``: the driver drops that share of the UDP packets once the run is ready
+DROP_ENV = "NG_TEST_DROP"
 
 
 def address(i: int) -> str:
@@ -113,6 +115,7 @@ def drive(config: str, out: str, result: str) -> int:
     """``netguide run CONFIG --out OUT``, writing what every child is connected to into
     ``RESULT`` (JSON) once every process is ready."""
     from netguide.launch.config.model import load_config
+    from netguide.launch.errors import RunFailed
     from netguide.launch.missions.navigate.deploy import spread_over_hosts
     from netguide.launch.navigation.deploy import Deployment
     from netguide.launch.navigation.simulate import build_network
@@ -135,12 +138,69 @@ def drive(config: str, out: str, result: str) -> int:
                 "peers": _peers(pid),
             }
         seen["orchestrator"] = {"netns": _netns(os.getpid())}
+        if os.environ.get(DROP_ENV):  # the loss starts now (see drop_packets)
+            port, percent = os.environ[DROP_ENV].split(":")
+            drop_packets(None, int(port), int(percent))
 
     dep.on_ready = on_ready
-    summary = dep.run()
+    try:
+        dep.run()
+    except RunFailed as err:  # stuck or failed: the run directory says why
+        print(f"run failed: {err}", file=sys.stderr)
+    summary = json.loads((Path(out) / "summary.json").read_text())
     Path(result).write_text(json.dumps({"children": seen, "summary": summary}))
     return 0
 
 
+def drop_packets(ns: str | None, port: int, percent: int) -> None:
+    """In namespace ``ns`` (``None``: this one), count every UDP packet to or from ``port``
+    and drop ``percent`` % of them at random, both ways (nftables ``numgen random``). The
+    driver starts the loss once every process is ready when ``$NG_TEST_DROP`` is
+    ``PORT:PERCENT``: Zenoh declares subscribers and tokens once, and over a lossy ``udp/``
+    link a lost declaration is never sent again, so the start-up would not finish."""
+    rules = f"""
+table inet ngloss {{
+  chain input {{
+    type filter hook input priority 0; policy accept;
+    udp dport {port} counter
+    udp dport {port} numgen random mod 100 < {percent} counter drop
+  }}
+  chain output {{
+    type filter hook output priority 0; policy accept;
+    udp sport {port} counter
+    udp sport {port} numgen random mod 100 < {percent} counter drop
+  }}
+}}
+"""
+    cmd = ["nft", "-f", "-"] if ns is None else in_ns(ns, "nft", "-f", "-")
+    subprocess.run(cmd, input=rules.encode(), check=True, timeout=30)
+
+
+def packet_counts(ns: str) -> dict[str, int]:
+    """``seen`` and ``dropped`` UDP packets of :func:`drop_packets`' rules."""
+    out = subprocess.run(
+        in_ns(ns, "nft", "-j", "list", "table", "inet", "ngloss"),
+        check=True,
+        capture_output=True,
+        timeout=30,
+    )
+    seen = dropped = 0
+    for item in json.loads(out.stdout)["nftables"]:
+        rule = item.get("rule")
+        if rule is None:
+            continue
+        exprs = rule["expr"]
+        packets = next(e["counter"]["packets"] for e in exprs if "counter" in e)
+        if any("drop" in e for e in exprs):
+            dropped += packets
+        else:
+            seen += packets
+    return {"seen": seen, "dropped": dropped}
+
+
 if __name__ == "__main__":
+    import logging
+
+    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(message)s")
+    logging.getLogger("netguide").setLevel(logging.INFO)
     sys.exit(drive(*sys.argv[1:4]))

@@ -49,14 +49,20 @@ def hosts_section(proto: str, count: int) -> list[dict[str, str]]:
 
 
 def run_across(
-    tmp: Path, data: dict[str, Any], names: list[str], *, proto: str = "tcp"
+    tmp: Path,
+    data: dict[str, Any],
+    names: list[str],
+    *,
+    proto: str = "tcp",
+    timeout: float = 200,
+    env: dict[str, str] | None = None,
 ) -> tuple[dict[str, Any], list[int]]:
     """Start ``netguide host`` in every namespace but the first, drive the run in the first;
     return the driver's result and the hosts' exit codes. Every process started here is
     ended in the ``finally``."""
     cfg = tmp / "config.yaml"
     cfg.write_text(yaml.safe_dump({**data, "hosts": hosts_section(proto, len(names))}))
-    env = {**os.environ, "NETGUIDE_HOST_SECRET": SECRET}
+    env = {**os.environ, **(env or {}), "NETGUIDE_HOST_SECRET": SECRET}
     join = f"{proto}/{address(0)}:{PORT}"
     started: list[subprocess.Popen[bytes]] = []
     try:
@@ -71,8 +77,11 @@ def run_across(
             )
         result = tmp / "result.json"
         drive = in_ns(names[0], sys.executable, HELPER, str(cfg), str(tmp / "run"), str(result))
-        done = subprocess.run(drive, env=env, capture_output=True, timeout=200)
-        assert done.returncode == 0, done.stderr.decode()[-2000:]
+        with (tmp / "driver.log").open("wb") as out:
+            code = subprocess.run(
+                drive, env=env, stdout=out, stderr=out, timeout=timeout
+            ).returncode
+        assert code == 0, (tmp / "driver.log").read_text()[-2000:]
         codes = [p.wait(timeout=60) for p in started]
         return json.loads(result.read_text()), codes
     finally:
