@@ -43,7 +43,7 @@ from netguide.runtime.backoff import Backoff
 from netguide.runtime.faults import LINK_KINDS, FaultSpec, FaultyTransport, process_actions
 from netguide.runtime.hostlink import control_endpoint
 from netguide.runtime.keys import Keys
-from netguide.runtime.session import Router, RouterLinks
+from netguide.runtime.session import DEFAULT_LEASE_MS, Router, RouterLinks
 from netguide.runtime.wire.messages import MessageFactory, Stop
 from netguide.runtime.zenoh_transport import ZenohTransport
 
@@ -422,7 +422,7 @@ class MissionDeployment(ABC):
         """Have the other hosts join and set up (a no-op on one host)."""
         if isinstance(self.sup, Spread):
             try:
-                self.sup.start(preload=self.preload, lease_ms=None)
+                self.sup.start(preload=self.preload, lease_ms=DEFAULT_LEASE_MS)
             except SupervisorError as err:
                 self.fail(str(err))
 

@@ -11,6 +11,7 @@ import pytest
 from netguide.launch.config.model import dump_config, load_config
 from netguide.launch.deploy.placement import bfs_order, place
 from netguide.launch.errors import InputError
+from netguide.launch.missions.navigate.deploy import spread_over_hosts
 from netguide.launch.navigation.simulate import build_network
 from netguide.launch.scenarios import build_problem
 from netguide.runtime.access import access_rules
@@ -85,3 +86,20 @@ def test_a_host_may_write_only_its_own_processes_keys() -> None:
     assert {"id": "link", "zids": ["abc123"]} in linked["subjects"]
     assert control_endpoint("udp/10.0.0.1:7447") == "tcp/10.0.0.1:7447"
     assert control_endpoint("tcp/10.0.0.1:7447") == "tcp/10.0.0.1:7447"
+
+
+@pytest.mark.parametrize(
+    ("over", "says"),
+    [
+        ({"security": {"auth": False, "acl": False}}, "needs security.auth and security.acl"),
+        ({"security": {"tls": True}}, "security.tls"),
+        ({}, "NETGUIDE_HOST_SECRET"),
+    ],
+)
+def test_a_run_across_hosts_needs_credentials(
+    over: dict[str, Any], says: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("NETGUIDE_HOST_SECRET", raising=False)
+    cfg = load_config(None, defaults={"hosts": TWO, **over})
+    with pytest.raises(InputError, match=says):
+        spread_over_hosts(None, cfg)  # type: ignore[arg-type]

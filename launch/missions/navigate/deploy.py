@@ -44,8 +44,11 @@ def run_mission(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
 
 def spread_over_hosts(dep: Deployment, cfg: Config) -> None:
     """Place ``dep``'s processes on the hosts of ``cfg`` (docs/runtime.md, "Across hosts")."""
-    if not cfg.security.auth:
-        raise InputError("field 'hosts': needs security.auth (hosts join with credentials)")
+    if not (cfg.security.auth and cfg.security.acl):
+        raise InputError(
+            "field 'hosts': needs security.auth and security.acl (hosts join with credentials, "
+            "and only the orchestrator may send them requests)"
+        )
     if cfg.security.tls:
         raise InputError("field 'hosts': not supported with security.tls yet")
     secret = os.environ.get(SECRET_ENV)
