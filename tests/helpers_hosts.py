@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -22,6 +23,8 @@ from typing import Any
 SUBNET = "10.77.0"
 #: ``PORT:PERCENT``: the driver drops that share of the UDP packets once the run is ready
 DROP_ENV = "NG_TEST_DROP"
+#: when set, the driver SIGKILLs itself once every process is ready
+DIE_ENV = "NG_TEST_DIE"
 
 
 def address(i: int) -> str:
@@ -77,6 +80,12 @@ def namespaces(count: int) -> Iterator[list[str]]:
 
 def in_ns(ns: str, *cmd: str) -> list[str]:
     return ["ip", "netns", "exec", ns, *cmd]
+
+
+def pids_in(ns: str) -> list[int]:
+    """Every process in namespace ``ns`` (``ip netns pids``)."""
+    out = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True, timeout=30)
+    return [int(p) for p in out.stdout.split()]
 
 
 # -- run inside the first namespace -------------------------------------------------------------
@@ -138,6 +147,8 @@ def drive(config: str, out: str, result: str) -> int:
                 "peers": _peers(pid),
             }
         seen["orchestrator"] = {"netns": _netns(os.getpid())}
+        if os.environ.get(DIE_ENV):  # the orchestrator dies at once, leaving every host
+            os.kill(os.getpid(), signal.SIGKILL)
         if os.environ.get(DROP_ENV):  # the loss starts now (see drop_packets)
             port, percent = os.environ[DROP_ENV].split(":")
             drop_packets(None, int(port), int(percent))

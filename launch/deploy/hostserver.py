@@ -117,7 +117,8 @@ class HostServer:
     def setup(self, req: dict[str, Any]) -> None:
         if self.router is not None:
             raise HostError("setup came twice")
-        self.run = str(req["run"])
+        if req["run"] != self.run:
+            raise HostError(f"setup for run {req['run']!r}, joined {self.run!r}")
         self.router = Router(
             credentials=req.get("dictionary"),
             access=req.get("access"),
@@ -222,7 +223,8 @@ class HostServer:
             elif item[0] == "req":
                 self.request(item[1])
             elif item[0] == "run" and item[2] and self.run is None:
-                self.emit(op="joined", run=item[1].rsplit("/", 1)[-1])
+                self.run = item[1].rsplit("/", 1)[-1]
+                self.emit(op="joined", run=self.run)
             elif item[0] == "run" and not item[2] and item[1] == self._token():
                 log.warning("host %s: the orchestrator of %s is gone", self.name, self.run)
                 self.stop()

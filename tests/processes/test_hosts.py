@@ -16,7 +16,7 @@ from typing import Any
 
 import pytest
 import yaml
-from helpers_hosts import address, in_ns, namespaces, namespaces_unavailable
+from helpers_hosts import DIE_ENV, address, in_ns, namespaces, namespaces_unavailable, pids_in
 
 from netguide.launch.cli.run import simulate_to
 from netguide.launch.config.model import load_config
@@ -56,6 +56,7 @@ def run_across(
     proto: str = "tcp",
     timeout: float = 200,
     env: dict[str, str] | None = None,
+    expect: int = 0,
 ) -> tuple[dict[str, Any], list[int]]:
     """Start ``netguide host`` in every namespace but the first, drive the run in the first;
     return the driver's result and the hosts' exit codes. Every process started here is
@@ -81,9 +82,9 @@ def run_across(
             code = subprocess.run(
                 drive, env=env, stdout=out, stderr=out, timeout=timeout
             ).returncode
-        assert code == 0, (tmp / "driver.log").read_text()[-2000:]
+        assert code == expect, (tmp / "driver.log").read_text()[-2000:]
         codes = [p.wait(timeout=60) for p in started]
-        return json.loads(result.read_text()), codes
+        return (json.loads(result.read_text()) if result.exists() else {}), codes
     finally:
         for p in started:
             if p.poll() is None:
@@ -96,7 +97,9 @@ def test_three_namespaces_give_the_one_host_trace(
 ) -> None:
     with namespaces(3) as names:
         result, codes = run_across(tmp_path, SMALL, names)
+        left = {ns: pids_in(ns) for ns in names}
     assert codes == [0, 0], "every host ends once the run has stopped"
+    assert left == {ns: [] for ns in names}, "nothing is left behind in any namespace"
     simulate_to(load_config(None, defaults=SMALL), None, tmp_path / "sim")
     run_trace = (tmp_path / "run" / "trace.jsonl").read_text()
     assert run_trace == (tmp_path / "sim" / "trace.jsonl").read_text()
@@ -113,3 +116,14 @@ def test_three_namespaces_give_the_one_host_trace(
     assert by_host["h0"] == {orchestrator_ns}
     spaces = [next(iter(v)) for v in by_host.values() if len(v) == 1]
     assert len(spaces) == 3 and len(set(spaces)) == 3, "one namespace per host"
+
+
+def test_hosts_end_their_children_when_the_orchestrator_is_killed(
+    tmp_path: Path, can_make_namespaces: None
+) -> None:
+    tiny = {**SMALL, "sensors": {"count": 4}, "robots": {**SMALL["robots"], "count": 6}}
+    with namespaces(3) as names:
+        _, codes = run_across(tmp_path, tiny, names, env={DIE_ENV: "1"}, expect=-signal.SIGKILL)
+        left = {ns: pids_in(ns) for ns in names}
+    assert codes == [1, 1], "each host saw the orchestrator go and ended its children"
+    assert left == {ns: [] for ns in names}, "nothing is left behind in any namespace"
