@@ -11,8 +11,8 @@ and ``stop``. The daemon answers on ``ng/hosts/<name>/event`` (JSON: ``joined``,
 ``memory``, ``done``, ``error``). Every process it forks is a client of this host's router only.
 
 It ends its children (SIGINT -> SIGTERM -> SIGKILL, the fork server's shutdown) on ``stop``,
-when the orchestrator's token ``@ng/hosts/<name>/run/<run>`` goes (the orchestrator ended,
-crashed or lost its link), on SIGINT/SIGTERM, and, through the parent-death signal, when the
+when the orchestrator's token ``@ng/hosts/<name>/run/<run>`` has been gone for
+:data:`RUN_GRACE_S` (the orchestrator ended, crashed or lost its link), on SIGINT/SIGTERM, and, through the parent-death signal, when the
 daemon itself is killed. It serves one run, then exits.
 """
 
@@ -47,6 +47,11 @@ log = logging.getLogger(__name__)
 SECRET_ENV = "NETGUIDE_HOST_SECRET"
 #: seconds between two attempts to reach the orchestrator's router
 JOIN_RETRY_S = 1.0
+#: the control session's lease (ms): Zenoh's default, so a loaded machine does not lose it
+CONTROL_LEASE_MS = 10_000
+#: seconds the orchestrator's run token may be gone before the host ends its children (the
+#: control session reconnects and sees it again when only the session was lost)
+RUN_GRACE_S = 10.0
 
 
 class HostError(Exception):
@@ -58,7 +63,12 @@ def join(endpoint: str, name: str, secret: str, wait_s: float) -> Any:
     :data:`JOIN_RETRY_S` until ``wait_s`` has passed."""
     import zenoh
 
-    spec = SessionSpec(connect=(control_endpoint(endpoint),), user=host_user(name), password=secret)
+    spec = SessionSpec(
+        connect=(control_endpoint(endpoint),),
+        user=host_user(name),
+        password=secret,
+        lease_ms=CONTROL_LEASE_MS,
+    )
     end = time.monotonic() + wait_s
     while True:
         try:
@@ -85,6 +95,8 @@ class HostServer:
         self.sup: Supervisor | None = None
         self.run: str | None = None
         self.done = False
+        #: when the run's token went (``None``: it is there)
+        self.gone_at: float | None = None
         self._pub: Any = None
 
     # -- the control session -------------------------------------------------------------------
@@ -212,6 +224,10 @@ class HostServer:
         """Serve one run: 0 once stopped, 1 when the orchestrator went away first."""
         end = time.monotonic() + wait_s
         while not self.done:
+            if self.gone_at is not None and time.monotonic() - self.gone_at > RUN_GRACE_S:
+                log.warning("host %s: the orchestrator of %s is gone", self.name, self.run)
+                self.stop()
+                return 1
             try:
                 item = self.q.get(timeout=1.0)
             except queue.Empty:
@@ -225,10 +241,8 @@ class HostServer:
             elif item[0] == "run" and item[2] and self.run is None:
                 self.run = item[1].rsplit("/", 1)[-1]
                 self.emit(op="joined", run=self.run)
-            elif item[0] == "run" and not item[2] and item[1] == self._token():
-                log.warning("host %s: the orchestrator of %s is gone", self.name, self.run)
-                self.stop()
-                return 1
+            elif item[0] == "run" and item[1] == self._token():
+                self.gone_at = None if item[2] else time.monotonic()
         return 0
 
     def _token(self) -> str | None:
