@@ -309,10 +309,16 @@ class Router:
             self._tmp = None
 
     def close(self) -> None:
+        import zenoh
+
         session = getattr(self, "session", None)
-        if session is not None and not session.is_closed():
-            session.close()
-        self._cleanup()
+        try:
+            if session is not None and not session.is_closed():
+                session.close()
+        except zenoh.ZError as err:  # a linked router that does not answer (a lossy link)
+            log.debug("router close: %s", err)
+        finally:
+            self._cleanup()
 
     def __enter__(self) -> Router:
         return self
