@@ -29,54 +29,32 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.deploy.capacity import cause_in_log, check_processes
+from netguide.launch.deploy.control import STOP_TIMEOUT_S, control_session, stop_children
 from netguide.launch.deploy.memory import memory_kib
-from netguide.launch.deploy.supervisor import ChildExited, ExitEvent, NotReady, Supervisor
+from netguide.launch.deploy.remote import Spread
+from netguide.launch.deploy.scale import READY_TIMEOUT_S, lease_ms, ready_timeout_s
+from netguide.launch.deploy.supervisor import (
+    ChildExited,
+    ExitEvent,
+    NotReady,
+    Supervisor,
+    SupervisorError,
+)
 from netguide.launch.progress import reporter
 from netguide.runtime.access import Gate, Security
-from netguide.runtime.backoff import Backoff
-from netguide.runtime.faults import LINK_KINDS, FaultSpec, FaultyTransport, process_actions
+from netguide.runtime.faults import FaultSpec, process_actions
+from netguide.runtime.hostlink import control_endpoint
 from netguide.runtime.keys import Keys
-from netguide.runtime.session import DEFAULT_LEASE_MS
-from netguide.runtime.wire.messages import MessageFactory, Stop
-from netguide.runtime.zenoh_transport import ZenohTransport
+from netguide.runtime.session import DEFAULT_LEASE_MS, Router, RouterLinks
+from netguide.runtime.wire.messages import MessageFactory
 
 log = logging.getLogger(__name__)
-
-#: wall seconds every process of a stage has to show its liveliness token, at the least
-READY_TIMEOUT_S = 120.0
-#: and this much more for every child of the deployment: the router's work on the sessions'
-#: declarations grows faster than their number (docs/runtime.md "Scale on one host")
-READY_PER_CHILD_S = 0.5
 
 
 def _what(stage: Sequence[Child]) -> str:
     """What a stage's children are, for the progress line: ``nodes``, ``robots``, ..."""
     roles = sorted({_role_id(c.name)[0] for c in stage})
     return " and ".join(f"{r}s" for r in roles) or "processes"
-
-
-#: the session lease grows by this much for every child past the first 200: a router busy
-#: with a large start-up's declarations reads its sessions' keep-alives late, and a lease that
-#: expires then closes sessions that are alive (docs/runtime.md "Scale on one host")
-LEASE_PER_CHILD_MS = 10
-LEASE_FREE_CHILDREN = 200
-
-
-def lease_ms(children: int) -> int:
-    """The Zenoh session lease of a deployment of ``children`` children (router and
-    clients): :data:`~netguide.runtime.session.DEFAULT_LEASE_MS` up to 200 children."""
-    extra = LEASE_PER_CHILD_MS * max(0, children - LEASE_FREE_CHILDREN)
-    return DEFAULT_LEASE_MS + extra
-
-
-def ready_timeout_s(children: int) -> float:
-    """How long a deployment of ``children`` children has for each readiness wait: a
-    stage's tokens, a child's own wait for its peers' subscriptions (``cfg["ready_s"]``)."""
-    return READY_TIMEOUT_S + READY_PER_CHILD_S * max(0, children)
-
-
-#: wall seconds the children have, in all, to exit after ``ctl/stop``
-STOP_TIMEOUT_S = 15.0
 
 
 class Failed(Exception):
@@ -104,71 +82,6 @@ def pump(q: queue.Queue[Any], until: float, handle: Callable[[Any], None]) -> bo
         return False
     handle(item)
     return True
-
-
-@contextlib.contextmanager
-def control_session(
-    run_id: str,
-    keys: Keys,
-    *,
-    q: queue.Queue[Any],
-    ready_q: queue.Queue[Any],
-    verbs: Sequence[str],
-    alive_role: str | None = None,
-    faults: Sequence[FaultSpec] = (),
-    seed: int = 0,
-    gate: Gate | None = None,
-    lease_ms: int = DEFAULT_LEASE_MS,
-) -> Iterator[tuple[dict[str, Any], Any]]:
-    """The deployment's router on 127.0.0.1 and the orchestrator's session on it: liveliness
-    tokens (of ``alive_role``, or every role) to ``ready_q`` (with history) and ``q``, robot
-    states and metrics to ``q``, a publisher for each ``ctl/<verb>``. The link faults of
-    ``faults`` apply to what the orchestrator sends, as to every process. Yields the clients'
-    session spec and the orchestrator's transport; both are closed on the way out. With a
-    ``gate`` the router checks the run's credentials and access rules (docs/runtime.md,
-    "Security"); the spec yielded is anonymous, :meth:`Gate.spec_for` gives a child its own."""
-    if gate is None:
-        gate = Gate(Security(auth=False, acl=False), keys, ())
-    with gate.router(lease_ms=lease_ms) as router:
-        spec = router.client_spec().to_dict()
-        orch: Any = ZenohTransport.on_router(router, "orchestrator/0", run_id)
-        if any(f.kind in LINK_KINDS for f in faults):
-            orch = FaultyTransport(orch, faults, seed)
-        try:
-            orch.subscribe_liveliness(keys.alive_expr(alive_role), ready_q)
-            orch.subscribe_liveliness(keys.alive_expr(alive_role), q, history=False)
-            orch.subscribe(keys.state_expr(), q)
-            orch.subscribe(keys.metrics_expr(), q)
-            for verb in verbs:
-                orch.declare_publisher(keys.ctl(verb))
-            yield spec, orch
-        finally:
-            orch.close()
-
-
-def stop_children(
-    orch: Any,
-    keys: Keys,
-    make: MessageFactory,
-    *,
-    sup: Supervisor,
-    verbs: Sequence[str] = ("stop",),
-) -> None:
-    """Publish ``Stop`` on each ``ctl/<verb>``, again with a bounded back-off while children
-    are running (a stop may be lost), for up to ``STOP_TIMEOUT_S`` in all; the supervisor's
-    shutdown deals with any child left."""
-    end = time.perf_counter() + STOP_TIMEOUT_S
-    backoff = Backoff()
-    while sup.running():
-        for verb in verbs:
-            orch.publish(keys.ctl(verb), make(Stop, cycle=0, phase="ctl"))
-        for name in list(sup.running()):
-            left = min(backoff.due(), end) - time.perf_counter()
-            if left <= 0 or sup.wait_exit(name, left) is None:
-                break
-        if time.perf_counter() >= end:
-            break
-        backoff.fired()
 
 
 def tidy_logs(logs: Path) -> None:
@@ -209,6 +122,12 @@ class MissionDeployment(ABC):
     seed: int = 0
     #: authentication and access rules (a mission sets it from its config)
     security: Security = Security()
+    #: the hosts of a run across hosts, ``(name, endpoint)``, the orchestrator's first (empty:
+    #: one host), where each process runs (process -> host name) and the hosts' password
+    #: (docs/runtime.md, "Across hosts"); a mission that supports hosts sets them
+    hosts: tuple[tuple[str, str], ...] = ()
+    placement: dict[str, str] = {}  # noqa: RUF012 (replaced, never mutated)
+    host_secret: str | None = None
 
     def __init__(self, faults: list[FaultSpec], out: Path, logs: Path) -> None:
         self.faults = faults
@@ -227,8 +146,9 @@ class MissionDeployment(ABC):
         self.sup: Supervisor | None = None
         self.orch: Any = None
         self.spec: dict[str, Any] = {}
-        #: each readiness wait's bound (:func:`ready_timeout_s` of the deployment's size)
+        #: each readiness wait's bound and the sessions' lease (of the deployment's size)
         self.ready_s = READY_TIMEOUT_S
+        self.lease_ms = DEFAULT_LEASE_MS
         #: every child forked so far, by name
         self.children: dict[str, Child] = {}
         self.gate: Gate | None = None
@@ -329,7 +249,13 @@ class MissionDeployment(ABC):
         if sup is None:
             return
         pids = list(sup.running().values()) + [sup.server_pid or 0, os.getpid()]
+        if isinstance(sup, Spread):  # the other hosts report their own
+            pids = [*sup.local_pids(), os.getpid()]
         mem = memory_kib(pids)
+        if isinstance(sup, Spread):
+            remote = sup.memory()
+            mem = {k: v + remote[k] for k, v in mem.items()}
+            pids += [0] * remote["processes"]
         self.processes = max(self.processes, len(pids))
         for key, kib in (("rss_total_mib", mem["rss_kib"]), ("pss_total_mib", mem["pss_kib"])):
             self.memory[key] = max(self.memory.get(key, 0.0), kib / 1024)
@@ -412,16 +338,62 @@ class MissionDeployment(ABC):
         reporter().done()
         log.info("deployment %s ready: %s in %.2f s", self.run_id, self.describe(), self.startup_s)
 
+    def router_links(self) -> RouterLinks | None:
+        """Where the orchestrator's router listens for the other hosts (``None``: one host)."""
+        if not self.hosts:
+            return None
+        link = self.hosts[0][1]
+        return RouterLinks(listen=tuple(dict.fromkeys((link, control_endpoint(link)))))
+
+    @contextlib.contextmanager
+    def spread(self, local: Supervisor, router: Router) -> Iterator[Any]:
+        """``local``, or on several hosts a :class:`Spread` over them (its hosts end their
+        children on the way out)."""
+        if not self.hosts:
+            yield local
+            return
+        spread = Spread(
+            local,
+            router.session,
+            keys=self.keys,
+            gate=self.gate or Gate(self.security, self.keys, ()),
+            hosts=dict(self.hosts[1:]),
+            placement=self.placement,
+        )
+        try:
+            yield spread
+        finally:
+            spread.shutdown()
+
+    def join_hosts(self) -> None:
+        """Have the other hosts join and set up (a no-op on one host)."""
+        if isinstance(self.sup, Spread):
+            try:
+                self.sup.start(preload=self.preload, lease_ms=self.lease_ms)
+            except SupervisorError as err:
+                self.fail(str(err))
+
     def run(self) -> dict[str, Any]:
         """Start, run, stop and write (see the module docstring); returns the summary."""
         t_begin = time.perf_counter()
         principals = self.principals()
         planned = self.describe_planned(principals)
-        check_processes(len(principals), planned)
+        here = (
+            [p for p in principals if self.placement.get(p, "") in ("", self.hosts[0][0])]
+            if self.hosts
+            else principals
+        )
+        check_processes(len(here), planned)
         self.ready_s = ready_timeout_s(len(principals))
+        self.lease_ms = lease_ms(len(principals))
         reporter().note(f"starting {len(principals)} processes ({planned})")
         self.logs.mkdir(parents=True, exist_ok=True)
-        self.gate = Gate(self.security, self.keys, principals)
+        remote = {
+            name: [p for p, h in self.placement.items() if h == name] for name, _ in self.hosts[1:]
+        }
+        self.gate = Gate(
+            self.security, self.keys, principals, hosts=remote, host_secret=self.host_secret
+        )
         with control_session(
             self.run_id,
             self.keys,
@@ -432,17 +404,19 @@ class MissionDeployment(ABC):
             faults=self.faults if self.faulty_control else (),
             seed=self.seed,
             gate=self.gate,
-            lease_ms=lease_ms(len(principals)),
+            lease_ms=self.lease_ms,
+            links=self.router_links(),
         ) as session:
-            self.spec, self.orch = session
-            with Supervisor(preload=self.preload) as sup:
+            self.spec, self.orch, router = session
+            with Supervisor(preload=self.preload) as local, self.spread(local, router) as sup:
                 self.sup = sup
                 sup.watch_exits(self.ready_q)
                 sup.watch_exits(self.q)
                 sup.watch_exits(self.exit_events)
-                for key, value in self.shares().items():
-                    sup.share(key, value)
                 try:
+                    self.join_hosts()
+                    for key, value in self.shares().items():
+                        sup.share(key, value)
                     self._start(t_begin)
                     self.cycles()
                 except Failed:

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from netguide.launch.deploy.skeleton import (
+from netguide.launch.deploy.scale import (
     LEASE_FREE_CHILDREN,
     READY_TIMEOUT_S,
-    Child,
-    _what,
     lease_ms,
     ready_timeout_s,
 )
+from netguide.launch.deploy.skeleton import Child, _what
 from netguide.runtime.session import DEFAULT_LEASE_MS
 
 
