@@ -17,7 +17,7 @@ import pickle
 import queue
 import threading
 import time
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -218,10 +218,14 @@ class Spread:
         return 0
 
     def wait_ready(
-        self, q: queue.Queue[Any], expected: Collection[str], timeout: float
+        self,
+        q: queue.Queue[Any],
+        expected: Collection[str],
+        timeout: float,
+        on_ready: Callable[[int], None] | None = None,
     ) -> set[str]:
         """As :meth:`Supervisor.wait_ready`: the tokens of every host come through the routers."""
-        return self.local.wait_ready(q, expected, timeout)
+        return self.local.wait_ready(q, expected, timeout, on_ready)
 
     def pids(self) -> dict[str, int]:
         """Every child ever spawned, on every host: name -> pid (0: not reported yet)."""
