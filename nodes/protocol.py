@@ -35,6 +35,21 @@ PHASES: tuple[str, ...] = (
     "follow",  # the follower's node sends it its second action: follow
 )
 
+#: the small messages every sender sends twice, each copy a message of its own on the wire
+#: (navigate.md "Repeated messages"): a move needs all of them, and one lost copy costs
+#: nothing; the receivers keep one copy per sender and phase (``ping``: a node's ping to its
+#: robots)
+REPEATED: frozenset[str] = frozenset(
+    {"ping", "report", "select", "check", "accel", "action", "confirm", "release", "follow"}
+)
+#: how many copies of a message of :data:`REPEATED` are sent
+COPIES = 2
+
+
+def copies(phase: str) -> int:
+    """How many copies of a message of ``phase`` its sender sends."""
+    return COPIES if phase in REPEATED else 1
+
 
 class Status(StrEnum):
     QUEUED = "queued"  # waiting in the entry queue of its start vertex

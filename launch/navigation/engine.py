@@ -25,7 +25,7 @@ from netguide.launch.navigation.nodefaults import NodeFaults
 from netguide.nodes.failover import Partitions
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.planner import NodePlanner, PlannerParams
-from netguide.nodes.protocol import PHASES, Action, Confirm, NodeCycleStats, Report
+from netguide.nodes.protocol import PHASES, Action, Confirm, NodeCycleStats, Report, copies
 from netguide.nodes.roadmap import Roadmap
 from netguide.robots.state import RobotState
 
@@ -145,12 +145,18 @@ class InProcessNetwork:
             node.lose(robot)
 
     def _arrives(self, src: str, dst: str, phase: str, *, last: bool = True) -> bool:
-        """Whether one message arrives on time (always, without faults)."""
+        """Whether one message arrives on time (always, without faults): any of the copies
+        its sender sends (navigate.md "Repeated messages"), copy ``k`` drawn with ``seq``
+        ``k`` (the phases repeated are not max-plus rounds)."""
         f = self.faults
-        return (
-            f is None
-            or f.copies(src, dst, cycle=self._cycle, phase=phase, seq=self._seq, last=last) > 0
-        )
+        if f is None:
+            return True
+        n = copies(phase)
+        seqs = range(n) if n > 1 else (self._seq,)
+        arrived = [
+            f.copies(src, dst, cycle=self._cycle, phase=phase, seq=k, last=last) > 0 for k in seqs
+        ]
+        return any(arrived)
 
     def _exchange(
         self,
@@ -173,9 +179,9 @@ class InProcessNetwork:
                     f"node/{node.node}", f"node/{dst}", phase, last=dst == dsts[-1]
                 ):
                     nxt[dst][node.node] = msg
-                rec.messages[phase] += 1
+                rec.messages[phase] += copies(phase)
                 if self.count_bytes:
-                    rec.bytes[phase] += _packed_size(msg, sizes)
+                    rec.bytes[phase] += copies(phase) * _packed_size(msg, sizes)
         rec.phase_ms[phase] += 1000.0 * (time.perf_counter() - t0)
         return nxt
 
@@ -218,9 +224,9 @@ class InProcessNetwork:
             n = int(owner[home])
             if pinged[n] and self._arrives(f"robot/{r.robot}", f"node/{n}", "report"):
                 by_node[n].append(r)
-            rec.messages["report"] += 1
+            rec.messages["report"] += copies("report")
             if self.count_bytes:
-                rec.bytes["report"] += len(msgpack.packb(to_plain(r)))
+                rec.bytes["report"] += copies("report") * len(msgpack.packb(to_plain(r)))
         t0 = time.perf_counter()
         inbox: dict[int, dict[int, Any]] = {n: {} for n in range(len(self.nodes))}
         for node in [self.nodes[k] for k in self.running]:
@@ -284,9 +290,10 @@ class InProcessNetwork:
                     actions[rid] = acts[rid]
                     if sender is not None:
                         sender[rid] = node.node
-            rec.messages[phase] += len(acts)
+            rec.messages[phase] += copies(phase) * len(acts)
             if self.count_bytes:
-                rec.bytes[phase] += sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
+                size = sum(len(msgpack.packb(to_plain(a))) for a in acts.values())
+                rec.bytes[phase] += copies(phase) * size
         rec.phase_ms[phase] += 1000.0 * (time.perf_counter() - t0)
 
     def _follow(
@@ -314,9 +321,9 @@ class InProcessNetwork:
             n = sender[rid]
             if self._arrives(f"robot/{rid}", f"node/{n}", "confirm"):
                 confirms[n].append(c)
-            rec.messages["confirm"] += 1
+            rec.messages["confirm"] += copies("confirm")
             if self.count_bytes:
-                rec.bytes["confirm"] += len(msgpack.packb(to_plain(c)))
+                rec.bytes["confirm"] += copies("confirm") * len(msgpack.packb(to_plain(c)))
         rec.phase_ms["confirm"] += 1000.0 * (time.perf_counter() - t0)
         inbox = self._exchange(rec, "release", lambda n, m: n.on_confirms(confirms[n.node]), {})
         self._to_robots(rec, "follow", lambda n: n.on_release(inbox.get(n.node, {})), actions)
