@@ -60,6 +60,9 @@ class ReportDesk:
         self.drops: Counter[str] = Counter()
         self.whereabouts = Whereabouts(succ)
         self._later: list[Delivery] = []
+        #: ``(robot process, cycle)`` -> the ``seq`` of the report taken (the last two
+        #: cycles): a later copy is a repeat (navigate.md "Repeated messages")
+        self._took: dict[tuple[str, int], int] = {}
 
     def collect(self, cycle: int, deadline: Deadline) -> Reports:
         """The reports of ``cycle``, by robot id, until every expected robot answered or
@@ -67,9 +70,14 @@ class ReportDesk:
         got: dict[int, Report] = {}
         size = 0
         pending, self._later = self._later, []
+        self._took = {k: q for k, q in self._took.items() if k[1] >= cycle - 1}
 
         def take(d: Delivery) -> None:
             nonlocal size
+            first = self._took.get((d.msg.src, d.msg.cycle))
+            if first is not None:
+                self.drops["duplicate" if first == d.msg.seq else "repeat"] += 1
+                return
             r = self._screen(d, cycle)
             if r is None:
                 return
@@ -81,6 +89,7 @@ class ReportDesk:
                 return
             self.whereabouts.saw(r.robot, cycle, r.vertex)
             got[r.robot] = r
+            self._took[(d.msg.src, cycle)] = d.msg.seq
             size += d.size
 
         for d in pending:

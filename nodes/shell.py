@@ -25,7 +25,7 @@ from netguide.nodes import wire as convert
 from netguide.nodes.confirms import ConfirmDesk
 from netguide.nodes.failover import LiveNodes, Partitions
 from netguide.nodes.planner import NodePlanner
-from netguide.nodes.protocol import Action, MaxPlusBatch, Report, Status
+from netguide.nodes.protocol import Action, MaxPlusBatch, Report, Status, copies
 from netguide.nodes.reports import ReportDesk
 from netguide.nodes.shell_metrics import Accounting, CycleLog, PhaseTimer
 from netguide.nodes.world import World, load_world, world_bounds
@@ -145,7 +145,14 @@ class NodeShell(Accounting):
                 msg: Any = convert.maxplus_wire(out[dst], self.make, cycle, round_)
             else:
                 msg = convert.phase_wire(phase, out[dst], self.make, cycle)
-            self.t.publish(self.keys.inbox(dst, self.node, phase), msg)
+            self._publish(self.keys.inbox(dst, self.node, phase), msg)
+
+    def _publish(self, key: str, msg: Any) -> None:
+        """Publish ``msg`` and, for a phase of :data:`~netguide.nodes.protocol.REPEATED`, its
+        copies, each a message of its own (navigate.md "Repeated messages")."""
+        self.t.publish(key, msg)
+        for _ in range(copies(msg.phase) - 1):
+            self.t.publish(key, self.make.again(msg))
 
     # -- receiving -------------------------------------------------------------------------
 
@@ -201,7 +208,7 @@ class NodeShell(Accounting):
         timer = PhaseTimer(clock, cyc)
         lap = timer.lap
         self._robot_liveliness()
-        self.t.publish(k.ping(self.node), self.make(Ping, cycle=cycle, phase="ping"))
+        self._publish(k.ping(self.node), self.make(Ping, cycle=cycle, phase="ping"))
         got = self.reports.collect(cycle, self._deadline(end))
         reports = got.reports
         cyc.reports += len(reports)
@@ -315,7 +322,7 @@ class NodeShell(Accounting):
         follows = p.on_release(self._collect(cyc, cycle, "release", end))
         for rid in sorted(follows):
             msg = convert.action_wire(follows[rid], self.make, cycle, "follow")
-            self.t.publish(self.keys.action(rid, self.node), msg)
+            self._publish(self.keys.action(rid, self.node), msg)
         lap("follow")
         return releases, follows
 
@@ -327,7 +334,7 @@ class NodeShell(Accounting):
                 todo[r.robot] = Action(r.robot, None, "stay")
         for rid in sorted(todo):
             msg = convert.action_wire(todo[rid], self.make, cycle)
-            self.t.publish(self.keys.action(rid, self.node), msg)
+            self._publish(self.keys.action(rid, self.node), msg)
 
     # -- main loops ------------------------------------------------------------------------
 

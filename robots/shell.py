@@ -38,7 +38,7 @@ from typing import Any
 
 from netguide.nodes import wire as convert
 from netguide.nodes.failover import LiveNodes, Partitions
-from netguide.nodes.protocol import Status
+from netguide.nodes.protocol import Status, copies
 from netguide.nodes.world import World, load_world, world_bounds
 from netguide.robots.actuation import actuation_fault
 from netguide.robots.state import RobotState
@@ -103,6 +103,8 @@ class RobotShell:
         self.finished = -1
         self.reported_to: int | None = None
         self.pending: dict[int, Action] = {}
+        #: ``(cycle, phase)`` -> the ``seq`` of the action taken (the last two cycles)
+        self.taken: dict[tuple[int, str], int] = {}
         self.dropped: dict[str, int] = {}
         #: what was sent for the last few cycles (state, ack), and the initial state
         self.sent: dict[int, tuple[State, Ack]] = {}
@@ -279,7 +281,14 @@ class RobotShell:
         self.current = c
         self.reported_to = int(k.node)
         report = convert.report_wire(self.state.report(), self.make, c)
-        self.t.publish(self.keys.report(self.reported_to, self.robot), report)
+        self._publish(self.keys.report(self.reported_to, self.robot), report)
+
+    def _publish(self, key: str, msg: Any) -> None:
+        """Publish ``msg`` and, for a phase of :data:`~netguide.nodes.protocol.REPEATED`, its
+        copies, each a message of its own (navigate.md "Repeated messages")."""
+        self.t.publish(key, msg)
+        for _ in range(copies(msg.phase) - 1):
+            self.t.publish(key, self.make.again(msg))
 
     def on_action(self, msg: Action, realtime: bool, key: str | None = None) -> None:
         if msg.robot != self.robot or self.reported_to is None:
@@ -287,6 +296,10 @@ class RobotShell:
             return
         if key is not None and parse_key(key).node != str(self.reported_to):
             self._drop("not_owner")  # only the node it reported to may act for it
+            return
+        if self.taken.get((msg.cycle, msg.phase), msg.seq) != msg.seq:
+            # a copy of an action already taken (navigate.md "Repeated messages")
+            self._drop("repeat")
             return
         if (
             msg.src != proc_name("node", self.reported_to)
@@ -296,6 +309,8 @@ class RobotShell:
             self._drop("stale")
             return
         held = self.pending.get(msg.cycle)
+        self.taken = {k: q for k, q in self.taken.items() if k[0] >= msg.cycle - 1}
+        self.taken[(msg.cycle, msg.phase)] = msg.seq
         if msg.phase == "follow":
             if held is not None and held.mode != "wait":
                 self._drop("foreign")  # a follow for a robot that was not told to wait
@@ -321,7 +336,7 @@ class RobotShell:
         if conf is None or self.reported_to is None:
             return
         out = convert.confirm_wire(conf, self.make, msg.cycle)
-        self.t.publish(self.keys.confirm(self.reported_to, self.robot), out)
+        self._publish(self.keys.confirm(self.reported_to, self.robot), out)
 
     def serve(self) -> None:
         """Lockstep until ``ctl/start`` switches to realtime; leave on ``ctl/stop``."""

@@ -156,7 +156,9 @@ class Mailbox:
     messages of a later cycle are dropped (``dropped["future"]``: only the current and the
     next cycle are kept, docs/runtime.md "Security"), as are those of an earlier cycle
     (``dropped["stale"]``); a second message from the same sender for the same phase is
-    dropped (``dropped["duplicate"]``), as is a message from a sender not in ``expected``
+    dropped (``dropped["duplicate"]``; ``dropped["repeat"]`` when it is a copy the sender sent
+    again, with a ``seq`` of its own, also after its phase was collected: navigate.md
+    "Repeated messages"), as is a message from a sender not in ``expected``
     (``dropped["unexpected"]``).
     """
 
@@ -168,6 +170,9 @@ class Mailbox:
         self.per_sender = per_sender
         self._kept: list[Delivery] = []
         self.dropped: Counter[str] = Counter()
+        #: cycle -> ``(sender, phase)`` -> the ``seq`` taken in that phase (the last two
+        #: cycles; not max-plus rounds, collected with ``where``): a later copy is a repeat
+        self._taken: dict[int, dict[tuple[str, str], int]] = {}
 
     def collect(
         self,
@@ -182,10 +187,18 @@ class Mailbox:
         got: dict[str, Envelope] = {}
         sizes: dict[str, int] = {}
         seen: set[tuple[str, int, str]] = set()
+        if cycle not in self._taken:
+            self._taken = {c: t for c, t in self._taken.items() if c == cycle - 1}
+            self._taken[cycle] = {}
+        taken = self._taken
 
         def take(d: Delivery) -> bool:
             """File one delivery; True when it was kept for later."""
             m = d.msg
+            first = taken.get(m.cycle, {}).get((m.src, m.phase))
+            if first is not None:
+                self.dropped["duplicate" if first == m.seq else "repeat"] += 1
+                return False
             if m.cycle < cycle:
                 self.dropped["stale"] += 1
                 return False
@@ -202,6 +215,8 @@ class Mailbox:
                 got[m.src] = m
                 sizes[m.src] = d.size
                 seen.add((m.src, m.seq, m.phase))
+                if where is None:
+                    taken[cycle][(m.src, m.phase)] = m.seq
             return False
 
         kept, self._kept = self._kept, []

@@ -65,12 +65,13 @@ def test_mailbox_collects_keeps_and_drops() -> None:
     deliver(q, ping("node/2", 5, "info"))  # early: next cycle
     deliver(q, ping("node/1", 3, "info"))  # stale
     deliver(q, ping("node/1", 4, "info", seq=1))
-    deliver(q, ping("node/1", 4, "info", seq=2))  # second from the same sender
+    deliver(q, ping("node/1", 4, "info", seq=1))  # the same message twice
+    deliver(q, ping("node/1", 4, "info", seq=2))  # a copy the sender sent again
     deliver(q, ping("node/9", 4, "info"))  # not a neighbour
     got = box.collect(4, "info", {"node/1", "node/2"}, Deadline.after(clock, 0.2))
     assert set(got.messages) == {"node/1"} and got.messages["node/1"].seq == 1
     assert got.missing == {"node/2"} and got.missed
-    assert box.dropped == {"stale": 1, "duplicate": 1, "unexpected": 1}
+    assert box.dropped == {"stale": 1, "duplicate": 1, "repeat": 1, "unexpected": 1}
     later = box.collect(4, "candidates", {"node/1"}, Deadline.after(clock, 0.2))
     assert set(later.messages) == {"node/1"} and not later.missed
     nxt = box.collect(5, "info", {"node/2"}, Deadline.after(clock, 0.2))
@@ -100,3 +101,23 @@ def test_nothing_expected_is_not_a_miss() -> None:
     box = Mailbox(queue.Queue(), clock)
     got = box.collect(0, "info", set(), Deadline.after(clock, 1.0))
     assert not got.missed and got.messages == {} and clock.now() == 0.0
+
+
+def test_mailbox_a_repeat_after_its_phase_is_a_repeat_not_kept_nor_stale() -> None:
+    """A copy that comes once its phase was collected (navigate.md "Repeated messages") is
+    dropped as a repeat at once, in its cycle or the next, and is never taken twice."""
+    clock = ManualClock()
+    q: queue.Queue[Delivery] = queue.Queue()
+    box = Mailbox(q, clock)
+    deliver(q, ping("node/1", 4, "select", seq=1))
+    got = box.collect(4, "select", {"node/1"}, Deadline.after(clock, 0.2))
+    assert got.messages["node/1"].seq == 1
+    deliver(q, ping("node/1", 4, "select", seq=2))  # the copy, during the next phase
+    deliver(q, ping("node/1", 4, "check", seq=3))
+    later = box.collect(4, "check", {"node/1"}, Deadline.after(clock, 0.2))
+    assert later.messages["node/1"].seq == 3
+    deliver(q, ping("node/1", 4, "check", seq=4))  # the copy, in the next cycle
+    deliver(q, ping("node/1", 5, "select", seq=5))
+    nxt = box.collect(5, "select", {"node/1"}, Deadline.after(clock, 0.2))
+    assert nxt.messages["node/1"].seq == 5
+    assert box.dropped == {"repeat": 2}
