@@ -18,7 +18,9 @@ where it may stand at the start of the current cycle:
   next cycle (certain), or, for a confirmed exit, removes it;
 * a robot not heard from keeps its vertices, except its goal when robots leave the roadmap at
   their goal (``on_arrival: exit``): a robot on its goal at the start of a cycle is off the
-  roadmap from the next, whatever it hears.
+  roadmap from the next, whatever it hears;
+* a robot that left the roadmap and says so (its report of status ``done`` to its goal's
+  owner, navigate.md "Departures") is gone: certain, it never comes back.
 
 A vertex where a robot not heard from this cycle may stand is *blocked*: no claim on it is
 granted, no queued robot enters it, nobody accelerates or follows into it.

@@ -115,6 +115,7 @@ class NodePlanner(Offers, Follow, Custody, Progress):
     def start_cycle(self, cycle: int, reports: Sequence[Report]) -> dict[int, tuple[Report, ...]]:
         """Take the reports of the robots that answered this node's ping."""
         s = CycleState(cycle=cycle)
+        left: list[int] = []
         for r in sorted(reports, key=lambda r: r.robot):
             if r.robot in self.mem.dead or not self._plausible(r):
                 continue
@@ -123,8 +124,12 @@ class NodePlanner(Offers, Follow, Custody, Progress):
                     s.own.append(r)
             elif r.status is Status.QUEUED and r.start in self.own_vertices:
                 s.queued.append(r)
+            elif r.status is Status.DONE and r.goal in self.own_vertices:
+                left.append(r.robot)
         self.mem.begin(cycle)
         self.s = s
+        for rid in left:  # gone for good: the vertex it left is free (navigate.md "Departures")
+            self.mem.seen(rid, None)
         for r in s.own:
             s.known[r.robot] = Known(r, self.node)
             self._sighted(r)

@@ -46,6 +46,12 @@ REPEATED: frozenset[str] = frozenset(
 COPIES = 2
 
 
+#: the cycles a robot that left the roadmap at its goal goes on answering the ping of its goal's
+#: owner with a report of status ``done`` (navigate.md "Departures"): the vertex it left is
+#: then known to be free even when its confirmation and its last report were lost
+DONE_REPORTS = 8
+
+
 def copies(phase: str) -> int:
     """How many copies of a message of ``phase`` its sender sends."""
     return COPIES if phase in REPEATED else 1

@@ -140,8 +140,12 @@ class ReportDesk:
             self.drops["schema"] += 1
             return None
         home = r.vertex if r.vertex is not None else r.start
-        mine = (r.status is Status.QUEUED and r.start in self.own) or (
-            r.status is Status.ACTIVE and r.vertex is not None and r.vertex in self.own
+        if r.status is Status.DONE:  # its departure, to its goal's owner ("Departures")
+            home = r.goal
+        mine = (
+            (r.status is Status.QUEUED and r.start in self.own)
+            or (r.status is Status.ACTIVE and r.vertex is not None and r.vertex in self.own)
+            or (r.status is Status.DONE and r.vertex is None)
         )
         if not mine or home not in self.own:
             self.drops["not_ours"] += 1
@@ -165,6 +169,8 @@ class ReportDesk:
         for r in reports:
             if r.status is Status.QUEUED:
                 nxt.add(r.robot)  # still queued, or entering onto its (our) entry vertex
+                continue
+            if r.status is Status.DONE:  # gone: waited for only while the node holds it
                 continue
             if leaves_at_goal and r.vertex == r.goal:
                 continue

@@ -38,7 +38,7 @@ from typing import Any
 
 from netguide.nodes import wire as convert
 from netguide.nodes.failover import LiveNodes, Partitions
-from netguide.nodes.protocol import Status, copies
+from netguide.nodes.protocol import DONE_REPORTS, Status, copies
 from netguide.nodes.world import World, load_world, world_bounds
 from netguide.robots.actuation import actuation_fault
 from netguide.robots.state import RobotState
@@ -103,6 +103,9 @@ class RobotShell:
         self.finished = -1
         self.reported_to: int | None = None
         self.pending: dict[int, Action] = {}
+        #: the departure reports sent since it left the roadmap, and the last one's cycle
+        self.announced = 0
+        self.announced_at = -1
         #: ``(cycle, phase)`` -> the ``seq`` of the action taken (the last two cycles)
         self.taken: dict[tuple[int, str], int] = {}
         self.dropped: dict[str, int] = {}
@@ -121,8 +124,10 @@ class RobotShell:
 
     def _listen(self) -> None:
         """Listen to the pings of the home vertex's owner and its neighbours."""
-        if self.state.status is Status.DONE:
-            want: set[int] = set()
+        if self.state.status is Status.DONE:  # its departure, to its goal's owner, a while
+            want: set[int] = (
+                {int(self.owner[self.state.goal])} if self.announced < DONE_REPORTS else set()
+            )
         else:
             o = self.home_owner()
             want = {o, *(int(n) for n in self.neighbours[o])}
@@ -260,10 +265,13 @@ class RobotShell:
         except KeySchemeError:
             self._drop("misrouted")
             return
-        if self.state.status is Status.DONE or k.node is None:
+        if k.node is None:
             return
         if msg.src != proc_name("node", k.node):
             self._drop("spoofed")
+            return
+        if self.state.status is Status.DONE:
+            self._announce(int(k.node), msg.cycle)
             return
         c = msg.cycle
         if c <= self.finished or c == self.current:
@@ -289,6 +297,20 @@ class RobotShell:
         self.t.publish(key, msg)
         for _ in range(copies(msg.phase) - 1):
             self.t.publish(key, self.make.again(msg))
+
+    def _announce(self, node: int, cycle: int) -> None:
+        """A robot that left the roadmap answers its goal's owner's ping with a report of
+        status ``done``, for :data:`~netguide.nodes.protocol.DONE_REPORTS` cycles (navigate.md
+        "Departures")."""
+        if node != int(self.owner[self.state.goal]) or cycle <= self.announced_at:
+            return
+        if self.announced >= DONE_REPORTS:
+            self._listen()
+            return
+        self.announced += 1
+        self.announced_at = cycle
+        report = convert.report_wire(self.state.report(), self.make, cycle)
+        self._publish(self.keys.report(node, self.robot), report)
 
     def on_action(self, msg: Action, realtime: bool, key: str | None = None) -> None:
         if msg.robot != self.robot or self.reported_to is None:

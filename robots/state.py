@@ -21,7 +21,7 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from netguide.nodes.protocol import Action, Confirm, Report, Status
+from netguide.nodes.protocol import DONE_REPORTS, Action, Confirm, Report, Status
 
 
 @dataclass
@@ -44,6 +44,8 @@ class RobotState:
     #: its goal when it leaves it): what the progress rule ranks robots by
     away: int = 0
     origin: int | None = None
+    #: cycles since it left the roadmap at its goal (``on_arrival: exit``)
+    left: int = 0
 
     def place(self) -> None:
         """Put the robot on its start vertex (the MAPF convention: present from cycle 0)."""
@@ -65,6 +67,12 @@ class RobotState:
             away=self.away,
             origin=self.origin,
         )
+
+    @property
+    def announces(self) -> bool:
+        """Whether it still reports its departure to its goal's owner (navigate.md
+        "Departures")."""
+        return self.status is Status.DONE and self.left < DONE_REPORTS
 
     @property
     def home_vertex(self) -> int:
@@ -93,6 +101,7 @@ class RobotState:
         """Execute one cycle's action (``None``: no action arrived, stay); ``fault``
         (``skip``, ``late``) is an actuation fault on a move of an active robot."""
         if self.status is Status.DONE:
+            self.left += 1
             return
         was_active = self.status is Status.ACTIVE
         self._apply(action, succ, fault)

@@ -25,7 +25,15 @@ from netguide.launch.navigation.nodefaults import NodeFaults
 from netguide.nodes.failover import Partitions
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.planner import NodePlanner, PlannerParams
-from netguide.nodes.protocol import PHASES, Action, Confirm, NodeCycleStats, Report, copies
+from netguide.nodes.protocol import (
+    PHASES,
+    Action,
+    Confirm,
+    NodeCycleStats,
+    Report,
+    Status,
+    copies,
+)
 from netguide.nodes.roadmap import Roadmap
 from netguide.robots.state import RobotState
 
@@ -221,6 +229,8 @@ class InProcessNetwork:
         ]
         for r in reports:
             home = r.vertex if r.vertex is not None else r.start
+            if r.status is Status.DONE:  # its departure, to its goal's owner
+                home = r.goal
             n = int(owner[home])
             if pinged[n] and self._arrives(f"robot/{r.robot}", f"node/{n}", "report"):
                 by_node[n].append(r)

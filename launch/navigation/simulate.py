@@ -148,7 +148,9 @@ def simulate_navigation(
             lost.append(rid)
             engine.lose(rid)
         reports = [
-            rb.report() for rb in robots if rb.status is not Status.DONE and rb.robot not in lost
+            rb.report()
+            for rb in robots
+            if (rb.status is not Status.DONE or rb.announces) and rb.robot not in lost
         ]
         actions, rec = engine.plan(
             cycle, reports, {rb.robot: rb for rb in robots if rb.robot not in lost}
