@@ -38,7 +38,7 @@ from typing import Any
 
 from netguide.nodes import wire as convert
 from netguide.nodes.failover import LiveNodes, Partitions
-from netguide.nodes.protocol import Status
+from netguide.nodes.protocol import DONE_REPORTS, Status, copies
 from netguide.nodes.world import World, load_world, world_bounds
 from netguide.robots.actuation import actuation_fault
 from netguide.robots.state import RobotState
@@ -106,6 +106,11 @@ class RobotShell:
         self.finished = -1
         self.reported_to: int | None = None
         self.pending: dict[int, Action] = {}
+        #: the departure reports sent since it left the roadmap, and the last one's cycle
+        self.announced = 0
+        self.announced_at = -1
+        #: ``(cycle, phase)`` -> the ``seq`` of the action taken (the last two cycles)
+        self.taken: dict[tuple[int, str], int] = {}
         self.dropped: dict[str, int] = {}
         #: what was sent for the last few cycles (state, ack), and the initial state
         self.sent: dict[int, tuple[State, Ack]] = {}
@@ -122,8 +127,10 @@ class RobotShell:
 
     def _listen(self) -> None:
         """Listen to the pings of the home vertex's owner and its neighbours."""
-        if self.state.status is Status.DONE:
-            want: set[int] = set()
+        if self.state.status is Status.DONE:  # its departure, to its goal's owner, a while
+            want: set[int] = (
+                {int(self.owner[self.state.goal])} if self.announced < DONE_REPORTS else set()
+            )
         else:
             o = self.home_owner()
             want = {o, *(int(n) for n in self.neighbours[o])}
@@ -261,10 +268,13 @@ class RobotShell:
         except KeySchemeError:
             self._drop("misrouted")
             return
-        if self.state.status is Status.DONE or k.node is None:
+        if k.node is None:
             return
         if msg.src != proc_name("node", k.node):
             self._drop("spoofed")
+            return
+        if self.state.status is Status.DONE:
+            self._announce(int(k.node), msg.cycle)
             return
         c = msg.cycle
         if c <= self.finished or c == self.current:
@@ -282,7 +292,28 @@ class RobotShell:
         self.current = c
         self.reported_to = int(k.node)
         report = convert.report_wire(self.state.report(), self.make, c)
-        self.t.publish(self.keys.report(self.reported_to, self.robot), report)
+        self._publish(self.keys.report(self.reported_to, self.robot), report)
+
+    def _publish(self, key: str, msg: Any) -> None:
+        """Publish ``msg`` and, for a phase of :data:`~netguide.nodes.protocol.REPEATED`, its
+        copies, each a message of its own (navigate.md "Repeated messages")."""
+        self.t.publish(key, msg)
+        for _ in range(copies(msg.phase) - 1):
+            self.t.publish(key, self.make.again(msg))
+
+    def _announce(self, node: int, cycle: int) -> None:
+        """A robot that left the roadmap answers its goal's owner's ping with a report of
+        status ``done``, for :data:`~netguide.nodes.protocol.DONE_REPORTS` cycles (navigate.md
+        "Departures")."""
+        if node != int(self.owner[self.state.goal]) or cycle <= self.announced_at:
+            return
+        if self.announced >= DONE_REPORTS:
+            self._listen()
+            return
+        self.announced += 1
+        self.announced_at = cycle
+        report = convert.report_wire(self.state.report(), self.make, cycle)
+        self._publish(self.keys.report(node, self.robot), report)
 
     def on_action(self, msg: Action, realtime: bool, key: str | None = None) -> None:
         if msg.robot != self.robot or self.reported_to is None:
@@ -290,6 +321,10 @@ class RobotShell:
             return
         if key is not None and parse_key(key).node != str(self.reported_to):
             self._drop("not_owner")  # only the node it reported to may act for it
+            return
+        if self.taken.get((msg.cycle, msg.phase), msg.seq) != msg.seq:
+            # a copy of an action already taken (navigate.md "Repeated messages")
+            self._drop("repeat")
             return
         if (
             msg.src != proc_name("node", self.reported_to)
@@ -299,6 +334,8 @@ class RobotShell:
             self._drop("stale")
             return
         held = self.pending.get(msg.cycle)
+        self.taken = {k: q for k, q in self.taken.items() if k[0] >= msg.cycle - 1}
+        self.taken[(msg.cycle, msg.phase)] = msg.seq
         if msg.phase == "follow":
             if held is not None and held.mode != "wait":
                 self._drop("foreign")  # a follow for a robot that was not told to wait
@@ -324,7 +361,7 @@ class RobotShell:
         if conf is None or self.reported_to is None:
             return
         out = convert.confirm_wire(conf, self.make, msg.cycle)
-        self.t.publish(self.keys.confirm(self.reported_to, self.robot), out)
+        self._publish(self.keys.confirm(self.reported_to, self.robot), out)
 
     def serve(self) -> None:
         """Lockstep until ``ctl/start`` switches to realtime; leave on ``ctl/stop``."""
