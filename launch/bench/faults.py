@@ -25,6 +25,7 @@ from typing import Any
 
 from netguide.launch.bench.faults_report import loss_svg, markdown
 from netguide.launch.bench.matrix import CELLS, DEPLOYMENTS, Deployment
+from netguide.launch.bench.pool import init_worker
 from netguide.launch.progress import reporter
 
 COLUMNS = [
@@ -269,7 +270,9 @@ def bench_faults(
         for batch, n in ((sim, workers), (real, 1)):
             if not batch:
                 continue
-            with ctx.Pool(n, maxtasksperchild=1) as pool:
+            with ctx.Pool(
+                n, initializer=init_worker, initargs=(os.getpid(),), maxtasksperchild=1
+            ) as pool:
                 for row in pool.imap(_job, [(j, str(out)) for j in batch]):
                     rows.append(row)
                     log.write(json.dumps(row) + "\n")

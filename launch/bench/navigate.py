@@ -35,6 +35,7 @@ import numpy as np
 from netguide.launch.bench.anchors import ANALOG, RANDOM32
 from netguide.launch.bench.cells import seeds_per_cell
 from netguide.launch.bench.instances import mapf_config
+from netguide.launch.bench.pool import init_worker
 from netguide.launch.errors import InputError
 from netguide.launch.progress import reporter
 
@@ -270,18 +271,6 @@ def run_job(job: Job) -> dict[str, Any]:
     return row
 
 
-def _init_worker(parent: int) -> None:
-    """A pool worker: it dies with the bench (a killed bench must not leave its runs behind).
-    The one-thread settings reach only the libraries a worker loads itself: numpy's BLAS was
-    loaded by the bench before the fork and keeps the thread count it started with."""
-    from netguide.launch.deploy.forkserver import BLAS_ENV, die_with_parent
-
-    for var, value in BLAS_ENV.items():
-        os.environ.setdefault(var, value)
-    if not die_with_parent(parent):
-        os._exit(1)
-
-
 def run_jobs(
     jobs: Sequence[Job], n_jobs: int, progress: bool, log_path: Path | None = None
 ) -> list[dict[str, Any]]:
@@ -293,9 +282,7 @@ def run_jobs(
         it: Iterable[dict[str, Any]] = map(run_job, jobs)
         pool = None
     else:
-        pool = mp.get_context("fork").Pool(
-            n_jobs, initializer=_init_worker, initargs=(os.getpid(),)
-        )
+        pool = mp.get_context("fork").Pool(n_jobs, initializer=init_worker, initargs=(os.getpid(),))
         it = pool.imap(run_job, jobs)
     try:
         for k, row in enumerate(it, 1):

@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
+import os
 import random
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
+from netguide.launch.bench.pool import init_worker
 from netguide.launch.progress import reporter
 from netguide.nodes.protocol import PHASES as CYCLE_PHASES
 
@@ -221,7 +223,9 @@ def bench_schedules(
     rows: list[dict[str, Any]] = []
     todo = [(seed, i, failsafe) for i in range(n)]
     fh = log.open("w") if log is not None else None
-    with mp.get_context("spawn").Pool(jobs) as pool:
+    with mp.get_context("spawn").Pool(
+        jobs, initializer=init_worker, initargs=(os.getpid(),)
+    ) as pool:
         for k, row in enumerate(pool.imap_unordered(_one, todo, chunksize=4), 1):
             rows.append(row)
             if fh is not None:
