@@ -21,7 +21,12 @@ from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from netguide.launch.deploy.supervisor import ExitEvent, Supervisor, SupervisorError
+from netguide.launch.deploy.supervisor import (
+    ExitEvent,
+    FaultSignals,
+    Supervisor,
+    SupervisorError,
+)
 from netguide.runtime.access import Gate, access_rules
 from netguide.runtime.hostlink import event_key, fork_key, link_grant, run_token
 from netguide.runtime.keys import Keys
@@ -45,7 +50,7 @@ class _Host:
     memory: dict[str, int] = field(default_factory=dict)
 
 
-class Spread:
+class Spread(FaultSignals):
     """The children of a run on every host (see the module docstring).
 
     ``hosts`` maps each other host's name to its router's endpoint; ``placement`` each process
@@ -256,21 +261,6 @@ class Spread:
                 return False
         self._send(host, op="signal", name=name, sig=int(sig))
         return True
-
-    def kill(self, name: str) -> bool:
-        import signal
-
-        return self.signal(name, signal.SIGKILL)
-
-    def pause(self, name: str) -> bool:
-        import signal
-
-        return self.signal(name, signal.SIGSTOP)
-
-    def resume(self, name: str) -> bool:
-        import signal
-
-        return self.signal(name, signal.SIGCONT)
 
     def local_pids(self) -> list[int]:
         """This host's children, its fork server (the other hosts report by :meth:`memory`)."""

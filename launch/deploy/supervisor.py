@@ -101,7 +101,26 @@ def target_name(target: str | Callable[[Any], Any]) -> str:
     return f"{module}:{qual}"
 
 
-class Supervisor:
+class FaultSignals:
+    """The node and robot faults as signals to a child, on whatever delivers them
+    (:meth:`signal`: this host's fork server, or another host's)."""
+
+    def signal(self, name: str, sig: int, *, expected: bool = True) -> bool:
+        raise NotImplementedError
+
+    def kill(self, name: str) -> bool:
+        """SIGKILL child ``name`` (the ``kill`` fault)."""
+        return self.signal(name, signal.SIGKILL)
+
+    def pause(self, name: str) -> bool:
+        """SIGSTOP child ``name`` (the ``pause`` fault)."""
+        return self.signal(name, signal.SIGSTOP)
+
+    def resume(self, name: str) -> bool:
+        return self.signal(name, signal.SIGCONT)
+
+
+class Supervisor(FaultSignals):
     """Spawn and supervise child processes through a fork server.
 
     ``preload``: extra modules the fork server imports before forking (the child targets'
@@ -312,17 +331,6 @@ class Supervisor:
             log.debug("signal %s to %s: %s", sig, name, err)
             return False
         return True
-
-    def kill(self, name: str) -> bool:
-        """SIGKILL child ``name`` (the ``kill`` fault)."""
-        return self.signal(name, signal.SIGKILL)
-
-    def pause(self, name: str) -> bool:
-        """SIGSTOP child ``name`` (the ``pause`` fault)."""
-        return self.signal(name, signal.SIGSTOP)
-
-    def resume(self, name: str) -> bool:
-        return self.signal(name, signal.SIGCONT)
 
     def wait_exit(self, name: str, timeout: float) -> int | None:
         """Wait until child ``name`` has exited; its return code, or ``None`` on timeout."""
