@@ -4,7 +4,8 @@
 port>``, scouting off) with the orchestrator's subscriptions, starts the fork server
 (:class:`~netguide.launch.deploy.supervisor.Supervisor`), shares the mission's read-only values
 with it, forks the children stage by stage and waits for their liveliness tokens (one time-out,
-:data:`READY_TIMEOUT_S`: readiness is observed, never slept for), runs the mission's cycles,
+:func:`~netguide.launch.deploy.scale.ready_timeout_s` of the deployment's size: readiness is
+observed, never slept for), runs the mission's cycles,
 stops the children (``ctl/stop``; the supervisor's SIGINT -> SIGTERM -> SIGKILL shutdown deals
 with any left) and writes the run directory. A mission says what to share and fork
 (:meth:`~MissionDeployment.shares`, :meth:`~MissionDeployment.stages`), what a message means

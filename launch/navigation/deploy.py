@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from netguide.launch.config.model import Config
-from netguide.launch.deploy.skeleton import READY_TIMEOUT_S, Child, MissionDeployment
+from netguide.launch.deploy.scale import READY_TIMEOUT_S
+from netguide.launch.deploy.skeleton import Child, MissionDeployment
 from netguide.launch.deploy.supervisor import ExitEvent
 from netguide.launch.errors import RunFailed
 from netguide.launch.navigation.engine import CycleRecord

@@ -10,7 +10,7 @@ import time
 from collections import Counter
 from typing import Any
 
-from netguide.launch.deploy.skeleton import READY_TIMEOUT_S
+from netguide.launch.deploy.scale import READY_TIMEOUT_S
 from netguide.launch.missions.area.outages import SILENT_S, Outages
 from netguide.launch.navigation.deploy import Deployment
 from netguide.runtime.faults import FaultSpec, process_actions
