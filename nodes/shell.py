@@ -156,16 +156,31 @@ class NodeShell(Accounting):
 
     # -- receiving -------------------------------------------------------------------------
 
-    def _deadline(self, end: float | None, cap: float | None = None) -> Deadline:
-        at = self.clock.now() + self.timing.phase_timeout
+    def _deadline(
+        self, end: float | None, cap: float | None = None, *, after: float | None = None
+    ) -> Deadline:
+        """A phase deadline: ``phase_timeout`` from now, or from ``after`` if that is later
+        (a neighbour may still be busy until then), capped by ``end`` and ``cap``."""
+        start = self.clock.now()
+        if after is not None:
+            start = max(start, after)
+        at = start + self.timing.phase_timeout
         for c in (end, cap):
             if c is not None:
                 at = min(at, c)
         return Deadline(self.clock, at)
 
-    def _collect(self, cyc: CycleLog, cycle: int, phase: str, end: float | None) -> dict[int, Any]:
+    def _collect(
+        self,
+        cyc: CycleLog,
+        cycle: int,
+        phase: str,
+        end: float | None,
+        *,
+        after: float | None = None,
+    ) -> dict[int, Any]:
         names = [proc_name("node", n) for n in self.neighbours]
-        got = self.box.collect(cycle, phase, names, self._deadline(end))
+        got = self.box.collect(cycle, phase, names, self._deadline(end, after=after))
         if got.missed:
             cyc.misses[phase] += 1
         return self._values(cyc, phase, got.messages)
@@ -226,7 +241,10 @@ class NodeShell(Accounting):
         lap("maxplus")
         self._send("select", p.select(), cycle)
         lap("select")
-        sels = self._collect(cyc, cycle, "select", end)
+        # a neighbour may iterate until its budget ends (opt_at, give or take the ticks'
+        # skew), even when this node had nothing to coordinate: its selections are waited for
+        # a phase deadline past that, not from now (runtime.md "Cycles and deadlines")
+        sels = self._collect(cyc, cycle, "select", end, after=opt_at)
         verdicts = p.on_selections(sels)
         self._send("check", verdicts, cycle)
         lap("check")
