@@ -49,6 +49,7 @@ from netguide.runtime.screen import ScreenedQueue, robot_check
 from netguide.runtime.transport import Delivery, Transport
 from netguide.runtime.wire.messages import (
     QUERY_WINDOW,
+    TRAIL_CYCLES,
     Ack,
     Action,
     Heartbeat,
@@ -114,6 +115,10 @@ class RobotShell:
         self.dropped: dict[str, int] = {}
         #: what was sent for the last few cycles (state, ack), and the initial state
         self.sent: dict[int, tuple[State, Ack]] = {}
+        #: every finished cycle's state, compactly (vertex, prev, status, refused): a query for
+        #: a cycle past :data:`QUERY_WINDOW` is answered from here, so the monitor's frames can
+        #: be mended whole after the last cycle (runtime.md "Loss-tolerant control", the monitor)
+        self.trail: dict[int, tuple[int | None, int | None, str, int]] = {}
         self.init_state: State | None = None
         #: the config's faults and seed: actuation faults are drawn here, as the move is made
         self.faults = list(faults)
@@ -227,6 +232,8 @@ class RobotShell:
         self.t.publish(self.keys.metrics(self.name), ack)
         self.sent[cycle] = (state, ack)
         self.sent.pop(cycle - QUERY_WINDOW, None)
+        if len(self.trail) < TRAIL_CYCLES:
+            self.trail[cycle] = (state.vertex, state.prev, state.status, state.refused)
 
     def on_query(self, msg: Query, realtime: bool) -> None:
         """Answer ``ctl/query`` (module docstring); repeated queries are answered again."""
@@ -241,6 +248,20 @@ class RobotShell:
         if kept is not None:
             self.t.publish(self.keys.state(self.robot), self.make.again(kept[0]))
             self.t.publish(self.keys.metrics(self.name), self.make.again(kept[1]))
+        elif c in self.trail:  # past the window: the state alone, rebuilt from the trail
+            vertex, prev, status, refused = self.trail[c]
+            old = self.make(
+                State,
+                cycle=c,
+                phase="state",
+                robot=self.robot,
+                vertex=vertex,
+                prev=prev,
+                goal=self.state.goal,
+                status=status,
+                refused=refused,
+            )
+            self.t.publish(self.keys.state(self.robot), old)
         elif realtime or c <= self.finished:
             return
         elif c < self.current:  # a cycle it was never pinged in, and has not moved since

@@ -60,6 +60,8 @@ log = logging.getLogger(__name__)
 
 NODE_TARGET = "netguide.nodes.shell:main"
 ROBOT_TARGET = "netguide.robots.shell:main"
+#: the longest the monitor asks for missing states after the last cycle (seconds)
+MEND_S = 10.0
 PRELOAD: tuple[str, ...] = (
     "netguide.nodes.shell",
     "netguide.robots.shell",
@@ -276,8 +278,7 @@ class Deployment(MissionDeployment):
         try:
             self.stuck, self.loop_s = self._cycles(self.records)
             self.sample_memory()
-            if self.start_msg is None:
-                self._mend_gaps(len(self.records))
+            self._mend_gaps(len(self.records))
         finally:
             reporter().done()
 
@@ -409,26 +410,27 @@ class Deployment(MissionDeployment):
                     k.ctl("query"), self.make(Query, cycle=cycle, phase="ctl", robots=missing)
                 )
 
-    def _ask_gaps(self, cycle: int) -> int:
-        """Ask again for the states of closed cycles still missing (within the robots'
-        memory); returns how many cycles were asked for."""
-        gaps = self.monitor.gaps(cycle - QUERY_WINDOW + 1)
+    def _ask_gaps(self, cycle: int, since: int | None = None) -> int:
+        """Ask again for the states of closed cycles still missing (from ``since``; by
+        default those within the robots' window); returns how many cycles were asked for."""
+        gaps = self.monitor.gaps(cycle - QUERY_WINDOW + 1 if since is None else since)
         for c, robots in gaps.items():
             q = self.make(Query, cycle=c, phase="ctl", robots=robots)
             self.orch.publish(self.keys.ctl("query"), q)
         return len(gaps)
 
     def _mend_gaps(self, cycle: int) -> None:
-        """After the last cycle: ask for the missing states until they came, with a bounded
-        back-off, for at most the budget of one cycle."""
+        """After the last cycle: ask for every missing state of the run (the robots keep
+        their trail) until they came, with a bounded back-off, for at most the budget of one
+        cycle or :data:`MEND_S`, whichever is longer. What still misses then is counted as
+        ``unverified_states``: the monitor shows those robots where last seen."""
         cfg = self.cfg
-        end = (
-            time.perf_counter() + (cfg.planner.budget_ms + 10 * cfg.runtime.phase_timeout_ms) / 1e3
-        )
+        cycle_s = (cfg.planner.budget_ms + 10 * cfg.runtime.phase_timeout_ms) / 1e3
+        end = time.perf_counter() + max(cycle_s, MEND_S)
         backoff = Backoff()
-        while self.monitor.gaps(cycle - QUERY_WINDOW + 1) and time.perf_counter() < end:
+        while self.monitor.gaps(0) and time.perf_counter() < end:
             if not self.pump(min(backoff.due(), end)):
-                self._ask_gaps(cycle)
+                self._ask_gaps(cycle, since=0)
                 backoff.fired()
 
     def accounting(self) -> dict[str, Any]:
@@ -474,6 +476,7 @@ class Deployment(MissionDeployment):
             "received_by_orchestrator": control,
             "missing_states": mon.missing,
             "late_states": mon.late,
+            "unverified_states": sum(len(rs) for rs in mon.gaps(0).values()),
             "repeated_states": mon.repeated,
             "process_exits": ib.exits,
             "failures": self.outages.summary(),

@@ -234,6 +234,9 @@ class Tick(Envelope):
 
 
 QUERY_WINDOW = 16  #: a robot keeps its state and ack of this many cycles for a ``Query``
+#: a robot keeps the compact state of this many cycles (a bound, far above any run's length)
+#: for the monitor's last queries after the run
+TRAIL_CYCLES = 100_000
 
 
 @register

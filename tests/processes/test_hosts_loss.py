@@ -47,13 +47,15 @@ def test_loss_between_namespaces_costs_no_collision(
             f"\n5 % loss on the udp router links: {counts['dropped']} of {counts['seen']} "
             f"packets dropped; arrived {summary['arrived']}/{summary['robots']} in "
             f"{summary['cycles']} cycles, stuck={summary['stuck']}, "
-            f"collisions={summary['collisions']}; hosts exited {codes}"
+            f"collisions={summary['collisions']}; states missing {summary['missing_states']}, "
+            f"unverified {summary['unverified_states']}; hosts exited {codes}"
         )
     assert counts["seen"] > 0 and counts["dropped"] > 0, "the loss was real"
     if summary["collisions"]:
         # a known failure, reported as one (docs/runtime.md "Across hosts"): not a pass
         pytest.xfail(
             f"{summary['collisions']} collisions under real datagram loss between hosts "
-            f"(dropped: {summary['dropped']}); the fail-safe rule does not hold there yet"
+            f"(dropped: {summary['dropped']}; states unverified: "
+            f"{summary['unverified_states']}); the fail-safe rule does not hold there yet"
         )
     assert summary["collisions"] == 0
