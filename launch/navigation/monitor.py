@@ -67,15 +67,18 @@ class Monitor:
         return {c: sorted(rs) for c, rs in sorted(self._carried.items()) if rs and c >= since}
 
     def _mend(self, cycle: int, robot: int, seen: Seen) -> None:
-        """A state of closed ``cycle``: put it into the frames it was missing from (that
-        cycle's and the later ones that carried it)."""
+        """A state of closed ``cycle``: put it into that cycle's frame, and show the robot
+        there in the later frames that carried it too. Those stay missing (their own states
+        may still come, each for its own frame): a state mends its own cycle only, else a
+        state of an earlier cycle mended first would hide the moves of the later ones."""
         if robot not in self._carried.get(cycle, set()):
             self.repeated += 1
             return
         self.late += 1
-        c = cycle
+        self._carried[cycle].discard(robot)
+        self.frames[cycle + 1][robot] = seen.vertex
+        c = cycle + 1
         while robot in self._carried.get(c, set()):
-            self._carried[c].discard(robot)
             self.frames[c + 1][robot] = seen.vertex
             c += 1
         if c >= len(self.frames) - 1:  # no later state came: this is the last known one

@@ -111,6 +111,28 @@ def test_a_late_state_mends_the_frames_it_was_missing_from() -> None:
     assert mon.repeated == 1 and mon.last[1].vertex == 7
 
 
+def test_states_mended_out_of_order_each_keep_their_cycle() -> None:
+    """Robot 1 goes 5 -> 6 -> 7 -> 8 over cycles 0-2; its states of cycles 0 and 1 are lost,
+    and come back in order (cycle 0's first): cycle 1's state still mends its own frame,
+    so the frames show one move a cycle, not a jump."""
+    mon = Monitor((0, 1))
+    for r, v in ((0, 0), (1, 5)):
+        mon.take(_state(r, 0, v, "init"))
+    mon.open()
+    for c in range(3):
+        mon.take(_state(0, c, c + 1))
+        if c == 2:
+            mon.take(_state(1, 2, 8))
+        mon.close(c)
+    assert [f[1] for f in mon.frames] == [5, 5, 5, 8] and mon.missing == 2
+    mon.take(_state(1, 0, 6))  # cycle 0's: frame 1, and frame 2 shows it there until ...
+    assert [f[1] for f in mon.frames] == [5, 6, 6, 8]
+    mon.take(_state(1, 1, 7))  # ... cycle 1's comes too, and is not taken for a repeat
+    assert [f[1] for f in mon.frames] == [5, 6, 7, 8]
+    assert mon.late == 2 and mon.repeated == 0 and not mon.gaps(0)
+    assert mon.last[1].vertex == 8
+
+
 TINY: dict[str, Any] = {
     "mission": "navigate",
     "seed": 1,
