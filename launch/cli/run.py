@@ -103,7 +103,11 @@ def unsafe(summary: dict[str, Any]) -> str | None:
     for key, what in (("collisions", "collision"), ("illegal_moves", "illegal move")):
         n = summary.get(key) or 0
         if isinstance(n, int) and n > 0:
-            bits.append(f"{n} {what}{'s' if n != 1 else ''}")
+            blind = summary.get(f"unverified_{key}") or 0
+            more = (
+                f" ({blind} on states that never came)" if isinstance(blind, int) and blind else ""
+            )
+            bits.append(f"{n} {what}{'s' if n != 1 else ''}{more}")
     return " and ".join(bits) if bits else None
 
 

@@ -29,6 +29,7 @@ from netguide.launch.navigation.simulate import (
     NavResult,
     initial_robots,
     max_cycles,
+    monitor_collisions,
     planner_params,
     terminal_progress,
 )
@@ -445,6 +446,14 @@ class Deployment(MissionDeployment):
 
     # -- the run directory -----------------------------------------------------------------
 
+    def _blind_spots(self, frames: list[dict[int, int | None]]) -> dict[str, int]:
+        """Of the collisions and illegal moves the validator finds in ``frames``, those that
+        rest on a state that never came (docs/runtime.md "Loss-tolerant control"): counted
+        in ``collisions`` and ``illegal_moves`` all the same."""
+        _n, check = monitor_collisions(self.problem, frames)
+        coll, bad = self.monitor.unverified(check)
+        return {"unverified_collisions": coll, "unverified_illegal_moves": bad}
+
     def write(self, wall_s: float) -> dict[str, Any]:
         records, stuck, loop_s = self.records, self.stuck, self.loop_s
         mon = self.monitor
@@ -477,6 +486,7 @@ class Deployment(MissionDeployment):
             "missing_states": mon.missing,
             "late_states": mon.late,
             "unverified_states": sum(len(rs) for rs in mon.gaps(0).values()),
+            **self._blind_spots(frames),
             "repeated_states": mon.repeated,
             "process_exits": ib.exits,
             "failures": self.outages.summary(),

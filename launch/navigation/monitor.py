@@ -19,6 +19,7 @@ from typing import Any
 
 from netguide.launch.navigation.simulate import monitor_collisions
 from netguide.launch.scenarios import Problem
+from netguide.launch.validate import PlanCheck
 from netguide.runtime.wire.messages import State
 
 
@@ -148,6 +149,26 @@ class Monitor:
     def state_of(self, robot: int) -> dict[str, Any]:
         s = self.last[robot]
         return {"vertex": s.vertex, "prev": s.prev, "status": s.status, "waited": 0}
+
+    def shown_unseen(self, frame: int) -> set[int]:
+        """The robots frame ``frame`` shows where they were last seen (their state of that
+        cycle never came)."""
+        return self._carried.get(frame - 1, set())
+
+    def unverified(self, check: PlanCheck) -> tuple[int, int]:
+        """How many of ``check``'s collisions, and of its illegal moves and appearances, rest
+        on a position the monitor never got (a robot shown where last seen, in the frame or
+        the one before): they may be the monitor's blindness, not the robots' doing."""
+
+        def blind(t: int, robots: Iterable[int]) -> bool:
+            unseen = self.shown_unseen(t) | self.shown_unseen(t - 1)
+            return any(r in unseen for r in robots)
+
+        coll = sum(1 for t, a, b, _v in check.vertex_conflicts if blind(t, (a, b)))
+        coll += sum(1 for t, a, b in check.swap_conflicts if blind(t, (a, b)))
+        bad = sum(1 for t, r, _u, _v in check.illegal_moves if blind(t, (r,)))
+        bad += sum(1 for t, r, _why in check.illegal_appearances if blind(t, (r,)))
+        return coll, bad
 
     def collisions(self, problem: Problem) -> int:
         """Collisions in the frames so far, by the independent validator."""

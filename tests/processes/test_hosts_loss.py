@@ -55,7 +55,8 @@ def test_loss_between_namespaces_costs_no_collision(
         # a known failure, reported as one (docs/runtime.md "Across hosts"): not a pass
         pytest.xfail(
             f"{summary['collisions']} collisions under real datagram loss between hosts "
-            f"(dropped: {summary['dropped']}; states unverified: "
-            f"{summary['unverified_states']}); the fail-safe rule does not hold there yet"
+            f"({summary['unverified_collisions']} of them on states that never came; dropped: "
+            f"{summary['dropped']}; states unverified: {summary['unverified_states']}); the "
+            "fail-safe rule, or the monitor's view, does not hold there yet"
         )
     assert summary["collisions"] == 0

@@ -16,6 +16,7 @@ from netguide.launch.navigation.outputs import write_navigation
 from netguide.launch.navigation.simulate import NavResult, build_network
 from netguide.launch.output.account import Accounts, summary_counts
 from netguide.launch.scenarios import build_problem
+from netguide.launch.validate import validate_plan
 from netguide.runtime.backoff import Backoff
 from netguide.runtime.deadlines import ManualClock
 from netguide.runtime.faults import FaultyTransport, fault_account, parse_faults, unfaulted
@@ -131,6 +132,28 @@ def test_states_mended_out_of_order_each_keep_their_cycle() -> None:
     assert [f[1] for f in mon.frames] == [5, 6, 7, 8]
     assert mon.late == 2 and mon.repeated == 0 and not mon.gaps(0)
     assert mon.last[1].vertex == 8
+
+
+def test_a_collision_on_a_state_that_never_came_is_counted_as_unverified() -> None:
+    """Robot 1's state of cycle 0 never comes: frame 1 shows it on 5, where robot 0 went. The
+    validator counts the collision; the monitor says it rests on a missing state. A collision
+    between two robots whose states both came is verified."""
+    mon = Monitor((0, 1, 2))
+    for r, v in ((0, 4), (1, 5), (2, 7)):
+        mon.take(_state(r, 0, v, "init"))
+    mon.open()
+    mon.take(_state(0, 0, 5))
+    mon.take(_state(2, 0, 7))
+    mon.close(0)
+    mon.take(_state(0, 1, 7))  # onto robot 2, both seen: a real collision
+    mon.take(_state(1, 1, 6))
+    mon.take(_state(2, 1, 7))
+    mon.close(1)
+    edges = [(4, 5), (5, 6), (5, 7), (6, 7)]
+    check = validate_plan(edges, False, mon.frames)
+    assert check.collisions == 2
+    assert mon.unverified(check) == (1, 0)
+    assert mon.shown_unseen(1) == {1} and not mon.shown_unseen(2)
 
 
 TINY: dict[str, Any] = {
