@@ -120,6 +120,9 @@ class RobotShell:
         #: be mended whole after the last cycle (runtime.md "Loss-tolerant control", the monitor)
         self.trail: dict[int, tuple[int | None, int | None, str, int]] = {}
         self.init_state: State | None = None
+        #: the first cycle this process lived (0, or the cycle it was restarted in): it tells
+        #: nothing of the cycles before, which an earlier process of it lived
+        self.since = 0
         #: the config's faults and seed: actuation faults are drawn here, as the move is made
         self.faults = list(faults)
         self.seed = seed
@@ -219,7 +222,10 @@ class RobotShell:
         self._listen()
 
     def _tell(self, cycle: int) -> None:
-        """Publish the state and the ack of ``cycle`` (and keep them to send again)."""
+        """Publish the state and the ack of ``cycle`` (and keep them to send again); nothing
+        for a cycle before :attr:`since` (a restarted robot catching up on the clock)."""
+        if cycle < self.since:
+            return
         state = self._publish_state(cycle, "state")
         ack = self.make(
             Ack,
@@ -244,6 +250,8 @@ class RobotShell:
                 self.t.publish(self.keys.state(self.robot), self.make.again(self.init_state))
             return
         c = msg.cycle
+        if c < self.since:  # an earlier process of this robot lived that cycle
+            return
         kept = self.sent.get(c)
         if kept is not None:
             self.t.publish(self.keys.state(self.robot), self.make.again(kept[0]))
@@ -467,6 +475,9 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[RobotShell, Transport]]:
             seed=int(cfg.get("seed", 0)),
             ready_timeout=float(cfg.get("ready_s", READY_S)),
         )
+        resume = cfg.get("resume")
+        if isinstance(resume, dict):
+            shell.since = int(resume.get("since", 0))
         shell.open()
         yield shell, transport
     finally:

@@ -61,8 +61,10 @@ log = logging.getLogger(__name__)
 
 NODE_TARGET = "netguide.nodes.shell:main"
 ROBOT_TARGET = "netguide.robots.shell:main"
-#: the longest the monitor asks for missing states after the last cycle (seconds)
+#: the longest the monitor asks for missing states after the last cycle (seconds), and how
+#: many passes of asking for all of them in a row may bring nothing back before it stops
 MEND_S = 10.0
+MEND_IDLE = 2
 PRELOAD: tuple[str, ...] = (
     "netguide.nodes.shell",
     "netguide.robots.shell",
@@ -279,7 +281,7 @@ class Deployment(MissionDeployment):
         try:
             self.stuck, self.loop_s = self._cycles(self.records)
             self.sample_memory()
-            self._mend_gaps(len(self.records))
+            self._mend_gaps()
         finally:
             reporter().done()
 
@@ -411,28 +413,41 @@ class Deployment(MissionDeployment):
                     k.ctl("query"), self.make(Query, cycle=cycle, phase="ctl", robots=missing)
                 )
 
-    def _ask_gaps(self, cycle: int, since: int | None = None) -> int:
-        """Ask again for the states of closed cycles still missing (from ``since``; by
-        default those within the robots' window); returns how many cycles were asked for."""
-        gaps = self.monitor.gaps(cycle - QUERY_WINDOW + 1 if since is None else since)
-        for c, robots in gaps.items():
+    def _ask_gaps(self, cycle: int) -> int:
+        """Ask again for the states of closed cycles still missing within the robots' window;
+        returns how many cycles were asked for."""
+        gaps = self.monitor.gaps(cycle - QUERY_WINDOW + 1)
+        return self._ask(list(gaps.items()))
+
+    def _ask(self, gaps: list[tuple[int, list[int]]]) -> int:
+        for c, robots in gaps:
             q = self.make(Query, cycle=c, phase="ctl", robots=robots)
             self.orch.publish(self.keys.ctl("query"), q)
         return len(gaps)
 
-    def _mend_gaps(self, cycle: int) -> None:
+    def _mend_gaps(self) -> None:
         """After the last cycle: ask for every missing state of the run (the robots keep
-        their trail) until they came, with a bounded back-off, for at most the budget of one
-        cycle or :data:`MEND_S`, whichever is longer. What still misses then is counted as
-        ``unverified_states``: the monitor shows those robots where last seen."""
-        cfg = self.cfg
-        cycle_s = (cfg.planner.budget_ms + 10 * cfg.runtime.phase_timeout_ms) / 1e3
-        end = time.perf_counter() + max(cycle_s, MEND_S)
+        their trail), at most :data:`QUERY_WINDOW` cycles a round (a robot's inbox holds
+        64 messages from the orchestrator), going round the missing cycles with a bounded
+        back-off, for at most :data:`MEND_S`, and no longer once :data:`MEND_IDLE` passes
+        over all of them in a row brought no state back (a state that never will: a dead
+        robot's, or one from before a robot's restart). What still misses then is
+        ``unverified_states``."""
+        mon = self.monitor
+        end = time.perf_counter() + MEND_S
         backoff = Backoff()
-        while self.monitor.gaps(0) and time.perf_counter() < end:
-            if not self.pump(min(backoff.due(), end)):
-                self._ask_gaps(cycle, since=0)
-                backoff.fired()
+        at, idle, late = 0, 0, mon.late
+        while mon.incomplete() and time.perf_counter() < end and idle < MEND_IDLE:
+            if self.pump(min(backoff.due(), end)):
+                continue
+            gaps = list(mon.gaps(0).items())
+            if at >= len(gaps):  # a pass over every missing cycle is done
+                at = 0
+                idle = idle + 1 if mon.late == late else 0
+                late = mon.late
+            self._ask(gaps[at : at + QUERY_WINDOW])
+            at += QUERY_WINDOW
+            backoff.fired()
 
     def accounting(self) -> dict[str, Any]:
         """``faults``, ``faults_by_phase`` and ``dropped`` of the whole deployment."""

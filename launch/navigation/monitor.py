@@ -63,6 +63,10 @@ class Monitor:
             return
         self._by_cycle.setdefault(msg.cycle, {})[msg.robot] = seen
 
+    def incomplete(self) -> bool:
+        """Whether some closed cycle's state is still missing."""
+        return any(self._carried.values())
+
     def gaps(self, since: int) -> dict[int, list[int]]:
         """Closed cycles from ``since`` on whose state is still missing, and for which robots."""
         return {c: sorted(rs) for c, rs in sorted(self._carried.items()) if rs and c >= since}
@@ -148,26 +152,33 @@ class Monitor:
 
     def state_of(self, robot: int) -> dict[str, Any]:
         s = self.last[robot]
-        return {"vertex": s.vertex, "prev": s.prev, "status": s.status, "waited": 0}
+        return {
+            "vertex": s.vertex,
+            "prev": s.prev,
+            "status": s.status,
+            "waited": 0,
+            "since": max(0, len(self.frames) - 1),
+        }
 
     def shown_unseen(self, frame: int) -> set[int]:
         """The robots frame ``frame`` shows where they were last seen (their state of that
         cycle never came)."""
-        return self._carried.get(frame - 1, set())
+        return set(self._carried.get(frame - 1, ()))
 
     def unverified(self, check: PlanCheck) -> tuple[int, int]:
         """How many of ``check``'s collisions, and of its illegal moves and appearances, rest
-        on a position the monitor never got (a robot shown where last seen, in the frame or
-        the one before): they may be the monitor's blindness, not the robots' doing."""
+        on a position the monitor never got (a robot shown where last seen: in the frame, for
+        a robot on a vertex; in the frame or the one before, for a move): they may be the
+        monitor's blindness, not the robots' doing."""
 
-        def blind(t: int, robots: Iterable[int]) -> bool:
-            unseen = self.shown_unseen(t) | self.shown_unseen(t - 1)
+        def blind(t: int, robots: Iterable[int], *, move: bool) -> bool:
+            unseen = self.shown_unseen(t) | (self.shown_unseen(t - 1) if move else set())
             return any(r in unseen for r in robots)
 
-        coll = sum(1 for t, a, b, _v in check.vertex_conflicts if blind(t, (a, b)))
-        coll += sum(1 for t, a, b in check.swap_conflicts if blind(t, (a, b)))
-        bad = sum(1 for t, r, _u, _v in check.illegal_moves if blind(t, (r,)))
-        bad += sum(1 for t, r, _why in check.illegal_appearances if blind(t, (r,)))
+        coll = sum(1 for t, a, b, _v in check.vertex_conflicts if blind(t, (a, b), move=False))
+        coll += sum(1 for t, a, b in check.swap_conflicts if blind(t, (a, b), move=True))
+        bad = sum(1 for t, r, _u, _v in check.illegal_moves if blind(t, (r,), move=True))
+        bad += sum(1 for t, r, _why in check.illegal_appearances if blind(t, (r,), move=True))
         return coll, bad
 
     def collisions(self, problem: Problem) -> int:

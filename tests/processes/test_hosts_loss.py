@@ -1,10 +1,12 @@
 """Real packet loss between network namespaces: the routers are linked over Zenoh's ``udp/``
 endpoints and nftables drops 5 % of those packets at random, both ways, from the moment every
 process is ready (over TCP a drop only becomes a retransmission delay; see
-``helpers_hosts.drop_packets`` for why not from the start). The drop counters show the loss was real; the run's
-independent monitor must see no collision; a run that sees one is reported as an expected
-failure (XFAIL, with its counts), a known gap of the fail-safe rule under real datagram loss
-(docs/runtime.md "Across hosts"). What happens to arrival is printed, not asserted.
+``helpers_hosts.drop_packets`` for why not from the start). The drop counters show the loss was
+real; the run's independent monitor must see no collision and no illegal move among the states
+that reached it. One that rests on a state that never came (the monitor shows that robot where
+it was last seen) can be neither confirmed nor ruled out: such a run is reported as an
+expected failure (XFAIL, with its counts), not as a pass (docs/runtime.md "Across hosts").
+What happens to arrival is printed, not asserted.
 """
 
 from __future__ import annotations
@@ -51,12 +53,15 @@ def test_loss_between_namespaces_costs_no_collision(
             f"unverified {summary['unverified_states']}; hosts exited {codes}"
         )
     assert counts["seen"] > 0 and counts["dropped"] > 0, "the loss was real"
-    if summary["collisions"]:
-        # a known failure, reported as one (docs/runtime.md "Across hosts"): not a pass
+    seen = summary["collisions"] - summary["unverified_collisions"]
+    jumps = summary["illegal_moves"] - summary["unverified_illegal_moves"]
+    assert seen == 0, f"{seen} collisions between robots whose states both came"
+    assert jumps == 0, f"{jumps} illegal moves of robots whose states came"
+    if summary["collisions"] or summary["illegal_moves"]:
+        # what the monitor cannot tell (docs/runtime.md "Across hosts"): not a pass
         pytest.xfail(
-            f"{summary['collisions']} collisions under real datagram loss between hosts "
-            f"({summary['unverified_collisions']} of them on states that never came; dropped: "
-            f"{summary['dropped']}; states unverified: {summary['unverified_states']}); the "
-            "fail-safe rule, or the monitor's view, does not hold there yet"
+            f"{summary['collisions']} collisions and {summary['illegal_moves']} illegal moves, "
+            f"every one on a state that never reached the monitor "
+            f"({summary['unverified_states']} states missing after the last query; dropped: "
+            f"{summary['dropped']})"
         )
-    assert summary["collisions"] == 0

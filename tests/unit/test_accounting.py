@@ -112,10 +112,10 @@ def test_a_late_state_mends_the_frames_it_was_missing_from() -> None:
     assert mon.repeated == 1 and mon.last[1].vertex == 7
 
 
-def test_states_mended_out_of_order_each_keep_their_cycle() -> None:
+def test_states_mended_late_in_cycle_order_each_keep_their_cycle() -> None:
     """Robot 1 goes 5 -> 6 -> 7 -> 8 over cycles 0-2; its states of cycles 0 and 1 are lost,
-    and come back in order (cycle 0's first): cycle 1's state still mends its own frame,
-    so the frames show one move a cycle, not a jump."""
+    and come back late, in cycle order (cycle 0's first): cycle 1's state still mends its own
+    frame, so the frames show one move a cycle, not a jump."""
     mon = Monitor((0, 1))
     for r, v in ((0, 0), (1, 5)):
         mon.take(_state(r, 0, v, "init"))
@@ -154,6 +154,25 @@ def test_a_collision_on_a_state_that_never_came_is_counted_as_unverified() -> No
     assert check.collisions == 2
     assert mon.unverified(check) == (1, 0)
     assert mon.shown_unseen(1) == {1} and not mon.shown_unseen(2)
+
+
+def test_a_collision_both_robots_were_seen_in_is_verified_whatever_came_before() -> None:
+    """Robot 1's state of cycle 0 never comes, its state of cycle 1 does: a collision in frame
+    2 rests on states that came (a vertex is a frame's alone), a move from frame 1 does not."""
+    mon = Monitor((0, 1))
+    for r, v in ((0, 4), (1, 6)):
+        mon.take(_state(r, 0, v, "init"))
+    mon.open()
+    mon.take(_state(0, 0, 5))
+    mon.close(0)
+    mon.take(_state(0, 1, 7))
+    mon.take(_state(1, 1, 7))
+    mon.close(1)
+    check = validate_plan([(4, 5), (5, 7), (6, 7)], False, mon.frames)
+    assert check.collisions == 1 and not check.illegal_moves
+    assert mon.unverified(check) == (0, 0)
+    jump = validate_plan([(4, 5), (5, 7)], False, mon.frames)  # no edge 6 - 7: a jump
+    assert len(jump.illegal_moves) == 1 and mon.unverified(jump) == (0, 1)
 
 
 TINY: dict[str, Any] = {

@@ -56,3 +56,26 @@ def test_a_query_past_the_window_is_answered_from_the_trail() -> None:
     assert all(isinstance(m, State) for m in got)
     assert [(m.cycle, m.vertex) for m in got] == [(c, at[c]) for c in (1, 3, cycles - 1)]
     assert at[1] != at[3], "the trail tells the cycles apart (the robot moved between them)"
+
+
+def test_a_restarted_robot_tells_nothing_of_the_cycles_before_its_restart() -> None:
+    """A robot restarted in cycle 5 catches up on the clock from cycle 0 (realtime) where the
+    monitor last saw it: what it would say of cycles 0-4 is made up, so it says nothing; of
+    cycle 5 on it answers."""
+    cfg = config()
+    problem = build_problem(cfg)
+    world = World(problem, build_network(cfg, problem), planner_params(cfg))
+    state = RobotState(robot=0, start=problem.starts[0], goal=problem.goals[0], on_arrival="stay")
+    state.place()
+    bus = InMemoryBus()
+    shell = RobotShell(0, world, bus.transport("robot/0", RUN), run=RUN, state=state)
+    shell.since = 5
+    states = bus.transport("orchestrator/0", RUN).subscribe(Keys(RUN).state(0))
+    for c in range(8):
+        shell.finish(c, None)
+    told = [states.get_nowait().msg.cycle for _ in range(states.qsize())]
+    assert told == [5, 6, 7]
+    ask = MessageFactory(RUN, "orchestrator/0")
+    for c in (2, 6):
+        shell.on_query(ask(Query, cycle=c, phase="ctl", robots=[0]), realtime=True)
+    assert [states.get_nowait().msg.cycle for _ in range(states.qsize())] == [6]
