@@ -49,6 +49,16 @@ def metrics_rows(result: NavResult) -> list[dict[str, Any]]:
     return rows
 
 
+def goals_held_by_dead(problem: Problem, result: NavResult) -> dict[int, int]:
+    """The stuck robots whose goal a dead robot lies on (navigate.md "Robot faults": an
+    obstacle for good, so they cannot arrive): robot -> the dead robot."""
+    last = result.frames[-1] if result.frames else {}
+    dead_at = {last[d]: d for d in sorted(result.lost_robots) if last.get(d) is not None}
+    return {
+        r: dead_at[problem.goals[r]] for r in result.stuck_robots if problem.goals[r] in dead_at
+    }
+
+
 def write_navigation(
     cfg: Config,
     problem: Problem,
@@ -88,6 +98,11 @@ def write_navigation(
             if len(result.frames) - 1 < max_cycles(cfg, problem)
             else f"not finished after {max_cycles(cfg, problem)} cycles"
         )
+        held = goals_held_by_dead(problem, result)
+        if held:
+            more["goals_held_by_dead"] = {str(r): d for r, d in sorted(held.items())}
+            named = ", ".join(f"{r} (by {d})" for r, d in sorted(held.items()))
+            more["stuck_reason"] += f"; goals held by dead robots: {named}"
     if result.faults is not None:
         more.update(result.faults)
     if extra:

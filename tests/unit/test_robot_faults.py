@@ -10,7 +10,9 @@ from netguide.launch.config.model import load_config
 from netguide.launch.errors import InputError
 from netguide.launch.navigation.engine import InProcessNetwork
 from netguide.launch.navigation.monitor import Monitor
+from netguide.launch.navigation.outputs import goals_held_by_dead
 from netguide.launch.navigation.simulate import (
+    NavResult,
     build_network,
     monitor_collisions,
     simulate_navigation,
@@ -276,3 +278,29 @@ def test_a_robot_killed_while_a_node_is_paused_is_routed_round_on_the_new_partit
     assert res.lost_robots == [4]
     _, check = monitor_collisions(problem, res.frames)
     assert check.ok
+
+
+def test_a_robot_whose_goal_a_dead_robot_lies_on_is_stuck_with_that_reason() -> None:
+    cfg = load_config(
+        None,
+        defaults={
+            "roadmap": {"generator": "grid", "width": 6, "height": 6},
+            "sensors": {"count": 4},
+            "robots": {"count": 3, "scenario": "random", "on_arrival": "stay"},
+        },
+    )
+    problem = build_problem(cfg)
+    goal = problem.goals[0]
+    elsewhere = next(v for v in range(problem.roadmap.n) if v not in problem.goals)
+    frames = [dict(enumerate(problem.starts)), {0: elsewhere, 1: goal, 2: problem.goals[2]}]
+    result = NavResult(
+        frames=frames,
+        records=[],
+        stuck=True,
+        stuck_robots=[0],
+        wall_s=0.0,
+        lost_robots=[1],
+    )
+    assert goals_held_by_dead(problem, result) == {0: 1}
+    result.lost_robots = []
+    assert goals_held_by_dead(problem, result) == {}
