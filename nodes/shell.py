@@ -157,21 +157,14 @@ class NodeShell(Accounting):
     # -- receiving -------------------------------------------------------------------------
 
     def _deadline(
-        self,
-        end: float | None,
-        cap: float | None = None,
-        *,
-        after: float | None = None,
-        hops: int = 1,
+        self, end: float | None, cap: float | None = None, *, after: float | None = None
     ) -> Deadline:
         """A phase deadline: ``phase_timeout`` from now, or from ``after`` if that is later
-        (a neighbour may still be busy until then), capped by ``end`` and ``cap``; an answer
-        to this node's own message (a robot's report to its ping, its confirmation of its
-        action) travels there and back: ``hops=2`` phase deadlines."""
+        (a neighbour may still be busy until then), capped by ``end`` and ``cap``."""
         start = self.clock.now()
         if after is not None:
             start = max(start, after)
-        at = start + hops * self.timing.phase_timeout
+        at = start + self.timing.phase_timeout
         for c in (end, cap):
             if c is not None:
                 at = min(at, c)
@@ -231,7 +224,7 @@ class NodeShell(Accounting):
         lap = timer.lap
         self._robot_liveliness()
         self._publish(k.ping(self.node), self.make(Ping, cycle=cycle, phase="ping"))
-        got = self.reports.collect(cycle, self._deadline(end, hops=2))
+        got = self.reports.collect(cycle, self._deadline(end))
         reports = got.reports
         cyc.reports += len(reports)
         cyc.report_bytes += got.size
@@ -336,7 +329,7 @@ class NodeShell(Accounting):
         the releases sent to neighbours and the follow actions sent to own robots."""
         p = self.planner
         before = self.confirms.received
-        confirms, missed = self.confirms.collect(cycle, p.confirmers(), self._deadline(end, hops=2))
+        confirms, missed = self.confirms.collect(cycle, p.confirmers(), self._deadline(end))
         cyc.reports_by["confirm"] += self.confirms.received - before
         if missed:
             cyc.misses["confirm"] += 1

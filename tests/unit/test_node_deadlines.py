@@ -36,10 +36,3 @@ def test_the_cycle_end_caps_every_phase_deadline() -> None:
     node = _node(10.05)
     d = NodeShell._deadline(node, 11.0, after=11.5)  # type: ignore[arg-type]
     assert d.at == pytest.approx(11.0)
-
-
-def test_an_answer_to_the_nodes_own_message_gets_two_phase_deadlines() -> None:
-    """A report answers the node's ping, a confirmation its action: there and back."""
-    node = _node(10.0)
-    assert NodeShell._deadline(node, None, hops=2).at == pytest.approx(10.6)  # type: ignore[arg-type]
-    assert NodeShell._deadline(node, 10.4, hops=2).at == pytest.approx(10.4)  # type: ignore[arg-type]
