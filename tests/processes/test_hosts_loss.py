@@ -55,12 +55,15 @@ def test_loss_between_namespaces_costs_no_collision(
     assert counts["seen"] > 0 and counts["dropped"] > 0, "the loss was real"
     seen = summary["collisions"] - summary["unverified_collisions"]
     jumps = summary["illegal_moves"] - summary["unverified_illegal_moves"]
+    # a robot refuses a move along no edge, so a jump between two states that both came is
+    # the monitor's error, never the robots': that fails
+    assert jumps == 0, f"{jumps} illegal moves between states that came"
     if summary["collisions"] or summary["illegal_moves"]:
         # a known failure, reported as one (docs/runtime.md "Across hosts"): not a pass
         pytest.xfail(
             f"{summary['collisions']} collisions ({seen} between robots whose states both "
-            f"came) and {summary['illegal_moves']} illegal moves ({jumps} of robots whose "
-            f"states came) under real datagram loss between hosts; "
+            f"came) and {summary['illegal_moves']} illegal moves (all on states that never "
+            f"came) under real datagram loss between hosts; "
             f"{summary['unverified_states']} states never reached the monitor; dropped: "
             f"{summary['dropped']}"
         )
