@@ -29,7 +29,6 @@ from netguide.launch.navigation.simulate import (
     NavResult,
     initial_robots,
     max_cycles,
-    monitor_collisions,
     planner_params,
     terminal_progress,
 )
@@ -37,6 +36,7 @@ from netguide.launch.output.account import summary_counts
 from netguide.launch.output.profile_log import NodeLog
 from netguide.launch.output.rundir import RunDir
 from netguide.launch.progress import reporter
+from netguide.launch.validate import PlanCheck
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import Status
@@ -461,11 +461,10 @@ class Deployment(MissionDeployment):
 
     # -- the run directory -----------------------------------------------------------------
 
-    def _blind_spots(self, frames: list[dict[int, int | None]]) -> dict[str, int]:
-        """Of the collisions and illegal moves the validator finds in ``frames``, those that
-        rest on a state that never came (docs/runtime.md "Loss-tolerant control"): counted
-        in ``collisions`` and ``illegal_moves`` all the same."""
-        _n, check = monitor_collisions(self.problem, frames)
+    def _blind_spots(self, check: PlanCheck) -> dict[str, int]:
+        """Of the collisions and illegal moves the validator found, those that rest on a
+        state that never came (docs/runtime.md "Loss-tolerant control"): counted in
+        ``collisions`` and ``illegal_moves`` all the same."""
         coll, bad = self.monitor.unverified(check)
         return {"unverified_collisions": coll, "unverified_illegal_moves": bad}
 
@@ -501,7 +500,6 @@ class Deployment(MissionDeployment):
             "missing_states": mon.missing,
             "late_states": mon.late,
             "unverified_states": sum(len(rs) for rs in mon.gaps(0).values()),
-            **self._blind_spots(frames),
             "repeated_states": mon.repeated,
             "process_exits": ib.exits,
             "failures": self.outages.summary(),
@@ -522,6 +520,7 @@ class Deployment(MissionDeployment):
             out=self.out,
             processes=processes,
             extra=extra,
+            blind=self._blind_spots,
         )
         if self.failure is not None:
             raise RunFailed(f"{self.failure} (run directory {self.out})")

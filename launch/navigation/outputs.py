@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,7 @@ from netguide.launch.navigation.simulate import (
 from netguide.launch.output.metrics import summarize
 from netguide.launch.output.rundir import RunDir
 from netguide.launch.scenarios import Problem
+from netguide.launch.validate import PlanCheck
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.protocol import PHASES
 
@@ -68,7 +70,11 @@ def write_navigation(
     out: Path,
     processes: int,
     extra: dict[str, Any] | None = None,
+    blind: Callable[[PlanCheck], dict[str, int]] | None = None,
 ) -> dict[str, Any]:
+    """Write the run directory and return the summary. ``blind`` (a deployment's monitor)
+    says which of the validator's findings rest on states that never came; its fields join
+    the summary."""
     rd = RunDir(out)
     rd.write_text("config.yaml", dump_config(cfg))
     rd.write_roadmap(problem.roadmap)
@@ -76,6 +82,7 @@ def write_navigation(
     collisions, check = monitor_collisions(problem, result.frames)
     more: dict[str, Any] = {
         "illegal_moves": len(check.illegal_moves) + len(check.illegal_appearances),
+        **(blind(check) if blind is not None else {}),
         "stuck_robots": result.stuck_robots,
         "lost_robots": result.lost_robots,
         "max_cycles": max_cycles(cfg, problem),
