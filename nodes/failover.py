@@ -15,7 +15,8 @@ cut off from every survivor) go to the survivor nearest by Euclidean distance.
 from __future__ import annotations
 
 import queue
-from collections.abc import Iterable, Mapping
+import threading
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,8 +24,13 @@ import numpy as np
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.protocol import Report, Status
 from netguide.nodes.roadmap import Roadmap
+from netguide.runtime.faults import FlapFault
 from netguide.runtime.keys import token_of
 from netguide.runtime.transport import LivelinessEvent
+
+#: cycles a node may go unheard before it is taken as dead: by its heartbeats in
+#: ``netguide simulate``, by its messages once its token is gone (navigate.md "Node failover")
+HEARTBEAT_BOUND = 2
 
 
 class NoSurvivor(ValueError):
@@ -112,9 +118,10 @@ class Heartbeats:
     def liveliness_lost(self, node: int) -> None:
         self.lost.add(node)
 
-    def dead_at(self, cycle: int) -> frozenset[int]:
-        """The nodes taken as dead for planning ``cycle``."""
-        out = set(self.lost)
+    def dead_at(self, cycle: int, *, tokens: bool = True) -> frozenset[int]:
+        """The nodes taken as dead for planning ``cycle``; without ``tokens`` (the evidence
+        rule: a gone token alone is no death) only those silent for more than ``bound``."""
+        out = set(self.lost) if tokens else set()
         for n in range(self.nodes):
             if cycle - self.last.get(n, -1) > self.bound:
                 out.add(n)
@@ -175,18 +182,52 @@ class Sightings:
 
 
 class LiveNodes:
-    """The nodes a process sees alive through their liveliness tokens (runtime.md "Failover"):
-    a node whose token was seen and then vanished is dead until a token of it is back (a
-    restart). The partition to plan or report on is ``Partitions.of(self.dead)``."""
+    """The nodes a process takes as dead (runtime.md "Failover"; navigate.md "Node failover",
+    "Evidence of life"): a node whose liveliness token is gone *and* that has not been heard
+    from for more than ``bound`` cycles. A token goes when it was seen and vanished, until a
+    token of the node is back (a restart), or while a liveliness flap of the config hides it
+    from this process (``me``). *Heard from* is any message of the node that reached this
+    process (:meth:`heard`, called from the transport's threads), one screened out as from a
+    non-neighbour included: a node whose messages still come is alive, whatever its token
+    says, so no survivor adopts the vertices of a node that may still grant moves on them
+    because its token flapped. ``evidence=False`` (tests only) takes a gone token alone as a
+    death, to show what the rule prevents. The partition to plan or report on is
+    ``Partitions.of(self.dead)``."""
 
-    def __init__(self, sink: queue.Queue[LivelinessEvent]) -> None:
+    def __init__(
+        self,
+        sink: queue.Queue[LivelinessEvent],
+        *,
+        me: str = "",
+        flaps: Sequence[FlapFault] = (),
+        bound: int = HEARTBEAT_BOUND,
+        evidence: bool = True,
+    ) -> None:
         self.sink = sink
+        self.me = me
+        self.flaps = tuple(f for f in flaps if f.hides(me, f.cycles[0]))
+        self.bound = bound
+        self.evidence = evidence
         self.seen: set[int] = set()
+        #: nodes whose token was seen and is gone
+        self.gone: set[int] = set()
+        #: node -> the latest cycle of a message of it that reached this process
+        self.last: dict[int, int] = {}
+        self._lock = threading.Lock()
         self.dead: frozenset[int] = frozenset()
+        #: cycles in which a flap hid a token from this process (``faults.flap``)
+        self.flapped = 0
+        self._flapped_at: set[tuple[int, int]] = set()
 
-    def take(self) -> bool:
-        """Take the liveliness changes that came; whether the dead set changed."""
-        dead = set(self.dead)
+    def heard(self, node: int, cycle: int) -> None:
+        """A message of ``node`` of ``cycle`` reached this process (any thread)."""
+        with self._lock:
+            if cycle > self.last.get(node, -1):
+                self.last[node] = cycle
+
+    def take(self, cycle: int) -> bool:
+        """Take the liveliness changes that came, and the nodes dead for planning ``cycle``;
+        whether the dead set changed."""
         while True:
             try:
                 ev = self.sink.get_nowait()
@@ -197,9 +238,20 @@ class LiveNodes:
                 continue
             if ev.alive:
                 self.seen.add(n)
-                dead.discard(n)
+                self.gone.discard(n)
             elif n in self.seen:
-                dead.add(n)
-        changed = frozenset(dead) != self.dead
-        self.dead = frozenset(dead)
+                self.gone.add(n)
+        gone = set(self.gone)
+        for f in self.flaps:
+            if f.hides(self.me, cycle):
+                gone.add(f.node)
+                if (f.node, cycle) not in self._flapped_at:
+                    self._flapped_at.add((f.node, cycle))
+                    self.flapped += 1
+        if self.evidence:
+            with self._lock:
+                gone = {n for n in gone if cycle - self.last.get(n, -1) > self.bound}
+        dead = frozenset(gone)
+        changed = dead != self.dead
+        self.dead = dead
         return changed

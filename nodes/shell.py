@@ -17,7 +17,7 @@ import math
 import queue
 import time
 from collections import Counter
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,7 +31,7 @@ from netguide.nodes.shell_metrics import Accounting, CycleLog, PhaseTimer
 from netguide.nodes.world import World, load_world, world_bounds
 from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
-from netguide.runtime.faults import child_transport, unfaulted
+from netguide.runtime.faults import child_transport, flaps_of, parse_faults, unfaulted
 from netguide.runtime.keys import Keys, proc_name, token_of
 from netguide.runtime.screen import ScreenedQueue, ctl_check, inbox_check
 from netguide.runtime.transport import LivelinessEvent, Transport
@@ -75,6 +75,7 @@ class NodeShell(Accounting):
         initial: Iterable[int] | None,
         clock: Clock | None = None,
         bounds: Bounds | None = None,
+        faults: Sequence[object] = (),
     ) -> None:
         self.node = node
         self.name = proc_name("node", node)
@@ -94,7 +95,10 @@ class NodeShell(Accounting):
         self.bounds = bounds if bounds is not None else world_bounds(world)
         self.horizon = Horizon()
         cap = 2 * (len(NODE_PHASES) + self.bounds.max_rounds) + 8
-        check = inbox_check(node, self.neighbours, self.bounds)
+        #: the config's liveliness flaps, applied to this node's view of the tokens
+        self.flaps = flaps_of(faults)
+        self.live: LiveNodes | None = None
+        check = inbox_check(node, self.neighbours, self.bounds, self._heard)
         self.inbox = ScreenedQueue(check, per_sender=cap, horizon=self.horizon)
         succ = world.problem.roadmap.succ
         self.reports = ReportDesk(
@@ -108,7 +112,6 @@ class NodeShell(Accounting):
         self.last_metrics: Metrics | None = None
         self.ctl: Any = None
         self.parts = Partitions(world.problem.roadmap, net, precompute=False)
-        self.live: LiveNodes | None = None
         #: robots' liveliness changes: a robot whose token goes is dead, one whose token
         #: comes back was restarted (navigate.md "Robot faults")
         self.robots_alive: queue.Queue[LivelinessEvent] = queue.Queue()
@@ -123,7 +126,9 @@ class NodeShell(Accounting):
         t.subscribe(k.report_expr(self.node), self.reports.queue)
         t.subscribe(k.confirm_expr(self.node), self.confirms.queue)
         self.ctl = t.subscribe(k.ctl_expr(), ScreenedQueue(ctl_check(self.bounds, self.horizon)))
-        self.live = LiveNodes(t.subscribe_liveliness(k.alive_expr("node")))
+        self.live = LiveNodes(
+            t.subscribe_liveliness(k.alive_expr("node")), me=self.name, flaps=self.flaps
+        )
         t.subscribe_liveliness(k.alive_expr("robot"), self.robots_alive, history=False)
         t.declare_publisher(k.ping(self.node))
         t.declare_publisher(k.metrics(self.name))
@@ -213,7 +218,7 @@ class NodeShell(Accounting):
     def cycle(self, cycle: int, t0: float, end: float | None = None) -> None:
         """Plan cycle ``cycle`` (started at ``t0`` on the clock; ``end``: realtime cut)."""
         clock, p, k = self.clock, self.planner, self.keys
-        self._follow_partition()
+        self._follow_partition(cycle)
         cyc = CycleLog()
         self.horizon.advance(cycle)
         sent0 = self.t.stats.snapshot()
@@ -266,9 +271,15 @@ class NodeShell(Accounting):
         timer.close()
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
 
-    def _follow_partition(self) -> None:
-        """Plan on the partition without the nodes seen dead (runtime.md "Failover")."""
-        if self.live is None or not self.live.take():
+    def _heard(self, node: int, cycle: int) -> None:
+        """A message of ``node`` reached the inbox (a Zenoh thread): it is alive."""
+        if self.live is not None:
+            self.live.heard(node, cycle)
+
+    def _follow_partition(self, cycle: int) -> None:
+        """Plan on the partition without the nodes taken as dead: token gone, and not heard
+        from for more than ``HEARTBEAT_BOUND`` cycles (runtime.md "Failover")."""
+        if self.live is None or not self.live.take(cycle):
             return
         if self.node in self.live.dead:  # its own token gone: its session lost the router
             return
@@ -276,7 +287,7 @@ class NodeShell(Accounting):
         self.planner.repartition(net)
         self.neighbours = tuple(int(n) for n in net.neighbours[self.node])
         self.own = frozenset(int(v) for v in net.vertices[self.node])
-        self.inbox.check = inbox_check(self.node, self.neighbours, self.bounds)
+        self.inbox.check = inbox_check(self.node, self.neighbours, self.bounds, self._heard)
         self.reports.own = self.own
         self.reports.expect = None
 
@@ -472,6 +483,7 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[NodeShell, Transport]]:
             timing=timing,
             initial=cfg.get("initial"),
             bounds=world_bounds(world, cfg.get("max_cycles")),
+            faults=parse_faults(cfg.get("faults") or []),
         )
         shell.open()
         yield shell, transport

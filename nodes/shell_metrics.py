@@ -141,6 +141,8 @@ class Accounting:
         """The running totals the orchestrator adds up (``Metrics.account``)."""
         out = fault_account(self.t)
         out.update({f"dropped.{c}": n for c, n in self._drop_totals().items() if n})
+        if self.live is not None and self.live.flapped:
+            out["fault.flap"] = self.live.flapped
         return out
 
     def _publish_metrics(

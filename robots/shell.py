@@ -43,7 +43,13 @@ from netguide.nodes.world import World, load_world, world_bounds
 from netguide.robots.actuation import actuation_fault
 from netguide.robots.state import RobotState
 from netguide.runtime.bounds import Bounds
-from netguide.runtime.faults import child_transport, fault_account, parse_faults, unfaulted
+from netguide.runtime.faults import (
+    child_transport,
+    fault_account,
+    flaps_of,
+    parse_faults,
+    unfaulted,
+)
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
 from netguide.runtime.screen import ScreenedQueue, robot_check
 from netguide.runtime.transport import Delivery, Transport
@@ -150,10 +156,11 @@ class RobotShell:
             self.t.unsubscribe(self.keys.ping(n), self.q)
         self._pings = want
 
-    def _follow_partition(self) -> None:
-        """Report to the owner of the home vertex in the partition without the nodes seen
-        dead (runtime.md "Failover")."""
-        if self.live is None or not self.live.take():
+    def _follow_partition(self, cycle: int) -> None:
+        """Report to the owner of the home vertex in the partition without the nodes taken as
+        dead: token gone, and no ping of theirs for more than ``HEARTBEAT_BOUND`` cycles
+        (runtime.md "Failover")."""
+        if self.live is None or not self.live.take(cycle):
             return
         if len(self.live.dead) >= self.parts.base.m:
             # every node's token gone at once: this robot's own session lost the router, not
@@ -169,7 +176,9 @@ class RobotShell:
         t.subscribe(k.ctl("stop"), self.q)
         t.subscribe(k.ctl("start"), self.q)
         t.subscribe(k.ctl("query"), self.q)
-        self.live = LiveNodes(t.subscribe_liveliness(k.alive_expr("node")))
+        self.live = LiveNodes(
+            t.subscribe_liveliness(k.alive_expr("node")), me=self.name, flaps=flaps_of(self.faults)
+        )
         self._listen()
         t.declare_publisher(k.state(self.robot))
         t.declare_publisher(k.metrics(self.name))
@@ -189,6 +198,8 @@ class RobotShell:
         out.update({f"dropped.{c}": n for c, n in drops.items() if n})
         if self.state.faulted:
             out["fault.actuation"] = self.state.faulted
+        if self.live is not None and self.live.flapped:
+            out["fault.flap"] = self.live.flapped
         return out
 
     def _publish_state(self, cycle: int, phase: str) -> State:
@@ -302,6 +313,8 @@ class RobotShell:
         if msg.src != proc_name("node", k.node):
             self._drop("spoofed")
             return
+        if self.live is not None and k.node.isdigit():  # it is alive (runtime.md "Failover")
+            self.live.heard(int(k.node), msg.cycle)
         if self.state.status is Status.DONE:
             self._announce(int(k.node), msg.cycle)
             return
@@ -315,7 +328,7 @@ class RobotShell:
                 self.finish(late, self.pending.get(late))
         if self.state.status is Status.DONE:
             return
-        self._follow_partition()
+        self._follow_partition(c)
         if int(k.node) != self.home_owner():
             return  # a neighbour of the owner pinging its own robots
         self.current = c

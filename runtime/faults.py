@@ -6,7 +6,8 @@
 side by :class:`FaultyTransport`, which wraps a process's transport; each message's fate is
 drawn from a generator seeded by ``(seed, fault index, key, cycle, phase, seq)``, so the same
 seed gives the same faults. Process faults (``kill``, ``pause``, ``restart``) are the
-orchestrator's: :func:`process_actions` tells it what to do at a cycle.
+orchestrator's: :func:`process_actions` tells it what to do at a cycle. A liveliness flap
+(``flap``) is applied by each observer to its own view of the nodes' tokens.
 """
 
 from __future__ import annotations
@@ -162,6 +163,40 @@ class RestartFault(_Spec):
     cycle: Annotated[int, Field(ge=0)]
 
 
+class FlapFault(_Spec):
+    """``{kind: flap, target: node/<id>, observers: "*" | [patterns], cycles: [from, to]}``: a
+    liveliness flap (runtime.md "Failover"). The observers (processes matching a pattern;
+    ``"*"``: every process but the target) lose the target's liveliness token for the cycles
+    of the window, while the target runs on and its messages flow. It is applied where the
+    token is watched, in the observer (:class:`netguide.nodes.failover.LiveNodes`), in
+    ``netguide run`` and ``netguide simulate`` alike."""
+
+    kind: Literal["flap"]
+    target: Annotated[str, Field(pattern=r"^node/[0-9]+$")]
+    observers: Literal["*"] | list[ProcPattern] = "*"
+    cycles: tuple[int, int]
+
+    @model_validator(mode="after")
+    def _check(self) -> FlapFault:
+        _window(self.cycles)
+        return self
+
+    @property
+    def node(self) -> int:
+        return int(self.target.split("/", 1)[1])
+
+    def hides(self, observer: str, cycle: int) -> bool:
+        """Whether ``observer`` (``<role>/<id>``) misses the target's token at ``cycle``."""
+        if not self.cycles[0] <= cycle <= self.cycles[1] or observer == self.target:
+            return False
+        return self.observers == "*" or any(fnmatchcase(observer, p) for p in self.observers)
+
+
+def flaps_of(faults: Sequence[object]) -> tuple[FlapFault, ...]:
+    """The liveliness flaps among ``faults``."""
+    return tuple(f for f in faults if isinstance(f, FlapFault))
+
+
 FaultSpec: TypeAlias = Annotated[
     DropFault
     | DelayFault
@@ -172,12 +207,14 @@ FaultSpec: TypeAlias = Annotated[
     | KillFault
     | PauseFault
     | RestartFault
+    | FlapFault
     | ActuationFault,
     Field(discriminator="kind"),
 ]
 LINK_KINDS = ("drop", "delay", "duplicate", "reorder", "garbage", "partition")
 PROCESS_KINDS = ("kill", "pause", "restart")
 ROBOT_KINDS = ("actuation",)  # drawn by the robot as it executes (runtime/actuation.py)
+VIEW_KINDS = ("flap",)  # applied where liveliness is watched (nodes/failover.py)
 _ADAPTER: TypeAdapter[list[FaultSpec]] = TypeAdapter(list[FaultSpec])
 
 

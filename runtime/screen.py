@@ -96,12 +96,17 @@ def _bounded(bounds: Bounds | None, d: Delivery) -> str | None:
 
 
 def inbox_check(
-    node: int | str, neighbours: Collection[int | str], bounds: Bounds | None = None
+    node: int | str,
+    neighbours: Collection[int | str],
+    bounds: Bounds | None = None,
+    heard: Callable[[int, int], None] | None = None,
 ) -> Check:
     """Accept on node ``node``'s inbox only messages of a neighbour: the key's ``from/<src>``
     must be a neighbour (else ``non_neighbour``) and the envelope's ``src`` must be that
     node (else ``spoofed``); a key outside the inbox is ``misrouted``; a message out of the
-    world's ``bounds`` is ``bound_<what>``."""
+    world's ``bounds`` is ``bound_<what>``. ``heard(src, cycle)`` is told of every message
+    that its sender wrote, within bounds, a non-neighbour's included: evidence that the
+    sender is alive (navigate.md "Node failover")."""
     allowed = {str(n) for n in neighbours}
     me = str(node)
 
@@ -112,11 +117,14 @@ def inbox_check(
             return "misrouted"
         if k.kind != "inbox" or k.node != me or k.peer is None:
             return "misrouted"
+        if d.msg.src != proc_name("node", k.peer) or d.msg.phase != k.name:
+            return "non_neighbour" if k.peer not in allowed else "spoofed"
+        cause = _bounded(bounds, d)
+        if cause is None and heard is not None and k.peer.isdigit():
+            heard(int(k.peer), int(d.msg.cycle))
         if k.peer not in allowed:
             return "non_neighbour"
-        if d.msg.src != proc_name("node", k.peer) or d.msg.phase != k.name:
-            return "spoofed"
-        return _bounded(bounds, d)
+        return cause
 
     return check
 

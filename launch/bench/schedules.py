@@ -129,6 +129,22 @@ def outage(c: Chooser, nodes: int, cycles: int) -> list[dict[str, Any]]:
     return out
 
 
+def flap(c: Chooser, nodes: int, cycles: int) -> dict[str, Any]:
+    """A liveliness flap, as a config item: some observers (every process, the nodes, the
+    robots, or a few nodes) miss a running node's token for a window."""
+    target = c.integer(0, nodes - 1)
+    at = c.integer(0, cycles // 2)
+    others = [n for n in range(nodes) if n != target]
+    few = sorted({f"node/{c.choice(others)}" for _ in range(c.integer(1, 2))})
+    observers: Any = c.choice(["*", ["node/*"], ["robot/*"], few])
+    return {
+        "kind": "flap",
+        "target": f"node/{target}",
+        "observers": observers,
+        "cycles": [at, at + c.integer(0, 10)],
+    }
+
+
 def schedule(
     c: Chooser,
     *,

@@ -186,7 +186,7 @@ class InProcessNetwork:
                 if self.faults is None or self._arrives(
                     f"node/{node.node}", f"node/{dst}", phase, last=dst == dsts[-1]
                 ):
-                    nxt[dst][node.node] = msg
+                    self._deliver(nxt, node.node, dst, msg)
                 rec.messages[phase] += copies(phase)
                 if self.count_bytes:
                     rec.bytes[phase] += copies(phase) * _packed_size(msg, sizes)
@@ -206,8 +206,30 @@ class InProcessNetwork:
             self.nodes[n] = node
         self.live = parts.of(nf.dead)
         self.running = [n for n in range(len(self.nodes)) if nf.planning(n)]
-        for n in self.running:
-            self.nodes[n].repartition(self.live)
+        for n in self.running:  # each on the partition of the nodes it takes as dead
+            self.nodes[n].repartition(parts.of(nf.view(f"node/{n}", cycle) - {n}))
+
+    def _deliver(self, nxt: dict[int, dict[int, Any]], src: int, dst: int, msg: Any) -> None:
+        """A message from node ``src`` reached node ``dst``: evidence that ``src`` is alive;
+        handed over if ``src`` is a neighbour in ``dst``'s partition (``run``'s inbox screens
+        the others out as ``non_neighbour``)."""
+        if self.node_faults is not None:
+            self.node_faults.hear(f"node/{dst}", src, self._cycle)
+        if src in self.nodes[dst].neighbours:
+            nxt[dst][src] = msg
+
+    def _owners(self, reports: Sequence[Report], cycle: int) -> dict[int, Any]:
+        """Robot -> the owner array of the partition it reports on: the nodes' live one, or,
+        for a robot a flap hides a token from, the one without the nodes it takes as dead."""
+        nf, parts = self.node_faults, self.partitions
+        out: dict[int, Any] = {}
+        if nf is None or parts is None or not nf.flaps:
+            return out
+        for r in reports:
+            name = f"robot/{r.robot}"
+            if nf.flapped(name, cycle):
+                out[r.robot] = parts.of(nf.view(name, cycle)).owner
+        return out
 
     def plan(
         self,
@@ -223,15 +245,20 @@ class InProcessNetwork:
         self._failover(cycle)
         by_node: dict[int, list[Report]] = {n: [] for n in range(len(self.nodes))}
         owner = self.live.owner
+        own_view = self._owners(reports, cycle)
         up = set(self.running)
         pinged = [
             n in up and self._arrives(f"node/{n}", "*", "ping") for n in range(len(self.nodes))
         ]
+        if self.node_faults is not None:
+            for n in range(len(self.nodes)):
+                if pinged[n]:
+                    self.node_faults.hear("robot", n, cycle)
         for r in reports:
             home = r.vertex if r.vertex is not None else r.start
             if r.status is Status.DONE:  # its departure, to its goal's owner
                 home = r.goal
-            n = int(owner[home])
+            n = int(own_view.get(r.robot, owner)[home])
             if pinged[n] and self._arrives(f"robot/{r.robot}", f"node/{n}", "report"):
                 by_node[n].append(r)
             rec.messages["report"] += copies("report")
@@ -245,7 +272,7 @@ class InProcessNetwork:
             dsts = sorted(out)
             for dst, msg in out.items():
                 if self._arrives(f"node/{node.node}", f"node/{dst}", "info", last=dst == dsts[-1]):
-                    inbox[dst][node.node] = msg
+                    self._deliver(inbox, node.node, dst, msg)
                 rec.messages["info"] += 1
                 if self.count_bytes:
                     rec.bytes["info"] += _packed_size(msg, sizes)

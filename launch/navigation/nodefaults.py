@@ -17,11 +17,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from netguide.nodes.failover import Heartbeats
-from netguide.runtime.faults import FaultSpec, KillFault, PauseFault, RestartFault, process_actions
-
-#: missed heartbeats (cycles) after which a silent node is taken as dead
-HEARTBEAT_BOUND = 2
+from netguide.nodes.failover import HEARTBEAT_BOUND, Heartbeats
+from netguide.runtime.faults import (
+    FaultSpec,
+    FlapFault,
+    KillFault,
+    PauseFault,
+    RestartFault,
+    flaps_of,
+    process_actions,
+)
 
 
 def node_of(target: str) -> int | None:
@@ -59,6 +64,10 @@ class NodeFaults:
     specs: Sequence[KillFault | PauseFault | RestartFault]
     nodes: int
     bound: int = HEARTBEAT_BOUND
+    #: liveliness flaps: observers that miss a running node's token for a window
+    flaps: Sequence[FlapFault] = ()
+    #: the evidence-of-life rule (off only in tests): a gone token alone is no death
+    evidence: bool = True
     down: set[int] = field(default_factory=set)
     #: nodes that came back and sit out the current cycle
     rejoining: set[int] = field(default_factory=set)
@@ -81,21 +90,60 @@ class NodeFaults:
                     f"faults[{i}]: {f.kind} of {f.target!r}: there are {self.nodes} nodes "
                     f"(node/0 to node/{self.nodes - 1})"
                 )
+        for i, fl in enumerate(self.flaps):
+            if fl.node >= self.nodes:
+                raise ValueError(
+                    f"faults[{i}]: flap of {fl.target!r}: there are {self.nodes} nodes "
+                    f"(node/0 to node/{self.nodes - 1})"
+                )
         self.dead: frozenset[int] = frozenset()
+        #: observer -> node -> the last cycle a message of that node reached it (robots
+        #: hear the nodes' pings: ``"robot"``)
+        self.heard: dict[str, dict[int, int]] = {}
         #: killed this cycle: the survivors see the token go at its end
         self.unseen: set[int] = set()
         #: killed (a resume does not bring these back, a restart does)
         self.killed: set[int] = set()
 
     @classmethod
-    def of(cls, specs: Sequence[FaultSpec], nodes: int) -> NodeFaults | None:
+    def of(
+        cls, specs: Sequence[FaultSpec], nodes: int, *, evidence: bool = True
+    ) -> NodeFaults | None:
         own = [
             f
             for f in specs
             if isinstance(f, PauseFault | RestartFault)
             or (isinstance(f, KillFault) and not f.target.startswith("robot/"))
         ]
-        return cls(own, nodes) if own else None
+        flaps = flaps_of(specs)
+        return cls(own, nodes, flaps=flaps, evidence=evidence) if own or flaps else None
+
+    def hear(self, observer: str, node: int, cycle: int) -> None:
+        """A message of ``node`` of ``cycle`` reached ``observer`` (``node/<id>``; ``robot``
+        for the robots, which hear the nodes' pings)."""
+        seen = self.heard.setdefault(observer, {})
+        if cycle > seen.get(node, -1):
+            seen[node] = cycle
+
+    def flapped(self, observer: str, cycle: int) -> bool:
+        """Whether a flap hides a token from ``observer`` at ``cycle``."""
+        return any(f.hides(observer, cycle) for f in self.flaps)
+
+    def view(self, observer: str, cycle: int) -> frozenset[int]:
+        """The nodes ``observer`` takes as dead for planning ``cycle`` (navigate.md "Node
+        failover"): the nodes every process takes as dead, and those a flap hides the token
+        of from it that it has not heard from for more than ``bound`` cycles (without the
+        evidence rule: at once)."""
+        hidden = [f.node for f in self.flaps if f.hides(observer, cycle)]
+        if not hidden:
+            return self.dead
+        self.applied["flap"] = self.applied.get("flap", 0) + len(set(hidden))
+        heard = self.heard.get("robot" if observer.startswith("robot/") else observer, {})
+        out = set(self.dead)
+        for n in hidden:
+            if not self.evidence or cycle - heard.get(n, -1) > self.bound:
+                out.add(n)
+        return frozenset(out)
 
     def begin(self, cycle: int) -> set[int]:
         """Apply the faults of ``cycle``; return the nodes that come back (``resumed``: those
@@ -127,7 +175,7 @@ class NodeFaults:
                 self.killed.discard(n)
                 self.rejoining.add(n)
                 fresh.add(n)
-        self.dead = self.beats.dead_at(cycle)
+        self.dead = self.beats.dead_at(cycle, tokens=not self.evidence)
         for f in self.failures:
             if f.adopted is None and f.node in self.dead:
                 f.adopted = cycle

@@ -114,12 +114,14 @@ def simulate_navigation(
     progress: Progress | None = None,
     count_bytes: bool = True,
     failsafe: bool = True,
+    evidence: bool = True,
 ) -> NavResult:
     """Run ``cfg`` on the in-process engine; ``failsafe=False`` (tests only) switches the
-    planners' fail-safe rule off."""
+    planners' fail-safe rule off, ``evidence=False`` (tests only) the evidence-of-life rule
+    of failure detection (navigate.md "Node failover")."""
     params = planner_params(cfg)
     faults = sim_faults(cfg)
-    node_faults = sim_node_faults(cfg, network)
+    node_faults = sim_node_faults(cfg, network, evidence=evidence)
     engine = InProcessNetwork(
         problem.roadmap,
         network,
@@ -216,12 +218,16 @@ def fault_summary(
     return out
 
 
-def sim_node_faults(cfg: Config, network: SensorNetwork) -> NodeFaults | None:
-    """The node faults (kill, pause, restart) of ``cfg``; one clear line when bad."""
+def sim_node_faults(
+    cfg: Config, network: SensorNetwork, *, evidence: bool = True
+) -> NodeFaults | None:
+    """The node faults (kill, pause, restart, flap) of ``cfg``; one clear line when bad."""
     from netguide.runtime.faults import parse_faults
 
     try:
-        return NodeFaults.of(parse_faults(cfg.faults), network.m) if cfg.faults else None
+        if not cfg.faults:
+            return None
+        return NodeFaults.of(parse_faults(cfg.faults), network.m, evidence=evidence)
     except ValueError as err:
         raise InputError(f"field 'faults': {err}") from None
 

@@ -123,14 +123,16 @@ def _run(faults: list[dict[str, Any]]) -> tuple[Any, int]:
 @pytest.mark.parametrize(
     ("faults", "adopted", "back"),
     [
-        ([{"kind": "kill", "target": "node/4", "cycle": 5}], 6, None),
+        # a kill is taken as a death once the token is gone and the node has been silent for
+        # more than HEARTBEAT_BOUND cycles (the evidence rule), as a pause
+        ([{"kind": "kill", "target": "node/4", "cycle": 5}], 7, None),
         ([{"kind": "pause", "target": "node/0", "cycles": [5, 14]}], 7, 16),
         (
             [
                 {"kind": "kill", "target": "node/4", "cycle": 5},
                 {"kind": "restart", "target": "node/4", "cycle": 12},
             ],
-            6,
+            7,
             13,
         ),
     ],
@@ -233,7 +235,7 @@ def test_a_pause_whose_adopters_waited_for_a_robot_gone_two_regions_on_now_ends(
 
 def test_a_node_restarted_and_killed_in_one_cycle_stays_one_outage() -> None:
     """A restart and a kill of one node in the same cycle: the node never came back, so its
-    outage goes on (adopted one cycle after it died, not back), not a second outage that was
+    outage goes on (adopted two cycles after it died, not back), not a second outage that was
     adopted before it began (found by the property test)."""
     res, collisions = _run(
         [
@@ -244,4 +246,4 @@ def test_a_node_restarted_and_killed_in_one_cycle_stays_one_outage() -> None:
     )
     assert collisions == 0
     (failure,) = res.faults["failures"]
-    assert (failure["died"], failure["adopted"], failure["back"]) == (5, 6, None)
+    assert (failure["died"], failure["adopted"], failure["back"]) == (5, 7, None)
