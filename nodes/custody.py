@@ -7,6 +7,8 @@ mixed into :class:`~netguide.nodes.planner.NodePlanner`.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 import numpy.typing as npt
 
@@ -44,13 +46,17 @@ class Custody:
         self.leaves = network.leaves[self.node]
         self.leaf_dists = self.roadmap.dist_table(self.leaves)
 
-    def repartition(self, network: SensorNetwork) -> None:
+    def repartition(self, network: SensorNetwork, exposed: Iterable[int] = ()) -> None:
         """Plan on a new partition from the next cycle on (navigate.md "Node failover"): the
         vertices this node gains start dark (blocked) until every robot last seen or sent
-        there has been seen again in one cycle."""
+        there has been seen again in one cycle; so do the ``exposed`` ones, its own vertices
+        that a node back from the dead may have adopted meanwhile (it may have taken this
+        node as dead too: a liveliness flap both ways), until its info names what it left
+        there."""
         if network is self.network:
             return
         gained = set(network.vertices[self.node]) - self.own_vertices
+        gained |= set(exposed) & set(network.vertices[self.node])
         moved = {
             v for v, (_a, b) in changed_owners(self.network, network).items() if b != self.node
         }
@@ -109,7 +115,7 @@ class Custody:
         node's vertices, accounts for a suspect."""
         if r.status is Status.HANDED:
             if r.vertex in self.own_vertices:
-                self.mem.suspect(r.robot, since=r.queued_since)
+                self.mem.suspect(r.robot, since=r.queued_since, vertex=r.vertex)
             return True
         if r.status is not Status.SEEN:
             return False

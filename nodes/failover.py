@@ -99,6 +99,23 @@ class Partitions:
         return net
 
 
+def exposed(parts: Partitions, me: int, before: Iterable[int], now: Iterable[int]) -> set[int]:
+    """The vertices of node ``me`` that a node it takes as alive again (dead in ``before``,
+    not in ``now``) may have adopted meanwhile: had it taken ``me`` as dead, with the others
+    as ``me`` saw them, or with ``me`` alone (a liveliness flap both ways: navigate.md "Node
+    failover"). They go dark until the returning node's info names what it left there."""
+    was, dead = frozenset(before), frozenset(now)
+    back = was - dead - {me}
+    if not back:
+        return set()
+    mine = set(parts.of(dead - {me}).vertices[me])
+    out: set[int] = set()
+    for r in sorted(back):
+        for view in ((was - {r}) | {me}, frozenset({me})):
+            out |= mine & set(parts.of(view).vertices[r])
+    return out
+
+
 @dataclass
 class Heartbeats:
     """Which nodes are dead at a cycle: liveliness lost, or no heartbeat for more than
@@ -183,7 +200,7 @@ class Sightings:
 
 class LiveNodes:
     """The nodes a process takes as dead (runtime.md "Failover"; navigate.md "Node failover",
-    "Evidence of life"): a node whose liveliness token is gone *and* that has not been heard
+    "Liveliness flaps"): a node whose liveliness token is gone *and* that has not been heard
     from for more than ``bound`` cycles. A token goes when it was seen and vanished, until a
     token of the node is back (a restart), or while a liveliness flap of the config hides it
     from this process (``me``). *Heard from* is any message of the node that reached this

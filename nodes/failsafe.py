@@ -97,10 +97,18 @@ class Occupancy:
         at = self.seen_at.get(robot)
         return at is not None and self.dark_since is not None and at >= max(since, self.dark_since)
 
-    def suspect(self, robot: int, since: int | None = None) -> None:
+    def suspect(self, robot: int, since: int | None = None, vertex: int | None = None) -> None:
         """``robot`` may stand on a dark vertex (the node that had it says so; ``since``: the
-        cycle the sender's knowledge is older than, for a hand-over)."""
-        if not self.dark or robot in self.fresh:
+        cycle the sender's knowledge is older than, for a hand-over). A hand-over of a robot
+        onto ``vertex``, one of this node's, when nothing is dark (the sender took this node
+        for dead while this node did not notice: navigate.md "Node failover") holds the robot
+        there, as a robot not heard from, until it is seen at a cycle from ``since`` on."""
+        if robot in self.fresh or robot in self.dead:
+            return
+        if not self.dark:
+            if vertex is not None and vertex in self.own and since is not None:
+                if self.seen_at.get(robot, -1) < since:
+                    self.may.setdefault(robot, set()).add(vertex)
             return
         if since is not None and self._accounted(robot, since):
             return

@@ -23,7 +23,7 @@ from typing import Any
 
 from netguide.nodes import wire as convert
 from netguide.nodes.confirms import ConfirmDesk
-from netguide.nodes.failover import LiveNodes, Partitions
+from netguide.nodes.failover import LiveNodes, Partitions, exposed
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import Action, MaxPlusBatch, Report, Status, copies
 from netguide.nodes.reports import ReportDesk
@@ -279,12 +279,15 @@ class NodeShell(Accounting):
     def _follow_partition(self, cycle: int) -> None:
         """Plan on the partition without the nodes taken as dead: token gone, and not heard
         from for more than ``HEARTBEAT_BOUND`` cycles (runtime.md "Failover")."""
-        if self.live is None or not self.live.take(cycle):
+        if self.live is None:
+            return
+        before = self.live.dead
+        if not self.live.take(cycle):
             return
         if self.node in self.live.dead:  # its own token gone: its session lost the router
             return
         net = self.parts.of(self.live.dead - {self.node})
-        self.planner.repartition(net)
+        self.planner.repartition(net, exposed(self.parts, self.node, before, self.live.dead))
         self.neighbours = tuple(int(n) for n in net.neighbours[self.node])
         self.own = frozenset(int(v) for v in net.vertices[self.node])
         self.inbox.check = inbox_check(self.node, self.neighbours, self.bounds, self._heard)

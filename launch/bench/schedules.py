@@ -129,20 +129,34 @@ def outage(c: Chooser, nodes: int, cycles: int) -> list[dict[str, Any]]:
     return out
 
 
-def flap(c: Chooser, nodes: int, cycles: int) -> dict[str, Any]:
-    """A liveliness flap, as a config item: some observers (every process, the nodes, the
-    robots, or a few nodes) miss a running node's token for a window."""
-    target = c.integer(0, nodes - 1)
-    at = c.integer(0, cycles // 2)
-    others = [n for n in range(nodes) if n != target]
-    few = sorted({f"node/{c.choice(others)}" for _ in range(c.integer(1, 2))})
-    observers: Any = c.choice(["*", ["node/*"], ["robot/*"], few])
-    return {
-        "kind": "flap",
-        "target": f"node/{target}",
-        "observers": observers,
-        "cycles": [at, at + c.integer(0, 10)],
-    }
+def flaps(c: Chooser, nodes: int, robots: int, cycles: int) -> list[dict[str, Any]]:
+    """A liveliness flap, as config items: a running node's token missed by some observers
+    (every process, the nodes, the robots or a few nodes) for a window, or a split: the nodes
+    fall in two groups (as over two hosts whose routers lose their link), each missing the
+    other's tokens, with some robots on either side."""
+    at = c.integer(0, cycles)
+    window = [at, at + c.integer(0, 6)]
+    if c.flag():
+        target = c.integer(0, nodes - 1)
+        others = [n for n in range(nodes) if n != target]
+        few = sorted({f"node/{c.choice(others)}" for _ in range(c.integer(1, 2))})
+        observers: Any = c.choice(["*", ["node/*"], ["robot/*"], few])
+        return [
+            {"kind": "flap", "target": f"node/{target}", "observers": observers, "cycles": window}
+        ]
+    order = c.permutation(range(nodes))
+    split = c.integer(1, nodes - 1)
+    groups = [sorted(order[:split]), sorted(order[split:])]
+    side = [c.integer(0, 2) for _ in range(robots)]  # 2: a robot that sees both
+    out: list[dict[str, Any]] = []
+    for g, far in ((0, 1), (1, 0)):
+        observers = [f"node/{n}" for n in groups[far]]
+        observers += [f"robot/{r}" for r in range(robots) if side[r] == far]
+        for n in groups[g]:
+            out.append(
+                {"kind": "flap", "target": f"node/{n}", "observers": observers, "cycles": window}
+            )
+    return out
 
 
 def schedule(
@@ -152,10 +166,12 @@ def schedule(
     robot: bool = True,
     kills: bool = True,
     outages: int = 0,
+    flapping: int = 0,
 ) -> dict[str, Any]:
     """One small deployment with a random fault schedule, as config data: 1-3 faults, each a
     link fault (with ``link``) or a robot fault (with ``robot``; ``kills``: robots killed
-    among them), and up to ``outages`` node outages (kill, kill and restart, pause)."""
+    among them), up to ``outages`` node outages (kill, kill and restart, pause) and up to
+    ``flapping`` liveliness flaps."""
     side = c.integer(6, 8)
     # a 6x6 grid split 7 ways leaves a node without vertices
     nodes = c.choice([n for n in range(4, 10) if (side, n) != (6, 7)])
@@ -169,6 +185,8 @@ def schedule(
             faults.append(robot_fault(c, robots, CYCLES, kills))
     for _ in range(c.integer(0, outages)):
         faults += outage(c, nodes, CYCLES)
+    for _ in range(c.integer(0, flapping)):
+        faults += flaps(c, nodes, robots, CYCLES)
     return {
         "seed": c.integer(1, 10_000),
         "roadmap": {"generator": "grid", "width": side, "height": side, "obstacles": 0.0},

@@ -22,7 +22,7 @@ import msgpack
 
 from netguide.launch.navigation.linkfaults import SimFaults
 from netguide.launch.navigation.nodefaults import NodeFaults
-from netguide.nodes.failover import Partitions
+from netguide.nodes.failover import Partitions, exposed
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.planner import NodePlanner, PlannerParams
 from netguide.nodes.protocol import (
@@ -122,6 +122,7 @@ class InProcessNetwork:
         faults: SimFaults | None = None,
         node_faults: NodeFaults | None = None,
         failsafe: bool = True,
+        flapsafe: bool = True,
     ) -> None:
         self.roadmap = roadmap
         self.network = network
@@ -129,11 +130,16 @@ class InProcessNetwork:
         self.count_bytes = count_bytes
         self.faults = faults
         self.failsafe = failsafe
+        #: the failover rules against liveliness flaps (off only in tests): with
+        #: ``node_faults``' evidence rule, the darkening of exposed vertices on a return
+        self.flapsafe = flapsafe
         self.node_faults = node_faults
         #: ``(robot, cycle) -> skip | late | None``: the actuation fault on that robot's move
         #: of that cycle (a move it does not make now, it does not confirm)
         self.actuation: Callable[[int, int], str | None] | None = None
         self.partitions = Partitions(roadmap, network) if node_faults is not None else None
+        #: node -> the nodes it took as dead last cycle
+        self.views: dict[int, frozenset[int]] = {}
         self.live = network
         self.nodes = [
             NodePlanner(n, roadmap, network, params, failsafe=failsafe) for n in range(network.m)
@@ -204,10 +210,15 @@ class InProcessNetwork:
             node = NodePlanner(n, self.roadmap, self.network, self.params, failsafe=self.failsafe)
             node.restarted()
             self.nodes[n] = node
+            self.views.pop(n, None)  # what it took as dead is gone with its memory
         self.live = parts.of(nf.dead)
         self.running = [n for n in range(len(self.nodes)) if nf.planning(n)]
         for n in self.running:  # each on the partition of the nodes it takes as dead
-            self.nodes[n].repartition(parts.of(nf.view(f"node/{n}", cycle) - {n}))
+            view = nf.view(f"node/{n}", cycle)
+            before = self.views.get(n, frozenset())
+            self.views[n] = view
+            back = exposed(parts, n, before, view) if self.flapsafe and before - view else set()
+            self.nodes[n].repartition(parts.of(view - {n}), back)
 
     def _deliver(self, nxt: dict[int, dict[int, Any]], src: int, dst: int, msg: Any) -> None:
         """A message from node ``src`` reached node ``dst``: evidence that ``src`` is alive;

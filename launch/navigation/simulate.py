@@ -114,14 +114,14 @@ def simulate_navigation(
     progress: Progress | None = None,
     count_bytes: bool = True,
     failsafe: bool = True,
-    evidence: bool = True,
+    flapsafe: bool = True,
 ) -> NavResult:
     """Run ``cfg`` on the in-process engine; ``failsafe=False`` (tests only) switches the
-    planners' fail-safe rule off, ``evidence=False`` (tests only) the evidence-of-life rule
-    of failure detection (navigate.md "Node failover")."""
+    planners' fail-safe rule off, ``flapsafe=False`` (tests only) the failover rules against
+    liveliness flaps (navigate.md "Node failover", "Liveliness flaps")."""
     params = planner_params(cfg)
     faults = sim_faults(cfg)
-    node_faults = sim_node_faults(cfg, network, evidence=evidence)
+    node_faults = sim_node_faults(cfg, network, evidence=flapsafe)
     engine = InProcessNetwork(
         problem.roadmap,
         network,
@@ -130,6 +130,7 @@ def simulate_navigation(
         faults=faults,
         node_faults=node_faults,
         failsafe=failsafe,
+        flapsafe=flapsafe,
     )
     robots = initial_robots(problem)
     rf = robot_faults(cfg, faults, len(robots))
