@@ -106,9 +106,13 @@ class Occupancy:
         if robot in self.fresh or robot in self.dead:
             return
         if not self.dark:
-            if vertex is not None and vertex in self.own and since is not None:
-                if self.seen_at.get(robot, -1) < since:
-                    self.may.setdefault(robot, set()).add(vertex)
+            if (
+                vertex is not None
+                and vertex in self.own
+                and since is not None
+                and self.seen_at.get(robot, -1) < since
+            ):
+                self.may.setdefault(robot, set()).add(vertex)
             return
         if since is not None and self._accounted(robot, since):
             return
