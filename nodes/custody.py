@@ -69,6 +69,13 @@ class Custody:
             awaiting=set(self.neighbours),
         )
 
+    def hand_back(self, vertices: set[int]) -> None:
+        """A neighbour restarted although this node never took it for dead (its token went
+        and came back within ``HEARTBEAT_BOUND`` cycles): it lost its memory, so this node
+        names to it, in every info until it sees them again, the robots it saw or sent onto
+        its ``vertices`` (navigate.md "Node failover", "Liveliness flaps")."""
+        self.sightings.hand_over(vertices, self.s.cycle + 1)
+
     def restarted(self) -> None:
         """This node lost its memory (restarted, or back from a pause it was taken dead for):
         its whole region is dark until its robots report."""

@@ -232,6 +232,9 @@ class LiveNodes:
         self.last: dict[int, int] = {}
         self._lock = threading.Lock()
         self.dead: frozenset[int] = frozenset()
+        #: nodes whose token went and came back while not taken as dead (restarted, maybe):
+        #: the caller takes them (:meth:`take_returned`)
+        self.returned: set[int] = set()
         #: cycles in which a flap hid a token from this process (``faults.flap``)
         self.flapped = 0
         self._flapped_at: set[tuple[int, int]] = set()
@@ -255,6 +258,8 @@ class LiveNodes:
                 continue
             if ev.alive:
                 self.seen.add(n)
+                if n in self.gone and n not in self.dead:
+                    self.returned.add(n)  # a restart, unless its token just flapped
                 self.gone.discard(n)
             elif n in self.seen:
                 self.gone.add(n)
@@ -272,3 +277,9 @@ class LiveNodes:
         changed = dead != self.dead
         self.dead = dead
         return changed
+
+    def take_returned(self) -> set[int]:
+        """The nodes whose token went and came back, since the last call, while this process
+        did not take them as dead."""
+        out, self.returned = self.returned - self.dead, set()
+        return out

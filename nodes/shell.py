@@ -282,11 +282,15 @@ class NodeShell(Accounting):
         if self.live is None:
             return
         before = self.live.dead
-        if not self.live.take(cycle):
-            return
+        changed = self.live.take(cycle)
+        returned = self.live.take_returned() - {self.node}
         if self.node in self.live.dead:  # its own token gone: its session lost the router
             return
         net = self.parts.of(self.live.dead - {self.node})
+        for r in sorted(returned):  # restarted unnoticed: tell it who may stand on its vertices
+            self.planner.hand_back({int(v) for v in net.vertices[r]})
+        if not changed:
+            return
         self.planner.repartition(net, exposed(self.parts, self.node, before, self.live.dead))
         self.neighbours = tuple(int(n) for n in net.neighbours[self.node])
         self.own = frozenset(int(v) for v in net.vertices[self.node])

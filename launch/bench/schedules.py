@@ -73,9 +73,10 @@ class RandomChooser:
         return out
 
 
-def link_fault(c: Chooser, nodes: int, cycles: int) -> dict[str, Any]:
-    """One random link fault on a deployment of ``nodes`` nodes, as a config item."""
-    kind = c.choice(KINDS)
+def link_fault(c: Chooser, nodes: int, cycles: int, *, partitions: bool = True) -> dict[str, Any]:
+    """One random link fault on a deployment of ``nodes`` nodes, as a config item (without
+    ``partitions``: no partition among them)."""
+    kind = c.choice(KINDS if partitions else [k for k in KINDS if k != "partition"])
     window = sorted([c.integer(0, cycles), c.integer(0, cycles)]) if c.flag() else None
     if kind == "partition":
         split = c.integer(1, nodes - 1)
@@ -177,15 +178,18 @@ def schedule(
     nodes = c.choice([n for n in range(4, 10) if (side, n) != (6, 7)])
     robots = c.integer(6, 12)
     kinds = [k for k, on in (("link", link), ("robot", robot)) if on]
+    # a flap over a partition is a live node taken for dead: outside what failover is safe
+    # against (navigate.md "Liveliness flaps"), so a schedule with flaps has no partition
+    flapped = c.integer(0, flapping) if flapping else 0
     faults = []
     for _ in range(c.integer(1, 3)):
         if c.choice(kinds) == "link":
-            faults.append(link_fault(c, nodes, CYCLES))
+            faults.append(link_fault(c, nodes, CYCLES, partitions=not flapped))
         else:
             faults.append(robot_fault(c, robots, CYCLES, kills))
     for _ in range(c.integer(0, outages)):
         faults += outage(c, nodes, CYCLES)
-    for _ in range(c.integer(0, flapping)):
+    for _ in range(flapped):
         faults += flaps(c, nodes, robots, CYCLES)
     return {
         "seed": c.integer(1, 10_000),
@@ -237,7 +241,7 @@ def run_schedule(data: dict[str, Any], *, failsafe: bool) -> dict[str, Any]:
 
 def _one(args: tuple[int, int, bool]) -> dict[str, Any]:
     seed, i, failsafe = args
-    data = schedule(RandomChooser(seed * 1_000_003 + i), outages=1)
+    data = schedule(RandomChooser(seed * 1_000_003 + i), outages=1, flapping=1)
     return {"index": i, **run_schedule(data, failsafe=failsafe)}
 
 

@@ -204,6 +204,7 @@ class InProcessNetwork:
         nf, parts = self.node_faults, self.partitions
         if nf is None or parts is None:
             return
+        restarted: list[int] = []
         for n in sorted(nf.begin(cycle)):
             if n in nf.resumed and not nf.was_adopted(n):
                 continue  # a pause nobody noticed: its memory holds (nobody else moved a robot)
@@ -211,6 +212,7 @@ class InProcessNetwork:
             node.restarted()
             self.nodes[n] = node
             self.views.pop(n, None)  # what it took as dead is gone with its memory
+            restarted.append(n)
         self.live = parts.of(nf.dead)
         self.running = [n for n in range(len(self.nodes)) if nf.planning(n)]
         for n in self.running:  # each on the partition of the nodes it takes as dead
@@ -218,7 +220,11 @@ class InProcessNetwork:
             before = self.views.get(n, frozenset())
             self.views[n] = view
             back = exposed(parts, n, before, view) if self.flapsafe and before - view else set()
-            self.nodes[n].repartition(parts.of(view - {n}), back)
+            net = parts.of(view - {n})
+            self.nodes[n].repartition(net, back)
+            for r in restarted:  # its token went and came back, and n never took it for dead
+                if r != n and r not in before and r not in view:
+                    self.nodes[n].hand_back(set(net.vertices[r]))
 
     def _deliver(self, nxt: dict[int, dict[int, Any]], src: int, dst: int, msg: Any) -> None:
         """A message from node ``src`` reached node ``dst``: evidence that ``src`` is alive;

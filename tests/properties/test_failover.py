@@ -1,5 +1,6 @@
-"""Random node kills, pauses and restarts, with link faults beside them, never make the planners
-collide, and the survivors go on (docs/navigate.md "Node failover", "Fault simulation").
+"""Random node kills, pauses and restarts, and liveliness flaps, with link faults beside them,
+never make the planners collide, and the survivors go on (docs/navigate.md "Node failover",
+"Liveliness flaps", "Fault simulation").
 
 Each example is a small deployment of the schedule generator (launch/bench/schedules.py) with
 one or two node outages and up to two link faults. Its frames go through the independent ``validate_plan()``; every
@@ -15,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_failsafe import HypothesisChooser, arrived, replay_file, run
 
-from netguide.launch.bench.schedules import CYCLES, link_fault, outage, schedule
+from netguide.launch.bench.schedules import CYCLES, flaps, link_fault, outage, schedule
 
 
 @st.composite
@@ -48,3 +49,35 @@ def test_no_node_outage_makes_robots_meet(data: dict[str, Any]) -> None:
     assert set(res.stuck_robots) == (short if res.stuck else set()), replay_file(cfg)
     failures = (res.faults or {}).get("failures", [])
     assert all(f["adopted"] is None or f["adopted"] > f["died"] for f in failures), failures
+
+
+@st.composite
+def flapping(draw: st.DrawFn) -> dict[str, Any]:
+    """A small deployment with one or two liveliness flaps (a node's token missed by some
+    observers, or two groups of nodes missing each other's), up to two link faults (no
+    partition: navigate.md "Liveliness flaps") and at most one node outage."""
+    c = HypothesisChooser(draw)
+    data = schedule(c, robot=False)
+    nodes, robots = data["sensors"]["count"], data["robots"]["count"]
+    faults: list[dict[str, Any]] = []
+    for _ in range(c.integer(1, 2)):
+        faults += flaps(c, nodes, robots, CYCLES)
+    faults += [link_fault(c, nodes, CYCLES, partitions=False) for _ in range(c.integer(0, 2))]
+    if c.flag():
+        faults += outage(c, nodes, CYCLES)
+    return {**data, "faults": faults}
+
+
+@settings(
+    max_examples=60,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(flapping())
+def test_no_liveliness_flap_makes_robots_meet(data: dict[str, Any]) -> None:
+    cfg, problem, res, check = run(data, failsafe=True)
+    if not check.ok:
+        raise AssertionError(f"{check.describe()}; replay: netguide simulate {replay_file(cfg)}")
+    short = set(range(len(problem.starts))) - arrived(problem, res) - set(res.lost_robots)
+    assert res.stuck or not short, replay_file(cfg)
+    assert set(res.stuck_robots) == (short if res.stuck else set()), replay_file(cfg)
