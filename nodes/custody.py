@@ -36,6 +36,7 @@ class Custody:
     leaf_dists: npt.NDArray[np.int32]
     sightings: Sightings
     failsafe: bool
+    flapsafe: bool
     relay: tuple[tuple[int, Report], ...]
 
     def _use(self, network: SensorNetwork) -> None:
@@ -74,7 +75,8 @@ class Custody:
         and came back within ``HEARTBEAT_BOUND`` cycles): it lost its memory, so this node
         names to it, in every info until it sees them again, the robots it saw or sent onto
         its ``vertices`` (navigate.md "Node failover", "Liveliness flaps")."""
-        self.sightings.hand_over(vertices, self.s.cycle + 1)
+        if self.flapsafe:
+            self.sightings.hand_over(vertices, self.s.cycle + 1)
 
     def restarted(self) -> None:
         """This node lost its memory (restarted, or back from a pause it was taken dead for):
@@ -122,7 +124,8 @@ class Custody:
         node's vertices, accounts for a suspect."""
         if r.status is Status.HANDED:
             if r.vertex in self.own_vertices:
-                self.mem.suspect(r.robot, since=r.queued_since, vertex=r.vertex)
+                held = r.vertex if self.flapsafe else None
+                self.mem.suspect(r.robot, since=r.queued_since, vertex=held)
             return True
         if r.status is not Status.SEEN:
             return False

@@ -69,7 +69,9 @@ class NodePlanner(Offers, Follow, Custody, Progress):
     """The planning logic of sensor node ``node``.
 
     ``failsafe`` (on; off only in the tests that show what it prevents) enforces the fail-safe
-    rule of :mod:`netguide.nodes.failsafe` (navigate.md "Fail-safe under loss")."""
+    rule of :mod:`netguide.nodes.failsafe` (navigate.md "Fail-safe under loss"); ``flapsafe``
+    (likewise) the hand-overs that survive a liveliness flap (navigate.md "Liveliness
+    flaps")."""
 
     def __init__(
         self,
@@ -79,9 +81,11 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         params: PlannerParams,
         *,
         failsafe: bool = True,
+        flapsafe: bool = True,
     ) -> None:
         self.node = node
         self.failsafe = failsafe
+        self.flapsafe = flapsafe
         self.roadmap = roadmap
         self.params = params
         self._use(network)

@@ -128,6 +128,22 @@ def _mid(dep: Deployment) -> str:
     return f"node/{dep.nodes // 2}"
 
 
+def _split_flap(dep: Deployment) -> Faults:
+    """The nodes in two halves missing each other's liveliness tokens for 5 cycles, with 5 %
+    loss on every link beside it (as across two hosts whose routers lose their link while
+    messages still find a way: navigate.md "Liveliness flaps")."""
+    halves = [list(range(dep.nodes // 2)), list(range(dep.nodes // 2, dep.nodes))]
+    out: Faults = [{"kind": "drop", "links": "*", "probability": 0.05}]
+    for mine, other in ((0, 1), (1, 0)):
+        seen_by = [f"node/{n}" for n in halves[other]]
+        for n in halves[mine]:
+            out.append(
+                {"kind": "flap", "target": f"node/{n}", "observers": seen_by,
+                 "cycles": _window(dep, 5)}
+            )  # fmt: skip
+    return out
+
+
 def _robot_kill(dep: Deployment) -> Faults:
     at = {"area-patrol": 1000, "fence-patrol": 2}.get(dep.mission, 5)
     return [{"kind": "kill", "target": dep.robots[1], "cycle": at}]
@@ -163,6 +179,12 @@ CELLS: list[Cell] = [
         ],
         NAV + ("area-patrol",),
     ),
+    Cell(
+        "flap 5 cycles",
+        lambda d: [{"kind": "flap", "target": _mid(d), "cycles": _window(d, 5)}],
+        NAV,
+    ),
+    Cell("split flap 5 cycles + loss 5%", _split_flap, NAV),
     Cell("robot kill", _robot_kill),
     Cell(
         "actuation skip 10%",

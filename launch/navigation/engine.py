@@ -142,7 +142,8 @@ class InProcessNetwork:
         self.views: dict[int, frozenset[int]] = {}
         self.live = network
         self.nodes = [
-            NodePlanner(n, roadmap, network, params, failsafe=failsafe) for n in range(network.m)
+            NodePlanner(n, roadmap, network, params, failsafe=failsafe, flapsafe=flapsafe)
+            for n in range(network.m)
         ]
         self.running = list(range(network.m))
         self._cycle = 0
@@ -208,7 +209,14 @@ class InProcessNetwork:
         for n in sorted(nf.begin(cycle)):
             if n in nf.resumed and not nf.was_adopted(n):
                 continue  # a pause nobody noticed: its memory holds (nobody else moved a robot)
-            node = NodePlanner(n, self.roadmap, self.network, self.params, failsafe=self.failsafe)
+            node = NodePlanner(
+                n,
+                self.roadmap,
+                self.network,
+                self.params,
+                failsafe=self.failsafe,
+                flapsafe=self.flapsafe,
+            )
             node.restarted()
             self.nodes[n] = node
             self.views.pop(n, None)  # what it took as dead is gone with its memory

@@ -1,5 +1,5 @@
 """The faults an area patrol under ``netguide run`` takes (launch/missions/area/faults.py) and
-the flood figures of its summary."""
+the flood figures of its summary; the faults the fence patrol refuses."""
 
 from __future__ import annotations
 
@@ -73,6 +73,7 @@ def test_node_kills_and_pauses_are_taken() -> None:
         ),
         ({"kind": "partition", "groups": [["node/0"], ["node/1"]]}, "needs a 'cycles' window"),
         ({"kind": "drop", "probability": 1.0}, "needs a 'cycles' window"),
+        ({"kind": "flap", "target": "node/1", "cycles": [1, 5]}, "faults[0] (flap)"),
     ],
 )
 def test_a_fault_the_patrol_cannot_apply_is_one_clear_error(
@@ -99,3 +100,21 @@ def test_the_flood_figures_sum_the_nodes_and_report_each_late_flood() -> None:
     assert fig["learned"] == 3 and fig["max_lateness_cycles"] == 3
     (late,) = fig["late"]
     assert late["node"] == "node/2" and late["lateness_cycles"] == 3 and late["lateness"] == 6.0
+
+
+@pytest.mark.parametrize(
+    ("item", "named"),
+    [
+        ({"kind": "flap", "target": "node/1", "cycles": [1, 5]}, "faults[0]: flap"),
+        ({"kind": "restart", "target": "robot/1", "cycle": 3}, "faults[0]: restart"),
+        ({"kind": "kill", "target": "node/1", "cycle": 3}, "faults[0].target"),
+    ],
+)
+def test_the_fence_patrol_refuses_a_fault_it_has_nothing_for_in_one_line(
+    item: dict[str, Any], named: str
+) -> None:
+    from netguide.launch.missions.fence.deploy import _check_faults
+
+    with pytest.raises(InputError) as err:
+        _check_faults(parse_faults([item]), robots=3)
+    assert str(err.value).startswith(named) and "\n" not in str(err.value)

@@ -43,7 +43,14 @@ from netguide.patrol.fence.fop import Decision
 from netguide.patrol.fence.validate import continuity_problems, overlap_problems
 from netguide.robots.fence.team import TEAM_KEY, FenceTeam, noise_columns
 from netguide.runtime.access import Security
-from netguide.runtime.faults import FaultSpec, KillFault, PauseFault, RestartFault, parse_faults
+from netguide.runtime.faults import (
+    FaultSpec,
+    FlapFault,
+    KillFault,
+    PauseFault,
+    RestartFault,
+    parse_faults,
+)
 from netguide.runtime.keys import KeySchemeError, parse_key
 from netguide.runtime.transport import Delivery, LivelinessEvent
 from netguide.runtime.wire.fence import FopGate, FopLog, FopTrack
@@ -74,6 +81,11 @@ def _team(sec: FencePatrolConfig, exp: fexp.Experiment) -> FenceTeam:
 
 def _check_faults(faults: list[FaultSpec], robots: int) -> None:
     for i, f in enumerate(faults):
+        if isinstance(f, FlapFault):
+            raise InputError(
+                f"faults[{i}]: flap is not supported by mission fence-patrol (it has no sensor "
+                "nodes whose liveliness could flap)"
+            )
         if isinstance(f, RestartFault):
             raise InputError(
                 f"faults[{i}]: restart is not supported by mission fence-patrol (a robot that "
