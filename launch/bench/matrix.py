@@ -133,7 +133,7 @@ def _split_flap(dep: Deployment) -> Faults:
     loss on every link beside it (as across two hosts whose routers lose their link while
     messages still find a way: navigate.md "Liveliness flaps")."""
     halves = [list(range(dep.nodes // 2)), list(range(dep.nodes // 2, dep.nodes))]
-    out: Faults = [{"kind": "drop", "links": "*", "probability": 0.05}]
+    out: list[dict[str, Any]] = [{"kind": "drop", "links": "*", "probability": 0.05}]
     for mine, other in ((0, 1), (1, 0)):
         seen_by = [f"node/{n}" for n in halves[other]]
         for n in halves[mine]:

@@ -25,6 +25,7 @@ KNOWN = {
     "pause",
     "restart",
     "actuation",
+    "flap",
 }
 
 
