@@ -54,10 +54,10 @@ class Custody:
         that a node back from the dead may have adopted meanwhile (it may have taken this
         node as dead too: a liveliness flap both ways), until its info names what it left
         there."""
-        if network is self.network:
+        bare = set(exposed) & set(network.vertices[self.node])
+        if network is self.network and not bare:
             return
-        gained = set(network.vertices[self.node]) - self.own_vertices
-        gained |= set(exposed) & set(network.vertices[self.node])
+        gained = (set(network.vertices[self.node]) - self.own_vertices) | bare
         moved = {
             v for v, (_a, b) in changed_owners(self.network, network).items() if b != self.node
         }
@@ -131,7 +131,8 @@ class Custody:
             return False
         mine = self.own_vertices
         if r.vertex in mine or r.pending in mine:
-            self.mem.suspect(r.robot)
+            where = r.vertex if r.vertex in mine else r.pending
+            self.mem.suspect(r.robot, vertex=where if self.flapsafe else None)
         elif 0 <= r.queued_since < self.s.cycle and self._plausible(r) and r.vertex is not None:
             self.mem.seen_elsewhere(r.robot, r.queued_since)
             if r.robot not in self.s.known:  # where it may be now: one move on at most

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import queue
 import threading
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -198,6 +198,11 @@ class Sightings:
         )
 
 
+#: ``(node, others) -> bool``: whether ``node`` borders the observer in the partition without
+#: the nodes ``others``
+Adjacency = Callable[[int, frozenset[int]], bool]
+
+
 class LiveNodes:
     """The nodes a process takes as dead (runtime.md "Failover"; navigate.md "Node failover",
     "Liveliness flaps"): a node whose liveliness token is gone *and* that has not been heard
@@ -238,6 +243,8 @@ class LiveNodes:
         #: cycles in which a flap hid a token from this process (``faults.flap``)
         self.flapped = 0
         self._flapped_at: set[tuple[int, int]] = set()
+        #: gone node -> the first cycle it bordered this node (of the current stretch)
+        self._bordering: dict[int, int] = {}
 
     def heard(self, node: int, cycle: int) -> None:
         """A message of ``node`` of ``cycle`` reached this process (any thread)."""
@@ -245,9 +252,12 @@ class LiveNodes:
             if cycle > self.last.get(node, -1):
                 self.last[node] = cycle
 
-    def take(self, cycle: int) -> bool:
+    def take(self, cycle: int, adjacent: Adjacency | None = None) -> bool:
         """Take the liveliness changes that came, and the nodes dead for planning ``cycle``;
-        whether the dead set changed."""
+        whether the dead set changed. ``adjacent(n, others)``: whether node ``n`` borders this
+        process's node in the partition without ``others`` (a node only hears its neighbours,
+        so its silence counts only from the cycle it became one: a node that never borders it
+        is taken as dead on its token alone, since nothing of it can come to this node)."""
         while True:
             try:
                 ev = self.sink.get_nowait()
@@ -271,12 +281,34 @@ class LiveNodes:
                     self._flapped_at.add((f.node, cycle))
                     self.flapped += 1
         if self.evidence:
-            with self._lock:
-                gone = {n for n in gone if cycle - self.last.get(n, -1) > self.bound}
+            gone = self._silent(gone, cycle, adjacent)
         dead = frozenset(gone)
         changed = dead != self.dead
         self.dead = dead
         return changed
+
+    def _silent(self, gone: set[int], cycle: int, adjacent: Adjacency | None) -> set[int]:
+        """Of the nodes whose token is gone, those silent for more than ``bound`` cycles (for
+        a neighbour: since it became one)."""
+        if adjacent is not None:
+            for n in sorted(self.seen | gone):
+                if adjacent(n, frozenset(gone - {n})):
+                    self._bordering.setdefault(n, cycle)
+                else:
+                    self._bordering.pop(n, None)
+        out: set[int] = set()
+        for n in sorted(gone):
+            with self._lock:
+                quiet = self.last.get(n, -1)
+            if adjacent is not None:
+                since = self._bordering.get(n)
+                if since is None:  # no neighbour of this node: nothing of it can come here
+                    out.add(n)
+                    continue
+                quiet = max(quiet, since - 1)
+            if cycle - quiet > self.bound:
+                out.add(n)
+        return out
 
     def take_returned(self) -> set[int]:
         """The nodes whose token went and came back, since the last call, while this process

@@ -68,6 +68,9 @@ class Occupancy:
     let_in_before: dict[int, set[int]] = field(default_factory=dict)
     #: robots known dead: they keep their vertices for good
     dead: set[int] = field(default_factory=set)
+    #: robot -> vertex -> cycle: held there by a hand-over to this node while nothing was dark,
+    #: until seen at a cycle from that one on (navigate.md "Liveliness flaps")
+    holds: dict[int, dict[int, int]] = field(default_factory=dict)
 
     def retarget(
         self, own: frozenset[int], *, gained: set[int], suspects: set[int], awaiting: set[int]
@@ -99,20 +102,25 @@ class Occupancy:
 
     def suspect(self, robot: int, since: int | None = None, vertex: int | None = None) -> None:
         """``robot`` may stand on a dark vertex (the node that had it says so; ``since``: the
-        cycle the sender's knowledge is older than, for a hand-over). A hand-over of a robot
-        onto ``vertex``, one of this node's, when nothing is dark (the sender took this node
-        for dead while this node did not notice: navigate.md "Node failover") holds the robot
-        there, as a robot not heard from, until it is seen at a cycle from ``since`` on."""
-        if robot in self.fresh or robot in self.dead:
+        cycle the sender's knowledge is older than, for a hand-over; ``vertex``: where).
+
+        A dead robot said to lie on ``vertex``, one of this node's, is held there for good (an
+        obstacle). When nothing is dark (the sender took this node for dead, or its vertices
+        for its own, while this node did not notice: navigate.md "Liveliness flaps"), a robot
+        said to be on ``vertex`` is held there, as a robot not heard from, until it is seen
+        here or elsewhere at a cycle from ``since`` (default: this cycle) on."""
+        if robot in self.fresh:
+            return
+        v = vertex if vertex is not None and vertex in self.own else None
+        if robot in self.dead and v is not None:
+            self.may.setdefault(robot, set()).add(v)
             return
         if not self.dark:
-            if (
-                vertex is not None
-                and vertex in self.own
-                and since is not None
-                and self.seen_at.get(robot, -1) < since
-            ):
-                self.may.setdefault(robot, set()).add(vertex)
+            after = self.cycle if since is None else since
+            if v is not None and robot not in self.dead and self.seen_at.get(robot, -1) < after:
+                self.may.setdefault(robot, set()).add(v)
+                held = self.holds.setdefault(robot, {})
+                held[v] = max(held.get(v, after), after)
             return
         if since is not None and self._accounted(robot, since):
             return
@@ -120,11 +128,21 @@ class Occupancy:
 
     def seen_elsewhere(self, robot: int, cycle: int) -> None:
         """A neighbour relays that ``robot`` stood at ``cycle`` on a vertex that is none of
-        this node's (navigate.md "Node failover")."""
+        this node's (navigate.md "Node failover"): it accounts for it as a suspect, and
+        releases the vertices it was held on by a hand-over older than that."""
         if cycle > self.seen_at.get(robot, -1):
             self.seen_at[robot] = cycle
         if self._accounted(robot, cycle):
             self.suspects.discard(robot)
+        held = self.holds.get(robot)
+        if held:
+            for v in [v for v, since in held.items() if cycle >= since]:
+                del held[v]
+                self.may.get(robot, set()).discard(v)
+            if not held:
+                del self.holds[robot]
+            if robot in self.may and not self.may[robot]:
+                del self.may[robot]
 
     def settle_dark(self) -> None:
         """After this cycle's reports and infos: a suspect seen since the darkening is
@@ -160,6 +178,7 @@ class Occupancy:
             return
         self.fresh.add(robot)
         self.seen_at[robot] = self.cycle
+        self.holds.pop(robot, None)
         if goal is not None:
             self.goals[robot] = goal
         held = {v for v in (vertex, pending) if v is not None and v in self.own}

@@ -155,7 +155,7 @@ class NodePlanner(Offers, Follow, Custody, Progress):
                 if self._handed_or_relayed(r):
                     continue
                 if r.vertex in self.own_vertices:  # held by a node that owned it
-                    self.mem.suspect(r.robot)
+                    self.mem.suspect(r.robot, vertex=r.vertex if self.flapsafe else None)
                 if (
                     r.vertex is None
                     or not 0 <= r.vertex < self.roadmap.n

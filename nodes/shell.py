@@ -112,6 +112,8 @@ class NodeShell(Accounting):
         self.last_metrics: Metrics | None = None
         self.ctl: Any = None
         self.parts = Partitions(world.problem.roadmap, net, precompute=False)
+        #: the nodes the planner plans without
+        self.planned_dead: frozenset[int] = frozenset()
         #: robots' liveliness changes: a robot whose token goes is dead, one whose token
         #: comes back was restarted (navigate.md "Robot faults")
         self.robots_alive: queue.Queue[LivelinessEvent] = queue.Queue()
@@ -272,26 +274,33 @@ class NodeShell(Accounting):
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
 
     def _heard(self, node: int, cycle: int) -> None:
-        """A message of ``node`` reached the inbox (a Zenoh thread): it is alive."""
-        if self.live is not None:
+        """A message of ``node`` reached the inbox (a Zenoh thread): it is alive (a cycle past
+        the next is refused at the door, and no evidence)."""
+        if self.live is not None and not self.horizon.future(cycle):
             self.live.heard(node, cycle)
+
+    def _adjacent(self, node: int, others: frozenset[int]) -> bool:
+        """Whether ``node`` borders this one in the partition without ``others``."""
+        return node in self.parts.of(others - {self.node, node}).neighbours[self.node]
 
     def _follow_partition(self, cycle: int) -> None:
         """Plan on the partition without the nodes taken as dead: token gone, and not heard
         from for more than ``HEARTBEAT_BOUND`` cycles (runtime.md "Failover")."""
         if self.live is None:
             return
-        before = self.live.dead
-        changed = self.live.take(cycle)
-        returned = self.live.take_returned() - {self.node}
-        if self.node in self.live.dead:  # its own token gone: its session lost the router
+        me = self.node
+        self.live.take(cycle, self._adjacent)
+        returned = self.live.take_returned() - {me}
+        if me in self.live.dead:  # its own token gone: its session lost the router
             return
-        net = self.parts.of(self.live.dead - {self.node})
+        dead = self.live.dead - {me}
+        net = self.parts.of(dead)
         for r in sorted(returned):  # restarted unnoticed: tell it who may stand on its vertices
             self.planner.hand_back({int(v) for v in net.vertices[r]})
-        if not changed:
+        before, self.planned_dead = self.planned_dead, dead
+        if dead == before:
             return
-        self.planner.repartition(net, exposed(self.parts, self.node, before, self.live.dead))
+        self.planner.repartition(net, exposed(self.parts, me, before, dead))
         self.neighbours = tuple(int(n) for n in net.neighbours[self.node])
         self.own = frozenset(int(v) for v in net.vertices[self.node])
         self.inbox.check = inbox_check(self.node, self.neighbours, self.bounds, self._heard)

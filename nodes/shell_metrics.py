@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from netguide.nodes.confirms import ConfirmDesk
-from netguide.nodes.failover import LiveNodes
+from netguide.nodes.failover import LiveNodes, Partitions
 from netguide.nodes.planner import NodePlanner
 from netguide.nodes.protocol import PHASES
 from netguide.nodes.reports import ReportDesk
@@ -111,9 +111,17 @@ class Accounting:
     box: Mailbox
     ctl: Any
     live: LiveNodes | None
+    parts: Partitions
+    planned_dead: frozenset[int]
     last_metrics: Metrics | None
     _dropped_before: dict[str, int]
     _phase_drops: Counter[str]
+
+    def _adopting(self) -> int:
+        """How many dead nodes' vertices this node plans on (it adopted part of their region)."""
+        own = self.planner.own_vertices
+        first = self.parts.base
+        return sum(1 for d in self.planned_dead if own & {int(v) for v in first.vertices[d]})
 
     def _drop_totals(self) -> Counter[str]:
         """Every message dropped on receipt since the start, by cause."""
@@ -181,6 +189,7 @@ class Accounting:
                 "candidates": int(st.candidates),
                 "edges": int(st.edges),
                 "dead_nodes": len(self.live.dead) if self.live is not None else 0,
+                "adopting": self._adopting(),
                 "dark": len(self.planner.mem.dark),
             },
             busy_ms=max(0.0, 1000.0 * busy_s),

@@ -342,7 +342,7 @@ class Deployment(MissionDeployment):
             frame = mon.close(cycle)
             records.append(aggregate(got, planning_ms))
             self.node_log.add(cycle, got, planning_ms)
-            self.outages.observe(cycle, [m.counts.get("dead_nodes", 0) for m in got.values()])
+            self.outages.observe(cycle, [m.counts.get("adopting", 0) for m in got.values()])
             changed = frame != mon.frames[-2]
             still = 0 if changed else still + 1
             if progress is not None:

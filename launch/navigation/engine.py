@@ -220,11 +220,12 @@ class InProcessNetwork:
             node.restarted()
             self.nodes[n] = node
             self.views.pop(n, None)  # what it took as dead is gone with its memory
+            nf.watchers.pop(f"node/{n}", None)
             restarted.append(n)
         self.live = parts.of(nf.dead)
         self.running = [n for n in range(len(self.nodes)) if nf.planning(n)]
         for n in self.running:  # each on the partition of the nodes it takes as dead
-            view = nf.view(f"node/{n}", cycle)
+            view = nf.view(f"node/{n}", cycle, self._adjacency(n))
             before = self.views.get(n, frozenset())
             self.views[n] = view
             back = exposed(parts, n, before, view) if self.flapsafe and before - view else set()
@@ -233,6 +234,17 @@ class InProcessNetwork:
             for r in restarted:  # its token went and came back, and n never took it for dead
                 if r != n and r not in before and r not in view:
                     self.nodes[n].hand_back(set(net.vertices[r]))
+
+    def _adjacency(self, me: int) -> Callable[[int, frozenset[int]], bool]:
+        """Whether a node borders node ``me`` in the partition without some others (and the
+        nodes every process takes as dead)."""
+        nf, parts = self.node_faults, self.partitions
+        assert nf is not None and parts is not None
+
+        def adjacent(k: int, others: frozenset[int]) -> bool:
+            return k in parts.of((others | nf.dead) - {me, k}).neighbours[me]
+
+        return adjacent
 
     def _deliver(self, nxt: dict[int, dict[int, Any]], src: int, dst: int, msg: Any) -> None:
         """A message from node ``src`` reached node ``dst``: evidence that ``src`` is alive;

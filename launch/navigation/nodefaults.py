@@ -13,11 +13,12 @@ its region dark until its robots report.
 
 from __future__ import annotations
 
+import queue
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from netguide.nodes.failover import HEARTBEAT_BOUND, Heartbeats
+from netguide.nodes.failover import HEARTBEAT_BOUND, Adjacency, Heartbeats, LiveNodes
 from netguide.runtime.faults import (
     FaultSpec,
     FlapFault,
@@ -97,9 +98,10 @@ class NodeFaults:
                     f"(node/0 to node/{self.nodes - 1})"
                 )
         self.dead: frozenset[int] = frozenset()
-        #: observer -> node -> the last cycle a message of that node reached it (robots
-        #: hear the nodes' pings: ``"robot"``)
-        self.heard: dict[str, dict[int, int]] = {}
+        #: each observer's failure detector (``node/<id>``, ``robot/<id>``), made on first use
+        self.watchers: dict[str, LiveNodes] = {}
+        #: node -> the last cycle its ping went out (every robot hears it)
+        self.pings: dict[int, int] = {}
         #: killed this cycle: the survivors see the token go at its end
         self.unseen: set[int] = set()
         #: killed (a resume does not bring these back, a restart does)
@@ -118,32 +120,52 @@ class NodeFaults:
         flaps = flaps_of(specs)
         return cls(own, nodes, flaps=flaps, evidence=evidence) if own or flaps else None
 
+    def _watcher(self, observer: str) -> LiveNodes:
+        """``observer``'s view of the tokens (the flaps it misses) and of who it heard: the
+        failure detector of ``run`` (:class:`LiveNodes`), fed by the engine."""
+        w = self.watchers.get(observer)
+        if w is None:
+            w = LiveNodes(
+                queue.Queue(),
+                me=observer,
+                flaps=self.flaps,
+                bound=self.bound,
+                evidence=self.evidence,
+            )
+            w.seen = set(range(self.nodes))
+            if observer.startswith("robot/"):
+                w.last = dict(self.pings)
+            self.watchers[observer] = w
+        return w
+
     def hear(self, observer: str, node: int, cycle: int) -> None:
         """A message of ``node`` of ``cycle`` reached ``observer`` (``node/<id>``; ``robot``
         for the robots, which hear the nodes' pings)."""
-        seen = self.heard.setdefault(observer, {})
-        if cycle > seen.get(node, -1):
-            seen[node] = cycle
+        if observer != "robot":
+            self._watcher(observer).heard(node, cycle)
+            return
+        self.pings[node] = max(self.pings.get(node, -1), cycle)
+        for name, w in self.watchers.items():
+            if name.startswith("robot/"):
+                w.heard(node, cycle)
 
     def flapped(self, observer: str, cycle: int) -> bool:
         """Whether a flap hides a token from ``observer`` at ``cycle``."""
         return any(f.hides(observer, cycle) for f in self.flaps)
 
-    def view(self, observer: str, cycle: int) -> frozenset[int]:
+    def view(self, observer: str, cycle: int, adjacent: Adjacency | None = None) -> frozenset[int]:
         """The nodes ``observer`` takes as dead for planning ``cycle`` (navigate.md "Node
-        failover"): the nodes every process takes as dead, and those a flap hides the token
-        of from it that it has not heard from for more than ``bound`` cycles (without the
-        evidence rule: at once)."""
-        hidden = [f.node for f in self.flaps if f.hides(observer, cycle)]
-        if not hidden:
+        failover", "Liveliness flaps"): those every process takes as dead, and those a flap
+        hides the token of from it that it has not heard from for more than ``bound`` cycles
+        (:meth:`LiveNodes.take`; without the evidence rule: at once)."""
+        if not self.flaps:
             return self.dead
-        self.applied["flap"] = self.applied.get("flap", 0) + len(set(hidden))
-        heard = self.heard.get("robot" if observer.startswith("robot/") else observer, {})
-        out = set(self.dead)
-        for n in hidden:
-            if not self.evidence or cycle - heard.get(n, -1) > self.bound:
-                out.add(n)
-        return frozenset(out)
+        w = self._watcher(observer)
+        w.take(cycle, adjacent)
+        self.applied["flap"] = sum(x.flapped for x in self.watchers.values())
+        if not self.applied["flap"]:
+            del self.applied["flap"]
+        return self.dead | w.dead
 
     def begin(self, cycle: int) -> set[int]:
         """Apply the faults of ``cycle``; return the nodes that come back (``resumed``: those

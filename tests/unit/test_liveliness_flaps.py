@@ -150,6 +150,49 @@ def test_a_hand_over_to_a_node_that_noticed_nothing_holds_the_robot_until_seen()
     assert mem.blocked() == {3}  # robot 7 not heard this cycle: its own vertex only
 
 
+def test_a_hold_is_released_by_a_relayed_sighting_newer_than_the_hand_over() -> None:
+    mem = Occupancy(frozenset({1, 2, 3}))
+    mem.begin(10)
+    mem.suspect(7, since=10, vertex=2)
+    mem.seen_elsewhere(7, 9)  # older than what the hand-over knew: still held
+    assert mem.blocked() == {2}
+    mem.begin(11)
+    mem.seen_elsewhere(7, 10)
+    assert mem.blocked() == set() and 7 not in mem.may
+
+
+def test_a_dead_robot_handed_onto_a_vertex_lies_there_for_good() -> None:
+    mem = Occupancy(frozenset({1, 2, 3}))
+    mem.retarget(frozenset({1, 2, 3}), gained={3}, suspects=set(), awaiting=set())
+    mem.lose(7)
+    mem.begin(10)
+    mem.suspect(7, since=10, vertex=3)  # dark: a dead robot is no suspect but an obstacle
+    mem.settle_dark()
+    assert mem.dark == set() and mem.obstacles() == {3} and 3 in mem.blocked()
+    mem.begin(11)
+    mem.project({}, gone=())
+    assert mem.obstacles() == {3}
+
+
+def test_a_non_neighbours_silence_counts_only_from_when_it_borders() -> None:
+    flap = FlapFault(kind="flap", target="node/2", observers=["node/0"], cycles=(0, 30))
+    live, _ = _live(flaps=[flap])
+    borders = {"now": False}
+
+    def adjacent(n: int, others: frozenset[int]) -> bool:
+        return n == 2 and borders["now"]
+
+    live.take(3, adjacent)
+    assert live.dead == {2}  # never a neighbour: nothing of it can come here, its token decides
+    borders["now"] = True  # another death makes it one: its silence counts from now
+    live.take(4, adjacent)
+    assert 2 not in live.dead
+    live.take(3 + HEARTBEAT_BOUND, adjacent)
+    assert 2 not in live.dead
+    live.take(4 + HEARTBEAT_BOUND, adjacent)
+    assert live.dead == {2}
+
+
 def test_a_node_back_from_the_dead_exposes_the_vertices_it_would_have_adopted() -> None:
     roadmap = grid(6, 2)
     owner = np.array([0, 0, 0, 1, 1, 1, 0, 0, 0, 1, 1, 1], dtype=np.int32)
