@@ -142,7 +142,9 @@ class NodePlanner(Offers, Follow, Custody, Progress):
             self.mem.seen(r.robot, None)
         s.obstacles = self.mem.obstacles()
         lying = tuple(Report(rid, v, None, v, v, Status.LOST) for rid, v in self.mem.lying())
-        own = (*s.own, *lying, *self.sightings.reports())
+        told = {r.robot for r in (*s.own, *lying)}
+        handed = tuple(r for r in self.sightings.reports() if r.robot not in told)
+        own = (*s.own, *lying, *handed)  # a robot once, but a dead one on each of its vertices
         return {n: (*own, *self._relay_to(n, {r.robot for r in own})) for n in self.neighbours}
 
     def on_info(self, infos: Mapping[int, Sequence[Report]]) -> dict[int, tuple[CandidateSet, ...]]:

@@ -78,7 +78,8 @@ class Bounds:
 
 
 def _info(b: Bounds, msg: m.Info) -> Cause:
-    if not b._many(len(msg.reports)):
+    # every robot once, but a dead one on each vertex it may lie on
+    if len(msg.reports) > 2 * b.robots:
         return "length"
     return next((c for e in msg.reports if (c := b._entry(e)) is not None), None)
 

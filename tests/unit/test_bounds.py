@@ -40,7 +40,7 @@ def _report(**kw: int | None) -> RobotReport:
         (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report(goal=-1)]), "vertex"),
         (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report(robot=16)]), "robot"),
         (Info(run=RUN, cycle=101, phase="info", src="node/1", reports=[]), "cycle"),
-        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report()] * 17), "length"),
+        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report()] * 33), "length"),
         (
             Candidates(
                 run=RUN, cycle=0, phase="candidates", src="node/1",

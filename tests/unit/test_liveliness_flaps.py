@@ -21,7 +21,9 @@ from netguide.launch.navigation.simulate import (
 from netguide.launch.scenarios import build_problem
 from netguide.nodes.failover import HEARTBEAT_BOUND, LiveNodes, Partitions, exposed
 from netguide.nodes.failsafe import Occupancy
-from netguide.nodes.network import SensorNetwork
+from netguide.nodes.network import SensorNetwork, lattice_layout
+from netguide.nodes.planner import NodePlanner, PlannerParams
+from netguide.nodes.protocol import Report, Status
 from netguide.runtime.faults import FlapFault, parse_faults
 from netguide.runtime.screen import ScreenedQueue, inbox_check
 from netguide.runtime.transport import Delivery, LivelinessEvent
@@ -202,6 +204,30 @@ def test_a_node_back_from_the_dead_exposes_the_vertices_it_would_have_adopted() 
     assert exposed(parts, 0, frozenset({1}), frozenset()) == mine  # it took node 0's all
     assert exposed(parts, 0, frozenset(), frozenset()) == set()
     assert exposed(parts, 0, frozenset({1}), frozenset({1})) == set()
+
+
+def test_an_info_names_a_robot_once_whatever_it_hands_back() -> None:
+    """A hand-back names every robot a node saw on a neighbour's vertices; its infos still
+    name each robot once (a dead one on each vertex it may lie on), so they stay within the
+    bound the inbox door enforces (runtime/bounds.py)."""
+    roadmap = grid(6, 2)
+    net = SensorNetwork.build(roadmap, lattice_layout(roadmap, 2))
+    node = NodePlanner(0, roadmap, net, PlannerParams())
+    theirs = set(net.vertices[1])
+    mine = sorted(net.vertices[0])
+    node.assume({0: mine[0], 1: mine[1], 2: min(theirs)})
+    node.lose(1)
+    node.sightings.sent(0, theirs)  # robot 0 may have gone over; robot 1 died on its way
+    node.sightings.sent(1, theirs)
+    node.hand_back(set(theirs))
+    info = node.start_cycle(
+        0, [Report(robot=0, vertex=mine[0], prev=None, goal=mine[0], start=mine[0])]
+    )
+    (sent,) = info.values()
+    for rid in {r.robot for r in sent}:
+        kinds = [r.status for r in sent if r.robot == rid]
+        assert len(kinds) == 1 or set(kinds) == {Status.LOST}, (rid, kinds)
+    assert {r.robot for r in sent} == {0, 1, 2}
 
 
 #: a schedule of the kind the generator draws (launch/bench/schedules.py ``flaps``): the grid
