@@ -265,7 +265,9 @@ class InProcessNetwork:
         for r in reports:
             name = f"robot/{r.robot}"
             if nf.flapped(name, cycle):
-                out[r.robot] = parts.of(nf.view(name, cycle)).owner
+                view = nf.view(name, cycle)
+                if len(view) < len(self.nodes):  # every token gone: it keeps its owner (run too)
+                    out[r.robot] = parts.of(view).owner
         return out
 
     def plan(

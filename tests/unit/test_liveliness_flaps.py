@@ -268,3 +268,29 @@ def test_a_split_of_the_tokens_collides_without_the_flap_rules_only(
         assert check.ok, check.describe()
     else:
         assert check.collisions > 0  # the rules are what holds it
+
+
+@pytest.mark.parametrize("flapsafe", [True, False])
+def test_a_robot_that_misses_every_nodes_token_keeps_reporting_where_it_did(
+    tmp_path: Path, flapsafe: bool
+) -> None:
+    """As in ``run`` (robots/shell.py ``_follow_partition``): every token gone at once is the
+    robot's own session, not every node dead, so the simulation does not fail on it."""
+    flaps = "\n".join(
+        f'  - {{kind: flap, target: node/{n}, observers: ["robot/*"], cycles: [2, 9]}}'
+        for n in range(4)
+    )
+    path = tmp_path / "all.yaml"
+    path.write_text(
+        "seed: 3\nroadmap: {generator: grid, width: 6, height: 6}\nsensors: {count: 4}\n"
+        "robots: {count: 6, scenario: random}\nlimits: {max_cycles: 20}\n"
+        "faults:\n  - {kind: drop, links: 'node/*->*', phases: [ping], probability: 0.6}\n"
+        + flaps
+        + "\n"
+    )
+    cfg = load_config(path)
+    problem = build_problem(cfg, None)
+    res = simulate_navigation(
+        cfg, problem, build_network(cfg, problem), count_bytes=False, flapsafe=flapsafe
+    )
+    assert monitor_collisions(problem, res.frames)[1].ok
