@@ -20,6 +20,10 @@ from netguide.nodes.params import PlannerParams
 from netguide.nodes.protocol import Report, Status
 from netguide.nodes.roadmap import Roadmap
 
+#: how many cycles a relayed sighting is passed on for (a hop a cycle: it reaches that many
+#: regions on), navigate.md "Node failover"
+RELAY_CYCLES = 8
+
 
 class Custody:
     """The region and the robot faults of one node (the planner sets the fields)."""
@@ -117,7 +121,7 @@ class Custody:
         else:
             self.sightings.seen(r.robot, r.vertex)
 
-    def _handed_or_relayed(self, r: Report) -> bool:
+    def _handed_or_relayed(self, r: Report, src: int) -> bool:
         """Take a neighbour's hand-over or relayed sighting (navigate.md "Node failover");
         whether ``r`` was one. A hand-over on one of this node's vertices makes its robot a
         suspect unless it was seen since; a sighting relayed from the last cycle, off this
@@ -131,10 +135,14 @@ class Custody:
             return False
         mine = self.own_vertices
         if r.vertex in mine or r.pending in mine:
-            where = r.vertex if r.vertex in mine else r.pending
-            self.mem.suspect(r.robot, vertex=where if self.flapsafe else None)
+            if r.queued_since >= self.s.cycle - 1:  # one passed on from further is no news here
+                where = r.vertex if r.vertex in mine else r.pending
+                self.mem.suspect(r.robot, vertex=where if self.flapsafe else None)
         elif 0 <= r.queued_since < self.s.cycle and self._plausible(r) and r.vertex is not None:
             self.mem.seen_elsewhere(r.robot, r.queued_since)
+            prior = self.s.forward.get(r.robot)
+            if prior is None or prior[1].queued_since < r.queued_since:
+                self.s.forward[r.robot] = (src, r)
             if r.robot not in self.s.known:  # where it may be now: one move on at most
                 self._saw(r)
                 if r.robot in self.sightings.where:
@@ -149,8 +157,11 @@ class Custody:
     def _relayed(self, s: CycleState) -> tuple[tuple[int, Report], ...]:
         """The robots this node heard of this cycle on its neighbours' vertices, as sightings
         to relay in its next info (status ``seen``, ``queued_since`` this cycle), each with
-        the neighbour it came from."""
-        return tuple(
+        the neighbour it came from; and the sightings relayed to it this cycle of robots it
+        did not hear of otherwise, passed on as they came (their cycle kept) while younger
+        than :data:`RELAY_CYCLES`, so that a sighting goes as far as a suspect may have gone
+        (navigate.md "Node failover")."""
+        direct = tuple(
             (
                 k.owner,
                 Report(
@@ -167,6 +178,13 @@ class Custody:
             for _rid, k in sorted(s.known.items())
             if k.owner != self.node and k.report.vertex is not None
         )
+        mine = {rid for rid, k in s.known.items() if k.owner == self.node}
+        passed = tuple(
+            (src, r)
+            for rid, (src, r) in sorted(s.forward.items())
+            if rid not in s.known and rid not in mine and s.cycle - r.queued_since < RELAY_CYCLES
+        )
+        return direct + passed
 
     def _plausible(self, r: Report) -> bool:
         """A pending move must be a move from the robot's vertex (else the report is not

@@ -154,7 +154,7 @@ class NodePlanner(Offers, Follow, Custody, Progress):
                 continue
             self.mem.heard(src)
             for r in reps:
-                if self._handed_or_relayed(r):
+                if self._handed_or_relayed(r, src):
                     continue
                 if r.vertex in self.own_vertices:  # held by a node that owned it
                     self.mem.suspect(r.robot, vertex=r.vertex if self.flapsafe else None)
