@@ -19,6 +19,7 @@ from netguide.launch.navigation.simulate import (
     simulate_navigation,
 )
 from netguide.launch.scenarios import build_problem
+from netguide.nodes.custody import RELAY_CYCLES
 from netguide.nodes.failover import HEARTBEAT_BOUND, LiveNodes, Partitions, exposed
 from netguide.nodes.failsafe import Occupancy
 from netguide.nodes.network import SensorNetwork, lattice_layout
@@ -228,6 +229,27 @@ def test_an_info_names_a_robot_once_whatever_it_hands_back() -> None:
         kinds = [r.status for r in sent if r.robot == rid]
         assert len(kinds) == 1 or set(kinds) == {Status.LOST}, (rid, kinds)
     assert {r.robot for r in sent} == {0, 1, 2}
+
+
+def test_a_relayed_sighting_is_passed_on_with_its_cycle_but_not_back_nor_for_ever() -> None:
+    roadmap = grid(9, 1)
+    owner = np.array([0, 0, 0, 1, 1, 1, 2, 2, 2], dtype=np.int32)
+    pos = np.array([[1.0, 0.0], [4.0, 0.0], [7.0, 0.0]])
+    net = SensorNetwork.from_owner(roadmap, pos, owner)
+    node = NodePlanner(1, roadmap, net, PlannerParams())
+
+    def seen(robot: int, vertex: int, cycle: int) -> Report:
+        return Report(robot, vertex, None, vertex, vertex, Status.SEEN, queued_since=cycle)
+
+    node.start_cycle(10, [])
+    node.on_info({0: (seen(7, 1, 6),)})  # node 0 passes on what it heard of robot 7 at cycle 6
+    info = node.start_cycle(11, [])
+    to_2 = [r for r in info[2] if r.robot == 7]
+    assert [(r.status, r.vertex, r.queued_since) for r in to_2] == [(Status.SEEN, 1, 6)]
+    assert not [r for r in info[0] if r.robot == 7]  # not back where it came from
+    node.on_info({0: (seen(7, 1, 11 - RELAY_CYCLES),)})
+    info = node.start_cycle(12, [])
+    assert not [r for r in info[2] if r.robot == 7]  # too old to pass on
 
 
 #: a schedule of the kind the generator draws (launch/bench/schedules.py ``flaps``): the grid
