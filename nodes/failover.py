@@ -91,6 +91,11 @@ class Partitions:
             for n, net in single_failures(self.roadmap, self.base).items():
                 self.cache[frozenset({n})] = net
 
+    def borders(self, me: int, node: int, dead: Iterable[int]) -> bool:
+        """Whether ``node`` is a neighbour of ``me`` in the partition without ``dead`` (the two
+        of them alive)."""
+        return node in self.of(frozenset(dead) - {me, node}).neighbours[me]
+
     def of(self, dead: Iterable[int]) -> SensorNetwork:
         key = frozenset(dead)
         net = self.cache.get(key)
@@ -227,7 +232,7 @@ class LiveNodes:
     ) -> None:
         self.sink = sink
         self.me = me
-        self.flaps = tuple(f for f in flaps if f.hides(me, f.cycles[0]))
+        self.flaps = tuple(f for f in flaps if f.observed_by(me))
         self.bound = bound
         self.evidence = evidence
         self.seen: set[int] = set()
@@ -240,8 +245,7 @@ class LiveNodes:
         #: nodes whose token went and came back while not taken as dead (restarted, maybe):
         #: the caller takes them (:meth:`take_returned`)
         self.returned: set[int] = set()
-        #: cycles in which a flap hid a token from this process (``faults.flap``)
-        self.flapped = 0
+        #: ``(node, cycle)``: a flap hid that node's token from this process in that cycle
         self._flapped_at: set[tuple[int, int]] = set()
         #: gone node -> the first cycle it bordered this node (of the current stretch)
         self._bordering: dict[int, int] = {}
@@ -277,9 +281,7 @@ class LiveNodes:
         for f in self.flaps:
             if f.hides(self.me, cycle):
                 gone.add(f.node)
-                if (f.node, cycle) not in self._flapped_at:
-                    self._flapped_at.add((f.node, cycle))
-                    self.flapped += 1
+                self._flapped_at.add((f.node, cycle))
         if self.evidence:
             gone = self._silent(gone, cycle, adjacent)
         dead = frozenset(gone)
@@ -309,6 +311,12 @@ class LiveNodes:
             if cycle - quiet > self.bound:
                 out.add(n)
         return out
+
+    @property
+    def flapped(self) -> int:
+        """How many times a flap hid a token from this process, a node and a cycle each
+        (``faults.flap``)."""
+        return len(self._flapped_at)
 
     def take_returned(self) -> set[int]:
         """The nodes whose token went and came back, since the last call, while this process

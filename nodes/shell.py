@@ -281,7 +281,7 @@ class NodeShell(Accounting):
 
     def _adjacent(self, node: int, others: frozenset[int]) -> bool:
         """Whether ``node`` borders this one in the partition without ``others``."""
-        return node in self.parts.of(others - {self.node, node}).neighbours[self.node]
+        return self.parts.borders(self.node, node, others)
 
     def _follow_partition(self, cycle: int) -> None:
         """Plan on the partition without the nodes taken as dead: token gone, and not heard

@@ -185,11 +185,15 @@ class FlapFault(_Spec):
     def node(self) -> int:
         return int(self.target.split("/", 1)[1])
 
-    def hides(self, observer: str, cycle: int) -> bool:
-        """Whether ``observer`` (``<role>/<id>``) misses the target's token at ``cycle``."""
-        if not self.cycles[0] <= cycle <= self.cycles[1] or observer == self.target:
+    def observed_by(self, observer: str) -> bool:
+        """Whether ``observer`` (``<role>/<id>``) is one of those that miss the token."""
+        if observer == self.target:
             return False
         return self.observers == "*" or any(fnmatchcase(observer, p) for p in self.observers)
+
+    def hides(self, observer: str, cycle: int) -> bool:
+        """Whether ``observer`` misses the target's token at ``cycle``."""
+        return self.cycles[0] <= cycle <= self.cycles[1] and self.observed_by(observer)
 
 
 def flaps_of(faults: Sequence[object]) -> tuple[FlapFault, ...]:

@@ -228,7 +228,7 @@ class InProcessNetwork:
             view = nf.view(f"node/{n}", cycle, self._adjacency(n))
             before = self.views.get(n, frozenset())
             self.views[n] = view
-            back = exposed(parts, n, before, view) if self.flapsafe and before - view else set()
+            back = exposed(parts, n, before, view) if self.flapsafe else set()
             net = parts.of(view - {n})
             self.nodes[n].repartition(net, back)
             for r in restarted:  # its token went and came back, and n never took it for dead
@@ -242,7 +242,7 @@ class InProcessNetwork:
         assert nf is not None and parts is not None
 
         def adjacent(k: int, others: frozenset[int]) -> bool:
-            return k in parts.of((others | nf.dead) - {me, k}).neighbours[me]
+            return parts.borders(me, k, others | nf.dead)
 
         return adjacent
 

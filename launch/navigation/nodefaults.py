@@ -162,10 +162,13 @@ class NodeFaults:
             return self.dead
         w = self._watcher(observer)
         w.take(cycle, adjacent)
-        self.applied["flap"] = sum(x.flapped for x in self.watchers.values())
-        if not self.applied["flap"]:
-            del self.applied["flap"]
         return self.dead | w.dead
+
+    def counts(self) -> dict[str, int]:
+        """The faults applied, by kind: the node faults, and the tokens the flaps hid (one for
+        each observer, node and cycle)."""
+        flapped = sum(w.flapped for w in self.watchers.values())
+        return {**self.applied, **({"flap": flapped} if flapped else {})}
 
     def begin(self, cycle: int) -> set[int]:
         """Apply the faults of ``cycle``; return the nodes that come back (``resumed``: those

@@ -208,7 +208,7 @@ def fault_summary(
     out = faults.summary() if faults is not None else {"faults": {}, "faults_by_phase": {}}
     counts = dict(out["faults"])
     if node_faults is not None:
-        for kind, n in node_faults.applied.items():
+        for kind, n in node_faults.counts().items():
             counts[kind] = counts.get(kind, 0) + n
         out["failures"] = node_faults.summary()
     if rf is not None:

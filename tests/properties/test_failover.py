@@ -17,6 +17,19 @@ from hypothesis import strategies as st
 from test_failsafe import HypothesisChooser, arrived, replay_file, run
 
 from netguide.launch.bench.schedules import CYCLES, flaps, link_fault, outage, schedule
+from netguide.launch.navigation.simulate import NavResult
+
+
+def _no_collision_and_every_robot_accounted_for(data: dict[str, Any]) -> NavResult:
+    """Run ``data``: the validator sees no collision, and every robot not lost arrives or the
+    run is reported stuck naming exactly those that did not (a failure names its replay)."""
+    cfg, problem, res, check = run(data, failsafe=True)
+    if not check.ok:
+        raise AssertionError(f"{check.describe()}; replay: netguide simulate {replay_file(cfg)}")
+    short = set(range(len(problem.starts))) - arrived(problem, res) - set(res.lost_robots)
+    assert res.stuck or not short, replay_file(cfg)
+    assert set(res.stuck_robots) == (short if res.stuck else set()), replay_file(cfg)
+    return res
 
 
 @st.composite
@@ -41,12 +54,7 @@ def outages(draw: st.DrawFn) -> dict[str, Any]:
 )
 @given(outages())
 def test_no_node_outage_makes_robots_meet(data: dict[str, Any]) -> None:
-    cfg, problem, res, check = run(data, failsafe=True)
-    if not check.ok:
-        raise AssertionError(f"{check.describe()}; replay: netguide simulate {replay_file(cfg)}")
-    short = set(range(len(problem.starts))) - arrived(problem, res) - set(res.lost_robots)
-    assert res.stuck or not short, replay_file(cfg)
-    assert set(res.stuck_robots) == (short if res.stuck else set()), replay_file(cfg)
+    res = _no_collision_and_every_robot_accounted_for(data)
     failures = (res.faults or {}).get("failures", [])
     assert all(f["adopted"] is None or f["adopted"] > f["died"] for f in failures), failures
 
@@ -75,9 +83,4 @@ def flapping(draw: st.DrawFn) -> dict[str, Any]:
 )
 @given(flapping())
 def test_no_liveliness_flap_makes_robots_meet(data: dict[str, Any]) -> None:
-    cfg, problem, res, check = run(data, failsafe=True)
-    if not check.ok:
-        raise AssertionError(f"{check.describe()}; replay: netguide simulate {replay_file(cfg)}")
-    short = set(range(len(problem.starts))) - arrived(problem, res) - set(res.lost_robots)
-    assert res.stuck or not short, replay_file(cfg)
-    assert set(res.stuck_robots) == (short if res.stuck else set()), replay_file(cfg)
+    _no_collision_and_every_robot_accounted_for(data)
