@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import json
-import multiprocessing as mp
 import os
 import re
 import time
@@ -25,7 +24,7 @@ from typing import Any
 
 from netguide.launch.bench.faults_report import loss_svg, markdown
 from netguide.launch.bench.matrix import CELLS, DEPLOYMENTS, Deployment
-from netguide.launch.bench.pool import init_worker
+from netguide.launch.bench.pool import each_fresh
 from netguide.launch.progress import reporter
 
 COLUMNS = [
@@ -265,26 +264,20 @@ def bench_faults(
     rows: list[dict[str, Any]] = []
     sim = [j for j in jobs if j.mode == "simulate"]
     real = [j for j in jobs if j.mode != "simulate"]
-    ctx = mp.get_context("spawn")
     with (out / "bench-rows.jsonl").open("w") as log:
         for batch, n in ((sim, workers), (real, 1)):
-            if not batch:
-                continue
-            with ctx.Pool(
-                n, initializer=init_worker, initargs=(os.getpid(),), maxtasksperchild=1
-            ) as pool:
-                for row in pool.imap(_job, [(j, str(out)) for j in batch]):
-                    rows.append(row)
-                    log.write(json.dumps(row) + "\n")
-                    log.flush()
-                    if progress:  # every run's line: a run takes seconds
-                        reporter().step(
-                            f"bench: {len(rows)}/{len(jobs)} {row['deployment']} {row['mode']} "
-                            f"{row['cell']} seed {row['seed']}: {row['status']} "
-                            f"arrived {row['arrived']} cycles {row['cycles']} "
-                            f"collisions {row['collisions']} wall {row['wall_s']} s",
-                            force=True,
-                        )
+            for row in each_fresh(_job, [(j, str(out)) for j in batch], n):
+                rows.append(row)
+                log.write(json.dumps(row) + "\n")
+                log.flush()
+                if progress:  # every run's line: a run takes seconds
+                    reporter().step(
+                        f"bench: {len(rows)}/{len(jobs)} {row['deployment']} {row['mode']} "
+                        f"{row['cell']} seed {row['seed']}: {row['status']} "
+                        f"arrived {row['arrived']} cycles {row['cycles']} "
+                        f"collisions {row['collisions']} wall {row['wall_s']} s",
+                        force=True,
+                    )
     _compare(rows, {(j.dep.name, j.mode, j.cell, j.seed): j for j in jobs}, out)
     with (out / "bench.csv").open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
