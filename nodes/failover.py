@@ -218,7 +218,14 @@ class LiveNodes:
     non-neighbour included: a node whose messages still come is alive, whatever its token
     says, so no survivor adopts the vertices of a node that may still grant moves on them
     because its token flapped. ``evidence=False`` (tests only) takes a gone token alone as a
-    death, to show what the rule prevents. The partition to plan or report on is
+    death, to show what the rule prevents.
+
+    ``certified``: a death needs, on top, the supervisor's certificate (:meth:`certify`, the
+    orchestrator's ``ctl/down``): the node's process was stopped for sure, killed and seen to
+    exit or paused. No detector that only watches can tell a network partition that cuts the
+    tokens and the messages from a death; the supervisor does not watch, it stopped the
+    process. So a live node is never taken for dead, and no two nodes grant moves on one
+    vertex (navigate.md "Death certificates"). The partition to plan or report on is
     ``Partitions.of(self.dead)``."""
 
     def __init__(
@@ -229,8 +236,13 @@ class LiveNodes:
         flaps: Sequence[FlapFault] = (),
         bound: int = HEARTBEAT_BOUND,
         evidence: bool = True,
+        certified: bool = False,
     ) -> None:
         self.sink = sink
+        self.certified = certified
+        #: the nodes the supervisor certified as stopped, as of cycle ``_down_at``
+        self.down: frozenset[int] = frozenset()
+        self._down_at = -1
         self.me = me
         self.flaps = tuple(f for f in flaps if f.observed_by(me))
         self.bound = bound
@@ -255,6 +267,14 @@ class LiveNodes:
         with self._lock:
             if cycle > self.last.get(node, -1):
                 self.last[node] = cycle
+
+    def certify(self, nodes: Iterable[int], cycle: int) -> None:
+        """The supervisor's word (any thread): ``nodes`` were stopped for sure as of ``cycle``
+        (the whole set; an older word than the one held is ignored)."""
+        with self._lock:
+            if cycle >= self._down_at:
+                self._down_at = cycle
+                self.down = frozenset(nodes)
 
     def take(self, cycle: int, adjacent: Adjacency | None = None) -> bool:
         """Take the liveliness changes that came, and the nodes dead for planning ``cycle``;
@@ -282,6 +302,9 @@ class LiveNodes:
             if f.hides(self.me, cycle):
                 gone.add(f.node)
                 self._flapped_at.add((f.node, cycle))
+        if self.certified:
+            with self._lock:
+                gone &= self.down
         if self.evidence:
             gone = self._silent(gone, cycle, adjacent)
         dead = frozenset(gone)

@@ -127,9 +127,18 @@ class NodeShell(Accounting):
         t.subscribe(k.inbox_expr(self.node), self.inbox)
         t.subscribe(k.report_expr(self.node), self.reports.queue)
         t.subscribe(k.confirm_expr(self.node), self.confirms.queue)
-        self.ctl = t.subscribe(k.ctl_expr(), ScreenedQueue(ctl_check(self.bounds, self.horizon)))
         self.live = LiveNodes(
-            t.subscribe_liveliness(k.alive_expr("node")), me=self.name, flaps=self.flaps
+            t.subscribe_liveliness(k.alive_expr("node")),
+            me=self.name,
+            flaps=self.flaps,
+            certified=True,
+        )
+        live = self.live
+        self.ctl = t.subscribe(
+            k.ctl_expr(),
+            ScreenedQueue(
+                ctl_check(self.bounds, self.horizon, lambda m: live.certify(m.nodes, m.cycle))
+            ),
         )
         t.subscribe_liveliness(k.alive_expr("robot"), self.robots_alive, history=False)
         t.declare_publisher(k.ping(self.node))

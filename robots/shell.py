@@ -58,6 +58,7 @@ from netguide.runtime.wire.messages import (
     TRAIL_CYCLES,
     Ack,
     Action,
+    Down,
     Heartbeat,
     MessageFactory,
     Metrics,
@@ -176,8 +177,12 @@ class RobotShell:
         t.subscribe(k.ctl("stop"), self.q)
         t.subscribe(k.ctl("start"), self.q)
         t.subscribe(k.ctl("query"), self.q)
+        t.subscribe(k.ctl("down"), self.q)
         self.live = LiveNodes(
-            t.subscribe_liveliness(k.alive_expr("node")), me=self.name, flaps=flaps_of(self.faults)
+            t.subscribe_liveliness(k.alive_expr("node")),
+            me=self.name,
+            flaps=flaps_of(self.faults),
+            certified=True,
         )
         self._listen()
         t.declare_publisher(k.state(self.robot))
@@ -405,6 +410,12 @@ class RobotShell:
         out = convert.confirm_wire(conf, self.make, msg.cycle)
         self._publish(self.keys.confirm(self.reported_to, self.robot), out)
 
+    def on_down(self, msg: Down) -> None:
+        """The orchestrator's certificate of the nodes it stopped (navigate.md "Death
+        certificates"): without it no node counts as dead here."""
+        if self.live is not None:
+            self.live.certify(msg.nodes, msg.cycle)
+
     def serve(self) -> None:
         """Lockstep until ``ctl/start`` switches to realtime; leave on ``ctl/stop``."""
         while True:
@@ -419,6 +430,8 @@ class RobotShell:
                 self.on_action(msg, realtime=False, key=d.key)
             elif isinstance(msg, Query):
                 self.on_query(msg, realtime=False)
+            elif isinstance(msg, Down):
+                self.on_down(msg)
             elif isinstance(msg, Start) and msg.epoch is not None and msg.period_ms:
                 self._answer_start(msg)
                 self._realtime(msg.epoch, msg.period_ms / 1000.0, msg.cycle)
@@ -448,6 +461,8 @@ class RobotShell:
                 self.on_action(msg, realtime=True, key=d.key)
             elif isinstance(msg, Query):
                 self.on_query(msg, realtime=True)
+            elif isinstance(msg, Down):
+                self.on_down(msg)
             elif isinstance(msg, Start):  # a repeated start: its answer was lost
                 self._answer_start(msg)
 

@@ -152,6 +152,12 @@ def _tick(b: Bounds, msg: m.Tick) -> Cause:
     return None
 
 
+def _down(b: Bounds, msg: m.Down) -> Cause:
+    if len(msg.nodes) > b.nodes or not all(0 <= n < b.nodes for n in msg.nodes):
+        return "node"
+    return None
+
+
 def _query(b: Bounds, msg: m.Query) -> Cause:
     if not b._many(len(msg.robots)):
         return "length"
@@ -171,6 +177,7 @@ _CHECKS: dict[type, Callable[[Bounds, Any], Cause]] = {
     m.Confirm: _confirm,
     m.Tick: _tick,
     m.Query: _query,
+    m.Down: _down,
 }
 
 

@@ -73,10 +73,9 @@ class RandomChooser:
         return out
 
 
-def link_fault(c: Chooser, nodes: int, cycles: int, *, partitions: bool = True) -> dict[str, Any]:
-    """One random link fault on a deployment of ``nodes`` nodes, as a config item (without
-    ``partitions``: no partition among them)."""
-    kind = c.choice(KINDS if partitions else [k for k in KINDS if k != "partition"])
+def link_fault(c: Chooser, nodes: int, cycles: int) -> dict[str, Any]:
+    """One random link fault on a deployment of ``nodes`` nodes, as a config item."""
+    kind = c.choice(KINDS)
     window = sorted([c.integer(0, cycles), c.integer(0, cycles)]) if c.flag() else None
     if kind == "partition":
         split = c.integer(1, nodes - 1)
@@ -134,7 +133,9 @@ def flaps(c: Chooser, nodes: int, robots: int, cycles: int) -> list[dict[str, An
     """A liveliness flap, as config items: a running node's token missed by some observers
     (every process, the nodes, the robots or a few nodes) for a window, or a split: the nodes
     fall in two groups (as over two hosts whose routers lose their link), each missing the
-    other's tokens, with some robots on either side."""
+    other's tokens, with some robots on either side, and half the time a real partition: the
+    two groups' messages cut too, for the same window (the death certificates are what keeps
+    that safe: navigate.md "Death certificates")."""
     at = c.integer(0, cycles)
     window = [at, at + c.integer(0, 6)]
     if c.flag():
@@ -157,6 +158,9 @@ def flaps(c: Chooser, nodes: int, robots: int, cycles: int) -> list[dict[str, An
             out.append(
                 {"kind": "flap", "target": f"node/{n}", "observers": observers, "cycles": window}
             )
+    if c.flag():
+        cut = [[f"node/{n}" for n in g] for g in groups]
+        out.append({"kind": "partition", "groups": cut, "cycles": window})
     return out
 
 
@@ -178,13 +182,11 @@ def schedule(
     nodes = c.choice([n for n in range(4, 10) if (side, n) != (6, 7)])
     robots = c.integer(6, 12)
     kinds = [k for k, on in (("link", link), ("robot", robot)) if on]
-    # a flap over a partition is a live node taken for dead: outside what failover is safe
-    # against (navigate.md "Liveliness flaps"), so a schedule with flaps has no partition
     flapped = c.integer(0, flapping) if flapping else 0
     faults = []
     for _ in range(c.integer(1, 3)):
         if c.choice(kinds) == "link":
-            faults.append(link_fault(c, nodes, CYCLES, partitions=not flapped))
+            faults.append(link_fault(c, nodes, CYCLES))
         else:
             faults.append(robot_fault(c, robots, CYCLES, kills))
     for _ in range(c.integer(0, outages)):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +49,7 @@ from netguide.runtime.transport import Delivery, LivelinessEvent
 from netguide.runtime.wire.messages import (
     QUERY_WINDOW,
     Ack,
+    Down,
     Heartbeat,
     Metrics,
     Query,
@@ -113,6 +114,9 @@ class Deployment(MissionDeployment):
         self.pings = 0
         #: the realtime ``ctl/start`` (``None``: lockstep)
         self.start_msg: Start | None = None
+        #: the nodes whose process this orchestrator stopped for sure (killed and gone, or
+        #: paused): their death certificates, ``ctl/down`` (``None``: none stopped yet)
+        self.down: set[int] | None = None
         self.records: list[CycleRecord] = []
         self.stuck = False
         self.loop_s = 0.0
@@ -237,9 +241,33 @@ class Deployment(MissionDeployment):
     # -- faults ----------------------------------------------------------------------------
 
     def process_faults(self, cycle: int) -> None:
-        for what, target in process_actions(self.faults, cycle):
+        actions = process_actions(self.faults, cycle)
+        for what, target in actions:
             self.outages.fault(what, target, cycle)
         super().process_faults(cycle)
+        self._certify(cycle, actions)
+
+    def _certify(self, cycle: int, actions: Sequence[tuple[str, str]]) -> None:
+        """The death certificates (navigate.md "Death certificates"): a node killed and seen
+        to exit, or paused, is down until it is resumed or restarted; the whole set goes to
+        every process on ``ctl/down`` in every cycle from the first stop on (a lost one is
+        sent again the next cycle)."""
+        sup = self.sup
+        running = sup.running() if sup is not None else {}
+        for what, target in actions:
+            if not target.startswith("node/"):
+                continue
+            n = int(target.split("/")[1])
+            down = self.down if self.down is not None else set()
+            if what == "kill" and target not in running or what == "pause" and target in running:
+                down.add(n)
+            elif what in ("resume", "restart"):
+                down.discard(n)
+            if down or self.down is not None:
+                self.down = down
+        if self.down is not None:
+            msg = self.make(Down, cycle=cycle, phase="ctl", nodes=sorted(self.down))
+            self.orch.publish(self.keys.ctl("down"), msg)
 
     def on_killed(self, target: str, cycle: int) -> None:
         if target.startswith("node/"):

@@ -69,6 +69,8 @@ class NodeFaults:
     flaps: Sequence[FlapFault] = ()
     #: the evidence-of-life rule (off only in tests): a gone token alone is no death
     evidence: bool = True
+    #: the death certificates (off only in tests): only a node killed or paused can be dead
+    certified: bool = True
     down: set[int] = field(default_factory=set)
     #: nodes that came back and sit out the current cycle
     rejoining: set[int] = field(default_factory=set)
@@ -109,7 +111,12 @@ class NodeFaults:
 
     @classmethod
     def of(
-        cls, specs: Sequence[FaultSpec], nodes: int, *, evidence: bool = True
+        cls,
+        specs: Sequence[FaultSpec],
+        nodes: int,
+        *,
+        evidence: bool = True,
+        certified: bool = True,
     ) -> NodeFaults | None:
         own = [
             f
@@ -118,7 +125,9 @@ class NodeFaults:
             or (isinstance(f, KillFault) and not f.target.startswith("robot/"))
         ]
         flaps = flaps_of(specs)
-        return cls(own, nodes, flaps=flaps, evidence=evidence) if own or flaps else None
+        if not own and not flaps:
+            return None
+        return cls(own, nodes, flaps=flaps, evidence=evidence, certified=certified)
 
     def _watcher(self, observer: str) -> LiveNodes:
         """``observer``'s view of the tokens (the flaps it misses) and of who it heard: the
@@ -131,6 +140,7 @@ class NodeFaults:
                 flaps=self.flaps,
                 bound=self.bound,
                 evidence=self.evidence,
+                certified=self.certified,
             )
             w.seen = set(range(self.nodes))
             if observer.startswith("robot/"):
@@ -157,10 +167,12 @@ class NodeFaults:
         """The nodes ``observer`` takes as dead for planning ``cycle`` (navigate.md "Node
         failover", "Liveliness flaps"): those every process takes as dead, and those a flap
         hides the token of from it that it has not heard from for more than ``bound`` cycles
-        (:meth:`LiveNodes.take`; without the evidence rule: at once)."""
+        (:meth:`LiveNodes.take`; without the evidence rule: at once), if they are down (the
+        death certificates: killed or paused; without them: any)."""
         if not self.flaps:
             return self.dead
         w = self._watcher(observer)
+        w.certify(self.down, cycle)  # the orchestrator's ctl/down of run
         w.take(cycle, adjacent)
         return self.dead | w.dead
 

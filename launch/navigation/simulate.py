@@ -115,13 +115,15 @@ def simulate_navigation(
     count_bytes: bool = True,
     failsafe: bool = True,
     flapsafe: bool = True,
+    certified: bool = True,
 ) -> NavResult:
     """Run ``cfg`` on the in-process engine; ``failsafe=False`` (tests only) switches the
     planners' fail-safe rule off, ``flapsafe=False`` (tests only) the failover rules against
-    liveliness flaps (navigate.md "Node failover", "Liveliness flaps")."""
+    liveliness flaps (navigate.md "Node failover", "Liveliness flaps"), ``certified=False``
+    (tests only) the death certificates (a gone token and silence are a death)."""
     params = planner_params(cfg)
     faults = sim_faults(cfg)
-    node_faults = sim_node_faults(cfg, network, evidence=flapsafe)
+    node_faults = sim_node_faults(cfg, network, evidence=flapsafe, certified=certified)
     engine = InProcessNetwork(
         problem.roadmap,
         network,
@@ -220,7 +222,7 @@ def fault_summary(
 
 
 def sim_node_faults(
-    cfg: Config, network: SensorNetwork, *, evidence: bool = True
+    cfg: Config, network: SensorNetwork, *, evidence: bool = True, certified: bool = True
 ) -> NodeFaults | None:
     """The node faults (kill, pause, restart, flap) of ``cfg``; one clear line when bad."""
     from netguide.runtime.faults import parse_faults
@@ -228,7 +230,9 @@ def sim_node_faults(
     try:
         if not cfg.faults:
             return None
-        return NodeFaults.of(parse_faults(cfg.faults), network.m, evidence=evidence)
+        return NodeFaults.of(
+            parse_faults(cfg.faults), network.m, evidence=evidence, certified=certified
+        )
     except ValueError as err:
         raise InputError(f"field 'faults': {err}") from None
 

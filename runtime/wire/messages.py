@@ -233,6 +233,17 @@ class Tick(Envelope):
     nodes: list[Count] | None = None
 
 
+@register
+class Down(Envelope):
+    """Orchestrator -> all (``ctl/down``), every cycle once a node has been stopped: ``nodes:
+    [int, ...]``, the nodes whose process it has stopped for sure as of ``cycle`` (killed and
+    seen to exit, or paused), so that no other process may take a live node for dead
+    (navigate.md "Node failover", "Death certificates"). Each message is the whole set."""
+
+    kind: Literal["down"] = "down"
+    nodes: list[Count]
+
+
 QUERY_WINDOW = 16  #: a robot keeps its state and ack of this many cycles for a ``Query``
 #: a robot keeps the compact state of this many cycles (a bound, far above any run's length)
 #: for the monitor's last queries after the run

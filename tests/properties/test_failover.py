@@ -62,15 +62,16 @@ def test_no_node_outage_makes_robots_meet(data: dict[str, Any]) -> None:
 @st.composite
 def flapping(draw: st.DrawFn) -> dict[str, Any]:
     """A small deployment with one or two liveliness flaps (a node's token missed by some
-    observers, or two groups of nodes missing each other's), up to two link faults (no
-    partition: navigate.md "Liveliness flaps") and at most one node outage."""
+    observers, or two groups of nodes missing each other's, their messages sometimes cut
+    too: a real partition), up to two link faults (partitions among them) and at most one
+    node outage."""
     c = HypothesisChooser(draw)
     data = schedule(c, robot=False)
     nodes, robots = data["sensors"]["count"], data["robots"]["count"]
     faults: list[dict[str, Any]] = []
     for _ in range(c.integer(1, 2)):
         faults += flaps(c, nodes, robots, CYCLES)
-    faults += [link_fault(c, nodes, CYCLES, partitions=False) for _ in range(c.integer(0, 2))]
+    faults += [link_fault(c, nodes, CYCLES) for _ in range(c.integer(0, 2))]
     if c.flag():
         faults += outage(c, nodes, CYCLES)
     return {**data, "faults": faults}

@@ -277,12 +277,19 @@ faults:
 def test_a_split_of_the_tokens_collides_without_the_flap_rules_only(
     tmp_path: Path, flapsafe: bool
 ) -> None:
+    """The flap rules are the second line: with the death certificates on, a flap is never
+    a death, so they are switched off here to let the flaps make deaths."""
     path = tmp_path / "split.yaml"
     path.write_text(SPLIT)
     cfg = load_config(path)
     problem = build_problem(cfg, None)
     res = simulate_navigation(
-        cfg, problem, build_network(cfg, problem), count_bytes=False, flapsafe=flapsafe
+        cfg,
+        problem,
+        build_network(cfg, problem),
+        count_bytes=False,
+        flapsafe=flapsafe,
+        certified=False,
     )
     _, check = monitor_collisions(problem, res.frames)
     assert res.faults is not None and res.faults["faults"]["flap"] > 0

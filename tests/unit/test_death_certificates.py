@@ -1,0 +1,109 @@
+"""Death certificates (docs/navigate.md "Death certificates"): only a node its supervisor
+stopped counts as dead, so a network partition that cuts a node's messages and its token is
+no death, and no two nodes grant moves on one region."""
+
+from __future__ import annotations
+
+import queue
+from pathlib import Path
+
+import pytest
+
+from netguide.launch.config.model import load_config
+from netguide.launch.navigation.simulate import (
+    build_network,
+    monitor_collisions,
+    simulate_navigation,
+)
+from netguide.launch.scenarios import build_problem
+from netguide.nodes.failover import HEARTBEAT_BOUND, LiveNodes
+from netguide.runtime.bounds import Bounds
+from netguide.runtime.screen import ScreenedQueue, ctl_check
+from netguide.runtime.transport import Delivery, LivelinessEvent
+from netguide.runtime.wire.messages import Down, MessageFactory
+
+RUN = "r1"
+
+
+def _live(certified: bool) -> tuple[LiveNodes, queue.Queue[LivelinessEvent]]:
+    sink: queue.Queue[LivelinessEvent] = queue.Queue()
+    for n in range(3):
+        sink.put(LivelinessEvent(f"@ng/{RUN}/alive/node/{n}", True))
+    return LiveNodes(sink, me="node/0", certified=certified), sink
+
+
+@pytest.mark.parametrize("certified", [True, False])
+def test_a_gone_silent_node_is_dead_only_once_certified(certified: bool) -> None:
+    live, sink = _live(certified)
+    live.take(0)
+    sink.put(LivelinessEvent(f"@ng/{RUN}/alive/node/2", False))
+    late = HEARTBEAT_BOUND + 1  # silent past the bound, its token gone
+    live.take(late)
+    assert live.dead == (frozenset() if certified else frozenset({2}))
+    live.certify([2], late)
+    live.take(late + 1)
+    assert live.dead == frozenset({2})
+    live.certify([], late - 1)  # an older word changes nothing
+    live.take(late + 2)
+    assert live.dead == frozenset({2})
+    live.certify([], late + 2)  # resumed or restarted: no longer down
+    live.take(late + 3)
+    assert live.dead == (frozenset() if certified else frozenset({2}))
+
+
+def test_a_certificate_is_taken_from_the_orchestrator_only_and_within_bounds() -> None:
+    got: list[Down] = []
+    bounds = Bounds(vertices=10, robots=4, nodes=3, max_cycle=100, max_rounds=10)
+    q = ScreenedQueue(ctl_check(bounds, None, got.append))
+    key = f"ng/{RUN}/ctl/down"
+    orch = MessageFactory(RUN, "orchestrator/0")
+    forger = MessageFactory(RUN, "node/1")
+    q.put(Delivery(key, forger(Down, cycle=3, phase="ctl", nodes=[0]), 1))
+    q.put(Delivery(key, orch(Down, cycle=3, phase="ctl", nodes=[7]), 1))
+    q.put(Delivery(key, orch(Down, cycle=3, phase="ctl", nodes=[2]), 1))
+    assert [m.nodes for m in got] == [[2]]
+    assert q.rejected_snapshot() == {"spoofed": 1, "bound_node": 1}
+
+
+#: found by the partition search of docs/navigate.md "Death certificates" (schedule 5): node 1
+#: cut off from the others for cycles 0-6, its token and theirs lost both ways, as over a lost
+#: link between two hosts' routers
+PARTITION = """
+seed: 1179
+roadmap: {generator: grid, width: 8, height: 8, obstacles: 0.0}
+sensors: {count: 6}
+robots: {count: 11, scenario: random, on_arrival: stay}
+planner: {max_iterations: 8}
+runtime: {phase_timeout_ms: 300.0}
+limits: {max_cycles: 25, stall_cycles: 15}
+faults:
+  - {kind: duplicate, links: "*", probability: 0.5454952704628424, phases: [candidates, check]}
+  - {kind: reorder, links: "node/*->node/*", probability: 0.5539899544947036, cycles: [6, 23]}
+  - kind: partition
+    groups: [[node/1], [node/0, node/2, node/3, node/4, node/5]]
+    cycles: [0, 6]
+  - {kind: flap, target: node/1, observers: [node/0, node/2, node/3, node/4, node/5],
+     cycles: [0, 6]}
+""" + "".join(
+    f"  - {{kind: flap, target: node/{n}, observers: [node/1], cycles: [0, 6]}}\n"
+    for n in (0, 2, 3, 4, 5)
+)
+
+
+@pytest.mark.parametrize("certified", [True, False])
+def test_a_real_partition_collides_without_the_certificates_only(
+    tmp_path: Path, certified: bool
+) -> None:
+    path = tmp_path / "partition.yaml"
+    path.write_text(PARTITION)
+    cfg = load_config(path)
+    problem = build_problem(cfg, None)
+    res = simulate_navigation(
+        cfg, problem, build_network(cfg, problem), count_bytes=False, certified=certified
+    )
+    _, check = monitor_collisions(problem, res.frames)
+    assert res.faults is not None and res.faults["faults"]["partition"] > 0
+    if certified:
+        assert check.ok, check.describe()
+    else:
+        assert check.collisions > 0  # the certificates are what holds it
