@@ -31,6 +31,7 @@ SAMPLES: list[m.Envelope] = [
     m.Tick(**ENV, budget_ms=500.0, nodes=[0, 3]),
     m.Query(**ENV, robots=[1, 4]),
     m.Query(**ENV, robots=[2], init=True),
+    m.Down(**ENV, nodes=[0, 3]),
     m.Stop(**ENV, reason="done"),
     m.Heartbeat(**ENV, busy_ms=1.5),
     m.Metrics(
