@@ -144,6 +144,22 @@ def _split_flap(dep: Deployment) -> Faults:
     return out
 
 
+def _split(dep: Deployment) -> Faults:
+    """A real split for 5 cycles: the two halves' messages cut (a partition) and each half
+    missing the other's tokens, as across two hosts whose routers lose their link for a few
+    seconds (navigate.md "Death certificates": nobody is taken for dead, the robots wait)."""
+    halves = [list(range(dep.nodes // 2)), list(range(dep.nodes // 2, dep.nodes))]
+    groups = [[f"node/{n}" for n in h] for h in halves]
+    out: list[dict[str, Any]] = [{"kind": "partition", "groups": groups, "cycles": _window(dep, 5)}]
+    for mine, other in ((0, 1), (1, 0)):
+        for n in halves[mine]:
+            out.append(
+                {"kind": "flap", "target": f"node/{n}", "observers": groups[other],
+                 "cycles": _window(dep, 5)}
+            )  # fmt: skip
+    return out
+
+
 def _robot_kill(dep: Deployment) -> Faults:
     at = {"area-patrol": 1000, "fence-patrol": 2}.get(dep.mission, 5)
     return [{"kind": "kill", "target": dep.robots[1], "cycle": at}]
@@ -185,6 +201,7 @@ CELLS: list[Cell] = [
         NAV,
     ),
     Cell("split flap 5 cycles + loss 5%", _split_flap, NAV),
+    Cell("split 5 cycles (messages and tokens)", _split, NAV),
     Cell("robot kill", _robot_kill),
     Cell(
         "actuation skip 10%",
