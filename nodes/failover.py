@@ -243,6 +243,8 @@ class LiveNodes:
         #: the nodes the supervisor certified as stopped, as of cycle ``_down_at``
         self.down: frozenset[int] = frozenset()
         self._down_at = -1
+        #: the last cycle taken (-1: none yet)
+        self._now = -1
         self.me = me
         self.flaps = tuple(f for f in flaps if f.observed_by(me))
         self.bound = bound
@@ -270,8 +272,12 @@ class LiveNodes:
 
     def certify(self, nodes: Iterable[int], cycle: int) -> None:
         """The supervisor's word (any thread): ``nodes`` were stopped for sure as of ``cycle``
-        (the whole set; an older word than the one held is ignored)."""
+        (the whole set; an older word than the one held is ignored, and so is one dated more
+        than two cycles past the last this process planned, which would shadow the real ones
+        if kept)."""
         with self._lock:
+            if self._now >= 0 and cycle > self._now + 2:
+                return  # from a cycle this process cannot have reached: not the supervisor's
             if cycle >= self._down_at:
                 self._down_at = cycle
                 self.down = frozenset(nodes)
@@ -282,6 +288,8 @@ class LiveNodes:
         process's node in the partition without ``others`` (a node only hears its neighbours,
         so its silence counts only from the cycle it became one: a node that never borders it
         is taken as dead on its token alone, since nothing of it can come to this node)."""
+        with self._lock:
+            self._now = max(self._now, cycle)
         while True:
             try:
                 ev = self.sink.get_nowait()

@@ -51,7 +51,7 @@ from netguide.runtime.faults import (
     unfaulted,
 )
 from netguide.runtime.keys import Keys, KeySchemeError, parse_key, proc_name
-from netguide.runtime.screen import ScreenedQueue, robot_check
+from netguide.runtime.screen import ScreenedCall, ScreenedQueue, robot_check
 from netguide.runtime.transport import Delivery, Transport
 from netguide.runtime.wire.messages import (
     QUERY_WINDOW,
@@ -108,6 +108,8 @@ class RobotShell:
         #: actions, pings and control, screened and bounded (docs/runtime.md, "Security")
         check = robot_check(robot, bounds if bounds is not None else world_bounds(world))
         self.q = ScreenedQueue(check, per_sender=QUEUED_PER_SENDER)
+        #: the death certificates (``ctl/down``), taken at once, never queued
+        self.certificates = ScreenedCall(check, self.on_down)
         self._pings: set[int] = set()
         #: the cycle being executed (its report sent), and the last one finished
         self.current = -1
@@ -177,13 +179,13 @@ class RobotShell:
         t.subscribe(k.ctl("stop"), self.q)
         t.subscribe(k.ctl("start"), self.q)
         t.subscribe(k.ctl("query"), self.q)
-        t.subscribe(k.ctl("down"), self.q)
         self.live = LiveNodes(
             t.subscribe_liveliness(k.alive_expr("node")),
             me=self.name,
             flaps=flaps_of(self.faults),
             certified=True,
         )
+        t.subscribe(k.ctl("down"), self.certificates)
         self._listen()
         t.declare_publisher(k.state(self.robot))
         t.declare_publisher(k.metrics(self.name))
@@ -198,7 +200,11 @@ class RobotShell:
         """The running totals the orchestrator adds up (``Ack.account``)."""
         out = fault_account(self.t)
         drops = dict(self.t.stats.snapshot()["dropped"])
-        for c, n in [*self.dropped.items(), *self.q.rejected_snapshot().items()]:
+        for c, n in [
+            *self.dropped.items(),
+            *self.q.rejected_snapshot().items(),
+            *self.certificates.rejected_snapshot().items(),
+        ]:
             drops[c] = drops.get(c, 0) + n
         out.update({f"dropped.{c}": n for c, n in drops.items() if n})
         if self.state.faulted:
@@ -410,10 +416,10 @@ class RobotShell:
         out = convert.confirm_wire(conf, self.make, msg.cycle)
         self._publish(self.keys.confirm(self.reported_to, self.robot), out)
 
-    def on_down(self, msg: Down) -> None:
+    def on_down(self, msg: Any) -> None:
         """The orchestrator's certificate of the nodes it stopped (navigate.md "Death
-        certificates"): without it no node counts as dead here."""
-        if self.live is not None:
+        certificates"; from the transport's thread): without it no node counts as dead."""
+        if self.live is not None and isinstance(msg, Down):
             self.live.certify(msg.nodes, msg.cycle)
 
     def serve(self) -> None:
@@ -430,8 +436,6 @@ class RobotShell:
                 self.on_action(msg, realtime=False, key=d.key)
             elif isinstance(msg, Query):
                 self.on_query(msg, realtime=False)
-            elif isinstance(msg, Down):
-                self.on_down(msg)
             elif isinstance(msg, Start) and msg.epoch is not None and msg.period_ms:
                 self._answer_start(msg)
                 self._realtime(msg.epoch, msg.period_ms / 1000.0, msg.cycle)
@@ -461,8 +465,6 @@ class RobotShell:
                 self.on_action(msg, realtime=True, key=d.key)
             elif isinstance(msg, Query):
                 self.on_query(msg, realtime=True)
-            elif isinstance(msg, Down):
-                self.on_down(msg)
             elif isinstance(msg, Start):  # a repeated start: its answer was lost
                 self._answer_start(msg)
 

@@ -22,6 +22,7 @@ import queue
 import threading
 from collections import Counter
 from collections.abc import Callable, Collection, Sequence
+from typing import Any
 
 from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.keys import KeySchemeError, parse_key, proc_name
@@ -86,6 +87,22 @@ class ScreenedQueue(queue.Queue[Delivery]):
     def rejected_snapshot(self) -> dict[str, int]:
         with self._count_lock:
             return dict(self.rejected)
+
+
+class ScreenedCall(ScreenedQueue):
+    """A sink that keeps nothing: each delivery its ``check`` accepts goes to ``call`` at once,
+    from the transport's thread (for a message whose newest copy is all that counts, such as
+    ``ctl/down``: nothing piles up while the process is stopped)."""
+
+    def __init__(self, check: Check, call: Callable[[Any], None]) -> None:
+        super().__init__(check)
+        self.call = call
+
+    def put(self, item: Delivery, block: bool = True, timeout: float | None = None) -> None:
+        with self._count_lock:
+            if self._refuse(item) is not None:
+                return
+        self.call(item.msg)
 
 
 def _bounded(bounds: Bounds | None, d: Delivery) -> str | None:

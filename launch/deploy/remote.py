@@ -252,6 +252,13 @@ class Spread(FaultSignals):
         with self._lock:
             return self._codes.get(name)
 
+    def stopped(self, name: str) -> bool:
+        """A child on this host: whether it is seen stopped; on another host the stop cannot
+        be confirmed (the signal request may be lost with the link), so ``False``."""
+        if self.host_of(name) is None:
+            return self.local.stopped(name)
+        return False
+
     def signal(self, name: str, sig: int, *, expected: bool = True) -> bool:
         host = self.host_of(name)
         if host is None:

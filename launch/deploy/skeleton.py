@@ -277,13 +277,26 @@ class MissionDeployment(ABC):
                 sup.kill(target)
                 if sup.wait_exit(target, STOP_TIMEOUT_S) is None:
                     self.fail(f"{target} did not exit after SIGKILL (fault at cycle {cycle})")
+                self.stopped(target, cycle)
                 self.on_killed(target, cycle)
             elif action == "pause":
-                sup.pause(target)
+                if sup.pause(target) and sup.stopped(target):
+                    self.stopped(target, cycle)
             elif action == "resume":
+                self.starting(target, cycle)
                 sup.resume(target)
             elif action == "restart":
+                self.starting(target, cycle)
                 self.restart(target, cycle)
+
+    def stopped(self, target: str, cycle: int) -> None:
+        """``target`` is stopped for sure (seen to exit, or seen in the stopped state): the
+        missions that certify deaths hear of it here (navigate.md "Death certificates")."""
+        return
+
+    def starting(self, target: str, cycle: int) -> None:
+        """``target`` is about to run again (resumed, restarted): called before it does."""
+        return
 
     def exited_early(self, event: ExitEvent) -> None:
         """Fail the start-up on ``event``, with the cause its child's log ends with."""

@@ -35,6 +35,7 @@ import threading
 import time
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from netguide.launch.deploy.forkserver import BLAS_ENV, recv_frame, send_frame
@@ -118,6 +119,11 @@ class FaultSignals:
 
     def resume(self, name: str) -> bool:
         return self.signal(name, signal.SIGCONT)
+
+    def stopped(self, name: str) -> bool:
+        """Whether child ``name`` is seen stopped (SIGSTOP took effect); ``False`` when that
+        cannot be told (navigate.md "Death certificates": only a confirmed stop certifies)."""
+        return False
 
 
 class Supervisor(FaultSignals):
@@ -331,6 +337,27 @@ class Supervisor(FaultSignals):
             log.debug("signal %s to %s: %s", sig, name, err)
             return False
         return True
+
+    def stopped(self, name: str, timeout: float = 1.0) -> bool:
+        """Whether child ``name`` is in the stopped state (``T`` in ``/proc/<pid>/stat``),
+        polled for up to ``timeout`` seconds: a SIGSTOP takes effect within microseconds, so
+        this confirms the pause it followed."""
+        with self._lock:
+            child = self._children.get(name)
+            if child is None or child.returncode is not None:
+                return False
+            pid = child.pid
+        end = time.monotonic() + timeout
+        while True:
+            try:
+                stat = Path(f"/proc/{pid}/stat").read_text()
+            except OSError:
+                return False
+            if stat[stat.rfind(")") + 2 :].startswith(("T", "t")):
+                return True
+            if time.monotonic() >= end:
+                return False
+            time.sleep(0.005)
 
     def wait_exit(self, name: str, timeout: float) -> int | None:
         """Wait until child ``name`` has exited; its return code, or ``None`` on timeout."""

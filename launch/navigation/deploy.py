@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -241,33 +241,30 @@ class Deployment(MissionDeployment):
     # -- faults ----------------------------------------------------------------------------
 
     def process_faults(self, cycle: int) -> None:
-        actions = process_actions(self.faults, cycle)
-        for what, target in actions:
+        for what, target in process_actions(self.faults, cycle):
             self.outages.fault(what, target, cycle)
         super().process_faults(cycle)
-        self._certify(cycle, actions)
+        if self.down is not None:  # every cycle from the first stop on: a lost one is replaced
+            self._send_down(cycle)
 
-    def _certify(self, cycle: int, actions: Sequence[tuple[str, str]]) -> None:
-        """The death certificates (navigate.md "Death certificates"): a node killed and seen
-        to exit, or paused, is down until it is resumed or restarted; the whole set goes to
-        every process on ``ctl/down`` in every cycle from the first stop on (a lost one is
-        sent again the next cycle)."""
-        sup = self.sup
-        running = sup.running() if sup is not None else {}
-        for what, target in actions:
-            if not target.startswith("node/"):
-                continue
-            n = int(target.split("/")[1])
-            down = self.down if self.down is not None else set()
-            if what == "kill" and target not in running or what == "pause" and target in running:
-                down.add(n)
-            elif what in ("resume", "restart"):
-                down.discard(n)
-            if down or self.down is not None:
-                self.down = down
-        if self.down is not None:
-            msg = self.make(Down, cycle=cycle, phase="ctl", nodes=sorted(self.down))
-            self.orch.publish(self.keys.ctl("down"), msg)
+    def stopped(self, target: str, cycle: int) -> None:
+        """A node killed and seen to exit, or seen paused, is certified down until it is
+        resumed or restarted (navigate.md "Death certificates")."""
+        role, _, ident = target.partition("/")
+        if role == "node":
+            self.down = (self.down or set()) | {int(ident)}
+            self._send_down(cycle)
+
+    def starting(self, target: str, cycle: int) -> None:
+        """The certificate is withdrawn before the node runs again."""
+        role, _, ident = target.partition("/")
+        if role == "node" and self.down is not None and int(ident) in self.down:
+            self.down = self.down - {int(ident)}
+            self._send_down(cycle)
+
+    def _send_down(self, cycle: int) -> None:
+        msg = self.make(Down, cycle=cycle, phase="ctl", nodes=sorted(self.down or ()))
+        self.orch.publish(self.keys.ctl("down"), msg)
 
     def on_killed(self, target: str, cycle: int) -> None:
         if target.startswith("node/"):

@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import queue
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from netguide.launch.config.model import load_config
+from netguide.launch.deploy.skeleton import MissionDeployment
 from netguide.launch.navigation.simulate import (
     build_network,
     monitor_collisions,
@@ -41,6 +43,9 @@ def test_a_gone_silent_node_is_dead_only_once_certified(certified: bool) -> None
     live.take(late)
     assert live.dead == (frozenset() if certified else frozenset({2}))
     live.certify([2], late)
+    live.take(late + 1)
+    assert live.dead == frozenset({2})
+    live.certify([], late + 9)  # dated past any cycle this process reached: forged
     live.take(late + 1)
     assert live.dead == frozenset({2})
     live.certify([], late - 1)  # an older word changes nothing
@@ -107,3 +112,96 @@ def test_a_real_partition_collides_without_the_certificates_only(
         assert check.ok, check.describe()
     else:
         assert check.collisions > 0  # the certificates are what holds it
+
+
+class _Sup:
+    """A supervisor that only records: ``confirm``: whether a pause is seen to take."""
+
+    def __init__(self, names: list[str], confirm: bool = True) -> None:
+        self.live = set(names)
+        self.confirm = confirm
+        self.log: list[tuple[str, str]] = []
+
+    def running(self) -> dict[str, int]:
+        return {n: 1 for n in self.live}
+
+    def kill(self, name: str) -> bool:
+        self.log.append(("kill", name))
+        self.live.discard(name)
+        return True
+
+    def wait_exit(self, name: str, timeout: float) -> int:
+        return -9
+
+    def pause(self, name: str) -> bool:
+        self.log.append(("pause", name))
+        return True
+
+    def stopped(self, name: str) -> bool:
+        return self.confirm
+
+    def resume(self, name: str) -> bool:
+        self.log.append(("resume", name))
+        return True
+
+
+class _Orch:
+    def __init__(self) -> None:
+        self.sent: list[tuple[int, list[int]]] = []
+
+    def publish(self, key: str, msg: Down) -> None:
+        assert key.endswith("/ctl/down")
+        self.sent.append((msg.cycle, list(msg.nodes)))
+
+
+def _deployment(faults: list[dict[str, object]], sup: _Sup) -> tuple[Any, _Orch]:
+    from netguide.launch.navigation.deploy import Deployment
+    from netguide.launch.navigation.nodefaults import OutageLog
+    from netguide.runtime.faults import parse_faults
+
+    dep: Any = object.__new__(Deployment)  # the fault handling alone, no processes
+    MissionDeployment.__init__(dep, parse_faults(faults), Path("."), Path("."))
+    dep.outages, dep.down, dep.sup, dep.orch = OutageLog(), None, sup, _Orch()
+    dep.restarted = []
+    dep.restart = lambda target, cycle: (sup.live.add(target), dep.restarted.append(cycle))
+    dep.children = {"node/1": None}
+    return dep, dep.orch
+
+
+def test_the_orchestrator_certifies_only_confirmed_stops_and_withdraws_before_a_return() -> None:
+    sup = _Sup(["node/0", "node/1"])
+    dep, orch = _deployment(
+        [
+            {"kind": "pause", "target": "node/1", "cycles": [2, 3]},
+            {"kind": "kill", "target": "node/1", "cycle": 6},
+            {"kind": "restart", "target": "node/1", "cycle": 8},
+        ],
+        sup,
+    )
+    for c in range(10):
+        dep.process_faults(c)
+    assert (2, [1]) in orch.sent and (3, [1]) in orch.sent
+    resumed = orch.sent.index((4, []))  # withdrawn in cycle 4, before the SIGCONT
+    assert orch.sent[resumed - 1] == (3, [1])
+    assert (6, [1]) in orch.sent and (7, [1]) in orch.sent
+    assert (8, []) in orch.sent and dep.restarted == [8]
+    assert orch.sent[-1] == (9, [])  # sent every cycle from the first stop on
+
+
+def test_an_unconfirmed_pause_and_a_resume_after_a_kill_certify_nothing_wrong() -> None:
+    sup = _Sup(["node/0", "node/1"], confirm=False)
+    dep, orch = _deployment([{"kind": "pause", "target": "node/1", "cycles": [1, 2]}], sup)
+    for c in range(4):
+        dep.process_faults(c)
+    assert orch.sent == []  # the stop was not seen: no certificate
+    sup = _Sup(["node/0", "node/1"])
+    dep, orch = _deployment(
+        [
+            {"kind": "pause", "target": "node/1", "cycles": [2, 6]},
+            {"kind": "kill", "target": "node/1", "cycle": 4},
+        ],
+        sup,
+    )
+    for c in range(9):
+        dep.process_faults(c)
+    assert orch.sent[-1] == (8, [1])  # the resume of a dead node does not bring it back
