@@ -222,7 +222,8 @@ class LiveNodes:
 
     ``certified``: a death needs, on top, the supervisor's certificate (:meth:`certify`, the
     orchestrator's ``ctl/down``): the node's process was stopped for sure, killed and seen to
-    exit or paused. No detector that only watches can tell a network partition that cuts the
+    exit or paused. Its withdrawal (resumed, restarted) makes no dead node alive by itself:
+    that takes its token or a message, as before, when it can answer again. No detector that only watches can tell a network partition that cuts the
     tokens and the messages from a death; the supervisor does not watch, it stopped the
     process. So a live node is never taken for dead, and no two nodes grant moves on one
     vertex (navigate.md "Death certificates"). The partition to plan or report on is
@@ -310,9 +311,11 @@ class LiveNodes:
             if f.hides(self.me, cycle):
                 gone.add(f.node)
                 self._flapped_at.add((f.node, cycle))
-        if self.certified:
+        if self.certified:  # a new death needs the certificate; a withdrawal alone is no
+            # return (the node may not answer yet): a dead node stays dead until a token or a
+            # message of it comes
             with self._lock:
-                gone &= self.down
+                gone = {n for n in gone if n in self.down or n in self.dead}
         if self.evidence:
             gone = self._silent(gone, cycle, adjacent)
         dead = frozenset(gone)

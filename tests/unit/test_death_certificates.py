@@ -51,9 +51,15 @@ def test_a_gone_silent_node_is_dead_only_once_certified(certified: bool) -> None
     live.certify([], late - 1)  # an older word changes nothing
     live.take(late + 2)
     assert live.dead == frozenset({2})
-    live.certify([], late + 2)  # resumed or restarted: no longer down
+    live.certify([], late + 2)  # resumed or restarted: no longer down, but not answering yet
     live.take(late + 3)
-    assert live.dead == (frozenset() if certified else frozenset({2}))
+    assert live.dead == frozenset({2})
+    live.heard(2, late + 3)  # it answers: alive
+    live.take(late + 4)
+    assert live.dead == frozenset()
+    sink.put(LivelinessEvent(f"@ng/{RUN}/alive/node/1", False))
+    live.take(late + 9)  # silent and its token gone, but not certified
+    assert (1 in live.dead) is not certified
 
 
 def test_a_certificate_is_taken_from_the_orchestrator_only_and_within_bounds() -> None:
