@@ -94,6 +94,13 @@ class ReportDesk:
 
         for d in pending:
             take(d)
+        while True:  # whatever came already, expected or not: a robot this node did not
+            # expect (a restart that remembers nobody, a robot handed back) is seen, and its
+            # reports do not pile up until the queue refuses them
+            try:
+                take(self.queue.get_nowait())
+            except queue.Empty:
+                break
 
         def complete() -> bool:
             return self.expect is not None and self.expect <= got.keys()

@@ -279,6 +279,8 @@ class NodeShell(Accounting):
         self.reports.predict(reports, verdicts, let_in, acted, leaves_at_goal=leaves_at_goal)
         if self.reports.expect is not None:  # and those it did not hear from, but may hold
             self.reports.expect |= p.mem.unheard()
+        if p.mem.dark:  # who stands on a dark vertex is what it waits to learn: the deadline
+            self.reports.expect = None
         timer.close()
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
 
