@@ -283,6 +283,15 @@ class LiveNodes:
                 self._down_at = cycle
                 self.down = frozenset(nodes)
 
+    def current(self, node: int, cycle: int) -> bool:
+        """Whether this process holds, for ``cycle`` itself, the supervisor's word that
+        ``node`` is down (always, without certificates): only then may it grant moves on the
+        vertices it adopted from ``node`` in that cycle (navigate.md "Death certificates")."""
+        if not self.certified:
+            return True
+        with self._lock:
+            return node in self.down and self._down_at >= cycle
+
     def take(self, cycle: int, adjacent: Adjacency | None = None) -> bool:
         """Take the liveliness changes that came, and the nodes dead for planning ``cycle``;
         whether the dead set changed. ``adjacent(n, others)``: whether node ``n`` borders this

@@ -53,6 +53,10 @@ class Occupancy:
     let_in: dict[int, set[int]] = field(default_factory=dict)
     #: vertices adopted from a dead node (or all, after a restart) not yet accounted for
     dark: set[int] = field(default_factory=set)
+    #: vertices adopted from a dead node whose death certificate this node does not hold for
+    #: the current cycle: blocked for the cycle (navigate.md "Death certificates"; set by the
+    #: process shell before the check)
+    fenced: set[int] = field(default_factory=set)
     #: robots that must be seen in one cycle before the dark vertices clear
     suspects: set[int] = field(default_factory=set)
     #: neighbours whose info (which names the robots they handed over) has not come since
@@ -220,7 +224,7 @@ class Occupancy:
     def blocked(self) -> set[int]:
         """The node's vertices where a robot not heard from this cycle may stand."""
         held = {v for rid, vs in self.may.items() if rid not in self.fresh for v in vs}
-        return held | self.dark
+        return held | self.dark | self.fenced
 
     def grant(self, robot: int, vertex: int, goal: int | None = None) -> None:
         """This node let ``robot`` into ``vertex``, one of its own, this cycle (``goal``: the

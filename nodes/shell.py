@@ -261,6 +261,7 @@ class NodeShell(Accounting):
         # skew), even when this node had nothing to coordinate: its selections are waited for
         # a phase deadline past that, not from now (runtime.md "Cycles and deadlines")
         sels = self._collect(cyc, cycle, "select", end, after=opt_at)
+        p.mem.fenced = self._fenced(cycle)
         verdicts = p.on_selections(sels)
         self._send("check", verdicts, cycle)
         lap("check")
@@ -283,6 +284,21 @@ class NodeShell(Accounting):
             self.reports.expect = None
         timer.close()
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
+
+    def _fenced(self, cycle: int) -> set[int]:
+        """The vertices this node adopted from dead nodes whose death certificate it does not
+        hold for ``cycle`` (``ctl/down`` of this cycle naming them): blocked this cycle. A
+        node that came back (resumed, restarted) is withdrawn before it runs, so an adopter
+        that missed the withdrawal grants nothing on its region either (navigate.md "Death
+        certificates")."""
+        if not self.planned_dead or self.live is None:
+            return set()
+        base = self.parts.base.owner
+        return {
+            v
+            for v in self.own
+            if int(base[v]) != self.node and not self.live.current(int(base[v]), cycle)
+        }
 
     def _heard(self, node: int, cycle: int) -> None:
         """A message of ``node`` reached the inbox (a Zenoh thread): it is alive (a cycle past

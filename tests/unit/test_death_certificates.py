@@ -62,6 +62,22 @@ def test_a_gone_silent_node_is_dead_only_once_certified(certified: bool) -> None
     assert (1 in live.dead) is not certified
 
 
+def test_an_adopter_may_grant_on_a_dead_nodes_vertices_only_with_that_cycles_certificate() -> None:
+    from netguide.nodes.failsafe import Occupancy
+
+    live, _ = _live(True)
+    live.take(9)
+    live.certify([2], 9)
+    assert live.current(2, 9) and not live.current(1, 9)
+    assert not live.current(2, 10)  # the word of cycle 10 has not come (lost, or withdrawn)
+    live.certify([], 10)
+    assert not live.current(2, 10)
+    assert _live(False)[0].current(2, 10)  # without certificates nothing is fenced
+    mem = Occupancy(frozenset({1, 2, 3}))
+    mem.fenced = {3}
+    assert mem.blocked() == {3}
+
+
 def test_a_certificate_is_taken_from_the_orchestrator_only_and_within_bounds() -> None:
     got: list[Down] = []
     bounds = Bounds(vertices=10, robots=4, nodes=3, max_cycle=100, max_rounds=10)
