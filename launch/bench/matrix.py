@@ -119,45 +119,45 @@ def _partition(dep: Deployment) -> Faults:
     if dep.mission == "fence-patrol":
         half = list(dep.robots[:1])
         return [{"kind": "partition", "groups": [half, list(dep.robots[1:])], "cycles": [1, 2]}]
-    names = [f"node/{n}" for n in range(dep.nodes)]
-    groups = [names[: dep.nodes // 2], names[dep.nodes // 2 :]]
-    return [{"kind": "partition", "groups": groups, "cycles": _window(dep, 20)}]
+    return [{"kind": "partition", "groups": _halves(dep), "cycles": _window(dep, 20)}]
 
 
 def _mid(dep: Deployment) -> str:
     return f"node/{dep.nodes // 2}"
 
 
+def _halves(dep: Deployment) -> list[list[str]]:
+    """The nodes in two halves, by id, as process names."""
+    names = [f"node/{n}" for n in range(dep.nodes)]
+    return [names[: dep.nodes // 2], names[dep.nodes // 2 :]]
+
+
+def _flaps_between(halves: list[list[str]], window: list[int]) -> list[dict[str, Any]]:
+    """Each half missing the other's liveliness tokens for ``window``."""
+    return [
+        {"kind": "flap", "target": n, "observers": halves[other], "cycles": window}
+        for mine, other in ((0, 1), (1, 0))
+        for n in halves[mine]
+    ]
+
+
 def _split_flap(dep: Deployment) -> Faults:
     """The nodes in two halves missing each other's liveliness tokens for 5 cycles, with 5 %
     loss on every link beside it (as across two hosts whose routers lose their link while
     messages still find a way: navigate.md "Liveliness flaps")."""
-    halves = [list(range(dep.nodes // 2)), list(range(dep.nodes // 2, dep.nodes))]
-    out: list[dict[str, Any]] = [{"kind": "drop", "links": "*", "probability": 0.05}]
-    for mine, other in ((0, 1), (1, 0)):
-        seen_by = [f"node/{n}" for n in halves[other]]
-        for n in halves[mine]:
-            out.append(
-                {"kind": "flap", "target": f"node/{n}", "observers": seen_by,
-                 "cycles": _window(dep, 5)}
-            )  # fmt: skip
-    return out
+    drop = {"kind": "drop", "links": "*", "probability": 0.05}
+    return [drop, *_flaps_between(_halves(dep), _window(dep, 5))]
 
 
 def _split(dep: Deployment) -> Faults:
     """A real split for 5 cycles: the two halves' messages cut (a partition) and each half
     missing the other's tokens, as across two hosts whose routers lose their link for a few
     seconds (navigate.md "Death certificates": nobody is taken for dead, the robots wait)."""
-    halves = [list(range(dep.nodes // 2)), list(range(dep.nodes // 2, dep.nodes))]
-    groups = [[f"node/{n}" for n in h] for h in halves]
-    out: list[dict[str, Any]] = [{"kind": "partition", "groups": groups, "cycles": _window(dep, 5)}]
-    for mine, other in ((0, 1), (1, 0)):
-        for n in halves[mine]:
-            out.append(
-                {"kind": "flap", "target": f"node/{n}", "observers": groups[other],
-                 "cycles": _window(dep, 5)}
-            )  # fmt: skip
-    return out
+    halves, window = _halves(dep), _window(dep, 5)
+    return [
+        {"kind": "partition", "groups": halves, "cycles": window},
+        *_flaps_between(halves, window),
+    ]
 
 
 def _robot_kill(dep: Deployment) -> Faults:
