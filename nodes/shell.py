@@ -33,9 +33,10 @@ from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
 from netguide.runtime.faults import child_transport, flaps_of, parse_faults, unfaulted
 from netguide.runtime.keys import Keys, proc_name, token_of
-from netguide.runtime.screen import ScreenedQueue, ctl_check, inbox_check
+from netguide.runtime.screen import ScreenedCall, ScreenedQueue, ctl_check, inbox_check
 from netguide.runtime.transport import LivelinessEvent, Transport
 from netguide.runtime.wire.messages import (
+    Down,
     Heartbeat,
     MaxPlus,
     MessageFactory,
@@ -133,13 +134,10 @@ class NodeShell(Accounting):
             flaps=self.flaps,
             certified=True,
         )
-        live = self.live
-        self.ctl = t.subscribe(
-            k.ctl_expr(),
-            ScreenedQueue(
-                ctl_check(self.bounds, self.horizon, lambda m: live.certify(m.nodes, m.cycle))
-            ),
-        )
+        self.ctl = t.subscribe(k.ctl_expr(), ScreenedQueue(ctl_check(self.bounds, self.horizon)))
+        #: the death certificates (``ctl/down``), taken at once from the transport's thread
+        self.certificates = ScreenedCall(ctl_check(self.bounds), self._on_down)
+        t.subscribe(k.ctl("down"), self.certificates)
         t.subscribe_liveliness(k.alive_expr("robot"), self.robots_alive, history=False)
         t.declare_publisher(k.ping(self.node))
         t.declare_publisher(k.metrics(self.name))
@@ -284,6 +282,12 @@ class NodeShell(Accounting):
             self.reports.expect = None
         timer.close()
         self._publish_metrics(cycle, cyc, sent0, clock.now() - t0)
+
+    def _on_down(self, msg: Any) -> None:
+        """The orchestrator's certificate of the nodes it stopped (navigate.md "Death
+        certificates"): without it no node counts as dead here."""
+        if self.live is not None and isinstance(msg, Down):
+            self.live.certify(msg.nodes, msg.cycle)
 
     def _fenced(self, cycle: int) -> set[int]:
         """The vertices this node adopted from dead nodes whose death certificate it does not

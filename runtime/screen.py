@@ -27,7 +27,7 @@ from typing import Any
 from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.keys import KeySchemeError, parse_key, proc_name
 from netguide.runtime.transport import Delivery
-from netguide.runtime.wire.messages import Action, Confirm, Down, Report, Tick
+from netguide.runtime.wire.messages import Action, Confirm, Report, Tick
 
 #: the one process that writes ``ctl/**``
 ORCHESTRATOR = "orchestrator/0"
@@ -176,14 +176,9 @@ def report_check(node: int | str, bounds: Bounds | None = None) -> Check:
     return _from_robot(node, "report", Report, bounds)
 
 
-def ctl_check(
-    bounds: Bounds | None = None,
-    horizon: Horizon | None = None,
-    down: Callable[[Down], None] | None = None,
-) -> Check:
+def ctl_check(bounds: Bounds | None = None, horizon: Horizon | None = None) -> Check:
     """Accept on ``ctl/**`` only the orchestrator's messages within ``bounds`` (a tick of a
-    cycle past the run's last is ``bound_cycle``); an accepted tick advances ``horizon``, an
-    accepted ``down`` goes to ``down`` at once (from the transport's thread)."""
+    cycle past the run's last is ``bound_cycle``); an accepted tick advances ``horizon``."""
 
     def check(d: Delivery) -> str | None:
         if d.msg.src != ORCHESTRATOR:
@@ -191,8 +186,6 @@ def ctl_check(
         cause = _bounded(bounds, d)
         if cause is None and horizon is not None and isinstance(d.msg, Tick):
             horizon.advance(d.msg.cycle)
-        if cause is None and down is not None and isinstance(d.msg, Down):
-            down(d.msg)
         return cause
 
     return check

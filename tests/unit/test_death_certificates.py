@@ -20,7 +20,7 @@ from netguide.launch.navigation.simulate import (
 from netguide.launch.scenarios import build_problem
 from netguide.nodes.failover import HEARTBEAT_BOUND, LiveNodes
 from netguide.runtime.bounds import Bounds
-from netguide.runtime.screen import ScreenedQueue, ctl_check
+from netguide.runtime.screen import ScreenedCall, ctl_check
 from netguide.runtime.transport import Delivery, LivelinessEvent
 from netguide.runtime.wire.messages import Down, MessageFactory
 
@@ -81,7 +81,7 @@ def test_an_adopter_may_grant_on_a_dead_nodes_vertices_only_with_that_cycles_cer
 def test_a_certificate_is_taken_from_the_orchestrator_only_and_within_bounds() -> None:
     got: list[Down] = []
     bounds = Bounds(vertices=10, robots=4, nodes=3, max_cycle=100, max_rounds=10)
-    q = ScreenedQueue(ctl_check(bounds, None, got.append))
+    q = ScreenedCall(ctl_check(bounds), got.append)
     key = f"ng/{RUN}/ctl/down"
     orch = MessageFactory(RUN, "orchestrator/0")
     forger = MessageFactory(RUN, "node/1")
