@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from netguide.launch.config.model import Config, load_config
-from netguide.launch.navigation.simulate import NavResult, build_network, simulate_navigation
+from netguide.launch.navigation.simulate import (
+    NavResult,
+    build_network,
+    monitor_collisions,
+    simulate_navigation,
+)
 from netguide.launch.scenarios import Problem, build_problem
-from netguide.launch.validate import validate_plan
+from netguide.launch.validate import PlanCheck, validate_plan
 from netguide.nodes.network import SensorNetwork
 from netguide.nodes.roadmap import Roadmap
 
@@ -33,6 +39,18 @@ def run(cfg: Config) -> tuple[Problem, SensorNetwork, NavResult]:
     problem = build_problem(cfg)
     net = build_network(cfg, problem)
     return problem, net, simulate_navigation(cfg, problem, net, count_bytes=False)
+
+
+def simulate_text(path: Path, text: str, **switches: bool) -> tuple[Problem, NavResult, PlanCheck]:
+    """Write ``text`` to ``path``, load it as ``netguide simulate`` does and run it with the
+    engine's test-only ``switches`` (``failsafe``, ``flapsafe``, ``certified``); the
+    independent monitor's check of its frames."""
+    path.write_text(text)
+    cfg = load_config(path)
+    problem = build_problem(cfg, None)
+    net = build_network(cfg, problem)
+    res = simulate_navigation(cfg, problem, net, count_bytes=False, **switches)
+    return problem, res, monitor_collisions(problem, res.frames)[1]
 
 
 def check(problem: Problem, res: NavResult) -> None:

@@ -9,15 +9,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from helpers_nav import simulate_text
 
-from netguide.launch.config.model import load_config
 from netguide.launch.deploy.skeleton import MissionDeployment
-from netguide.launch.navigation.simulate import (
-    build_network,
-    monitor_collisions,
-    simulate_navigation,
-)
-from netguide.launch.scenarios import build_problem
 from netguide.nodes.failover import HEARTBEAT_BOUND, LiveNodes
 from netguide.runtime.bounds import Bounds
 from netguide.runtime.screen import ScreenedCall, ctl_check
@@ -121,14 +115,7 @@ faults:
 def test_a_real_partition_collides_without_the_certificates_only(
     tmp_path: Path, certified: bool
 ) -> None:
-    path = tmp_path / "partition.yaml"
-    path.write_text(PARTITION)
-    cfg = load_config(path)
-    problem = build_problem(cfg, None)
-    res = simulate_navigation(
-        cfg, problem, build_network(cfg, problem), count_bytes=False, certified=certified
-    )
-    _, check = monitor_collisions(problem, res.frames)
+    _, res, check = simulate_text(tmp_path / "partition.yaml", PARTITION, certified=certified)
     assert res.faults is not None and res.faults["faults"]["partition"] > 0
     if certified:
         assert check.ok, check.describe()

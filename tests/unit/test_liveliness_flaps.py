@@ -10,15 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers_nav import grid
+from helpers_nav import grid, simulate_text
 
-from netguide.launch.config.model import load_config
-from netguide.launch.navigation.simulate import (
-    build_network,
-    monitor_collisions,
-    simulate_navigation,
-)
-from netguide.launch.scenarios import build_problem
 from netguide.nodes.custody import RELAY_CYCLES
 from netguide.nodes.failover import HEARTBEAT_BOUND, LiveNodes, Partitions, exposed
 from netguide.nodes.failsafe import Occupancy
@@ -279,19 +272,9 @@ def test_a_split_of_the_tokens_collides_without_the_flap_rules_only(
 ) -> None:
     """The flap rules are the second line: with the death certificates on, a flap is never
     a death, so they are switched off here to let the flaps make deaths."""
-    path = tmp_path / "split.yaml"
-    path.write_text(SPLIT)
-    cfg = load_config(path)
-    problem = build_problem(cfg, None)
-    res = simulate_navigation(
-        cfg,
-        problem,
-        build_network(cfg, problem),
-        count_bytes=False,
-        flapsafe=flapsafe,
-        certified=False,
+    _, res, check = simulate_text(
+        tmp_path / "split.yaml", SPLIT, flapsafe=flapsafe, certified=False
     )
-    _, check = monitor_collisions(problem, res.frames)
     assert res.faults is not None and res.faults["faults"]["flap"] > 0
     if flapsafe:
         assert check.ok, check.describe()
@@ -309,17 +292,11 @@ def test_a_robot_that_misses_every_nodes_token_keeps_reporting_where_it_did(
         f'  - {{kind: flap, target: node/{n}, observers: ["robot/*"], cycles: [2, 9]}}'
         for n in range(4)
     )
-    path = tmp_path / "all.yaml"
-    path.write_text(
+    text = (
         "seed: 3\nroadmap: {generator: grid, width: 6, height: 6}\nsensors: {count: 4}\n"
         "robots: {count: 6, scenario: random}\nlimits: {max_cycles: 20}\n"
         "faults:\n  - {kind: drop, links: 'node/*->*', phases: [ping], probability: 0.6}\n"
         + flaps
         + "\n"
     )
-    cfg = load_config(path)
-    problem = build_problem(cfg, None)
-    res = simulate_navigation(
-        cfg, problem, build_network(cfg, problem), count_bytes=False, flapsafe=flapsafe
-    )
-    assert monitor_collisions(problem, res.frames)[1].ok
+    assert simulate_text(tmp_path / "all.yaml", text, flapsafe=flapsafe)[2].ok
