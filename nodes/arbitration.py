@@ -11,8 +11,9 @@ enters when its vertex is free and claimed by nobody.
 
 *Acceleration.* An agent that stays because the vertex ``w`` on its shortest path is occupied
 may move into ``w`` now if the agent on ``w`` is leaving it and not towards the follower's
-vertex (no swap). The owner of ``w`` grants ``w`` to the follower of highest priority. No
-chaining: the leaving agent's move is never itself an acceleration.
+vertex (no swap). The owner of ``w`` grants ``w`` to the follower of highest priority. Here
+the leaving agent's move is never itself an acceleration; the follow rounds behind confirmed
+accelerations are ``nodes/follow.py``.
 """
 
 from __future__ import annotations

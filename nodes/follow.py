@@ -8,11 +8,14 @@ The action phase becomes *action → confirm → release → follow*:
   goal) confirms it to the node that sent it (:class:`~netguide.nodes.protocol.Confirm`: from,
   to) as it carries it out;
 * the owner of a vertex ``w`` that holds the confirmation that ``w``'s robot leaves ``w`` on a
-  granted move (not an acceleration: no chaining), and not towards the follower's vertex (no
-  swap), releases ``w`` to the follower of highest priority, to the follower's node (its own
-  or a neighbour) — never when ``w`` is blocked;
+  granted move (or, from the second follow round on, on a confirmed acceleration of the round
+  before), and not towards the follower's vertex (no swap), releases ``w`` to the follower of
+  highest priority, to the follower's node (its own or a neighbour) — never when ``w`` is
+  blocked;
 * that node sends the follower, which was told to ``wait``, its second action of the cycle:
-  ``accel`` into ``w``; every other waiting robot is told to ``stay``.
+  ``accel`` into ``w``; in the last of the ``follow_rounds`` every robot still waiting is told
+  to ``stay``. A follow of an earlier round is confirmed by its robot, so the robot behind it
+  may follow in the next round: a line closes up by one robot a round.
 
 A lost confirmation, release or follow action leaves the follower where it is: safe. A
 confirmation also feeds the fail-safe memory: the confirmed robot is pinned to its target
@@ -61,7 +64,7 @@ class Follow:
         """Take one confirmation into the fail-safe memory; ``(w, to)`` when it confirms that
         an own robot leaves ``w`` on a granted move to ``to``."""
         act = self.s.actions.get(c.robot)
-        if act is None or act.kind in ("wait", "accel"):
+        if act is None or act.kind == "wait" or (act.kind == "accel" and not act.confirm):
             return None
         if act.kind == "enter":
             if c.source is None and c.target == act.target:
@@ -77,13 +80,17 @@ class Follow:
         if c.target not in (r.vertex, act.target):
             return None
         self.mem.settle(c.robot, c.target)
-        if act.kind == "move" and c.target == act.target != r.vertex:
+        if act.kind in ("move", "accel") and c.target == act.target != r.vertex:
             return r.vertex, c.target
         return None
 
     def confirmers(self) -> set[int]:
         """The robots that confirm this cycle's action: those it moves (a move, an entry) and
-        those that exit."""
+        those that exit; in a later follow round, those the last round's follow actions move
+        and that confirm them."""
+        s = self.s
+        if s.follow_round > 0:
+            return set(s.chained)
         exits = self.params.on_arrival == "exit"
         out: set[int] = set()
         for rid, act in self.s.actions.items():
@@ -120,9 +127,13 @@ class Follow:
         }
 
     def on_release(self, releases: Mapping[int, Sequence[int]]) -> dict[int, Action]:
-        """The second action of every own robot told to ``wait``: follow into the vertex a
-        neighbour (or this node) released to it, or stay."""
+        """The follow actions of this round: an own robot told to ``wait`` follows into the
+        vertex a neighbour (or this node) released to it; in the last round (``follow_rounds``)
+        every one still waiting stays. A follow before the last round is confirmed by its robot
+        (``Action.confirm``), so that the robot behind it may follow in the next round."""
         s = self.s
+        s.follow_round += 1
+        last = s.follow_round >= self.params.follow_rounds
         for src, lst in sorted(releases.items()):
             if src not in self.neighbours:
                 continue
@@ -141,8 +152,12 @@ class Follow:
         for rid in sorted(s.waiting):
             w = s.released.get(rid)
             if w is None:
-                out[rid] = Action(rid, None, "stay")
-            else:
+                if last:
+                    out[rid] = Action(rid, None, "stay")
+            elif s.actions.get(rid, Action(rid, None)).kind != "accel":
                 self.mem.admit(rid, w, self._goal(rid))
-                out[rid] = Action(rid, w, "accel")
+                out[rid] = Action(rid, w, "accel", confirm=not last)
+        for rid, act in out.items():
+            s.actions[rid] = act
+        s.chained = {rid for rid, act in out.items() if act.confirm}
         return out

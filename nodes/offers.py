@@ -54,6 +54,8 @@ class CycleState:
     actions: dict[int, Action] = field(default_factory=dict)  # own robot -> its action
     waiting: set[int] = field(default_factory=set)  # own robots told to wait for a follow
     released: dict[int, int] = field(default_factory=dict)  # own robot -> vertex released to it
+    follow_round: int = 0  # the follow rounds done this cycle
+    chained: set[int] = field(default_factory=set)  # own robots the last follow round moved
     # robot -> (neighbour, sighting) relayed to this node this cycle, off its vertices: passed on
     forward: dict[int, tuple[int, Report]] = field(default_factory=dict)
     stats: NodeCycleStats = field(default_factory=NodeCycleStats)

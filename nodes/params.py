@@ -119,12 +119,33 @@ class PlannerParams:
         ge=0.0,
     )
     acceleration: bool = knob(True)
+    select_rounds: int = knob(
+        4,
+        "selection rounds per cycle: in each round before the last the nodes exchange their "
+        "robots' selections and a robot pushed in it gives way in the next, so a chain of "
+        "pushes grows by one robot a round instead of one a cycle (1: one round)",
+        ge=1,
+        le=8,
+    )
+    follow_rounds: int = knob(
+        4,
+        "rounds of confirm, release and follow per cycle: in round k a robot follows into the "
+        "vertex of one that confirmed leaving it in round k - 1, so a line of up to this many "
+        "robots closes up behind a granted move in one cycle (1: only the robot right behind)",
+        ge=1,
+        le=8,
+    )
     progress_after: int | None = knob(
-        10,
+        8,
         "the progress rule: a robot whose lag (cycles it was away from its goal beyond its "
         "distance to it) reaches this many cycles only moves closer to its goal or pushes the "
         "robot in its way aside, ranked by how long it has been away (null: off)",
         ge=1,
+    )
+    progress_aside: bool = knob(
+        True,
+        "progress mode: a robot with no closer move and no push left steps to a free "
+        "successor farther from its goal instead of waiting (PIBT's next vertex)",
     )
     time_limit_s: float = knob(10.0, "coupled/prioritized baselines", gt=0)
     on_arrival: OnArrival = knob("exit", key="robots.on_arrival")

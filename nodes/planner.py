@@ -14,11 +14,13 @@ Phase order per cycle::
     on_candidates(candidates)     -> max-plus batch (iteration 1) to neighbours
     on_maxplus(batches)           -> next batch, until ``maxplus_done``   (repeated)
     select()                      -> selections to neighbours
+    on_reselect(selections)       -> the next round's selections    (select_rounds - 1 times)
     on_selections(selections)     -> verdicts to neighbours   (the collision check)
     on_verdicts(verdicts)         -> acceleration grants to neighbours
     on_grants(grants)             -> actions for own robots
     on_confirms(confirms)         -> releases to neighbours   (confirmed acceleration)
     on_release(releases)          -> follow actions for own robots told to wait
+                                     (the last two follow_rounds times)
 
 The collision check and the acceleration (steps 7-8) are :mod:`netguide.nodes.arbitration`;
 the confirmed acceleration behind a moving robot is :mod:`netguide.nodes.follow`.
@@ -323,6 +325,20 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         out = tuple(sels)
         return {n: out for n in self.neighbours}
 
+    def on_reselect(
+        self, selections: Mapping[int, Sequence[Selection]]
+    ) -> dict[int, tuple[Selection, ...]]:
+        """A selection round before the last (``select_rounds``): take the neighbours'
+        selections, record the pushes they make on this node's robots, and select again, so
+        that a pushed robot gives way in this cycle (navigate.md "Progress")."""
+        s = self.s
+        for src, lst in sorted(selections.items()):
+            for sel in lst:
+                if self._take(src, sel.robot):
+                    s.selections[sel.robot] = sel
+        self._record_pushes(fresh=True)
+        return self.select()
+
     def _take(self, src: int, robot: int) -> bool:
         """Whether ``src``, a neighbour, owns ``robot`` (what it sends about it counts)."""
         k = self.s.known.get(robot)
@@ -463,12 +479,26 @@ class NodePlanner(Offers, Follow, Custody, Progress):
 
     def _may_follow(self, sel: Selection) -> bool:
         """Whether a staying robot may be released into ``sel.follow`` this cycle: its robot
-        was selected to move, and not onto the follower's vertex (on_confirms decides)."""
+        was selected to move, and not onto the follower's vertex, or (with more than one follow
+        round) it may follow in turn a robot so selected, at most ``follow_rounds - 1`` robots
+        down the line (on_confirms decides)."""
         if not (self.failsafe and self.params.acceleration) or sel.follow is None:
             return False
-        holder = self.s.occupied.get(sel.follow)
-        hsel = None if holder is None else self.s.selections.get(holder)
-        return hsel is not None and hsel.target is not None and hsel.target != sel.vertex
+        s = self.s
+        seen = {sel.robot}
+        cur = sel
+        for _ in range(self.params.follow_rounds):
+            holder = None if cur.follow is None else s.occupied.get(cur.follow)
+            hsel = None if holder is None else s.selections.get(holder)
+            if hsel is None or hsel.robot in seen:
+                return False
+            if hsel.target is not None:
+                return hsel.target != cur.vertex
+            if hsel.follow is None or hsel.follow == cur.vertex:
+                return False
+            seen.add(hsel.robot)
+            cur = hsel
+        return False
 
     def _remember(self, actions: Mapping[int, Action]) -> None:
         """Where this node's robots may stand next cycle (navigate.md "Fail-safe under loss"):

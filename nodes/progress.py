@@ -11,7 +11,9 @@ reaches ``progress_after`` the robot is *in progress mode* until it is home:
   first: PIBT's dynamic priority), then by lower id;
 - it moves only closer to its goal: max-plus's choice if that is such a move, else the free
   successor closest to its goal; with none free it stays and asks to follow into the occupied
-  successor closest to its goal whose robot ranks below it (its ``follow``): a *push*;
+  successor closest to its goal whose robot ranks below it (its ``follow``): a *push*; with no
+  push left either it steps to the free successor closest to its goal, farther or not
+  (``progress_aside``: PIBT's next vertex);
 - the owner of a pushed robot's vertex records the push of highest rank; in the next cycle the
   pushed robot inherits that rank and must leave: max-plus's move if it has one (not back to
   its pusher), else a free successor (off the pusher's way first), else it pushes on in turn;
@@ -22,8 +24,9 @@ reaches ``progress_after`` the robot is *in progress mode* until it is home:
   failure travels back up the chain one robot per cycle.
 
 A push moves the robot in the way; the pusher follows it into the vacated vertex in the same
-cycle by the confirmed acceleration (``nodes/follow.py``), and a chain of pushes closes up one
-robot per cycle. Every move is still a claim the vertex owner arbitrates under the fail-safe
+cycle by the confirmed acceleration (``nodes/follow.py``). With ``select_rounds`` the pushes of
+a round are recorded (``fresh``) and given way to in the next round of the same cycle, so a
+chain grows by one robot a round, and with ``follow_rounds`` it closes up in that cycle too. Every move is still a claim the vertex owner arbitrates under the fail-safe
 rule: the progress rule only decides what is asked for and in which order.
 """
 
@@ -75,6 +78,9 @@ class Push:
     vertex: int
     pusher: int
     rank: Rank
+    #: made in this cycle's selection rounds (inherited as it is), not in the last cycle's
+    #: (inherited one cycle older)
+    fresh: bool = False
 
 
 def _closest(
@@ -113,7 +119,11 @@ def push_target(
 
 
 def record_pushes(
-    selections: Collection[Selection], occupants: Mapping[int, Selection], *, floor: int
+    selections: Collection[Selection],
+    occupants: Mapping[int, Selection],
+    *,
+    floor: int,
+    fresh: bool = False,
 ) -> dict[int, Push]:
     """robot -> the push of highest rank on it: a staying selection of progress mode (or of a
     rank inherited from it: ``priority[0] >= floor``) that asks to follow into the vertex of a
@@ -123,9 +133,9 @@ def record_pushes(
         if sel.target is not None or sel.follow is None or sel.priority[0] < floor:
             continue
         occ = occupants.get(sel.follow)
-        if occ is None or occ.robot in out or not occ.priority < sel.priority:
+        if occ is None or occ.robot in out or occ.priority > sel.priority:
             continue
-        out[occ.robot] = Push(sel.follow, sel.vertex, sel.priority)
+        out[occ.robot] = Push(sel.follow, sel.vertex, sel.priority, fresh)
     return out
 
 
@@ -202,8 +212,8 @@ class Progress:
         below = {  # the rank of the robot on each occupied successor
             u: self._rank_of(s.known[s.occupied[u]].report) for u in rm.succ[v] if u in s.occupied
         }
-        if push is not None:  # the pusher's rank, one cycle older (a cycle adds n to it)
-            mine = max(mine, (push.rank[0] + rm.n, push.rank[1]))
+        if push is not None:  # the pusher's rank (one cycle older: a cycle adds n to it)
+            mine = max(mine, push.rank if push.fresh else (push.rank[0] + rm.n, push.rank[1]))
             if target is not None and target != push.pusher:
                 return target, None, mine
             taken.add(push.pusher)
@@ -217,6 +227,11 @@ class Progress:
             return free, None, mine
         failed = self.pushes_failed(r)
         way = push_target(rm, v, dg, below, mine=mine, closer=True, avoid=failed)
+        if way is None and self.params.progress_aside:
+            aside = closest_free(rm, v, dg, taken, closer=False)
+            if aside is not None:  # its failures from here are forgotten: back, it tries anew
+                self.failed.pop(r.robot, None)
+                return aside, None, mine
         if way is None and failed:  # every way failed: start over (and say so upstream)
             self.failed.pop(r.robot, None)
             return None, None, mine
@@ -260,15 +275,18 @@ class Progress:
         cost[goal] = dg[goal] + 4 * rm.n
         return cost
 
-    def _record_pushes(self) -> None:
-        """After the selections: the pushes on this node's robots, for the next cycle."""
+    def _record_pushes(self, *, fresh: bool = False) -> None:
+        """After the selections: the pushes on this node's robots, for the next cycle (for the
+        next selection round of this cycle: ``fresh``)."""
         s = self.s
         occupants = {
             v: s.selections[rid]
             for v, rid in s.occupied.items()
             if v in self.own_vertices and rid in s.selections
         }
-        self.pushes = record_pushes(list(s.selections.values()), occupants, floor=self.roadmap.n)
+        self.pushes = record_pushes(
+            list(s.selections.values()), occupants, floor=self.roadmap.n, fresh=fresh
+        )
         own = {rid: sel for rid, sel in s.selections.items() if s.known[rid].owner == self.node}
         last = [x for rid, x in self.last_own.items() if rid in own and x.vertex == own[rid].vertex]
         tried = [*last, *own.values()]

@@ -202,6 +202,9 @@ class Action:
     robot: RobotId
     target: Vertex | None
     kind: str = "move"  # move | stay | enter | accel | wait
+    #: an ``accel`` of a follow round before the last: the robot confirms it, so that a robot
+    #: behind it may follow in the next round (navigate.md "Confirmed acceleration")
+    confirm: bool = False
 
 
 @dataclass(frozen=True)

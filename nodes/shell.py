@@ -95,7 +95,8 @@ class NodeShell(Accounting):
         # what a message may say, and how much of it is kept (docs/runtime.md, "Security")
         self.bounds = bounds if bounds is not None else world_bounds(world)
         self.horizon = Horizon()
-        cap = 2 * (len(NODE_PHASES) + self.bounds.max_rounds) + 8
+        rounds = self.bounds.max_rounds + self.bounds.select_rounds + self.bounds.follow_rounds
+        cap = 2 * (len(NODE_PHASES) + rounds) + 8
         #: the config's liveliness flaps, applied to this node's view of the tokens
         self.flaps = flaps_of(faults)
         self.live: LiveNodes | None = None
@@ -158,7 +159,7 @@ class NodeShell(Accounting):
             if phase == "maxplus":
                 msg: Any = convert.maxplus_wire(out[dst], self.make, cycle, round_)
             else:
-                msg = convert.phase_wire(phase, out[dst], self.make, cycle)
+                msg = convert.phase_wire(phase, out[dst], self.make, cycle, round_)
             self._publish(self.keys.inbox(dst, self.node, phase), msg)
 
     def _publish(self, key: str, msg: Any) -> None:
@@ -192,9 +193,23 @@ class NodeShell(Accounting):
         end: float | None,
         *,
         after: float | None = None,
+        round_: int = 0,
     ) -> dict[int, Any]:
+        """Every neighbour's message of ``phase`` (of round ``round_`` when not 0: one of an
+        earlier round is a copy or late, and is dropped), until the phase deadline."""
         names = [proc_name("node", n) for n in self.neighbours]
-        got = self.box.collect(cycle, phase, names, self._deadline(end, after=after))
+        where = past = None
+        if round_:
+
+            def where(m: Any) -> bool:
+                return getattr(m, "round", 0) == round_
+
+            def past(m: Any) -> bool:
+                return getattr(m, "round", 0) < round_
+
+        got = self.box.collect(
+            cycle, phase, names, self._deadline(end, after=after), where=where, past=past
+        )
         if got.missed:
             cyc.misses[phase] += 1
         return self._values(cyc, phase, got.messages)
@@ -253,12 +268,20 @@ class NodeShell(Accounting):
         sets = self._collect(cyc, cycle, "candidates", end)
         self._maxplus(cyc, cycle, p.on_candidates(sets), opt_at=opt_at, end=end)
         lap("maxplus")
-        self._send("select", p.select(), cycle)
+        rounds = self.world.params.select_rounds
+        self._send("select", p.select(), cycle, 1 if rounds > 1 else 0)
         lap("select")
         # a neighbour may iterate until its budget ends (opt_at, give or take the ticks'
         # skew), even when this node had nothing to coordinate: its selections are waited for
         # a phase deadline past that, not from now (runtime.md "Cycles and deadlines")
-        sels = self._collect(cyc, cycle, "select", end, after=opt_at)
+        after: float | None = opt_at
+        for rnd in range(1, rounds):  # the selection rounds (navigate.md "Progress")
+            sels = self._collect(cyc, cycle, "select", end, after=after, round_=rnd)
+            after = None
+            self._send("select", p.on_reselect(sels), cycle, rnd + 1)
+        sels = self._collect(
+            cyc, cycle, "select", end, after=after, round_=rounds if rounds > 1 else 0
+        )
         p.mem.fenced = self._fenced(cycle)
         verdicts = p.on_selections(sels)
         self._send("check", verdicts, cycle)
@@ -386,21 +409,29 @@ class NodeShell(Accounting):
         """The confirm, release and follow phases (navigate.md "Confirmed acceleration"):
         the releases sent to neighbours and the follow actions sent to own robots."""
         p = self.planner
-        before = self.confirms.received
-        confirms, missed = self.confirms.collect(cycle, p.confirmers(), self._deadline(end))
-        cyc.reports_by["confirm"] += self.confirms.received - before
-        if missed:
-            cyc.misses["confirm"] += 1
-        lap("confirm")
-        releases = p.on_confirms(confirms)
-        self._send("release", releases, cycle)
-        lap("release")
-        follows = p.on_release(self._collect(cyc, cycle, "release", end))
-        for rid in sorted(follows):
-            msg = convert.action_wire(follows[rid], self.make, cycle, "follow")
-            self._publish(self.keys.action(rid, self.node), msg)
-        lap("follow")
-        return releases, follows
+        rounds = self.world.params.follow_rounds
+        released: dict[int, list[int]] = {n: [] for n in self.neighbours}
+        followed: dict[int, Action] = {}
+        for rnd in range(1, rounds + 1):
+            before = self.confirms.received
+            confirms, missed = self.confirms.collect(cycle, p.confirmers(), self._deadline(end))
+            cyc.reports_by["confirm"] += self.confirms.received - before
+            if missed:
+                cyc.misses["confirm"] += 1
+            lap("confirm")
+            releases = p.on_confirms(confirms)
+            tag = rnd if rounds > 1 else 0
+            self._send("release", releases, cycle, tag)
+            for n, lst in releases.items():
+                released.setdefault(n, []).extend(lst)
+            lap("release")
+            follows = p.on_release(self._collect(cyc, cycle, "release", end, round_=tag))
+            for rid in sorted(follows):
+                msg = convert.action_wire(follows[rid], self.make, cycle, "follow")
+                self._publish(self.keys.action(rid, self.node), msg)
+            followed.update(follows)
+            lap("follow")
+        return {n: tuple(lst) for n, lst in released.items()}, followed
 
     def _act(self, cycle: int, reports: list[Report], actions: Mapping[int, Action]) -> None:
         """Send every robot its action; a robot that reported and got none stays."""

@@ -178,11 +178,14 @@ def maxplus_value(msg: m.MaxPlus) -> p.MaxPlusBatch:
 # -- selection, check, accel ------------------------------------------------------------------
 
 
-def selection_wire(sels: Sequence[p.Selection], make: m.MessageFactory, cycle: int) -> m.Selection:
+def selection_wire(
+    sels: Sequence[p.Selection], make: m.MessageFactory, cycle: int, round_: int = 0
+) -> m.Selection:
     return make(
         m.Selection,
         cycle=cycle,
         phase="select",
+        round=round_,
         moves=[
             m.SelectedMove(
                 robot=int(s.robot),
@@ -223,9 +226,13 @@ def verdicts_value(msg: m.Verdicts) -> dict[int, bool]:
 
 
 def grants_wire(
-    robots: Sequence[int], make: m.MessageFactory, cycle: int, phase: str = "accel"
+    robots: Sequence[int],
+    make: m.MessageFactory,
+    cycle: int,
+    phase: str = "accel",
+    round_: int = 0,
 ) -> m.Grants:
-    return make(m.Grants, cycle=cycle, phase=phase, robots=[int(r) for r in robots])
+    return make(m.Grants, cycle=cycle, phase=phase, robots=[int(r) for r in robots], round=round_)
 
 
 def grants_value(msg: m.Grants) -> tuple[int, ...]:
@@ -239,12 +246,20 @@ def action_wire(a: p.Action, make: m.MessageFactory, cycle: int, phase: str = "a
     """The action (phase ``action``) or follow action (phase ``follow``) of one robot."""
     mode = a.kind if a.kind in ("move", "stay", "enter", "accel", "wait") else "move"
     return make(
-        m.Action, cycle=cycle, phase=phase, robot=int(a.robot), next=_opt(a.target), mode=mode
+        m.Action,
+        cycle=cycle,
+        phase=phase,
+        robot=int(a.robot),
+        next=_opt(a.target),
+        mode=mode,
+        confirm=bool(a.confirm and mode == "accel"),
     )
 
 
 def action_value(msg: m.Action) -> p.Action:
-    return p.Action(robot=msg.robot, target=msg.next, kind=msg.mode)
+    return p.Action(
+        robot=msg.robot, target=msg.next, kind=msg.mode, confirm=msg.confirm and msg.mode == "accel"
+    )
 
 
 def confirm_wire(c: p.Confirm, make: m.MessageFactory, cycle: int) -> m.Confirm:
@@ -265,19 +280,21 @@ def confirm_value(msg: m.Confirm) -> p.Confirm:
 # -- by phase ---------------------------------------------------------------------------------
 
 
-def phase_wire(phase: str, value: object, make: m.MessageFactory, cycle: int) -> m.Envelope:
+def phase_wire(
+    phase: str, value: object, make: m.MessageFactory, cycle: int, round_: int = 0
+) -> m.Envelope:
     """The wire message of a node-to-node phase value (``info`` .. ``accel``, ``release``; not
-    maxplus)."""
+    maxplus); ``round_``: the selection or follow round (``select``, ``release``)."""
     if phase == "info":
         return info_wire(value, make, cycle)  # type: ignore[arg-type]
     if phase == "candidates":
         return candidates_wire(value, make, cycle)  # type: ignore[arg-type]
     if phase == "select":
-        return selection_wire(value, make, cycle)  # type: ignore[arg-type]
+        return selection_wire(value, make, cycle, round_)  # type: ignore[arg-type]
     if phase == "check":
         return verdicts_wire(value, make, cycle)  # type: ignore[arg-type]
     if phase in ("accel", "release"):
-        return grants_wire(value, make, cycle, phase)  # type: ignore[arg-type]
+        return grants_wire(value, make, cycle, phase, round_)  # type: ignore[arg-type]
     raise ValueError(f"phase {phase!r} has no node-to-node converter")
 
 

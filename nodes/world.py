@@ -52,4 +52,6 @@ def world_bounds(world: World, max_cycles: int | None = None) -> Bounds:
         nodes=world.network.m,
         max_cycle=int(limit),
         max_rounds=world.params.max_iterations + 2,
+        select_rounds=world.params.select_rounds,
+        follow_rounds=world.params.follow_rounds,
     )

@@ -393,6 +393,8 @@ class RobotShell:
             if held is not None and held.mode != "wait":
                 self._drop("foreign")  # a follow for a robot that was not told to wait
                 return
+            if msg.mode == "accel" and msg.confirm:
+                self._confirm(msg)  # a follow round before the last: a robot may follow it
         elif held is not None:
             self._drop("duplicate")
             return

@@ -84,10 +84,13 @@ class RobotState:
     ) -> Confirm | None:
         """What the robot confirms on receiving ``action`` of the action phase, before it
         carries it out: where it goes (``None``: off the roadmap), when the action moves it;
-        ``None`` for a stay, a wait or an acceleration (which nobody follows), and for a move
+        ``None`` for a stay, a wait or an acceleration of the last follow round (which nobody
+        follows; an earlier round's is confirmed: ``action.confirm``), and for a move
         an actuation ``fault`` (``skip``, ``late``) keeps from being carried out this cycle
         (navigate.md "Robot faults")."""
-        if action.kind in ("wait", "accel") or fault is not None:
+        if action.kind == "wait" or (action.kind == "accel" and not action.confirm):
+            return None
+        if fault is not None:
             return None
         after = dataclasses.replace(self)
         after.apply(action, succ)

@@ -44,13 +44,16 @@ class Horizon:
 @dataclass(frozen=True)
 class Bounds:
     """The world's bounds: ``vertices``, ``robots`` and ``nodes`` are ids ``0..n-1``; cycles
-    run up to ``max_cycle``; a max-plus exchange has at most ``max_rounds`` rounds."""
+    run up to ``max_cycle``; a max-plus exchange has at most ``max_rounds`` rounds, a cycle
+    ``select_rounds`` selection rounds and ``follow_rounds`` follow rounds."""
 
     vertices: int
     robots: int
     nodes: int
     max_cycle: int
     max_rounds: int
+    select_rounds: int = 1
+    follow_rounds: int = 1
 
     def violation(self, msg: Any) -> Cause:
         """Why ``msg`` is out of the world's bounds, or ``None``."""
@@ -109,6 +112,8 @@ def _maxplus(b: Bounds, msg: m.MaxPlus) -> Cause:
 
 
 def _selection(b: Bounds, msg: m.Selection) -> Cause:
+    if msg.round > b.select_rounds:
+        return "round"
     if not b._many(len(msg.choices)) or not b._many(len(msg.moves)):
         return "length"
     if not b._r(msg.choices) or not b._r(s.robot for s in msg.moves):
@@ -127,6 +132,8 @@ def _verdicts(b: Bounds, msg: m.Verdicts) -> Cause:
 
 
 def _grants(b: Bounds, msg: m.Grants) -> Cause:
+    if msg.round > b.follow_rounds:
+        return "round"
     if not b._many(len(msg.robots)):
         return "length"
     return None if b._r(msg.robots) else "robot"

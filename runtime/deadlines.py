@@ -182,6 +182,7 @@ class Mailbox:
         deadline: Deadline,
         *,
         where: Callable[[Envelope], bool] | None = None,
+        past: Callable[[Envelope], bool] | None = None,
     ) -> Collected:
         want = set(expected)
         got: dict[str, Envelope] = {}
@@ -204,6 +205,9 @@ class Mailbox:
                 return False
             if m.cycle > cycle + 1:
                 self.dropped["future"] += 1
+                return False
+            if m.cycle == cycle and m.phase == phase and past is not None and past(m):
+                self.dropped["repeat"] += 1  # of an earlier round of the phase: a copy, or late
                 return False
             if m.cycle > cycle or m.phase != phase or (where is not None and not where(m)):
                 return True

@@ -326,6 +326,8 @@ class InProcessNetwork:
             inbox = self._exchange(rec, "maxplus", lambda n, m: n.on_maxplus(m), inbox, only=active)
         self._seq = 0
         inbox = self._exchange(rec, "select", lambda n, m: n.select(), {})
+        for _ in range(self.params.select_rounds - 1):
+            inbox = self._exchange(rec, "select", lambda n, m: n.on_reselect(m), inbox)
         inbox = self._exchange(rec, "check", lambda n, m: n.on_selections(m), inbox)
         inbox = self._exchange(rec, "accel", lambda n, m: n.on_verdicts(m), inbox)
         actions, sender = self._actions(rec, inbox)
@@ -376,16 +378,30 @@ class InProcessNetwork:
         self,
         rec: CycleRecord,
         actions: dict[int, Action],
-        sender: Mapping[int, int],
+        sender: dict[int, int],
         robots: Mapping[int, RobotState] | None,
     ) -> None:
         """The confirm, release and follow phases (navigate.md "Confirmed acceleration"):
         the robots confirm the actions that move them, the vertex owners release vacated
         vertices, the followers' nodes send follow actions (into ``actions``)."""
+        todo = sorted(actions)
+        for _ in range(self.params.follow_rounds):
+            todo = self._follow_round(rec, todo, actions, sender, robots)
+
+    def _follow_round(
+        self,
+        rec: CycleRecord,
+        todo: Sequence[int],
+        actions: dict[int, Action],
+        sender: dict[int, int],
+        robots: Mapping[int, RobotState] | None,
+    ) -> list[int]:
+        """One follow round: the robots of ``todo`` confirm, the owners release, the nodes send
+        this round's follow actions (into ``actions``); returns the robots they reached."""
         t0 = time.perf_counter()
         confirms: dict[int, list[Confirm]] = {n: [] for n in range(len(self.nodes))}
         succ = self.roadmap.succ
-        for rid in sorted(actions):
+        for rid in todo:
             rb = None if robots is None else robots.get(rid)
             act = actions[rid]
             fault = None
@@ -402,4 +418,7 @@ class InProcessNetwork:
                 rec.bytes["confirm"] += copies("confirm") * len(msgpack.packb(to_plain(c)))
         rec.phase_ms["confirm"] += 1000.0 * (time.perf_counter() - t0)
         inbox = self._exchange(rec, "release", lambda n, m: n.on_confirms(confirms[n.node]), {})
-        self._to_robots(rec, "follow", lambda n: n.on_release(inbox.get(n.node, {})), actions)
+        got: dict[int, Action] = {}
+        self._to_robots(rec, "follow", lambda n: n.on_release(inbox.get(n.node, {})), got, sender)
+        actions.update(got)
+        return sorted(got)

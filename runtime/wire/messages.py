@@ -191,12 +191,14 @@ class Report(Envelope):
 @register
 class Action(Envelope):
     """Node -> robot: ``robot, next: int|None`` (``None``: stay), ``mode`` (``wait``: stay
-    unless a phase ``follow`` action comes)."""
+    unless a phase ``follow`` action comes), ``confirm: bool`` (a follow action of a round
+    before the last: the robot confirms it as it does a move)."""
 
     kind: Literal["action"] = "action"
     robot: RobotId
     next: Vertex | None
     mode: Literal["move", "stay", "enter", "accel", "wait"] = "move"
+    confirm: bool = False
 
 
 #: a process's running totals (``fault.<kind>[.<phase>]``, ``dropped.<cause>``) since it started
@@ -371,11 +373,13 @@ class MaxPlus(Envelope):
 @register
 class Selection(Envelope):
     """Node -> neighbour nodes: ``moves: [SelectedMove, ...]`` (the chosen first moves of the
-    sender's robots) and, optionally, ``choices: {robot: candidate index}``."""
+    sender's robots), optionally ``choices: {robot: candidate index}``, and ``round: int`` (the
+    selection round of the cycle, 1 to the planner's ``select_rounds``; 0: unnumbered)."""
 
     kind: Literal["selection"] = "selection"
     choices: dict[RobotId, Count] = Field(default_factory=dict)
     moves: list[SelectedMove] = Field(default_factory=list)
+    round: Count = 0
 
 
 @register
@@ -390,10 +394,13 @@ class Verdicts(Envelope):
 
 @register
 class Grants(Envelope):
-    """Node -> neighbour (phase ``accel``, ``release``): the receiver's ``robots`` to follow."""
+    """Node -> neighbour (phase ``accel``, ``release``): the receiver's ``robots`` to follow;
+    ``round: int`` (phase ``release``: the follow round of the cycle, 1 to the planner's
+    ``follow_rounds``; 0: unnumbered)."""
 
     kind: Literal["grants"] = "grants"
     robots: list[RobotId]
+    round: Count = 0
 
 
 @register

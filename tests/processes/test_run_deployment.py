@@ -55,6 +55,16 @@ QUEUED_EXIT_TRAFFIC: dict[str, Any] = {
 }
 
 
+#: a crowded grid where robots push (the progress rule from a lag of 2) through selection
+#: rounds and close up behind each other through follow rounds
+CROWDED_ROUNDS: dict[str, Any] = {
+    **RANDOM_STAY,
+    "seed": 4,
+    "robots": {"count": 26, "scenario": "random", "on_arrival": "stay"},
+    "planner": {**NO_CUT["planner"], "select_rounds": 3, "follow_rounds": 3, "progress_after": 2},
+}
+
+
 def _cfg(data: dict[str, Any], **over: Any) -> Config:
     merged = {**data, **over}
     return load_config(None, [], None, defaults=merged)
@@ -76,8 +86,8 @@ def _summary(out: Path) -> dict[str, Any]:
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize(
     "data",
-    [RANDOM_STAY, QUEUED_EXIT, QUEUED_EXIT_TRAFFIC],
-    ids=["random-stay", "queued-exit", "queued-exit-traffic"],
+    [RANDOM_STAY, QUEUED_EXIT, QUEUED_EXIT_TRAFFIC, CROWDED_ROUNDS],
+    ids=["random-stay", "queued-exit", "queued-exit-traffic", "crowded-rounds"],
 )
 def test_run_writes_the_same_trace_as_simulate(tmp_path: Path, data: dict[str, Any]) -> None:
     cfg = _cfg(data)

@@ -7,7 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
-from helpers_nav import config
+from helpers_nav import check, config, grid
 
 from netguide.launch.config.model import Config
 from netguide.launch.navigation.simulate import (
@@ -18,6 +18,7 @@ from netguide.launch.navigation.simulate import (
 )
 from netguide.launch.scenarios import build_problem
 from netguide.nodes.failsafe import Occupancy
+from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import Action, Confirm, Status
 from netguide.robots.state import RobotState
 
@@ -111,9 +112,35 @@ def test_a_robot_confirms_what_it_will_do() -> None:
     assert rb.confirmation(Action(3, None, "stay"), succ) is None
     assert rb.confirmation(Action(3, None, "wait"), succ) is None
     assert rb.confirmation(Action(3, 1, "accel"), succ) is None  # nobody follows it
+    # a follow of a round before the last: the robot behind may follow it
+    assert rb.confirmation(Action(3, 1, "accel", confirm=True), succ) == Confirm(3, 0, 1)
     assert rb.vertex == 0  # confirming does not move it
     rb.vertex = 2
     assert rb.confirmation(Action(3, None, "stay"), succ) == Confirm(3, 2, None)  # exit
     q = RobotState(robot=4, start=1, goal=2)
     assert q.status is Status.QUEUED
     assert q.confirmation(Action(4, 1, "enter"), succ) == Confirm(4, None, 1)
+
+
+@pytest.mark.parametrize("rounds", [1, 2, 3, 4])
+def test_a_line_closes_up_behind_one_move_by_one_robot_a_follow_round(rounds: int) -> None:
+    """A row of six vertices, two nodes (vertices 0-2 and 3-5), four robots in a line each one
+    vertex from its goal: the head's move is granted, and in each follow round the robot behind
+    the last one to leave follows it, across the node boundary too; a line longer than the
+    rounds goes on in the next cycle."""
+    rm = grid(6, 1)
+    problem = Problem(
+        roadmap=rm, starts=(0, 1, 2, 3), goals=(2, 3, 4, 5), queue=False, on_arrival="stay"
+    )
+    cfg = config(
+        sensors={"count": 2},
+        robots={"count": 4},
+        planner={"follow_rounds": rounds},
+        limits={"max_cycles": 20, "stall_cycles": 20},
+    )
+    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    check(problem, res)
+    moved = {rid for rid, v in res.frames[1].items() if v != problem.starts[rid]}
+    assert moved == set(range(3 - min(rounds, 3), 4))  # the head and one robot a round
+    assert res.frames[-1] == dict(enumerate(problem.goals))
+    assert len(res.frames) - 1 == (2 if rounds >= 3 else 3)

@@ -8,7 +8,7 @@ import pytest
 
 from netguide.runtime.deadlines import Deadline, Mailbox, ManualClock, MonotonicClock, drain
 from netguide.runtime.transport import Delivery
-from netguide.runtime.wire.messages import Envelope, MaxPlus, MessageFactory, Ping
+from netguide.runtime.wire.messages import Envelope, MaxPlus, MessageFactory, Ping, Selection
 
 pytestmark = pytest.mark.timeout(30)
 
@@ -94,6 +94,33 @@ def test_mailbox_where_selects_an_iteration() -> None:
     assert first.messages["node/1"].iteration == 1  # type: ignore[attr-defined]
     assert second.messages["node/1"].iteration == 2  # type: ignore[attr-defined]
     assert not first.missed and not second.missed
+
+
+def test_mailbox_drops_a_copy_of_an_earlier_round() -> None:
+    """Selection rounds (navigate.md "Progress"): round 2 is waited for; a copy of round 1
+    that comes in the meantime is dropped as a repeat, not kept for later."""
+    clock = ManualClock()
+    q: queue.Queue[Delivery] = queue.Queue()
+    box = Mailbox(q, clock)
+    make = MessageFactory("r", "node/1")
+    first = make(Selection, cycle=0, phase="select", round=1)
+    deliver(q, first)
+
+    def this(k: int):
+        return lambda m: m.round == k
+
+    def before(k: int):
+        return lambda m: m.round < k
+
+    one = box.collect(0, "select", {"node/1"}, Deadline.after(clock, 0.1), where=this(1))
+    assert one.messages["node/1"].round == 1  # type: ignore[attr-defined]
+    deliver(q, make.again(first))
+    deliver(q, make(Selection, cycle=0, phase="select", round=2))
+    two = box.collect(
+        0, "select", {"node/1"}, Deadline.after(clock, 0.1), where=this(2), past=before(2)
+    )
+    assert two.messages["node/1"].round == 2  # type: ignore[attr-defined]
+    assert box.dropped["repeat"] == 1 and not box._kept
 
 
 def test_nothing_expected_is_not_a_miss() -> None:
