@@ -279,6 +279,7 @@ class NodeShell(Accounting):
             sels = self._collect(cyc, cycle, "select", end, after=after, round_=rnd)
             after = None
             self._send("select", p.on_reselect(sels), cycle, rnd + 1)
+            lap("select")
         sels = self._collect(
             cyc, cycle, "select", end, after=after, round_=rounds if rounds > 1 else 0
         )
