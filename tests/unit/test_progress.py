@@ -8,7 +8,7 @@ import random
 import pytest
 from helpers_nav import check, config, grid, run
 
-from netguide.nodes.progress import in_mode, lag, rank
+from netguide.nodes.progress import closest_free, in_mode, lag, rank
 from netguide.nodes.protocol import Action, Status
 from netguide.robots.state import RobotState
 
@@ -59,3 +59,13 @@ def test_the_rule_gets_home_robots_max_plus_alone_leaves_short(seed):
         check(problem, res)
         out[bool(rule)] = res.stuck
     assert out == {True: True, False: False}
+
+
+def test_stepping_aside_takes_the_free_successor_closest_to_the_goal():
+    """A robot on 4 (the 3x3 grid's centre) bound for 8 whose closer successors 5 and 7 are
+    taken: the closest free one, farther or not."""
+    rm = grid(3, 3)
+    dg = rm.dist_to(8)
+    assert closest_free(rm, 4, dg, {5, 7}, closer=True) is None
+    assert closest_free(rm, 4, dg, {5, 7}, closer=False) == 1  # 1 and 3 are as far: lower id
+    assert closest_free(rm, 4, dg, {1, 5, 7}, closer=False) == 3
