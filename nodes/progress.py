@@ -15,13 +15,14 @@ reaches ``progress_after`` the robot is *in progress mode* until it is home:
   push left either it steps to the free successor closest to its goal, farther or not
   (``progress_aside``: PIBT's next vertex);
 - the owner of a pushed robot's vertex records the push of highest rank; in the next cycle the
-  pushed robot inherits that rank and must leave: max-plus's move if it has one (not back to
+  pushed robot inherits the rank just below it (so a chain cannot close into a cycle) and must
+  leave: max-plus's move if it has one (not back to
   its pusher), else a free successor (off the pusher's way first), else it pushes on in turn;
   onto the chain leader's goal only when nothing else is left;
-- a push whose robot carries the pusher's rank and still has no way out has failed (PIBT's
-  backtracking): the pusher's node sees it in that robot's selection and the pusher tries its
-  next way; a robot whose every way failed starts over and has no way out itself, so the
-  failure travels back up the chain one robot per cycle.
+- a push whose robot carries the rank inherited from its pusher and still has no way out has
+  failed (PIBT's backtracking): the pusher's node sees it in that robot's selection and the
+  pusher tries its next way; a robot whose every way failed starts over and has no way out
+  itself, so the failure travels back up the chain one robot a round (or a cycle).
 
 A push moves the robot in the way; the pusher follows it into the vacated vertex in the same
 cycle by the confirmed acceleration (``nodes/follow.py``). With ``select_rounds`` the pushes of
@@ -65,10 +66,24 @@ def in_mode(roadmap: Roadmap, r: Report, after: int | None) -> bool:
 def rank(roadmap: Roadmap, r: Report, mode: bool) -> Rank:
     """Higher wins. Not in progress mode: longer remaining distance to the goal, then lower id
     (the check's rule); in progress mode above all of those, by ``away``, then lower id: an
-    order that moves cannot change (PIBT's), so two robots cannot take turns pushing."""
+    order that moves cannot change (PIBT's), so two robots cannot take turns pushing. The id
+    is scaled by ``n`` so that the ranks a chain inherits fit below its leader's."""
     if not mode:
         return priority(roadmap, r)
-    return ((1 + r.away) * roadmap.n, -r.robot)
+    return ((1 + r.away) * roadmap.n, -r.robot * roadmap.n)
+
+
+def leader(rank_: Rank, n: int) -> int:
+    """The robot whose progress-mode rank ``rank_`` is, or was inherited from (``n``: the
+    roadmap's vertices)."""
+    return (-rank_[1]) // n
+
+
+def below_of(pusher: Rank) -> Rank:
+    """The rank a robot pushed by one of rank ``pusher`` inherits in the same cycle: just
+    below it, above every robot outside the chain (a progress-mode rank is
+    ``(level, -id * n)``; a chain is shorter than ``n``, so its ranks keep the leader's id)."""
+    return (pusher[0], pusher[1] - 1)
 
 
 @dataclass(frozen=True)
@@ -81,6 +96,13 @@ class Push:
     #: made in this cycle's selection rounds (inherited as it is), not in the last cycle's
     #: (inherited one cycle older)
     fresh: bool = False
+
+
+def inherited(push: Push, n: int) -> Rank:
+    """The rank inherited from ``push``: one below its pusher's, whose rank grows by ``n`` a
+    cycle (a push of the last cycle) or not (one of this cycle's selection rounds)."""
+    level = push.rank[0] if push.fresh else push.rank[0] + n
+    return below_of((level, push.rank[1]))
 
 
 def _closest(
@@ -147,7 +169,8 @@ def failed_pushes(
     floor: int,
 ) -> dict[int, int]:
     """robot -> the vertex it pushed into whose robot cannot leave (PIBT's failed inheritance):
-    that robot carries at least the pusher's rank and stays with no way out (``follow=None``).
+    that robot carries at least the rank inherited from the pusher and stays with no way out
+    (``follow=None``).
     ``own``: the selections of this node's robots, this cycle's and the last (the push is
     inherited a cycle after it is made), ``selections``: every known robot's this cycle."""
     out: dict[int, int] = {}
@@ -158,7 +181,7 @@ def failed_pushes(
         occ = None if rid is None else selections.get(rid)
         if occ is None or occ.target is not None or occ.follow is not None:
             continue
-        if occ.priority >= sel.priority:
+        if occ.priority >= below_of(sel.priority):
             out[sel.robot] = sel.follow
     return out
 
@@ -187,6 +210,16 @@ class Progress:
     def _rank_of(self, r: Report) -> Rank:
         return rank(self.roadmap, r, in_mode(self.roadmap, r, self.params.progress_after))
 
+    def _held_rank(self, robot: int) -> Rank:
+        """The rank ``robot`` holds: its own, or the one it inherited in its last selection of
+        this cycle if higher. A pushed robot inherits one below its pusher's rank, so each robot
+        down a chain holds less than the one before it and more than any robot outside it: a
+        robot is pushed by the one before it only, and a chain cannot close into a cycle, which
+        no move could resolve."""
+        own = self._rank_of(self.s.known[robot].report)
+        sel = self.s.selections.get(robot)
+        return own if sel is None else max(own, sel.priority)
+
     def _push_on(self, r: Report) -> Push | None:
         """The push ``r`` must give way to this cycle, if any: it still stands where it was
         pushed (it ranked below its pusher then)."""
@@ -210,10 +243,10 @@ class Progress:
         s = self.s
         taken = {*s.occupied, *s.blocked, *s.obstacles}
         below = {  # the rank of the robot on each occupied successor
-            u: self._rank_of(s.known[s.occupied[u]].report) for u in rm.succ[v] if u in s.occupied
+            u: self._held_rank(s.occupied[u]) for u in rm.succ[v] if u in s.occupied
         }
-        if push is not None:  # the pusher's rank (one cycle older: a cycle adds n to it)
-            mine = max(mine, push.rank if push.fresh else (push.rank[0] + rm.n, push.rank[1]))
+        if push is not None:  # one below the pusher's rank (one cycle older: a cycle adds n)
+            mine = max(mine, inherited(push, rm.n))
             if target is not None and target != push.pusher:
                 return target, None, mine
             taken.add(push.pusher)
@@ -265,7 +298,7 @@ class Progress:
         among equals closer to its own goal."""
         rm = self.roadmap
         dg = rm.dist_to(r.goal).astype(np.int64)
-        k = self.s.known.get(-push.rank[1])
+        k = self.s.known.get(leader(push.rank, rm.n))
         if k is None:
             return dg
         goal = k.report.goal
