@@ -139,7 +139,8 @@ class PlannerParams:
         8,
         "the progress rule: a robot whose lag (cycles it was away from its goal beyond its "
         "distance to it) reaches this many cycles only moves closer to its goal or pushes the "
-        "robot in its way aside, ranked by how long it has been away (null: off)",
+        "robot in its way aside (or, with progress_aside, steps aside when neither is left), "
+        "ranked by how long it has been away (null: off)",
         ge=1,
     )
     progress_aside: bool = knob(

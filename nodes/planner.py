@@ -20,7 +20,7 @@ Phase order per cycle::
     on_grants(grants)             -> actions for own robots
     on_confirms(confirms)         -> releases to neighbours   (confirmed acceleration)
     on_release(releases)          -> follow actions for own robots told to wait
-                                     (the last two follow_rounds times)
+                                     (on_confirms and on_release: follow_rounds times)
 
 The collision check and the acceleration (steps 7-8) are :mod:`netguide.nodes.arbitration`;
 the confirmed acceleration behind a moving robot is :mod:`netguide.nodes.follow`.
@@ -331,6 +331,7 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         """A selection round before the last (``select_rounds``): take the neighbours'
         selections, record the pushes they make on this node's robots, and select again, so
         that a pushed robot gives way in this cycle (navigate.md "Progress")."""
+        self._forget_neighbours()
         s = self.s
         for src, lst in sorted(selections.items()):
             for sel in lst:
@@ -338,6 +339,14 @@ class NodePlanner(Offers, Follow, Custody, Progress):
                     s.selections[sel.robot] = sel
         self._record_pushes(fresh=True)
         return self.select()
+
+    def _forget_neighbours(self) -> None:
+        """Drop the neighbours' robots' selections of the round before: a round's claims are
+        those of that round's messages only, so a lost one is a claim lost, never an older
+        claim taken for the latest (a verdict is on a robot, not on a vertex)."""
+        s = self.s
+        for rid in [rid for rid in s.selections if s.known[rid].owner != self.node]:
+            del s.selections[rid]
 
     def _take(self, src: int, robot: int) -> bool:
         """Whether ``src``, a neighbour, owns ``robot`` (what it sends about it counts)."""
@@ -351,6 +360,7 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         self, selections: Mapping[int, Sequence[Selection]]
     ) -> dict[int, dict[int, bool]]:
         """Arbitrate the claims on this node's vertices; returns each neighbour's verdicts."""
+        self._forget_neighbours()
         s = self.s
         for src, lst in sorted(selections.items()):
             for sel in lst:
@@ -487,9 +497,11 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         s = self.s
         seen = {sel.robot}
         cur = sel
-        for _ in range(self.params.follow_rounds):
+        for step in range(self.params.follow_rounds):
             holder = None if cur.follow is None else s.occupied.get(cur.follow)
             hsel = None if holder is None else s.selections.get(holder)
+            if hsel is None and step > 0:
+                return True  # down the line, past what this node sees: it may move
             if hsel is None or hsel.robot in seen:
                 return False
             if hsel.target is not None:
