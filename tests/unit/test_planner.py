@@ -303,3 +303,40 @@ def test_stay_patience_gives_the_zero_path_back_its_seed_value(waited, patience,
     else:
         assert zero.payoff == node.bound - 2 - 3.0
         assert back.payoff < zero.payoff
+
+
+def test_a_lost_last_selection_round_is_no_claim_not_the_round_before():
+    """Selection rounds (navigate.md "Progress"): a neighbour's robot that claimed one of this
+    node's vertices in an earlier round and whose last-round selection is lost has no claim in
+    the check (a verdict names a robot, not a vertex: an older claim must not stand for it)."""
+    from netguide.launch.roadmaps import plain_grid
+
+    rm = plain_grid(1, 6, 6, obstacles=0.0, connectivity=4)
+    net = SensorNetwork.build(rm, lattice_layout(rm, 4))
+    params = PlannerParams(horizon=1, select_rounds=2)
+    nodes = [NodePlanner(n, rm, net, params) for n in range(net.m)]
+    me = nodes[0]
+    nbr = me.neighbours[0]
+    # a robot of the neighbour next to one of node 0's vertices
+    v = next(
+        u
+        for u in range(rm.n)
+        if int(net.owner[u]) == nbr and any(int(net.owner[w]) == 0 for w in rm.succ[u])
+    )
+    w = next(w for w in rm.succ[v] if int(net.owner[w]) == 0)
+    r = Report(robot=0, vertex=v, prev=None, goal=w, start=v)
+    inbox = {n: {} for n in range(net.m)}
+    for nd in nodes:
+        for dst, msg in nd.start_cycle(0, [r] if nd.node == nbr else []).items():
+            inbox[dst][nd.node] = msg
+    for nd in nodes:
+        nd.on_info(inbox[nd.node])
+    claim = Selection(0, v, w, None, (1, 0))
+    me.on_reselect({nbr: (claim,)})  # round 1: the claim on w
+    assert me.s.selections[0] == claim
+    verdicts = me.on_selections({})  # round 2 lost
+    assert 0 not in me.s.selections
+    assert all(0 not in vd for vd in verdicts.values())
+    # the same claim in the last round stands
+    verdicts = me.on_selections({nbr: (claim,)})
+    assert verdicts[nbr] == {0: True}
