@@ -16,7 +16,7 @@ result). Every message is normalised (its maximum subtracted) and damped:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -47,6 +47,7 @@ class LocalMaxPlus:
         damping: float,
         *,
         floor: float = 1.0e3,
+        labels: Mapping[int, Sequence[int]] | None = None,
     ) -> None:
         self.own = sorted(unary)
         self.index = {r: k for k, r in enumerate(self.own)}
@@ -93,9 +94,15 @@ class LocalMaxPlus:
         self._scatter: dict[
             bytes, tuple[npt.NDArray[np.intp], npt.NDArray[np.intp] | None, int]
         ] = {}
-        #: iterations in a row in which no own agent changed its argmax choice
+        #: iterations in a row in which no own agent changed the label of its argmax choice
+        #: (``labels[i][c]``, default ``c``: the candidate itself)
         self.stable = 0
         self._last_choice: npt.NDArray[np.intp] | None = None
+        self._labels = np.tile(np.arange(k, dtype=np.intp), (a, 1))
+        for r, lab in (labels or {}).items():
+            if r in self.index and len(lab):
+                self._labels[self.index[r], : len(lab)] = np.asarray(lab, dtype=np.intp)
+        self._agents = np.arange(a)
         # constant over the iterations: which incoming values count (the receiving agent has
         # that candidate), the internal edges, each agent's edges in order, and a scratch
         # buffer for the (edge, row, column) sums
@@ -227,7 +234,7 @@ class LocalMaxPlus:
         delta = float(np.abs(np.maximum(upd, lo) - np.maximum(self.outgoing, lo)).max())
         self.outgoing = upd
         self.delta = delta
-        choice = self._argmax()
+        choice = self._labels[self._agents, self._argmax()]
         last = self._last_choice
         self.stable = self.stable + 1 if last is not None and np.array_equal(choice, last) else 0
         self._last_choice = choice

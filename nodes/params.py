@@ -55,13 +55,17 @@ class PlannerParams:
 
     kind: PlannerKind = knob("maxplus", "the network-guided planner or a one-process baseline")
     horizon: int = knob(3, ge=1, le=16)
-    max_iterations: int = knob(100, ge=1, le=100000)
+    max_iterations: int = knob(
+        20, "max-plus iteration cap per cycle (the seed: 100)", ge=1, le=100000
+    )
     budget_ms: float = knob(1500.0, "max-plus deadline per cycle", gt=0)
     backtrack_factor: float = knob(0.5, ge=0.0, le=1.0)
     damping: float = knob(0.5, ge=0.0, lt=1.0)
     noise: float = knob(0.05, ge=0.0, le=0.5)
     eps: float = knob(1e-3, "message change that counts as converged", gt=0)
-    patience: int = knob(5, "stop max-plus once no choice changed for this many iterations", ge=1)
+    patience: int = knob(
+        3, "stop max-plus once no selected move changed for this many iterations", ge=1
+    )
     sidesteps: bool = knob(True)
     waits: bool = knob(True)
     ties: bool = knob(

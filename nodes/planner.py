@@ -208,7 +208,11 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         unary = {rid: np.asarray([c.payoff for c in s.cands[rid]]) for rid in own_ids}
         factors = pairwise_factors(own_ids, pre)
         sizes = {rid: len(c) for rid, c in s.cands.items()}
-        s.mp = LocalMaxPlus(unary, factors, sizes, self.params.damping, floor=2.0 * self.bound)
+        # a choice counts as settled by the move it selects (step 7 sends first moves only)
+        firsts = {rid: [c.first for c in s.cands[rid]] for rid in own_ids}
+        s.mp = LocalMaxPlus(
+            unary, factors, sizes, self.params.damping, floor=2.0 * self.bound, labels=firsts
+        )
         s.stats.edges = len(factors)
         s.active_nbrs = set(self.neighbours)
         return self._iterate()
