@@ -30,7 +30,7 @@ from netguide.nodes.reports import ReportDesk
 from netguide.nodes.shell_metrics import Accounting, CycleLog, PhaseTimer
 from netguide.nodes.world import World, load_world, world_bounds
 from netguide.runtime.bounds import Bounds, Horizon
-from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
+from netguide.runtime.deadlines import Clock, Collected, Deadline, Mailbox, MonotonicClock
 from netguide.runtime.faults import child_transport, flaps_of, parse_faults, unfaulted
 from netguide.runtime.keys import Keys, proc_name, token_of
 from netguide.runtime.screen import ScreenedCall, ScreenedQueue, ctl_check, inbox_check
@@ -49,6 +49,9 @@ from netguide.runtime.wire.messages import (
 
 log = logging.getLogger(__name__)
 
+#: a max-plus round waits at most this share of the phase deadline for a neighbour's batch
+ROUND_SHARE = 10.0
+
 #: the node-to-node phases (the inbox key's last chunk)
 NODE_PHASES = ("info", "candidates", "maxplus", "select", "check", "accel", "release")
 
@@ -60,6 +63,8 @@ class Timing:
     phase_timeout: float = 2.0
     budget: float = 1.5
     ready_timeout: float = 60.0
+    #: how long a max-plus round waits for a neighbour's batch (runtime.md "Max-plus rounds")
+    round_timeout: float = 0.2
 
 
 class NodeShell(Accounting):
@@ -371,29 +376,27 @@ class NodeShell(Accounting):
         opt_at: float,
         end: float | None,
     ) -> None:
+        """The max-plus rounds (runtime.md "Max-plus rounds"): round ``q`` waits, at most
+        ``round_timeout``, for the round ``q - 1`` batch of every neighbour not ``done``; a
+        neighbour whose batch did not come is not waited for again in this cycle: its newest
+        batch is taken when one is in, else its last messages stand."""
         p = self.planner
         rnd = 1
         self._send("maxplus", first, cycle, rnd)
         active = set(self.neighbours)
+        lagging: set[int] = set()
         while not p.maxplus_done:
             if self.clock.now() >= opt_at:
                 rnd += 1
                 self._send("maxplus", p.stop_maxplus(), cycle, rnd)
                 cyc.cut = True
                 break
-            want = rnd
-
-            def this_round(m: Any, want: int = want) -> bool:
-                return isinstance(m, MaxPlus) and (m.round == want or (m.done and m.round < want))
-
-            names = [proc_name("node", n) for n in sorted(active)]
-            got = self.box.collect(
-                cycle, "maxplus", names, self._deadline(end, opt_at), where=this_round
-            )
+            got = self._round(cycle, rnd, active, lagging, min(opt_at, end or opt_at))
             if got.missed and self.clock.now() >= opt_at:
                 continue  # the cut-off: stop_maxplus at the top of the loop
             if got.missed:
                 cyc.misses["maxplus"] += 1
+                lagging |= {int(src.split("/")[1]) for src in got.missing}
             batches: dict[int, MaxPlusBatch] = {}
             for src, b in self._values(cyc, "maxplus", got.messages).items():
                 batches[src] = b
@@ -403,6 +406,26 @@ class NodeShell(Accounting):
             rnd += 1
             self._send("maxplus", out, cycle, rnd)
         cyc.rounds = rnd
+
+    def _round(
+        self, cycle: int, rnd: int, active: set[int], lagging: set[int], cap: float
+    ) -> Collected:
+        """Round ``rnd``'s batches: the neighbours in ``active`` waited for, those also in
+        ``lagging`` only taken when in (their newest batch of a round up to ``rnd``)."""
+        late = {proc_name("node", n) for n in active & lagging}
+
+        def this_round(m: Any) -> bool:
+            if not isinstance(m, MaxPlus):
+                return False
+            if m.src in late:
+                return m.round <= rnd
+            return m.round == rnd or (m.done and m.round < rnd)
+
+        names = [proc_name("node", n) for n in sorted(active - lagging)]
+        at = min(self.clock.now() + self.timing.round_timeout, cap)
+        return self.box.collect(
+            cycle, "maxplus", names, Deadline(self.clock, at), where=this_round, newest=late
+        )
 
     def _follow(
         self, cyc: CycleLog, cycle: int, end: float | None, lap: Callable[[str], None]
@@ -547,10 +570,12 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[NodeShell, Transport]]:
     node = int(cfg["id"])
     run = str(cfg["run"])
     tm = cfg.get("timing", {})
+    phase = float(tm.get("phase_timeout_ms", 2000.0)) / 1000.0
     timing = Timing(
-        phase_timeout=float(tm.get("phase_timeout_ms", 2000.0)) / 1000.0,
+        phase_timeout=phase,
         budget=float(tm.get("budget_ms", 1500.0)) / 1000.0,
         ready_timeout=float(cfg.get("ready_s", Timing.ready_timeout)),
+        round_timeout=phase / ROUND_SHARE,
     )
     transport = child_transport(cfg, proc_name("node", node))
     try:

@@ -160,6 +160,10 @@ class Mailbox:
     again, with a ``seq`` of its own, also after its phase was collected: navigate.md
     "Repeated messages"), as is a message from a sender not in ``expected``
     (``dropped["unexpected"]``).
+
+    Senders in ``newest`` are not waited for: every message of theirs that matches and is
+    already in is taken, a later one replacing an earlier one (the max-plus round loop's
+    lagging neighbours, whose last message stands: runtime.md "Max-plus rounds").
     """
 
     def __init__(
@@ -183,8 +187,10 @@ class Mailbox:
         *,
         where: Callable[[Envelope], bool] | None = None,
         past: Callable[[Envelope], bool] | None = None,
+        newest: Collection[str] = (),
     ) -> Collected:
         want = set(expected)
+        latest = set(newest) - want
         got: dict[str, Envelope] = {}
         sizes: dict[str, int] = {}
         seen: set[tuple[str, int, str]] = set()
@@ -211,7 +217,14 @@ class Mailbox:
                 return False
             if m.cycle > cycle or m.phase != phase or (where is not None and not where(m)):
                 return True
-            if m.src not in want:
+            if m.src in latest:
+                if (m.src, m.seq, m.phase) in seen:
+                    self.dropped["duplicate"] += 1
+                else:
+                    got[m.src] = m
+                    sizes[m.src] = d.size
+                    seen.add((m.src, m.seq, m.phase))
+            elif m.src not in want:
                 self.dropped["unexpected"] += 1
             elif m.src in got or (m.src, m.seq, m.phase) in seen:
                 self.dropped["duplicate"] += 1
@@ -246,4 +259,11 @@ class Mailbox:
             return want <= got.keys()
 
         result = drain(self.queue, deadline, done)
+        while latest:  # what else is already in, for the senders not waited for
+            try:
+                d = self.queue.get_nowait()
+            except queue.Empty:
+                break
+            if take(d):
+                keep(d)
         return Collected(got, want - got.keys(), result.missed, sizes)

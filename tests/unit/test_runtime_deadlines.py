@@ -148,3 +148,42 @@ def test_mailbox_a_repeat_after_its_phase_is_a_repeat_not_kept_nor_stale() -> No
     nxt = box.collect(5, "select", {"node/1"}, Deadline.after(clock, 0.2))
     assert nxt.messages["node/1"].seq == 5
     assert box.dropped == {"repeat": 2}
+
+
+def test_mailbox_takes_the_newest_of_a_sender_it_does_not_wait_for() -> None:
+    clock = ManualClock()
+    q: queue.Queue[Delivery] = queue.Queue()
+    box = Mailbox(q, clock)
+    late = MessageFactory("r", "node/2")
+    on_time = MessageFactory("r", "node/1")
+    for rnd in (3, 4):  # a lagging neighbour's rounds 3 and 4, then one from the future
+        deliver(
+            q,
+            late(
+                MaxPlus, cycle=0, phase="maxplus", iteration=rnd, round=rnd, pairs=b"", values=b""
+            ),
+        )
+    deliver(q, late(MaxPlus, cycle=0, phase="maxplus", iteration=9, round=9, pairs=b"", values=b""))
+
+    def up_to(rnd: int):
+        return lambda m: isinstance(m, MaxPlus) and m.round <= rnd
+
+    # nothing from the neighbour waited for: a miss, but the lagging one's newest is in
+    got = box.collect(
+        0, "maxplus", {"node/1"}, Deadline.after(clock, 0.1), where=up_to(5), newest={"node/2"}
+    )
+    assert got.missed and got.missing == {"node/1"}
+    assert got.messages["node/2"].round == 4  # type: ignore[attr-defined]
+    assert clock.now() == pytest.approx(0.1)  # waited once, for node/1 only
+    deliver(
+        q, on_time(MaxPlus, cycle=0, phase="maxplus", iteration=5, round=5, pairs=b"", values=b"")
+    )
+    again = box.collect(
+        0, "maxplus", {"node/1"}, Deadline.after(clock, 0.1), where=up_to(9), newest={"node/2"}
+    )
+    assert not again.missed and clock.now() == pytest.approx(0.1)  # no wait: node/1 was in
+    assert again.messages["node/2"].round == 9  # type: ignore[attr-defined]
+    # nothing new from the lagging sender: not waited for, not a miss
+    last = box.collect(0, "maxplus", set(), Deadline.after(clock, 0.1), newest={"node/2"})
+    assert not last.missed and last.messages == {} and clock.now() == pytest.approx(0.1)
+    assert box.dropped["duplicate"] == 0
