@@ -45,6 +45,8 @@ class CycleState:
     mp: LocalMaxPlus | None = None
     active_nbrs: set[int] = field(default_factory=set)
     receivers: dict[int, frozenset[int]] = field(default_factory=dict)  # neighbour -> its robots
+    #: neighbour -> whether its last max-plus batch of the cycle said ``settled``
+    settled_nbrs: dict[int, bool] = field(default_factory=dict)
     received_delta: float = 0.0
     done: bool = False
     selections: dict[int, Selection] = field(default_factory=dict)

@@ -256,26 +256,27 @@ class NodePlanner(Offers, Follow, Custody, Progress):
     def on_maxplus(self, batches: Mapping[int, MaxPlusBatch]) -> dict[int, MaxPlusBatch]:
         """Take the neighbours' batches of the last iteration; compute and return the next
         batches, or the final (``done``) batches when this node stops iterating: converged
-        here and at every active neighbour, or at ``max_iterations``. A neighbour whose batch
-        is missing (deadline) keeps its last messages."""
+        here and at every active neighbour, settled here and (by its last batch) at every
+        active neighbour, or at ``max_iterations``. A neighbour whose batch is missing
+        (deadline, loss) keeps its last messages (navigate.md "Step 6. Max-plus")."""
         s = self.s
         mp = s.mp
         if mp is None or s.done:
             return {}
         worst = 0.0
-        all_settled = True
         for src, b in sorted(batches.items()):
             if src not in s.active_nbrs:
                 continue
             mp.receive(b.pairs, b.values)
             worst = max(worst, b.delta)
-            all_settled = all_settled and b.settled
+            s.settled_nbrs[src] = b.settled
             if b.done:
                 s.active_nbrs.discard(src)
         missing = any(src not in batches for src in s.active_nbrs)
         eps = self.params.eps
         converged = (not missing) and mp.delta < eps and worst < eps
-        settled = (not missing) and all_settled and mp.stable >= self.params.patience
+        all_settled = all(s.settled_nbrs.get(n, False) for n in s.active_nbrs)
+        settled = all_settled and mp.stable >= self.params.patience
         if converged or settled or mp.iterations >= self.params.max_iterations:
             s.done = True
             s.stats.converged = converged

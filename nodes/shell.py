@@ -50,7 +50,7 @@ from netguide.runtime.wire.messages import (
 log = logging.getLogger(__name__)
 
 #: a max-plus round waits at most this share of the phase deadline for a neighbour's batch
-ROUND_SHARE = 10.0
+ROUND_SHARE = 20.0
 
 #: the node-to-node phases (the inbox key's last chunk)
 NODE_PHASES = ("info", "candidates", "maxplus", "select", "check", "accel", "release")
@@ -64,7 +64,7 @@ class Timing:
     budget: float = 1.5
     ready_timeout: float = 60.0
     #: how long a max-plus round waits for a neighbour's batch (runtime.md "Max-plus rounds")
-    round_timeout: float = 0.2
+    round_timeout: float = 0.1
 
 
 class NodeShell(Accounting):
