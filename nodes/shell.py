@@ -29,8 +29,9 @@ from netguide.nodes.protocol import Action, MaxPlusBatch, Report, Status, copies
 from netguide.nodes.reports import ReportDesk
 from netguide.nodes.shell_metrics import Accounting, CycleLog, PhaseTimer
 from netguide.nodes.world import World, load_world, world_bounds
+from netguide.runtime import deadlines as dl
 from netguide.runtime.bounds import Bounds, Horizon
-from netguide.runtime.deadlines import Clock, Collected, Deadline, Mailbox, MonotonicClock
+from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
 from netguide.runtime.faults import child_transport, flaps_of, parse_faults, unfaulted
 from netguide.runtime.keys import Keys, proc_name, token_of
 from netguide.runtime.screen import ScreenedCall, ScreenedQueue, ctl_check, inbox_check
@@ -49,7 +50,7 @@ from netguide.runtime.wire.messages import (
 
 log = logging.getLogger(__name__)
 
-#: a max-plus round waits at most this share of the phase deadline for a neighbour's batch
+#: a max-plus round waits at least this share of the phase deadline for a neighbour's batch
 ROUND_SHARE = 20.0
 
 #: the node-to-node phases (the inbox key's last chunk)
@@ -63,7 +64,7 @@ class Timing:
     phase_timeout: float = 2.0
     budget: float = 1.5
     ready_timeout: float = 60.0
-    #: how long a max-plus round waits for a neighbour's batch (runtime.md "Max-plus rounds")
+    #: the least a max-plus round waits for a neighbour's batch (runtime.md "Max-plus rounds")
     round_timeout: float = 0.1
 
 
@@ -112,6 +113,8 @@ class NodeShell(Accounting):
             node, self.own, succ, clock=self.clock, initial=initial, bounds=self.bounds
         )
         self.box = Mailbox(self.inbox, self.clock, per_sender=cap)
+        #: how long a max-plus round waits for a neighbour's batch (runtime.md "Max-plus rounds")
+        self.pace = dl.Pace(min(timing.round_timeout, timing.phase_timeout), timing.phase_timeout)
         self.confirms = ConfirmDesk(node, self.clock, bounds=self.bounds, per_sender=cap)
         self._dropped_before: dict[str, int] = {}
         self._phase_drops: Counter[str] = Counter()
@@ -391,7 +394,10 @@ class NodeShell(Accounting):
                 self._send("maxplus", p.stop_maxplus(), cycle, rnd)
                 cyc.cut = True
                 break
+            t0 = self.clock.now()
             got = self._round(cycle, rnd, active, lagging, min(opt_at, end or opt_at))
+            if not got.missed:
+                self.pace.record(self.clock.now() - t0)
             if got.missed and self.clock.now() >= opt_at:
                 continue  # the cut-off: stop_maxplus at the top of the loop
             if got.missed:
@@ -409,7 +415,7 @@ class NodeShell(Accounting):
 
     def _round(
         self, cycle: int, rnd: int, active: set[int], lagging: set[int], cap: float
-    ) -> Collected:
+    ) -> dl.Collected:
         """Round ``rnd``'s batches: the neighbours in ``active`` waited for, those also in
         ``lagging`` only taken when in (their newest batch of a round up to ``rnd``)."""
         late = {proc_name("node", n) for n in active & lagging}
@@ -422,7 +428,7 @@ class NodeShell(Accounting):
             return m.round == rnd or (m.done and m.round < rnd)
 
         names = [proc_name("node", n) for n in sorted(active - lagging)]
-        at = min(self.clock.now() + self.timing.round_timeout, cap)
+        at = min(self.clock.now() + self.pace.bound(), cap)
         return self.box.collect(
             cycle, "maxplus", names, Deadline(self.clock, at), where=this_round, newest=late
         )

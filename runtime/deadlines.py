@@ -16,9 +16,10 @@ counted.
 from __future__ import annotations
 
 import queue
+import statistics
 import threading
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Protocol, TypeVar
@@ -267,3 +268,29 @@ class Mailbox:
             if take(d):
                 keep(d)
         return Collected(got, want - got.keys(), result.missed, sizes)
+
+
+class Pace:
+    """How long to wait for a message that usually comes quickly: ``factor`` times the 90th
+    percentile of the last ``window`` waits that ended with everything in, at least ``floor``
+    and at most ``cap`` seconds (runtime.md "Max-plus rounds"). Under load the waits grow, and
+    so does the bound: a neighbour is only given up on when it is late for the pace of the
+    moment."""
+
+    def __init__(self, floor: float, cap: float, *, factor: float = 3.0, window: int = 64) -> None:
+        if not 0 < floor <= cap:
+            raise ValueError(f"a pace needs 0 < floor <= cap (got {floor}, {cap})")
+        self.floor = floor
+        self.cap = cap
+        self.factor = factor
+        self._waits: deque[float] = deque(maxlen=window)
+
+    def record(self, seconds: float) -> None:
+        """A wait that ended with every expected message in, after ``seconds``."""
+        self._waits.append(max(0.0, seconds))
+
+    def bound(self) -> float:
+        if len(self._waits) < 2:
+            return self.floor
+        slow = statistics.quantiles(self._waits, n=10, method="inclusive")[-1]
+        return min(self.cap, max(self.floor, self.factor * slow))

@@ -6,7 +6,7 @@ import queue
 
 import pytest
 
-from netguide.runtime.deadlines import Deadline, Mailbox, ManualClock, MonotonicClock, drain
+from netguide.runtime.deadlines import Deadline, Mailbox, ManualClock, MonotonicClock, Pace, drain
 from netguide.runtime.transport import Delivery
 from netguide.runtime.wire.messages import Envelope, MaxPlus, MessageFactory, Ping, Selection
 
@@ -187,3 +187,19 @@ def test_mailbox_takes_the_newest_of_a_sender_it_does_not_wait_for() -> None:
     last = box.collect(0, "maxplus", set(), Deadline.after(clock, 0.1), newest={"node/2"})
     assert not last.missed and last.messages == {} and clock.now() == pytest.approx(0.1)
     assert box.dropped["duplicate"] == 0
+
+
+def test_pace_follows_the_waits_between_its_floor_and_cap() -> None:
+    pace = Pace(0.05, 1.0)
+    assert pace.bound() == 0.05  # nothing measured yet
+    for w in (0.001, 0.002, 0.003):
+        pace.record(w)
+    assert pace.bound() == 0.05  # quick waits: the floor
+    for _ in range(30):
+        pace.record(0.1)
+    assert pace.bound() == pytest.approx(0.3)  # three times the 90th percentile
+    for _ in range(64):
+        pace.record(5.0)
+    assert pace.bound() == 1.0
+    with pytest.raises(ValueError):
+        Pace(0.0, 1.0)
