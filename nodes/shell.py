@@ -379,8 +379,8 @@ class NodeShell(Accounting):
         opt_at: float,
         end: float | None,
     ) -> None:
-        """The max-plus rounds (runtime.md "Max-plus rounds"): round ``q`` waits, at most
-        ``round_timeout``, for the round ``q - 1`` batch of every neighbour not ``done``; a
+        """The max-plus rounds (runtime.md "Max-plus rounds"): round ``q`` waits for the round
+        ``q - 1`` batch of every neighbour not ``done``, at most :attr:`pace`'s bound; a
         neighbour whose batch did not come is not waited for again in this cycle: its newest
         batch is taken when one is in, else its last messages stand."""
         p = self.planner
