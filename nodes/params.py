@@ -64,7 +64,7 @@ class PlannerParams:
     noise: float = knob(0.05, ge=0.0, le=0.5)
     eps: float = knob(1e-3, "message change that counts as converged", gt=0)
     patience: int = knob(
-        3, "stop max-plus once no selected move changed for this many iterations", ge=1
+        2, "stop max-plus once no selected move changed for this many iterations", ge=1
     )
     sidesteps: bool = knob(True)
     waits: bool = knob(True)
