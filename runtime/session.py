@@ -52,6 +52,14 @@ ROUTER_ACCEPT_TIMEOUT_MS = 60_000
 #: up with the last error: a refused password fails in about 1 s, a handshake lost in a
 #: start-up storm gets two more chances
 OPEN_RETRY_S = (0.25, 1.0)
+#: Zenoh's runtimes of a client process, all handed over to one worker thread (Zenoh's default
+#: is six: app, acc, tx, net and two rx). A deployment runs hundreds of clients on a few cores,
+#: where the extra threads only add switches between them (runtime.md "Zenoh settings"). A
+#: ``ZENOH_RUNTIME`` already in the environment is kept.
+CLIENT_RUNTIME = (
+    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app), "
+    "app: (worker_threads: 1))"
+)
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -172,6 +180,8 @@ class SessionSpec:
         pause of :data:`OPEN_RETRY_S`, then its last error is raised."""
         import zenoh
 
+        if self.mode == "client":  # read once, when the process's first session opens
+            os.environ.setdefault("ZENOH_RUNTIME", CLIENT_RUNTIME)
         for pause in (*OPEN_RETRY_S, None):
             try:
                 return zenoh.open(self.to_config())

@@ -249,3 +249,43 @@ def test_config_builder_checks_its_input() -> None:
     assert "hunter2" not in repr(spec)
     with pytest.raises(ValueError, match="unknown"):
         SessionSpec.from_dict({"mode": "client", "bogus": 1})
+
+
+_THREADS = """
+import json, os, sys
+from netguide.runtime.session import SessionSpec
+s = SessionSpec.from_dict(json.loads(sys.argv[1])).open()
+names = [open(f"/proc/self/task/{t}/comm").read().strip() for t in os.listdir("/proc/self/task")]
+print(json.dumps(sorted(n for n in names if n != "python" and not n.startswith("python"))))
+s.close()
+"""
+
+
+def _zenoh_threads(spec: SessionSpec, env: dict[str, str]) -> list[str]:
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-c", _THREADS, json.dumps(spec.to_dict())],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=WAIT * 3,
+        check=True,
+    )
+    return [n.split("-")[0] for n in json.loads(out.stdout.strip().splitlines()[-1])]
+
+
+def test_a_client_runs_zenoh_on_one_worker_thread_unless_told_otherwise(router: Router) -> None:
+    """runtime.md "Zenoh settings": a client's runtimes are handed over to one worker thread
+    (Zenoh's default starts app, acc, tx, net and rx threads; the app runtime may add a
+    blocking thread of its own); a ``ZENOH_RUNTIME`` of the
+    user's is kept."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "ZENOH_RUNTIME"}
+    assert set(_zenoh_threads(router.client_spec(), env)) == {"app"}
+    mine = "(app: (worker_threads: 1))"  # the others keep their own threads
+    theirs = _zenoh_threads(router.client_spec(), {**env, "ZENOH_RUNTIME": mine})
+    assert set(theirs) - {"app"}  # tx, net, ... in threads of their own
