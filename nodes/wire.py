@@ -26,7 +26,9 @@ wire schema is strict).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 from netguide.nodes import protocol as p
 from netguide.runtime.wire import messages as m
@@ -54,20 +56,24 @@ def _opt(v: int | None) -> int | None:
 # -- report / info ---------------------------------------------------------------------------
 
 
-def report_entry(r: p.Report) -> m.RobotReport:
-    return m.RobotReport(
-        robot=int(r.robot),
-        vertex=_opt(r.vertex),
-        prev=_opt(r.prev),
-        goal=int(r.goal),
-        status=r.status.value,
-        start=int(r.start),
-        queued_since=int(r.queued_since),
-        waited=int(r.waited),
-        pending=_opt(r.pending),
-        away=int(r.away),
-        origin=_opt(r.origin),
-    )
+@functools.lru_cache(maxsize=4096)
+def report_fields(r: p.Report) -> dict[str, Any]:
+    """A report's wire entry in ``model_dump()`` form. Reports are frozen, so one entry serves
+    every message that carries the report: a node's info carries its own robots' reports to
+    each neighbour, built once per cycle, not once per neighbour (never changed once made)."""
+    return {
+        "robot": int(r.robot),
+        "vertex": _opt(r.vertex),
+        "prev": _opt(r.prev),
+        "goal": int(r.goal),
+        "status": r.status.value,
+        "start": int(r.start),
+        "queued_since": int(r.queued_since),
+        "waited": int(r.waited),
+        "pending": _opt(r.pending),
+        "away": int(r.away),
+        "origin": _opt(r.origin),
+    }
 
 
 def report_from_entry(e: m.RobotReport | m.Report) -> p.Report:
@@ -89,16 +95,17 @@ def report_from_entry(e: m.RobotReport | m.Report) -> p.Report:
 
 
 def report_wire(r: p.Report, make: m.MessageFactory, cycle: int) -> m.Report:
-    e = report_entry(r)
-    return make(m.Report, cycle=cycle, phase="report", **e.model_dump())
+    return make(m.Report, cycle=cycle, phase="report", **report_fields(r))
 
 
 def report_value(msg: m.Report) -> p.Report:
     return report_from_entry(msg)
 
 
-def info_wire(reports: Sequence[p.Report], make: m.MessageFactory, cycle: int) -> m.Info:
-    return make(m.Info, cycle=cycle, phase="info", reports=[report_entry(r) for r in reports])
+def info_wire(reports: Sequence[p.Report], make: m.MessageFactory, cycle: int) -> m.Prepared:
+    return make.prepared(
+        m.Info, cycle=cycle, phase="info", reports=[report_fields(r) for r in reports]
+    )
 
 
 def info_value(msg: m.Info) -> tuple[p.Report, ...]:
@@ -110,18 +117,18 @@ def info_value(msg: m.Info) -> tuple[p.Report, ...]:
 
 def candidates_wire(
     sets: Sequence[p.CandidateSet], make: m.MessageFactory, cycle: int
-) -> m.Candidates:
-    return make(
+) -> m.Prepared:
+    return make.prepared(
         m.Candidates,
         cycle=cycle,
         phase="candidates",
         sets=[
-            m.CandidateSet(
-                robot=int(cs.robot),
-                paths=[[int(v) for v in c.prefix] for c in cs.candidates],
-                payoffs=[float(c.payoff) for c in cs.candidates],
-                lengths=[int(c.length) for c in cs.candidates],
-            )
+            {
+                "robot": int(cs.robot),
+                "paths": [[int(v) for v in c.prefix] for c in cs.candidates],
+                "payoffs": [float(c.payoff) for c in cs.candidates],
+                "lengths": [int(c.length) for c in cs.candidates],
+            }
             for cs in sets
         ],
     )
@@ -180,20 +187,21 @@ def maxplus_value(msg: m.MaxPlus) -> p.MaxPlusBatch:
 
 def selection_wire(
     sels: Sequence[p.Selection], make: m.MessageFactory, cycle: int, round_: int = 0
-) -> m.Selection:
-    return make(
+) -> m.Prepared:
+    return make.prepared(
         m.Selection,
         cycle=cycle,
         phase="select",
-        round=round_,
+        round=int(round_),
+        choices={},
         moves=[
-            m.SelectedMove(
-                robot=int(s.robot),
-                vertex=int(s.vertex),
-                target=_opt(s.target),
-                follow=_opt(s.follow),
-                priority=[int(s.priority[0]), int(s.priority[1])],
-            )
+            {
+                "robot": int(s.robot),
+                "vertex": int(s.vertex),
+                "target": _opt(s.target),
+                "follow": _opt(s.follow),
+                "priority": [int(s.priority[0]), int(s.priority[1])],
+            }
             for s in sels
         ],
     )
@@ -212,8 +220,8 @@ def selection_value(msg: m.Selection) -> tuple[p.Selection, ...]:
     )
 
 
-def verdicts_wire(v: Mapping[int, bool], make: m.MessageFactory, cycle: int) -> m.Verdicts:
-    return make(
+def verdicts_wire(v: Mapping[int, bool], make: m.MessageFactory, cycle: int) -> m.Prepared:
+    return make.prepared(
         m.Verdicts,
         cycle=cycle,
         phase="check",
@@ -231,8 +239,10 @@ def grants_wire(
     cycle: int,
     phase: str = "accel",
     round_: int = 0,
-) -> m.Grants:
-    return make(m.Grants, cycle=cycle, phase=phase, robots=[int(r) for r in robots], round=round_)
+) -> m.Prepared:
+    return make.prepared(
+        m.Grants, cycle=cycle, phase=phase, robots=[int(r) for r in robots], round=int(round_)
+    )
 
 
 def grants_value(msg: m.Grants) -> tuple[int, ...]:
@@ -282,7 +292,7 @@ def confirm_value(msg: m.Confirm) -> p.Confirm:
 
 def phase_wire(
     phase: str, value: object, make: m.MessageFactory, cycle: int, round_: int = 0
-) -> m.Envelope:
+) -> m.Prepared:
     """The wire message of a node-to-node phase value (``info`` .. ``accel``, ``release``; not
     maxplus); ``round_``: the selection or follow round (``select``, ``release``)."""
     if phase == "info":

@@ -20,9 +20,10 @@ A kind is a subclass of :class:`Envelope` with a ``kind`` literal, decorated :fu
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
-from typing import Annotated, Any, ClassVar, Literal, TypeAlias, TypeVar
+from typing import Annotated, Any, ClassVar, Literal, TypeAlias, TypeVar, overload
 
 import msgpack
 import numpy as np
@@ -480,10 +481,20 @@ class MessageFactory:
     def __call__(self, cls: type[E], /, **fields: Any) -> E:
         return cls(run=self.run, src=self.src, seq=next(self._seq), **fields)
 
-    def again(self, msg: E) -> E:
+    @overload
+    def again(self, msg: Prepared) -> Prepared: ...
+    @overload
+    def again(self, msg: E) -> E: ...
+    def again(self, msg: E | Prepared) -> E | Prepared:
         """``msg`` with a fresh ``seq``: a re-sent message is a new one on the wire (a fault
         drawn for the first copy does not doom the next)."""
-        return msg.model_copy(update={"seq": next(self._seq), "src": self.src})
+        seq = next(self._seq)
+        if isinstance(msg, Prepared):
+            body = msgpack.unpackb(msg.payload, raw=False, strict_map_key=False)
+            body["seq"], body["src"] = seq, self.src
+            payload: bytes = msgpack.packb(body, use_bin_type=True)
+            return dataclasses.replace(msg, seq=seq, src=self.src, payload=payload)
+        return msg.model_copy(update={"seq": seq, "src": self.src})
 
     def prepared(
         self, cls: type[Envelope], /, *, cycle: int, phase: str, **fields: Any

@@ -216,3 +216,16 @@ def test_packed_batch_helpers_invert_each_other(
     assert b.messages() == msgs
     with pytest.raises(ValueError):
         dataclasses.replace(b, values=b.values + b"\0" * 8).messages()
+
+
+def test_a_prepared_copy_is_the_same_message_with_a_seq_of_its_own() -> None:
+    """The node-to-node phases go out prepared (no model built); their copies (navigate.md
+    "Repeated messages") decode to the first message but for ``seq``."""
+    sels = (p.Selection(robot=3, vertex=4, target=5, follow=None, priority=(7, -3)),)
+    make = m.MessageFactory("r1", "node/2")
+    first = convert.selection_wire(sels, make, 6, 2)
+    copy = make.again(first)
+    a, b = wire(first), wire(copy)
+    assert isinstance(copy, m.Prepared) and copy.seq == b.seq != a.seq == first.seq
+    assert a.model_dump(exclude={"seq"}) == b.model_dump(exclude={"seq"})
+    assert convert.selection_value(b) == sels  # type: ignore[arg-type]
