@@ -107,7 +107,7 @@ class NodeShell(Accounting):
         self.flaps = flaps_of(faults)
         self.live: LiveNodes | None = None
         check = inbox_check(node, self.neighbours, self.bounds, self._heard)
-        self.inbox = ScreenedQueue(check, per_sender=cap, horizon=self.horizon)
+        self.inbox = ScreenedQueue(check, per_sender=cap, horizon=self.horizon, copies=True)
         succ = world.problem.roadmap.succ
         self.reports = ReportDesk(
             node, self.own, succ, clock=self.clock, initial=initial, bounds=self.bounds

@@ -26,7 +26,7 @@ from typing import Any
 
 from netguide.runtime.bounds import Bounds, Horizon
 from netguide.runtime.keys import KeySchemeError, parse_key, proc_name
-from netguide.runtime.transport import Delivery
+from netguide.runtime.transport import Copies, Delivery
 from netguide.runtime.wire.messages import Action, Confirm, Report, Tick
 
 #: the one process that writes ``ctl/**``
@@ -47,9 +47,13 @@ class ScreenedQueue(queue.Queue[Delivery]):
         *,
         per_sender: int | None = None,
         horizon: Horizon | None = None,
+        copies: bool = False,
     ) -> None:
         super().__init__(maxsize)
         self.check = check
+        #: with ``copies``: a copy of the message last taken on a key is dropped by the
+        #: transport before it is validated (:class:`~netguide.runtime.transport.Copies`)
+        self.copies = Copies() if copies else None
         self.per_sender = per_sender
         self.horizon = horizon
         self.rejected: Counter[str] = Counter()

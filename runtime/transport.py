@@ -30,15 +30,16 @@ from abc import ABC, abstractmethod
 from collections import Counter
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from netguide.runtime.wire.messages import (
     MAX_MESSAGE_BYTES,
     DecodeError,
     Envelope,
     Prepared,
-    decode,
     encode,
+    unpack,
+    validate,
 )
 
 __all__ = [
@@ -113,6 +114,34 @@ class TransportStats:
                 "received_bytes": dict(self.received_bytes),
                 "dropped": dict(self.dropped),
             }
+
+
+class Copies:
+    """A sink's memory of the last message on each key, to recognise a copy (a message its
+    sender sent again with a ``seq`` of its own: navigate.md "Repeated messages") before it
+    is validated. A copy is the same map but for ``seq``; what the first one was, was already
+    validated, screened and delivered, so dropping the copy loses nothing. A message with the
+    same ``seq`` (a duplicate on the wire) is not a copy here: the mailbox drops it, as it
+    always did. Keys are remembered up to ``limit``, then forgotten all at once (a forgotten
+    key only costs a copy its validation). Safe to use from several callback threads."""
+
+    def __init__(self, limit: int = 4096) -> None:
+        self.limit = limit
+        self._last: dict[str, tuple[object, dict[Any, Any]]] = {}
+        self._lock = threading.Lock()
+
+    def repeats(self, key: str, obj: dict[Any, Any]) -> bool:
+        """Whether ``obj`` is a copy of the last map on ``key``; if not, it is the last now."""
+        seq = obj.get("seq")
+        body = {k: v for k, v in obj.items() if k != "seq"}
+        with self._lock:
+            last = self._last.get(key)
+            if last is not None and last[0] != seq and last[1] == body:
+                return True
+            if len(self._last) >= self.limit:
+                self._last.clear()
+            self._last[key] = (seq, body)
+        return False
 
 
 class Transport(ABC):
@@ -195,9 +224,16 @@ class Transport(ABC):
         self.publish_bytes(key, payload)
 
     def _deliver(self, key: str, payload: bytes, sink: queue.Queue[Delivery]) -> None:
-        """Decode ``payload`` and enqueue it; count and drop it if invalid. Never raises."""
+        """Decode ``payload`` and enqueue it; count and drop it if invalid. Never raises. A
+        sink with :class:`Copies` has a copy of the message it got last on ``key`` dropped
+        before validation (cause ``copy``)."""
+        copies = getattr(sink, "copies", None)
         try:
-            msg = decode(payload, self.max_bytes)
+            obj = unpack(payload, self.max_bytes)
+            if isinstance(copies, Copies) and copies.repeats(key, obj):
+                self.stats.count_drop("copy")
+                return
+            msg = validate(obj)
         except DecodeError as err:
             self.stats.count_drop(err.cause)
             log.debug("%s: dropped a payload on %s: %s", self.name, key, err)

@@ -443,6 +443,13 @@ def encode(msg: Envelope | Prepared) -> bytes:
 
 def decode(data: bytes | bytearray | memoryview, max_bytes: int = MAX_MESSAGE_BYTES) -> Envelope:
     """Parse and validate one message; raise :class:`DecodeError` for anything invalid."""
+    return validate(unpack(data, max_bytes))
+
+
+def unpack(
+    data: bytes | bytearray | memoryview, max_bytes: int = MAX_MESSAGE_BYTES
+) -> dict[Any, Any]:
+    """The first half of :func:`decode`: the msgpack map of one message, not yet validated."""
     if len(data) > max_bytes:
         raise DecodeError("oversized", f"{len(data)} bytes > {max_bytes}")
     try:
@@ -453,6 +460,11 @@ def decode(data: bytes | bytearray | memoryview, max_bytes: int = MAX_MESSAGE_BY
         raise DecodeError("msgpack", f"{type(err).__name__}: {err}") from err
     if not isinstance(obj, dict):
         raise DecodeError("schema", f"top level is {type(obj).__name__}, not a map")
+    return obj
+
+
+def validate(obj: dict[Any, Any]) -> Envelope:
+    """The second half of :func:`decode`: the message of a map :func:`unpack` returned."""
     kind = obj.get("kind")
     cls = KINDS.get(kind) if isinstance(kind, str) else None
     if cls is None:
