@@ -73,6 +73,8 @@ class ScreenedQueue(queue.Queue[Delivery]):
                 self._held[src] += 1
         if cause is not None:
             self.rejected[cause] += 1
+            if self.copies is not None:  # its copy is screened again, not taken for a copy
+                self.copies.forget(item.key)
         return cause
 
     def put(self, item: Delivery, block: bool = True, timeout: float | None = None) -> None:

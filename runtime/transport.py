@@ -143,6 +143,11 @@ class Copies:
             self._last[key] = (seq, body)
         return False
 
+    def forget(self, key: str) -> None:
+        """The last message on ``key`` was refused after all (a screen): its copy is not one."""
+        with self._lock:
+            self._last.pop(key, None)
+
 
 class Transport(ABC):
     """How a process sends and receives messages (see the module docstring).

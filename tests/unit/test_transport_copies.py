@@ -63,3 +63,21 @@ def test_copies_forget_at_their_limit() -> None:
     assert not c.repeats("b", body)
     assert not c.repeats("c", body)  # the limit: everything forgotten, then "c" kept
     assert not c.repeats("a", {**body, "seq": 3})
+
+
+def test_a_copy_of_a_refused_message_is_screened_again() -> None:
+    """A message the screen refuses (here: the first of a cycle not yet open) is forgotten, so
+    its copy is screened on its own merits, not dropped as a copy."""
+    bus = InMemoryBus()
+    tx = bus.transport("node/1", "c1")
+    rx = bus.transport("node/2", "c1")
+    open_ = {"yes": False}
+    inbox = ScreenedQueue(lambda d: None if open_["yes"] else "closed", copies=True)
+    rx.subscribe(K.inbox_expr(2), inbox)
+    make = MessageFactory("c1", "node/1")
+    first = make(Ping, cycle=3, phase="select")
+    tx.publish(K.inbox(2, 1, "select"), first)
+    assert inbox.qsize() == 0 and inbox.rejected["closed"] == 1
+    open_["yes"] = True
+    tx.publish(K.inbox(2, 1, "select"), make.again(first))
+    assert inbox.qsize() == 1 and "copy" not in rx.stats.dropped
