@@ -29,9 +29,8 @@ from netguide.nodes.protocol import Action, MaxPlusBatch, Report, Status, copies
 from netguide.nodes.reports import ReportDesk
 from netguide.nodes.shell_metrics import Accounting, CycleLog, PhaseTimer
 from netguide.nodes.world import World, load_world, world_bounds
-from netguide.runtime import deadlines as dl
 from netguide.runtime.bounds import Bounds, Horizon
-from netguide.runtime.deadlines import Clock, Deadline, Mailbox, MonotonicClock
+from netguide.runtime.deadlines import Clock, Collected, Deadline, Mailbox, MonotonicClock, Pace
 from netguide.runtime.faults import child_transport, flaps_of, parse_faults, unfaulted
 from netguide.runtime.keys import Keys, proc_name, token_of
 from netguide.runtime.screen import ScreenedCall, ScreenedQueue, ctl_check, inbox_check
@@ -64,8 +63,12 @@ class Timing:
     phase_timeout: float = 2.0
     budget: float = 1.5
     ready_timeout: float = 60.0
-    #: the least a max-plus round waits for a neighbour's batch (runtime.md "Max-plus rounds")
-    round_timeout: float = 0.1
+
+    @property
+    def round_timeout(self) -> float:
+        """The least a max-plus round waits for a neighbour's batch: a :data:`ROUND_SHARE` of
+        the phase deadline (runtime.md "Max-plus rounds")."""
+        return self.phase_timeout / ROUND_SHARE
 
 
 class NodeShell(Accounting):
@@ -114,7 +117,7 @@ class NodeShell(Accounting):
         )
         self.box = Mailbox(self.inbox, self.clock, per_sender=cap)
         #: how long a max-plus round waits for a neighbour's batch (runtime.md "Max-plus rounds")
-        self.pace = dl.Pace(min(timing.round_timeout, timing.phase_timeout), timing.phase_timeout)
+        self.pace = Pace(timing.round_timeout, timing.phase_timeout)
         self.confirms = ConfirmDesk(node, self.clock, bounds=self.bounds, per_sender=cap)
         self._dropped_before: dict[str, int] = {}
         self._phase_drops: Counter[str] = Counter()
@@ -415,7 +418,7 @@ class NodeShell(Accounting):
 
     def _round(
         self, cycle: int, rnd: int, active: set[int], lagging: set[int], cap: float
-    ) -> dl.Collected:
+    ) -> Collected:
         """Round ``rnd``'s batches: the neighbours in ``active`` waited for, those also in
         ``lagging`` only taken when in (their newest batch of a round up to ``rnd``)."""
         late = {proc_name("node", n) for n in active & lagging}
@@ -576,12 +579,10 @@ def opened(cfg: dict[str, Any]) -> Iterator[tuple[NodeShell, Transport]]:
     node = int(cfg["id"])
     run = str(cfg["run"])
     tm = cfg.get("timing", {})
-    phase = float(tm.get("phase_timeout_ms", 2000.0)) / 1000.0
     timing = Timing(
-        phase_timeout=phase,
+        phase_timeout=float(tm.get("phase_timeout_ms", 2000.0)) / 1000.0,
         budget=float(tm.get("budget_ms", 1500.0)) / 1000.0,
         ready_timeout=float(cfg.get("ready_s", Timing.ready_timeout)),
-        round_timeout=phase / ROUND_SHARE,
     )
     transport = child_transport(cfg, proc_name("node", node))
     try:

@@ -218,22 +218,16 @@ class Mailbox:
                 return False
             if m.cycle > cycle or m.phase != phase or (where is not None and not where(m)):
                 return True
-            if m.src in latest:
-                if (m.src, m.seq, m.phase) in seen:
-                    self.dropped["duplicate"] += 1
-                else:
-                    got[m.src] = m
-                    sizes[m.src] = d.size
-                    seen.add((m.src, m.seq, m.phase))
-            elif m.src not in want:
+            waited = m.src in want  # else in latest: a newer message replaces the one got
+            if not waited and m.src not in latest:
                 self.dropped["unexpected"] += 1
-            elif m.src in got or (m.src, m.seq, m.phase) in seen:
+            elif (m.src, m.seq, m.phase) in seen or (waited and m.src in got):
                 self.dropped["duplicate"] += 1
             else:
                 got[m.src] = m
                 sizes[m.src] = d.size
                 seen.add((m.src, m.seq, m.phase))
-                if where is None:
+                if waited and where is None:
                     taken[cycle][(m.src, m.phase)] = m.seq
             return False
 
