@@ -123,8 +123,41 @@ class Follow:
                 s.released[rid] = w
                 s.stats.accelerations += 1
         return {
-            n: tuple(rid for rid, _w in grants if s.known[rid].owner == n) for n in self.neighbours
+            n: tuple(rid for rid, _w in grants if s.known[rid].owner == n)
+            for n in self.neighbours
+            if n in self.release_receivers()
         }
+
+    def release_receivers(self) -> set[int]:
+        """The neighbours this node sends its releases to in every follow round: those owning
+        a robot whose selection (as the last selection round told this node) follows into one
+        of this node's vertices. A neighbour waits only for the owners of the vertices its own
+        waiting robots follow into (:meth:`release_senders`), a subset of these when both hold
+        the same selections; a release to a neighbour that waits for none is never sent."""
+        s = self.s
+        out: set[int] = set()
+        for sel in s.selections.values():
+            if sel.follow is None or sel.follow not in self.own_vertices:
+                continue
+            k = s.known.get(sel.robot)
+            if k is not None and k.owner != self.node and k.owner in self.neighbours:
+                out.add(k.owner)
+        return out
+
+    def release_senders(self) -> set[int]:
+        """The neighbours whose release this node waits for in this follow round: the owners
+        of the vertices its robots told to ``wait`` follow into, while not yet released. No
+        other neighbour's release could move a robot of this node (:meth:`on_release`)."""
+        s = self.s
+        out: set[int] = set()
+        for rid in s.waiting:
+            sel = s.selections.get(rid)
+            if rid in s.released or sel is None or sel.follow is None:
+                continue
+            n = self.owner(sel.follow)
+            if n != self.node and n in self.neighbours:
+                out.add(n)
+        return out
 
     def on_release(self, releases: Mapping[int, Sequence[int]]) -> dict[int, Action]:
         """The follow actions of this round: an own robot told to ``wait`` follows into the

@@ -17,7 +17,7 @@ import math
 import queue
 import time
 from collections import Counter
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -205,10 +205,14 @@ class NodeShell(Accounting):
         *,
         after: float | None = None,
         round_: int = 0,
+        only: Collection[int] | None = None,
     ) -> dict[int, Any]:
         """Every neighbour's message of ``phase`` (of round ``round_`` when not 0: one of an
-        earlier round is a copy or late, and is dropped), until the phase deadline."""
-        names = [proc_name("node", n) for n in self.neighbours]
+        earlier round is a copy or late, and is dropped), until the phase deadline; with
+        ``only``, the messages of those neighbours are waited for, the others' taken when in."""
+        waited = self.neighbours if only is None else [n for n in self.neighbours if n in only]
+        names = [proc_name("node", n) for n in waited]
+        rest = [proc_name("node", n) for n in self.neighbours if n not in waited]
         where = past = None
         if round_:
 
@@ -219,7 +223,13 @@ class NodeShell(Accounting):
                 return getattr(m, "round", 0) < round_
 
         got = self.box.collect(
-            cycle, phase, names, self._deadline(end, after=after), where=where, past=past
+            cycle,
+            phase,
+            names,
+            self._deadline(end, after=after),
+            where=where,
+            past=past,
+            newest=rest,
         )
         if got.missed:
             cyc.misses[phase] += 1
@@ -458,7 +468,8 @@ class NodeShell(Accounting):
             for n, lst in releases.items():
                 released.setdefault(n, []).extend(lst)
             lap("release")
-            follows = p.on_release(self._collect(cyc, cycle, "release", end, round_=tag))
+            got = self._collect(cyc, cycle, "release", end, round_=tag, only=p.release_senders())
+            follows = p.on_release(got)
             for rid in sorted(follows):
                 msg = convert.action_wire(follows[rid], self.make, cycle, "follow")
                 self._publish(self.keys.action(rid, self.node), msg)

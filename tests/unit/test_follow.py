@@ -18,6 +18,7 @@ from netguide.launch.navigation.simulate import (
 )
 from netguide.launch.scenarios import build_problem
 from netguide.nodes.failsafe import Occupancy
+from netguide.nodes.planner import NodePlanner
 from netguide.nodes.problem import Problem
 from netguide.nodes.protocol import Action, Confirm, Status
 from netguide.robots.state import RobotState
@@ -144,3 +145,45 @@ def test_a_line_closes_up_behind_one_move_by_one_robot_a_follow_round(rounds: in
     assert moved == set(range(3 - min(rounds, 3), 4))  # the head and one robot a round
     assert res.frames[-1] == dict(enumerate(problem.goals))
     assert len(res.frames) - 1 == (2 if rounds >= 3 else 3)
+
+
+def test_a_node_waits_for_a_release_only_from_a_neighbour_that_sends_it(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A node waits in a follow round only for the owners of the vertices its waiting robots
+    follow into (``release_senders``), and each of those sends it its releases in that round
+    (``release_receivers``): without loss no node waits for a release that is never sent, and
+    the releases left out are the ones nobody waits for."""
+
+    sent: dict[int, set[int]] = {}  # node -> the neighbours it sent releases to, this round
+    waits: list[tuple[int, set[int]]] = []  # a node, the senders it waits for that sent nothing
+    waited: list[int] = []
+    left_out: list[int] = []
+    on_confirms, on_release = NodePlanner.on_confirms, NodePlanner.on_release
+
+    def confirms(self: NodePlanner, cs: Any) -> Any:
+        out = on_confirms(self, cs)
+        sent[self.node] = set(out)
+        left_out.append(len(self.neighbours) - len(out))
+        return out
+
+    def release(self: NodePlanner, got: Any) -> Any:
+        senders = self.release_senders()
+        waited.extend(senders)
+        waits.append((self.node, {a for a in senders if self.node not in sent[a]}))
+        return on_release(self, got)
+
+    cfg = config(
+        seed=5,
+        roadmap={"generator": "grid", "width": 10, "height": 10},
+        sensors={"count": 9},
+        robots={"count": 40, "scenario": "random", "on_arrival": "stay"},
+        limits={"max_cycles": 60, "stall_cycles": 30},
+    )
+    monkeypatch.setattr(NodePlanner, "on_confirms", confirms)
+    monkeypatch.setattr(NodePlanner, "on_release", release)
+    _res, collisions, accel = sim(cfg)
+    assert collisions == 0 and accel > 0
+    assert waited  # robots did wait on a neighbour's release
+    assert [(b, unsent) for b, unsent in waits if unsent] == []
+    assert sum(left_out) > 0  # and releases nobody waits for are not sent
