@@ -153,9 +153,11 @@ def plot(rows: Sequence[dict[str, Any]], floor_ms: float) -> str:
         f"seed {env} {m}/{n}: {s:.2f} s": (float(n), 1000.0 * s)
         for (env, m, n), s in SEED_PLANNING_S.items()
     }
-    for r in rows:
-        if r["env"] == "sparse-random" and not r.get("error"):
-            marks[f"sparse random {r['sensors']}/{r['robots']}"] = (
+    for r in rows:  # the rows on neither line: the sparse random, the dense grid 64 / 250
+        on_line = r["env"] == "dense-grid" and (r["sensors"] == 25 or r["robots"] == 100)
+        if not on_line and not r.get("error") and r["env"] != "tiny":
+            name = r["env"].replace("-", " ")
+            marks[f"{name} {r['sensors']}/{r['robots']}"] = (
                 float(r["robots"]),
                 r["planning_p50_ms"],
             )

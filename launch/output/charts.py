@@ -127,6 +127,8 @@ def scale_svg(lo: float, hi: float, label: str) -> str:
 
 #: the line chart's colours: the pages' series colours, then two more
 COLOURS = (*SERIES_COLOURS, "#ff7f0e", "#8c564b")
+#: the marks' colours, one a mark (in turn), so that marks at one x are told apart
+MARK_COLOURS = ("black", "#9467bd", "#17becf", "#e377c2", "#7f7f7f", "#bcbd22")
 
 
 @dataclass
@@ -215,11 +217,12 @@ def line_svg(ch: Chart) -> str:
             for x, y in shown
         ]
         parts.append(f'<text x="{m}" y="{h + 14 * i + 4}" fill="{c}">&#9632; {esc(name)}</text>')
-    for i, (name, (x, y)) in enumerate(ch.marks.items(), start=len(ch.series)):
+    for j, (name, (x, y)) in enumerate(ch.marks.items()):
+        i, c = len(ch.series) + j, MARK_COLOURS[j % len(MARK_COLOURS)]
         parts.append(
-            f'<circle class="mark" cx="{px(x):.1f}" cy="{py(y):.1f}" r="4" fill="black">'
+            f'<circle class="mark" cx="{px(x):.1f}" cy="{py(y):.1f}" r="4" fill="{c}">'
             f"<title>{esc(name)}: {fmt(x)}, {fmt(y)}</title></circle>"
-            f'<text x="{m}" y="{h + 14 * i + 4}">&#9679; {esc(name)}: {fmt(y)}</text>'
+            f'<text x="{m}" y="{h + 14 * i + 4}" fill="{c}">&#9679; {esc(name)}: {fmt(y)}</text>'
         )
     parts.append("</svg>")
     return "\n".join(parts) + "\n"

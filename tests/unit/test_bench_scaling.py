@@ -48,6 +48,9 @@ def test_the_plot_and_table_show_rows_seed_and_floor() -> None:
     assert svg.count("<polyline") == 2  # robots at 25 sensors, sensors at 100 robots
     assert "seed dense-grid 25/100: 2.07 s" in svg and "seed sparse-random 36/100" in svg
     assert "network floor: one hop 0.12 ms" in svg and "sparse random 36/100" in svg
+    assert "dense grid 64/250" not in svg  # the failed row is not drawn
+    ok = plot([*rows[:-1], _row("dense-grid", 64, 250, 2000.0)], 0.12)
+    assert "dense grid 64/250: 2000" in ok  # on neither line: a mark of its own
     md = markdown(rows, floor_ms=0.12, cycles=12)
     assert "| dense-grid | 25 | 100 | 127 | 12 | 3.0 | 850.0 |" in md
     assert "RunFailed: x" in md
