@@ -28,7 +28,6 @@ from netguide.launch.config.area import (
 )
 from netguide.launch.errors import InputError
 from netguide.launch.missions.area.plan import load_area, make_plan, plan_figures, start_figures
-from netguide.launch.missions.area.simulate import run_simulation, write_stp_run
 from netguide.launch.missions.area.summary import summary_of
 from netguide.patrol.area.grid import Cell
 
@@ -145,6 +144,9 @@ def _overrides(args: argparse.Namespace, losses: list[LossConfig], seed: int) ->
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    # the simulation's modules (and the navigation config they check) only for this command
+    from netguide.launch.missions.area.simulate import run_simulation, write_stp_run
+
     head, section, base, name = load_stp_simulate(args.config)
     # generated events take the file's seed; --seed draws the random start cells
     section = section.model_copy(update=_overrides(args, section.losses, head.seed))

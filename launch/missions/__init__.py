@@ -10,13 +10,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from netguide.launch.config.model import Config
 from netguide.launch.errors import InputError
 
+if TYPE_CHECKING:  # the config models load slowly: ``netguide stp plan`` does without them
+    from netguide.launch.config.model import Config
+
 #: ``(cfg, base, out) -> summary``: run ``cfg`` and write the run directory ``out``
-Entry = Callable[[Config, Path | None, Path], dict[str, Any]]
+Entry = Callable[["Config", Path | None, Path], dict[str, Any]]
 
 
 def _simulate_navigate(cfg: Config, base: Path | None, out: Path) -> dict[str, Any]:
