@@ -124,16 +124,16 @@ class Follow:
                 s.stats.accelerations += 1
         return {
             n: tuple(rid for rid, _w in grants if s.known[rid].owner == n)
-            for n in self.neighbours
-            if n in self.release_receivers()
+            for n in sorted(self.follower_nodes())
         }
 
-    def release_receivers(self) -> set[int]:
-        """The neighbours this node sends its releases to in every follow round: those owning
-        a robot whose selection (as the last selection round told this node) follows into one
-        of this node's vertices. A neighbour waits only for the owners of the vertices its own
-        waiting robots follow into (:meth:`release_senders`), a subset of these when both hold
-        the same selections; a release to a neighbour that waits for none is never sent."""
+    def follower_nodes(self) -> set[int]:
+        """The neighbours this node sends its acceleration grants and its releases to (in
+        every follow round): those owning a robot whose selection (as the last selection round
+        told this node) follows into one of this node's vertices. A neighbour waits only for
+        the owners of the vertices its own robots follow into (``grant_senders``; for releases
+        only while they wait, :meth:`release_senders`), a subset of these when both hold the
+        same selections; a neighbour that waits for none is sent none."""
         s = self.s
         out: set[int] = set()
         for sel in s.selections.values():

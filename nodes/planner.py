@@ -396,10 +396,41 @@ class NodePlanner(Offers, Follow, Custody, Progress):
                 self.mem.grant(rid, target, s.known[rid].report.goal)
             if self._owned_by(self.node, rid):
                 s.granted[rid] = ok
-        return {
+        out = {
             n: {rid: ok for rid, ok in verdicts.ok.items() if self._owned_by(n, rid)}
             for n in self.neighbours
         }
+        # a neighbour none of whose robots claimed a vertex here waits for no verdicts
+        # (verdict_senders): every claim has a verdict, so exactly the empty ones are left out
+        return {n: vd for n, vd in out.items() if vd}
+
+    def verdict_senders(self) -> set[int]:
+        """The neighbours whose verdicts this node waits for: the owners of its robots'
+        targets. Each one sends it the verdicts on the claims it got (:meth:`on_selections`);
+        no other neighbour has a verdict for it."""
+        s = self.s
+        out: set[int] = set()
+        for r in s.own:
+            sel = s.selections.get(r.robot)
+            if sel is not None and sel.target is not None:
+                n = self.owner(sel.target)
+                if n != self.node and n in self.neighbours:
+                    out.add(n)
+        return out
+
+    def grant_senders(self) -> set[int]:
+        """The neighbours whose acceleration grants this node waits for: the owners of the
+        vertices its robots follow into. Each one sends it its grants, empty or not
+        (:meth:`on_verdicts`, ``follower_nodes``)."""
+        s = self.s
+        out: set[int] = set()
+        for r in s.own:
+            sel = s.selections.get(r.robot)
+            if sel is not None and sel.follow is not None:
+                n = self.owner(sel.follow)
+                if n != self.node and n in self.neighbours:
+                    out.add(n)
+        return out
 
     def _may_enter(self, v: int) -> bool:
         """Whether a queued robot may enter at ``v`` (free, and clear with ``entry_clearance``
@@ -453,7 +484,8 @@ class NodePlanner(Offers, Follow, Custody, Progress):
                 s.accel[rid] = w
                 s.stats.accelerations += 1
         return {
-            n: tuple(rid for rid, _w in grants if self._owned_by(n, rid)) for n in self.neighbours
+            n: tuple(rid for rid, _w in grants if self._owned_by(n, rid))
+            for n in sorted(self.follower_nodes())
         }
 
     def on_grants(self, grants: Mapping[int, Sequence[int]]) -> dict[int, Action]:

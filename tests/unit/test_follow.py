@@ -4,6 +4,7 @@ where it is, and confirmations free the fail-safe memory."""
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
 import pytest
@@ -147,32 +148,51 @@ def test_a_line_closes_up_behind_one_move_by_one_robot_a_follow_round(rounds: in
     assert len(res.frames) - 1 == (2 if rounds >= 3 else 3)
 
 
-def test_a_node_waits_for_a_release_only_from_a_neighbour_that_sends_it(
+#: (phase, the planner's method that sends it, the one that takes it, who the taker waits for)
+WAITS = (
+    ("check", "on_selections", "on_verdicts", "verdict_senders"),
+    ("accel", "on_verdicts", "on_grants", "grant_senders"),
+    ("release", "on_confirms", "on_release", "release_senders"),
+)
+
+
+def test_a_node_waits_only_for_the_neighbours_that_send_to_it(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """A node waits in a follow round only for the owners of the vertices its waiting robots
-    follow into (``release_senders``), and each of those sends it its releases in that round
-    (``release_receivers``): without loss no node waits for a release that is never sent, and
-    the releases left out are the ones nobody waits for."""
+    """A node waits for verdicts, acceleration grants and releases only from the neighbours
+    that have some for it (``verdict_senders``, ``grant_senders``, ``release_senders``), and
+    each of those sends it that phase's message (``follower_nodes`` for grants and releases,
+    the verdicts on its claims): without loss no node waits for a message that is never sent,
+    and the messages left out are the ones nobody waits for."""
+    sent: dict[tuple[str, int], set[int]] = {}  # (phase, node) -> the neighbours sent to
+    unsent: list[tuple[str, int, set[int]]] = []  # waited for, never sent
+    waited: Counter[str] = Counter()
+    left_out: Counter[str] = Counter()
 
-    sent: dict[int, set[int]] = {}  # node -> the neighbours it sent releases to, this round
-    waits: list[tuple[int, set[int]]] = []  # a node, the senders it waits for that sent nothing
-    waited: list[int] = []
-    left_out: list[int] = []
-    on_confirms, on_release = NodePlanner.on_confirms, NodePlanner.on_release
+    def sender(phase: str, fn: Any) -> Any:
+        def wrapped(self: NodePlanner, *args: Any) -> Any:
+            out = fn(self, *args)
+            sent[phase, self.node] = set(out)
+            left_out[phase] += len(self.neighbours) - len(out)
+            return out
 
-    def confirms(self: NodePlanner, cs: Any) -> Any:
-        out = on_confirms(self, cs)
-        sent[self.node] = set(out)
-        left_out.append(len(self.neighbours) - len(out))
-        return out
+        return wrapped
 
-    def release(self: NodePlanner, got: Any) -> Any:
-        senders = self.release_senders()
-        waited.extend(senders)
-        waits.append((self.node, {a for a in senders if self.node not in sent[a]}))
-        return on_release(self, got)
+    def taker(phase: str, fn: Any, senders: str) -> Any:
+        def wrapped(self: NodePlanner, *args: Any) -> Any:
+            expect = getattr(self, senders)()
+            waited[phase] += len(expect)
+            missing = {a for a in expect if self.node not in sent[phase, a]}
+            if missing:
+                unsent.append((phase, self.node, missing))
+            return fn(self, *args)
 
+        return wrapped
+
+    for phase, send, _take, _senders in WAITS:  # the sending side first: on_verdicts is both
+        monkeypatch.setattr(NodePlanner, send, sender(phase, getattr(NodePlanner, send)))
+    for phase, _send, take, senders in WAITS:
+        monkeypatch.setattr(NodePlanner, take, taker(phase, getattr(NodePlanner, take), senders))
     cfg = config(
         seed=5,
         roadmap={"generator": "grid", "width": 10, "height": 10},
@@ -180,10 +200,9 @@ def test_a_node_waits_for_a_release_only_from_a_neighbour_that_sends_it(
         robots={"count": 40, "scenario": "random", "on_arrival": "stay"},
         limits={"max_cycles": 60, "stall_cycles": 30},
     )
-    monkeypatch.setattr(NodePlanner, "on_confirms", confirms)
-    monkeypatch.setattr(NodePlanner, "on_release", release)
     _res, collisions, accel = sim(cfg)
     assert collisions == 0 and accel > 0
-    assert waited  # robots did wait on a neighbour's release
-    assert [(b, unsent) for b, unsent in waits if unsent] == []
-    assert sum(left_out) > 0  # and releases nobody waits for are not sent
+    assert unsent == []
+    for phase in ("check", "accel", "release"):
+        assert waited[phase] > 0, phase  # robots did wait on a neighbour's message
+        assert left_out[phase] > 0, phase  # and messages nobody waits for were not sent
