@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from netguide.nodes.failover import Sightings, changed_owners
 from netguide.nodes.failsafe import Occupancy
-from netguide.nodes.network import SensorNetwork
+from netguide.nodes.network import SensorNetwork, borders
 from netguide.nodes.offers import CycleState
 from netguide.nodes.params import PlannerParams
 from netguide.nodes.protocol import Report, Status
@@ -43,6 +43,11 @@ class Custody:
     flapsafe: bool
     relay: tuple[tuple[int, Report], ...]
 
+    #: neighbour -> this node's vertices with a move to or from its region
+    border: dict[int, frozenset[int]]
+    #: neighbour -> its vertices with a move to or from this node's region
+    facing: dict[int, frozenset[int]]
+
     def _use(self, network: SensorNetwork) -> None:
         """Plan on ``network``'s partition: own vertices, neighbours, leaves."""
         self.network = network
@@ -50,6 +55,7 @@ class Custody:
         self.neighbours = network.neighbours[self.node]
         self.leaves = network.leaves[self.node]
         self.leaf_dists = self.roadmap.dist_table(self.leaves)
+        self.border, self.facing = borders(self.roadmap, network, self.node)
 
     def repartition(self, network: SensorNetwork, exposed: Iterable[int] = ()) -> None:
         """Plan on a new partition from the next cycle on (navigate.md "Node failover"): the

@@ -160,3 +160,24 @@ class SensorNetwork:
 
     def are_neighbours(self, a: int, b: int) -> bool:
         return b in self.neighbours[a]
+
+
+def borders(
+    roadmap: Roadmap, network: SensorNetwork, node: int
+) -> tuple[dict[int, frozenset[int]], dict[int, frozenset[int]]]:
+    """For each neighbour ``n`` of ``node``: ``node``'s vertices with a move to or from ``n``'s
+    region, and ``n``'s vertices with a move to or from ``node``'s (the same pairs of
+    vertices seen from either end, so each side computes what the other does)."""
+    mine: dict[int, set[int]] = {n: set() for n in network.neighbours[node]}
+    theirs: dict[int, set[int]] = {n: set() for n in network.neighbours[node]}
+    owner = network.owner
+    for v in network.vertices[node]:
+        for x in (*roadmap.succ[v], *roadmap.pred[v]):
+            o = int(owner[x])
+            if o != node and o in mine:
+                mine[o].add(int(v))
+                theirs[o].add(int(x))
+    return (
+        {n: frozenset(vs) for n, vs in mine.items()},
+        {n: frozenset(vs) for n, vs in theirs.items()},
+    )

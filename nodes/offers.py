@@ -57,6 +57,10 @@ class CycleState:
     waiting: set[int] = field(default_factory=set)  # own robots told to wait for a follow
     released: dict[int, int] = field(default_factory=dict)  # own robot -> vertex released to it
     follow_round: int = 0  # the follow rounds done this cycle
+    select_round: int = 0  # the selection rounds sent this cycle
+    # the neighbours whose selections of a round before the last this node waits for: those
+    # whose info names a robot next to this node's region, or sent none (Planner.on_info)
+    hear_select: frozenset[int] = frozenset()
     chained: set[int] = field(default_factory=set)  # own robots the last follow round moved
     # robot -> (neighbour, sighting) relayed to this node this cycle, off its vertices: passed on
     forward: dict[int, tuple[int, Report]] = field(default_factory=dict)

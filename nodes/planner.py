@@ -173,6 +173,14 @@ class NodePlanner(Offers, Follow, Custody, Progress):
                     s.known[r.robot] = Known(r, src)
                     self._sighted(r)
         self.mem.settle_dark()
+        s.hear_select = frozenset(
+            n
+            for n in self.neighbours
+            if n not in infos
+            or any(
+                r.status is Status.ACTIVE and r.vertex in self.facing.get(n, ()) for r in infos[n]
+            )
+        )
         self.relay = self._relayed(s)
         if self.failsafe:
             s.blocked = self.mem.blocked()
@@ -299,7 +307,11 @@ class NodePlanner(Offers, Follow, Custody, Progress):
     # -- phase 5-7: selection, check, acceleration -------------------------------------------
 
     def select(self) -> dict[int, tuple[Selection, ...]]:
+        """This round's selections of this node's robots, to every neighbour in the last
+        selection round, and in a round before it only to the neighbours next to one of them
+        (:meth:`select_senders` is the other end)."""
         s = self.s
+        s.select_round += 1
         choice = s.mp.choice() if s.mp is not None else {}
         sels: list[Selection] = []
         for r in s.own:
@@ -328,7 +340,25 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         for sel in sels:
             s.selections[sel.robot] = sel
         out = tuple(sels)
-        return {n: out for n in self.neighbours}
+        if s.select_round >= self.params.select_rounds:
+            return {n: out for n in self.neighbours}
+        return {
+            n: out
+            for n in self.neighbours
+            if any(r.vertex in self.border.get(n, ()) for r in s.own)
+        }
+
+    def select_senders(self) -> set[int]:
+        """The neighbours whose selections of the round this node sent last it waits for.
+        In the last round every neighbour: its claims are checked. In a round before the last,
+        whose selections only carry pushes and ranks ("Progress": the pushes on this node's
+        robots, the failures of their pushes, the ranks of the robots on their successors, all
+        selections of robots on a vertex next to this node's region), only the neighbours
+        whose info names a robot of theirs on such a vertex (or that sent no info): exactly
+        those that send it one (:meth:`select`), when the info came."""
+        if self.s.select_round >= self.params.select_rounds:
+            return set(self.neighbours)
+        return set(self.s.hear_select)
 
     def on_reselect(
         self, selections: Mapping[int, Sequence[Selection]]

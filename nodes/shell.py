@@ -297,7 +297,9 @@ class NodeShell(Accounting):
         # a phase deadline past that, not from now (runtime.md "Cycles and deadlines")
         after: float | None = opt_at
         for rnd in range(1, rounds):  # the selection rounds (navigate.md "Progress")
-            sels = self._collect(cyc, cycle, "select", end, after=after, round_=rnd)
+            sels = self._collect(
+                cyc, cycle, "select", end, after=after, round_=rnd, only=p.select_senders()
+            )
             after = None
             self._send("select", p.on_reselect(sels), cycle, rnd + 1)
             lap("select")

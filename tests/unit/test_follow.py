@@ -206,3 +206,57 @@ def test_a_node_waits_only_for_the_neighbours_that_send_to_it(
     for phase in ("check", "accel", "release"):
         assert waited[phase] > 0, phase  # robots did wait on a neighbour's message
         assert left_out[phase] > 0, phase  # and messages nobody waits for were not sent
+
+
+def test_a_selection_round_before_the_last_goes_only_next_door(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A node sends a selection round before the last only to the neighbours next to one of
+    its robots, and waits only for those (``select_senders``): no node waits for a round
+    never sent, some rounds are left out, and the plan is the one every node sending every
+    round to every neighbour makes (the rounds carry pushes and ranks only next door)."""
+    cfg = config(
+        seed=4,
+        roadmap={"generator": "grid", "width": 10, "height": 10},
+        sensors={"count": 9},
+        robots={"count": 45, "scenario": "random", "on_arrival": "stay"},
+        limits={"max_cycles": 60, "stall_cycles": 30},
+    )
+    plain, _, _ = sim(cfg)
+    sent: dict[tuple[int, int], set[int]] = {}  # (node, round) -> the neighbours sent to
+    unsent: list[tuple[int, int, set[int]]] = []
+    counts: Counter[str] = Counter()
+    select, on_reselect = NodePlanner.select, NodePlanner.on_reselect
+
+    def sending(self: NodePlanner) -> Any:
+        out = select(self)
+        sent[self.node, self.s.select_round] = set(out)
+        counts["left_out"] += len(self.neighbours) - len(out)
+        return out
+
+    def taking(self: NodePlanner, got: Any) -> Any:
+        expect = self.select_senders()
+        rnd = self.s.select_round
+        counts["waited"] += len(expect)
+        missing = {a for a in expect if self.node not in sent[a, rnd]}
+        if missing:
+            unsent.append((self.node, rnd, missing))
+        return on_reselect(self, got)
+
+    monkeypatch.setattr(NodePlanner, "select", sending)
+    monkeypatch.setattr(NodePlanner, "on_reselect", taking)
+    res, collisions, _ = sim(cfg)
+    assert collisions == 0
+    assert unsent == []
+    assert counts["waited"] > 0 and counts["left_out"] > 0
+    monkeypatch.undo()
+
+    def to_all(self: NodePlanner) -> Any:  # every round to every neighbour, as the last
+        select(self)
+        own = tuple(self.s.selections[r.robot] for r in self.s.own)
+        return {n: own for n in self.neighbours}
+
+    monkeypatch.setattr(NodePlanner, "select", to_all)
+    monkeypatch.setattr(NodePlanner, "select_senders", lambda self: set(self.neighbours))
+    full, _, _ = sim(cfg)
+    assert res.frames == plain.frames == full.frames
