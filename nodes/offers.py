@@ -59,7 +59,7 @@ class CycleState:
     follow_round: int = 0  # the follow rounds done this cycle
     select_round: int = 0  # the selection rounds sent this cycle
     # the neighbours whose selections of a round before the last this node waits for: those
-    # whose info names a robot next to this node's region, or sent none (Planner.on_info)
+    # whose info names a robot next to this node's region (Planner.on_info)
     hear_select: frozenset[int] = frozenset()
     chained: set[int] = field(default_factory=set)  # own robots the last follow round moved
     # robot -> (neighbour, sighting) relayed to this node this cycle, off its vertices: passed on

@@ -176,9 +176,9 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         s.hear_select = frozenset(
             n
             for n in self.neighbours
-            if n not in infos
-            or any(
-                r.status is Status.ACTIVE and r.vertex in self.facing.get(n, ()) for r in infos[n]
+            if any(
+                r.status is Status.ACTIVE and r.vertex in self.facing.get(n, ())
+                for r in infos.get(n, ())
             )
         )
         self.relay = self._relayed(s)
@@ -354,8 +354,10 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         whose selections only carry pushes and ranks ("Progress": the pushes on this node's
         robots, the failures of their pushes, the ranks of the robots on their successors, all
         selections of robots on a vertex next to this node's region), only the neighbours
-        whose info names a robot of theirs on such a vertex (or that sent no info): exactly
-        those that send it one (:meth:`select`), when the info came."""
+        whose info names a robot of theirs on such a vertex: exactly those that send it one
+        (:meth:`select`), when the info came. A neighbour whose info was lost is not waited
+        for in these rounds (its rounds are taken when in): a lost info costs its pushes for
+        a cycle, never a wait per round."""
         if self.s.select_round >= self.params.select_rounds:
             return set(self.neighbours)
         return set(self.s.hear_select)

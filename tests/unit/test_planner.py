@@ -340,3 +340,43 @@ def test_a_lost_last_selection_round_is_no_claim_not_the_round_before():
     # the same claim in the last round stands
     verdicts = me.on_selections({nbr: (claim,)})
     assert verdicts[nbr] == {0: True}
+
+
+def test_a_selection_round_before_the_last_is_waited_for_only_next_door():
+    """Who waits for whom (navigate.md): in a selection round before the last a node waits
+    only for the neighbours whose info names a robot next to its region, and they send it
+    that round; a neighbour whose info was lost is not waited for; the last round goes to,
+    and is waited for from, every neighbour."""
+    from netguide.launch.roadmaps import plain_grid
+
+    rm = plain_grid(1, 6, 6, obstacles=0.0, connectivity=4)
+    net = SensorNetwork.build(rm, lattice_layout(rm, 4))
+    params = PlannerParams(horizon=1, select_rounds=2)
+    nodes = [NodePlanner(n, rm, net, params) for n in range(net.m)]
+    me = nodes[0]
+    nbr = me.neighbours[0]
+    v = next(
+        u
+        for u in range(rm.n)
+        if int(net.owner[u]) == nbr and any(int(net.owner[w]) == 0 for w in rm.succ[u])
+    )
+    r = Report(robot=0, vertex=v, prev=None, goal=v, start=v)
+
+    def cycle(lose_info: bool) -> dict[int, dict[int, object]]:
+        inbox: dict[int, dict[int, object]] = {n: {} for n in range(net.m)}
+        for nd in nodes:
+            for dst, msg in nd.start_cycle(0, [r] if nd.node == nbr else []).items():
+                if not (lose_info and nd.node == nbr and dst == 0):
+                    inbox[dst][nd.node] = msg
+        for nd in nodes:
+            nd.on_info(inbox[nd.node])
+        return {nd.node: nd.select() for nd in nodes}
+
+    sent = cycle(lose_info=False)
+    assert me.select_senders() == {nbr}  # round 1: only the neighbour with a robot next door
+    assert 0 in sent[nbr]  # which sends it this round
+    assert all(0 not in sent[n] for n in me.neighbours if n != nbr)
+    cycle(lose_info=True)
+    assert me.select_senders() == set()  # its info lost: its pushes lost, no wait
+    me.on_reselect({})
+    assert me.select_senders() == set(me.neighbours)  # the last round: every neighbour
