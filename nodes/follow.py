@@ -25,7 +25,7 @@ confirmation also feeds the fail-safe memory: the confirmed robot is pinned to i
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 from netguide.nodes.arbitration import acceleration_grants
 from netguide.nodes.failsafe import Occupancy
@@ -149,14 +149,18 @@ class Follow:
         of the vertices its robots told to ``wait`` follow into, while not yet released. No
         other neighbour's release could move a robot of this node (:meth:`on_release`)."""
         s = self.s
+        waiting = (s.selections.get(rid) for rid in s.waiting if rid not in s.released)
+        return self._owning_neighbours(None if sel is None else sel.follow for sel in waiting)
+
+    def _owning_neighbours(self, vertices: Iterable[int | None]) -> set[int]:
+        """The neighbours owning one of ``vertices`` (``None`` and this node's own skipped):
+        whom this node waits for in a phase (navigate.md "Who waits for whom")."""
         out: set[int] = set()
-        for rid in s.waiting:
-            sel = s.selections.get(rid)
-            if rid in s.released or sel is None or sel.follow is None:
-                continue
-            n = self.owner(sel.follow)
-            if n != self.node and n in self.neighbours:
-                out.add(n)
+        for v in vertices:
+            if v is not None:
+                n = self.owner(v)
+                if n != self.node and n in self.neighbours:
+                    out.add(n)
         return out
 
     def on_release(self, releases: Mapping[int, Sequence[int]]) -> dict[int, Action]:

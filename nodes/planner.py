@@ -440,29 +440,18 @@ class NodePlanner(Offers, Follow, Custody, Progress):
         """The neighbours whose verdicts this node waits for: the owners of its robots'
         targets. Each one sends it the verdicts on the claims it got (:meth:`on_selections`);
         no other neighbour has a verdict for it."""
-        s = self.s
-        out: set[int] = set()
-        for r in s.own:
-            sel = s.selections.get(r.robot)
-            if sel is not None and sel.target is not None:
-                n = self.owner(sel.target)
-                if n != self.node and n in self.neighbours:
-                    out.add(n)
-        return out
+        return self._owning_neighbours(sel.target for sel in self._own_selections())
 
     def grant_senders(self) -> set[int]:
         """The neighbours whose acceleration grants this node waits for: the owners of the
         vertices its robots follow into. Each one sends it its grants, empty or not
         (:meth:`on_verdicts`, ``follower_nodes``)."""
+        return self._owning_neighbours(sel.follow for sel in self._own_selections())
+
+    def _own_selections(self) -> list[Selection]:
+        """This cycle's selections of this node's robots."""
         s = self.s
-        out: set[int] = set()
-        for r in s.own:
-            sel = s.selections.get(r.robot)
-            if sel is not None and sel.follow is not None:
-                n = self.owner(sel.follow)
-                if n != self.node and n in self.neighbours:
-                    out.add(n)
-        return out
+        return [s.selections[r.robot] for r in s.own if r.robot in s.selections]
 
     def _may_enter(self, v: int) -> bool:
         """Whether a queued robot may enter at ``v`` (free, and clear with ``entry_clearance``

@@ -305,24 +305,31 @@ def test_stay_patience_gives_the_zero_path_back_its_seed_value(waited, patience,
         assert back.payoff < zero.payoff
 
 
-def test_a_lost_last_selection_round_is_no_claim_not_the_round_before():
-    """Selection rounds (navigate.md "Progress"): a neighbour's robot that claimed one of this
-    node's vertices in an earlier round and whose last-round selection is lost has no claim in
-    the check (a verdict names a robot, not a vertex: an older claim must not stand for it)."""
+def _next_door():
+    """Four nodes on a 6x6 grid with two selection rounds: the roadmap, the network, the
+    planners, node 0's first neighbour and a vertex of that neighbour's next to node 0's
+    region."""
     from netguide.launch.roadmaps import plain_grid
 
     rm = plain_grid(1, 6, 6, obstacles=0.0, connectivity=4)
     net = SensorNetwork.build(rm, lattice_layout(rm, 4))
     params = PlannerParams(horizon=1, select_rounds=2)
     nodes = [NodePlanner(n, rm, net, params) for n in range(net.m)]
-    me = nodes[0]
-    nbr = me.neighbours[0]
-    # a robot of the neighbour next to one of node 0's vertices
+    nbr = nodes[0].neighbours[0]
     v = next(
         u
         for u in range(rm.n)
         if int(net.owner[u]) == nbr and any(int(net.owner[w]) == 0 for w in rm.succ[u])
     )
+    return rm, net, nodes, nbr, v
+
+
+def test_a_lost_last_selection_round_is_no_claim_not_the_round_before():
+    """Selection rounds (navigate.md "Progress"): a neighbour's robot that claimed one of this
+    node's vertices in an earlier round and whose last-round selection is lost has no claim in
+    the check (a verdict names a robot, not a vertex: an older claim must not stand for it)."""
+    rm, net, nodes, nbr, v = _next_door()
+    me = nodes[0]
     w = next(w for w in rm.succ[v] if int(net.owner[w]) == 0)
     r = Report(robot=0, vertex=v, prev=None, goal=w, start=v)
     inbox = {n: {} for n in range(net.m)}
@@ -347,19 +354,8 @@ def test_a_selection_round_before_the_last_is_waited_for_only_next_door():
     only for the neighbours whose info names a robot next to its region, and they send it
     that round; a neighbour whose info was lost is not waited for; the last round goes to,
     and is waited for from, every neighbour."""
-    from netguide.launch.roadmaps import plain_grid
-
-    rm = plain_grid(1, 6, 6, obstacles=0.0, connectivity=4)
-    net = SensorNetwork.build(rm, lattice_layout(rm, 4))
-    params = PlannerParams(horizon=1, select_rounds=2)
-    nodes = [NodePlanner(n, rm, net, params) for n in range(net.m)]
+    rm, net, nodes, nbr, v = _next_door()
     me = nodes[0]
-    nbr = me.neighbours[0]
-    v = next(
-        u
-        for u in range(rm.n)
-        if int(net.owner[u]) == nbr and any(int(net.owner[w]) == 0 for w in rm.succ[u])
-    )
     r = Report(robot=0, vertex=v, prev=None, goal=v, start=v)
 
     def cycle(lose_info: bool) -> dict[int, dict[int, object]]:
