@@ -66,6 +66,9 @@ from netguide.nodes.protocol import (
 )
 from netguide.nodes.roadmap import Roadmap
 
+#: the statuses of the reports a node passes on for others (hand-overs and sightings)
+_PASSED_ON = frozenset({Status.HANDED, Status.SEEN})
+
 
 class NodePlanner(Offers, Follow, Custody, Progress):
     """The planning logic of sensor node ``node``.
@@ -151,11 +154,22 @@ class NodePlanner(Offers, Follow, Custody, Progress):
 
     def on_info(self, infos: Mapping[int, Sequence[Report]]) -> dict[int, tuple[CandidateSet, ...]]:
         s = self.s
+        # A sighting comes in the same from every neighbour that passes it on (navigate.md
+        # "Node failover"). One equal to the report of its robot taken just before it is not
+        # taken again: taking a hand-over or a sighting is idempotent (suspects, holds and
+        # sightings are set, not counted; the newest sighting is kept), and it depends only
+        # on its own robot's state, which nothing between the two changed. So the outcome is
+        # the same, at one pass per robot instead of one per neighbour.
+        last: dict[int, Report] = {}
         for src, reps in sorted(infos.items()):
             if src not in self.neighbours:
                 continue
             self.mem.heard(src)
             for r in reps:
+                before = last.get(r.robot)
+                last[r.robot] = r
+                if r.status in _PASSED_ON and (before is r or before == r):
+                    continue
                 if self._handed_or_relayed(r, src):
                     continue
                 if r.vertex in self.own_vertices:  # held by a node that owned it

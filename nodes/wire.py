@@ -26,7 +26,6 @@ wire schema is strict).
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -56,11 +55,8 @@ def _opt(v: int | None) -> int | None:
 # -- report / info ---------------------------------------------------------------------------
 
 
-@functools.lru_cache(maxsize=4096)
 def report_fields(r: p.Report) -> dict[str, Any]:
-    """A report's wire entry in ``model_dump()`` form. Reports are frozen, so one entry serves
-    every message that carries the report: a node's info carries its own robots' reports to
-    each neighbour, built once per cycle, not once per neighbour (never changed once made)."""
+    """A report's fields in ``model_dump()`` form (a robot's report message)."""
     return {
         "robot": int(r.robot),
         "vertex": _opt(r.vertex),
@@ -102,14 +98,72 @@ def report_value(msg: m.Report) -> p.Report:
     return report_from_entry(msg)
 
 
-def info_wire(reports: Sequence[p.Report], make: m.MessageFactory, cycle: int) -> m.Prepared:
-    return make.prepared(
-        m.Info, cycle=cycle, phase="info", reports=[report_fields(r) for r in reports]
+#: a packed report's status code (``messages.STATUSES``) -> the status
+_STATUS_OF = tuple(p.Status(v) for v in m.STATUSES)
+#: a packed row -> the report it holds: relayed sightings come in the same from several
+#: neighbours and for several cycles (navigate.md "Node failover"); reports are frozen, so
+#: one serves them all. Cleared when it reaches :data:`_ROWS_KEPT` rows.
+_REPORT_OF_ROW: dict[tuple[int, ...], p.Report] = {}
+_ROWS_KEPT = 16384
+
+#: report (by identity, held) -> its packed row's bytes: a node's info carries the same
+#: report objects to each neighbour, and a sighting it passes on for cycles (navigate.md "Node
+#: failover"); the entry holds the report, so its id is not reused while it is kept
+_PACKED_REPORT: dict[int, tuple[p.Report, bytes]] = {}
+
+
+def packed_report(r: p.Report) -> bytes:
+    """A report's packed row (``messages.report_row``), packed once per report object."""
+    hit = _PACKED_REPORT.get(id(r))
+    if hit is not None:
+        return hit[1]
+    row = m.pack_row(m.report_row(r))
+    if len(_PACKED_REPORT) >= _ROWS_KEPT:
+        _PACKED_REPORT.clear()
+    _PACKED_REPORT[id(r)] = (r, row)
+    return row
+
+
+def _unpacked(v: int) -> int | None:
+    return None if v < 0 else v
+
+
+def _report_of_row(row: tuple[int, ...]) -> p.Report:
+    robot, vertex, prev, goal, start, status, queued_since, waited, pending, away, origin = row
+    if start < 0:
+        raise ValueError(f"report of robot {robot} has no start vertex")
+    return p.Report(
+        robot=robot,
+        vertex=_unpacked(vertex),
+        prev=_unpacked(prev),
+        goal=goal,
+        start=start,
+        status=_STATUS_OF[status],
+        queued_since=queued_since,
+        waited=waited,
+        pending=_unpacked(pending),
+        away=away,
+        origin=_unpacked(origin),
     )
 
 
+def info_wire(reports: Sequence[p.Report], make: m.MessageFactory, cycle: int) -> m.Prepared:
+    packed = b"".join([packed_report(r) for r in reports])
+    return make.prepared(m.Info, cycle=cycle, phase="info", reports=packed)
+
+
 def info_value(msg: m.Info) -> tuple[p.Report, ...]:
-    return tuple(report_from_entry(e) for e in msg.reports)
+    known = _REPORT_OF_ROW
+    out = []
+    for row in map(tuple, msg.rows().tolist()):
+        r = known.get(row)
+        if r is None:
+            r = _report_of_row(row)
+            if len(known) >= _ROWS_KEPT:
+                known.clear()
+            known[row] = r
+        out.append(r)
+    return tuple(out)
 
 
 # -- candidates ------------------------------------------------------------------------------

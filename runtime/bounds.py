@@ -80,11 +80,27 @@ class Bounds:
         return n <= self.robots
 
 
+#: the columns of a packed report that hold a vertex the bounds check (-1: ``None``)
+_INFO_VERTICES = [m.REPORT_COLUMNS.index(c) for c in ("vertex", "prev", "goal", "start")]
+_INFO_ROBOT = m.REPORT_COLUMNS.index("robot")
+
+
 def _info(b: Bounds, msg: m.Info) -> Cause:
+    rows = msg.rows()
     # every robot once, but a dead one on each vertex it may lie on
-    if len(msg.reports) > 2 * b.robots:
+    if len(rows) > 2 * b.robots:
         return "length"
-    return next((c for e in msg.reports if (c := b._entry(e)) is not None), None)
+    if not len(rows):
+        return None
+    high = rows.max(axis=0).tolist()
+    if high[_INFO_ROBOT] < b.robots and max(high[k] for k in _INFO_VERTICES) < b.vertices:
+        return None
+    # as :meth:`Bounds._entry` row by row: the first bad row's robot, else its vertices
+    bad_robot = rows[:, _INFO_ROBOT] >= b.robots
+    bad = bad_robot | (rows[:, _INFO_VERTICES] >= b.vertices).any(axis=1)
+    if not bad.any():
+        return None
+    return "robot" if bad_robot[int(bad.argmax())] else "vertex"
 
 
 def _candidates(b: Bounds, msg: m.Candidates) -> Cause:

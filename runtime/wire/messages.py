@@ -9,7 +9,7 @@ On the wire every message is one msgpack map whose keys are the model's field na
 phase the message belongs to; ``src`` the sending process name ``<role>/<id>``; ``seq`` the
 sender's running message counter (per process, for duplicate detection and ordering).
 Robot and vertex ids are ints; ``None`` travels as msgpack nil. Floats are finite. Packed
-arrays (the max-plus batches) travel as msgpack bin.
+arrays (the max-plus batches, an info's reports) travel as msgpack bin.
 
 Validation is strict (no coercion: ``"1"`` is not an int) and unknown fields are rejected, so
 anything that decodes is exactly what the schema says. :func:`decode` raises
@@ -22,14 +22,17 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import struct
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Annotated, Any, ClassVar, Literal, TypeAlias, TypeVar, overload
+from typing import Annotated, Any, ClassVar, Literal, TypeAlias, TypeVar, get_args, overload
 
 import msgpack
 import numpy as np
+import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 #: a packed max-plus batch: ``(from_robot, to_robot, width)`` int32 triplets, float64 values
 PAIR_DTYPE = np.dtype("<i4")
 VALUE_DTYPE = np.dtype("<f8")
@@ -308,12 +311,112 @@ class Metrics(Envelope):
     profile: dict[Chunk, Ms] = Field(default_factory=dict)
 
 
+#: an info's reports packed (:class:`Info`): one row of little-endian int32 per report, the
+#: columns in this order, ``None`` as -1 and ``status`` as its index in :data:`STATUSES`
+REPORT_COLUMNS = (
+    "robot",
+    "vertex",
+    "prev",
+    "goal",
+    "start",
+    "status",
+    "queued_since",
+    "waited",
+    "pending",
+    "away",
+    "origin",
+)
+REPORT_DTYPE = np.dtype("<i4")
+REPORT_BYTES = len(REPORT_COLUMNS) * REPORT_DTYPE.itemsize
+#: the status codes of a packed report
+STATUSES: tuple[str, ...] = get_args(Status)
+#: at most this many reports in one info
+MAX_INFO_REPORTS = 65536
+_COL = {name: k for k, name in enumerate(REPORT_COLUMNS)}
+#: the columns that must be >= 0 (the others are >= -1: -1 is ``None``)
+_NONNEGATIVE = [_COL[c] for c in ("robot", "goal", "status", "queued_since", "waited", "away")]
+
+
+_STATUS_CODE = {name: k for k, name in enumerate(STATUSES)}
+
+
+def _packed(v: int | None) -> int:
+    return -1 if v is None else int(v)
+
+
+def report_row(e: Any) -> tuple[int, ...]:
+    """The packed row of a report: ``e`` has the fields of :class:`RobotReport` (a
+    :class:`RobotReport`, or the planner's report, whose status is a ``str`` enum)."""
+    return (
+        int(e.robot),
+        _packed(e.vertex),
+        _packed(e.prev),
+        int(e.goal),
+        _packed(e.start),
+        _STATUS_CODE[e.status],
+        int(e.queued_since),
+        int(e.waited),
+        _packed(e.pending),
+        int(e.away),
+        _packed(e.origin),
+    )
+
+
+#: one packed row (the layout of :data:`REPORT_DTYPE` rows)
+REPORT_STRUCT = struct.Struct(f"<{len(REPORT_COLUMNS)}i")
+
+
+def pack_row(row: tuple[int, ...]) -> bytes:
+    """One packed report: the bytes of a row (:func:`report_row`)."""
+    return REPORT_STRUCT.pack(*row)
+
+
+def pack_rows(rows: Iterable[tuple[int, ...]]) -> bytes:
+    """An info's ``reports`` from rows (:func:`report_row`)."""
+    return b"".join(REPORT_STRUCT.pack(*row) for row in rows)
+
+
+def pack_reports(entries: Iterable[Any]) -> bytes:
+    """An info's ``reports`` from :class:`RobotReport` entries."""
+    return pack_rows(report_row(e) for e in entries)
+
+
+def report_rows(data: bytes) -> npt.NDArray[np.int32]:
+    """The ``(reports, columns)`` array of an info's packed ``reports`` (a read-only view)."""
+    return np.frombuffer(data, dtype=REPORT_DTYPE).reshape(-1, len(REPORT_COLUMNS))
+
+
 @register
 class Info(Envelope):
-    """Node -> neighbour nodes: ``reports: [RobotReport, ...]`` of the sender's robots."""
+    """Node -> neighbour nodes: ``reports: bin``, the reports of the sender's robots (and the
+    sightings it relays, navigate.md "Node failover"), packed: one row of
+    :data:`REPORT_COLUMNS` per report (:data:`REPORT_DTYPE`, ``None`` as -1, ``status`` an
+    index into :data:`STATUSES`). One msgpack bin instead of a map per report: an info carries
+    every robot its node heard of, and a map of eleven named fields per report made the infos
+    the costliest messages to decode.
+
+    Checked on receipt: whole rows, ids, counts and goals non-negative, the vertices -1 or
+    more, every status a known one (:meth:`rows` gives the array)."""
 
     kind: Literal["info"] = "info"
-    reports: list[RobotReport]
+    reports: bytes = Field(max_length=REPORT_BYTES * MAX_INFO_REPORTS)
+
+    @model_validator(mode="after")
+    def _packed(self) -> Info:
+        if len(self.reports) % REPORT_BYTES:
+            raise ValueError(f"reports is not a whole number of {REPORT_BYTES}-byte rows")
+        rows = report_rows(self.reports)
+        if len(rows):
+            low = rows.min(axis=0).tolist()
+            if min(low) < -1 or min(low[k] for k in _NONNEGATIVE) < 0:
+                raise ValueError("a robot id, goal, status or count is negative")
+            if int(rows[:, _COL["status"]].max()) >= len(STATUSES):
+                raise ValueError("a status code is out of range")
+        return self
+
+    def rows(self) -> npt.NDArray[np.int32]:
+        """The packed reports as a ``(reports, columns)`` int32 array."""
+        return report_rows(self.reports)
 
 
 @register

@@ -25,7 +25,7 @@ from netguide.launch.navigation.deploy import Deployment
 from netguide.launch.navigation.simulate import build_network
 from netguide.launch.scenarios import build_problem
 from netguide.runtime.faults import parse_faults
-from netguide.runtime.wire.messages import Info, RobotReport, Selection
+from netguide.runtime.wire.messages import Info, RobotReport, Selection, pack_reports
 
 #: budgets so large that no deadline ever cuts: the run must equal simulate bit for bit
 NO_CUT = {"planner": {"budget_ms": 600000}, "runtime": {"phase_timeout_ms": 120000}}
@@ -129,7 +129,9 @@ def test_a_node_never_acts_on_a_non_neighbours_message(tmp_path: Path) -> None:
     def inject(d: Deployment) -> None:
         k = d.keys
         lie = RobotReport(robot=0, vertex=0, prev=None, goal=1, status="active", start=0)
-        forged = Info(run=d.run_id, cycle=0, phase="info", src=f"node/{stranger}", reports=[lie])
+        forged = Info(
+            run=d.run_id, cycle=0, phase="info", src=f"node/{stranger}", reports=pack_reports([lie])
+        )
         d.orch.publish(k.inbox(dst, stranger, "info"), forged)
         # a neighbour's key, but the envelope names someone else
         spoof = Selection(run=d.run_id, cycle=0, phase="select", src=f"node/{stranger}")

@@ -15,7 +15,14 @@ from netguide.runtime.transport import (
     LivelinessEvent,
     Transport,
 )
-from netguide.runtime.wire.messages import Action, Info, MessageFactory, Ping, RobotReport
+from netguide.runtime.wire.messages import (
+    Action,
+    Info,
+    MessageFactory,
+    Ping,
+    RobotReport,
+    pack_reports,
+)
 from netguide.runtime.zenoh_transport import ZenohTransport
 
 pytestmark = pytest.mark.timeout(60)
@@ -54,7 +61,9 @@ class TransportContract:
             Info,
             cycle=1,
             phase="info",
-            reports=[RobotReport(robot=1, vertex=5, prev=None, goal=9, status="active")],
+            reports=pack_reports(
+                [RobotReport(robot=1, vertex=5, prev=None, goal=9, status="active")]
+            ),
         )
         assert a.wait_matching(K.inbox(2, 1, "info"), WAIT)
         assert a.wait_matching(K.inbox(3, 1, "info"), WAIT)
@@ -117,10 +126,12 @@ class TransportContract:
             Info,
             cycle=0,
             phase="info",
-            reports=[
-                RobotReport(robot=i, vertex=i, prev=None, goal=i, status="active")
-                for i in range(20)
-            ],
+            reports=pack_reports(
+                [
+                    RobotReport(robot=i, vertex=i, prev=None, goal=i, status="active")
+                    for i in range(20)
+                ]
+            ),
         )
         with pytest.raises(ValueError, match="exceeds"):
             a.publish(K.inbox(2, 1, "info"), msg)

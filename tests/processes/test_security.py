@@ -42,6 +42,7 @@ from netguide.runtime.wire.messages import (
     Selection,
     Stop,
     Tick,
+    pack_reports,
 )
 from netguide.runtime.zenoh_transport import ZenohTransport
 
@@ -150,7 +151,7 @@ def test_a_rogue_gets_nothing_in_and_cannot_speak_as_another(tmp_path: Path) -> 
         with ZenohTransport.open(
             SessionSpec.from_dict(gate.spec_for(d.spec, "robot/3")), "robot/3", run
         ) as bot:
-            empty = Info(run=run, cycle=0, phase="info", src=f"node/{friend}", reports=[])
+            empty = Info(run=run, cycle=0, phase="info", src=f"node/{friend}", reports=b"")
             for c in range(360):  # well-formed empty infos as a real neighbour
                 bot.publish(k.inbox(dst, friend, "info"), empty.model_copy(update={"cycle": c}))
             forged.add(k.inbox(dst, friend, "info"))
@@ -182,7 +183,9 @@ def test_a_rogue_gets_nothing_in_and_cannot_speak_as_another(tmp_path: Path) -> 
             # in its own name: held to the bounds and buffers like anyone's
             mate = int(d.network.neighbours[other][0])
             far = RobotReport(robot=0, vertex=10**6, prev=None, goal=1, status="active", start=0)
-            own = Info(run=run, cycle=0, phase="info", src=f"node/{other}", reports=[far])
+            own = Info(
+                run=run, cycle=0, phase="info", src=f"node/{other}", reports=pack_reports([far])
+            )
             node.publish(k.inbox(mate, other, "info"), own)
             _flood_selections(d, node, mate, other)
             probe = f"{k.prefix}/n/{other}/probe"
@@ -225,7 +228,9 @@ def test_bounds_and_buffers_hold_without_authentication(tmp_path: Path) -> None:
         anon = SessionSpec.from_dict(d.spec)
         with ZenohTransport.open(anon, "rogue", run) as bus:
             far = RobotReport(robot=0, vertex=10**6, prev=None, goal=1, status="active", start=0)
-            info = Info(run=run, cycle=0, phase="info", src=f"node/{friend}", reports=[far])
+            info = Info(
+                run=run, cycle=0, phase="info", src=f"node/{friend}", reports=pack_reports([far])
+            )
             bus.publish(k.inbox(dst, friend, "info"), info)
             bus.publish(k.ctl("tick"), Tick(run=run, cycle=FAR, phase="ctl", src="orchestrator/0"))
             _flood_selections(d, bus, dst, friend)

@@ -20,6 +20,7 @@ from netguide.runtime.wire.messages import (
     Selection,
     Tick,
     Verdicts,
+    pack_reports,
 )
 
 B = Bounds(vertices=64, robots=16, nodes=9, max_cycle=100, max_rounds=102)
@@ -35,12 +36,11 @@ def _report(**kw: int | None) -> RobotReport:
 @pytest.mark.parametrize(
     ("msg", "cause"),
     [
-        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report()]), None),
-        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report(vertex=10**6)]), "vertex"),
-        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report(goal=-1)]), "vertex"),
-        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report(robot=16)]), "robot"),
-        (Info(run=RUN, cycle=101, phase="info", src="node/1", reports=[]), "cycle"),
-        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report()] * 33), "length"),
+        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=pack_reports([_report()])), None),
+        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=pack_reports([_report(vertex=10**6)])), "vertex"),
+        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=pack_reports([_report(robot=16)])), "robot"),
+        (Info(run=RUN, cycle=101, phase="info", src="node/1", reports=b""), "cycle"),
+        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=pack_reports([_report()]) * 33), "length"),
         (
             Candidates(
                 run=RUN, cycle=0, phase="candidates", src="node/1",
@@ -87,18 +87,20 @@ def test_the_inbox_door_drops_out_of_bounds_future_and_floods() -> None:
     horizon = Horizon()
     q = ScreenedQueue(inbox_check(0, [1], B), per_sender=3, horizon=horizon)
     key = "ng/r1/n/0/from/1/info"
-    bad = Info(run=RUN, cycle=0, phase="info", src="node/1", reports=[_report(vertex=10**6)])
+    bad = Info(
+        run=RUN, cycle=0, phase="info", src="node/1", reports=pack_reports([_report(vertex=10**6)])
+    )
     q.put(_d(key, bad))
     for c in range(0, 10):
-        q.put(_d(key, Info(run=RUN, cycle=c, phase="info", src="node/1", reports=[])))
+        q.put(_d(key, Info(run=RUN, cycle=c, phase="info", src="node/1", reports=b"")))
     # horizon -1: cycle 0 is the next one; beyond it everything is future
     assert q.qsize() == 1 and q.rejected == {"bound_vertex": 1, "future": 9}
     horizon.advance(5)
     for _ in range(5):
-        q.put(_d(key, Info(run=RUN, cycle=6, phase="info", src="node/1", reports=[])))
+        q.put(_d(key, Info(run=RUN, cycle=6, phase="info", src="node/1", reports=b"")))
     assert q.qsize() == 3 and q.rejected["flood"] == 3  # at most 3 queued per sender
     q.get_nowait()
-    q.put(_d(key, Info(run=RUN, cycle=6, phase="info", src="node/1", reports=[])))
+    q.put(_d(key, Info(run=RUN, cycle=6, phase="info", src="node/1", reports=b"")))
     assert q.qsize() == 3  # taking one makes room for one
 
 

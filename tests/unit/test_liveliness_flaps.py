@@ -122,7 +122,7 @@ def test_the_inbox_door_counts_a_non_neighbours_message_as_evidence_of_life() ->
     q = ScreenedQueue(inbox_check(0, [1], None, lambda n, c: heard.append((n, c))))
 
     def info(src: str, cycle: int) -> Info:
-        return Info(run=RUN, cycle=cycle, phase="info", src=src, reports=[])
+        return Info(run=RUN, cycle=cycle, phase="info", src=src, reports=b"")
 
     q.put(Delivery("ng/r1/n/0/from/2/info", info("node/2", 7), 10))  # type: ignore[arg-type]
     q.put(Delivery("ng/r1/n/0/from/2/info", info("node/5", 8), 10))  # type: ignore[arg-type]

@@ -45,6 +45,45 @@ def test_every_report_field_travels() -> None:
     assert info == (r, r)
     # a field added to the domain type must be added to the wire too
     assert {f.name for f in dataclasses.fields(p.Report)} <= set(m.RobotReport.model_fields)
+    assert {f.name for f in dataclasses.fields(p.Report)} == set(m.REPORT_COLUMNS)
+
+
+optional = st.none() | st.integers(0, 2**31 - 1)
+count = st.integers(0, 2**31 - 1)
+
+
+@given(
+    st.lists(
+        st.builds(
+            p.Report,
+            robot=count,
+            vertex=optional,
+            prev=optional,
+            goal=count,
+            start=count,
+            status=st.sampled_from(list(p.Status)),
+            queued_since=count,
+            waited=count,
+            pending=optional,
+            away=count,
+            origin=optional,
+        ),
+        max_size=12,
+    )
+)
+@settings(max_examples=60, deadline=None)
+def test_info_round_trips_exactly(reports: list[p.Report]) -> None:
+    # twice: the second time every row comes from the packed and the decoded reports kept
+    for _ in range(2):
+        back = convert.info_value(wire(convert.info_wire(reports, MAKE, 1)))  # type: ignore[arg-type]
+        assert back == tuple(reports)
+
+
+def test_an_info_report_without_a_start_is_refused() -> None:
+    row = m.report_row(m.RobotReport(robot=1, vertex=2, prev=None, goal=3, status="active"))
+    msg = m.Info(run="r1", cycle=1, phase="info", src="node/2", reports=m.pack_rows([row]))
+    with pytest.raises(ValueError, match="no start vertex"):
+        convert.info_value(msg)
 
 
 @given(

@@ -46,7 +46,7 @@ SAMPLES: list[m.Envelope] = [
     ),
     m.Info(
         **ENV,
-        reports=[m.RobotReport(robot=1, vertex=2, prev=3, goal=4, status="active")],
+        reports=m.pack_reports([m.RobotReport(robot=1, vertex=2, prev=3, goal=4, status="active")]),
     ),
     m.Candidates(
         **ENV,
@@ -201,8 +201,75 @@ def test_maxplus_values_round_trip_exactly(values: list[float]) -> None:
     assert np.frombuffer(back.values, dtype="<f8").tolist() == values
 
 
+def _info_raw(reports: object) -> bytes:
+    base = {"kind": "info", "v": m.SCHEMA_VERSION, **ENV, "reports": reports}
+    return msgpack.packb(base, use_bin_type=True)
+
+
+@given(
+    st.lists(
+        st.builds(
+            m.RobotReport,
+            robot=st.integers(0, 2**31 - 1),
+            vertex=st.none() | st.integers(0, 2**31 - 1),
+            prev=st.none() | st.integers(0, 2**31 - 1),
+            goal=st.integers(0, 2**31 - 1),
+            status=st.sampled_from(m.STATUSES),
+            start=st.none() | st.integers(0, 2**31 - 1),
+            queued_since=st.integers(0, 2**31 - 1),
+            waited=st.integers(0, 2**31 - 1),
+            pending=st.none() | st.integers(0, 2**31 - 1),
+            away=st.integers(0, 2**31 - 1),
+            origin=st.none() | st.integers(0, 2**31 - 1),
+        ),
+        max_size=20,
+    )
+)
+@settings(max_examples=50, deadline=None)
+def test_info_reports_round_trip_exactly(entries: list[m.RobotReport]) -> None:
+    msg = m.Info(**ENV, reports=m.pack_reports(entries))
+    back = m.decode(m.encode(msg))
+    assert isinstance(back, m.Info) and back == msg
+    rows = back.rows()
+    assert rows.shape == (len(entries), len(m.REPORT_COLUMNS))
+    assert [m.report_row(e) for e in entries] == [tuple(r) for r in rows.tolist()]
+
+
+def _row(**kw: int) -> tuple[int, ...]:
+    base = {c: 0 for c in m.REPORT_COLUMNS}
+    base.update(kw)
+    return tuple(base[c] for c in m.REPORT_COLUMNS)
+
+
+@pytest.mark.parametrize(
+    "reports",
+    [
+        m.pack_rows([_row()])[:-1],  # not whole rows
+        m.pack_rows([_row(robot=-1)]),
+        m.pack_rows([_row(goal=-1)]),  # no goal
+        m.pack_rows([_row(waited=-1)]),
+        m.pack_rows([_row(status=-1)]),
+        m.pack_rows([_row(status=len(m.STATUSES))]),  # no such status
+        m.pack_rows([_row(vertex=-2)]),  # -1 is None, below it nothing
+        [m.report_row(m.RobotReport(robot=1, vertex=2, prev=None, goal=3, status="active"))],
+        b"\0" * (m.REPORT_BYTES * (m.MAX_INFO_REPORTS + 1)),  # too many reports
+    ],
+)
+def test_malformed_info_reports_are_schema_errors(reports: object) -> None:
+    with pytest.raises(m.DecodeError) as info:
+        m.decode(_info_raw(reports))
+    assert info.value.cause == "schema"
+
+
 def _maxplus_raw(pairs: object, values: object) -> bytes:
-    base = {"kind": "maxplus", "v": 1, **ENV, "iteration": 1, "pairs": pairs, "values": values}
+    base = {
+        "kind": "maxplus",
+        "v": m.SCHEMA_VERSION,
+        **ENV,
+        "iteration": 1,
+        "pairs": pairs,
+        "values": values,
+    }
     return msgpack.packb(base, use_bin_type=True)
 
 
@@ -272,7 +339,7 @@ def test_random_maps_raise_only_decode_error(obj: dict) -> None:
 
 
 def _raw(**over: object) -> bytes:
-    base = {"kind": "action", "v": 1, **ENV, "robot": 1, "next": 2}
+    base = {"kind": "action", "v": m.SCHEMA_VERSION, **ENV, "robot": 1, "next": 2}
     base.update(over)
     return msgpack.packb(base)
 
@@ -297,7 +364,7 @@ def _raw(**over: object) -> bytes:
             msgpack.packb(
                 {
                     "kind": "maxplus",
-                    "v": 1,
+                    "v": m.SCHEMA_VERSION,
                     **ENV,
                     "iteration": 0,
                     "edges": [{"from_robot": 1, "to_robot": 2, "values": [float("nan")]}],
@@ -309,7 +376,7 @@ def _raw(**over: object) -> bytes:
             msgpack.packb(
                 {
                     "kind": "candidates",
-                    "v": 1,
+                    "v": m.SCHEMA_VERSION,
                     **ENV,
                     "sets": [{"robot": 1, "paths": [[1]], "payoffs": [1.0, 2.0]}],
                 }
@@ -328,10 +395,12 @@ def test_malformed_payloads(payload: bytes, cause: str) -> None:
 def test_oversized_payload_is_refused_unread() -> None:
     big = m.Info(
         **ENV,
-        reports=[
-            m.RobotReport(robot=i, vertex=i, prev=None, goal=i, status="active")
-            for i in range(2000)
-        ],
+        reports=m.pack_reports(
+            [
+                m.RobotReport(robot=i, vertex=i, prev=None, goal=i, status="active")
+                for i in range(2000)
+            ]
+        ),
     )
     data = m.encode(big)
     with pytest.raises(m.DecodeError) as info:
