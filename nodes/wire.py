@@ -107,8 +107,8 @@ _REPORT_OF_ROW: dict[tuple[int, ...], p.Report] = {}
 _ROWS_KEPT = 16384
 
 #: report (by identity, held) -> its packed row's bytes: a node's info carries the same
-#: report objects to each neighbour, and a sighting it passes on for cycles (navigate.md "Node
-#: failover"); the entry holds the report, so its id is not reused while it is kept
+#: report objects to each neighbour, and passes a sighting on for cycles (navigate.md
+#: "Node failover"); the entry holds the report, so its id is not reused while it is kept
 _PACKED_REPORT: dict[int, tuple[p.Report, bytes]] = {}
 
 
