@@ -17,8 +17,8 @@ reaches ``progress_after`` the robot is *in progress mode* until it is home:
 - the owner of a pushed robot's vertex records the push of highest rank; in the next cycle the
   pushed robot inherits the rank just below it (so a chain cannot close into a cycle) and must
   leave: max-plus's move if it has one (not back to
-  its pusher), else a free successor (off the pusher's way first), else it pushes on in turn;
-  onto the chain leader's goal only when nothing else is left;
+  its pusher), else a way out off the pusher's way (a free successor, else a push on), else
+  one on it (likewise); onto the chain leader's goal only when nothing else is left;
 - a push whose robot carries the rank inherited from its pusher and still has no way out has
   failed (PIBT's backtracking): the pusher's node sees it in that robot's selection and the
   pusher tries its next way; a robot whose every way failed starts over and has no way out
@@ -275,9 +275,9 @@ class Progress:
     def _way_out(
         self, r: Report, push: Push, taken: Collection[int], below: Mapping[int, Rank], mine: Rank
     ) -> tuple[int | None, int | None]:
-        """A pushed robot's move (``target``) or push on (``follow``): a free successor before
-        a push, both off the pusher's way first; the pusher's goal only when nothing else is
-        left (navigate.md "Progress")."""
+        """A pushed robot's move (``target``) or push on (``follow``): off the pusher's way
+        before on it, and there a free successor before a push; the pusher's goal only when
+        nothing else is left (navigate.md "Progress")."""
         rm = self.roadmap
         v = r.vertex
         assert v is not None
@@ -286,6 +286,9 @@ class Progress:
         free = closest_free(rm, v, dg, taken, closer=False)
         failed = self.pushes_failed(r)
         way = push_target(rm, v, dg, below, mine=mine, closer=False, avoid={push.pusher, *failed})
+        off = 2 * rm.n  # the escape cost from which a vertex is on the pusher's way
+        if free is not None and way is not None and dg[free] >= off and dg[way] < off:
+            return None, way  # a push off the pusher's way before a free vertex on it
         if free is not None and (dg[free] < last or way is None):
             return free, None
         if way is None and failed:  # every way failed: start over (and say so upstream)

@@ -96,7 +96,8 @@ def _count(agents: Path) -> int:
         return 1
 
 
-def _config(setting: str, k: int, data: Path, opt: Options) -> dict[str, Any]:
+def one_config(setting: str, k: int, data: Path, opt: Options) -> dict[str, Any]:
+    """The config of instance ``k`` of ``setting`` as the one-shot suite runs it."""
     if setting == RANDOM:
         mp_dir = data / "movingai"
         scen = mp_dir / "scen" / f"random-32-32-10-random-{k + 1}.scen"
@@ -136,7 +137,7 @@ def oneshot_jobs(opt: Options) -> list[Job]:
         for k in opt.instances:
             if setting == RANDOM and k >= RANDOM_SCENS:
                 continue  # random-32-32-10 has 5 instances, 0-4
-            cfg = _config(setting, k, data, opt)
+            cfg = one_config(setting, k, data, opt)
             src = Path(cfg["robots"].get("agents") or cfg["robots"]["scen"])
             if not src.is_file():
                 raise InputError(f"bench --suite oneshot: {setting} has no instance {k} ({src})")

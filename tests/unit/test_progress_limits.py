@@ -1,13 +1,22 @@
-"""The progress rule's answers to its two hard cases (navigate.md "Progress"): two robots
-whose goals are neighbours no longer push each other off in turn, and a push into a dead end
-is given up for the pusher's other ways (PIBT's backtracking)."""
+"""The progress rule's answers to its hard cases (navigate.md "Progress"): two robots whose
+goals are neighbours no longer push each other off in turn, a push into a dead end is given
+up for the pusher's other ways (PIBT's backtracking), and a robot pushed along a corridor no
+longer runs ahead of its pusher."""
 
 from __future__ import annotations
 
-from helpers_nav import check, config, grid
+from pathlib import Path
 
+import pytest
+from helpers_nav import check, config, grid, run
+
+from netguide.launch.bench.navigate import Options
+from netguide.launch.bench.oneshot import one_config
+from netguide.launch.config.model import load_config
 from netguide.launch.navigation.simulate import build_network, simulate_navigation
 from netguide.nodes.problem import Problem
+
+DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
 
 
 def test_two_robots_with_neighbouring_goals_do_not_push_each_other_off_in_turn():
@@ -16,8 +25,6 @@ def test_two_robots_with_neighbouring_goals_do_not_push_each_other_off_in_turn()
     them hold parked robots. Robot 1, home, pushed by robot 0 from the east, used to step onto
     robot 0's goal and from there away west; back from the west it pushed robot 0 off again
     (the cycle ran to the cap). Now it pushes the parked robot below it aside instead."""
-    from helpers_nav import run
-
     cfg = config(
         seed=3,
         roadmap={"generator": "grid", "width": 8, "height": 8, "obstacles": 0.0},
@@ -52,6 +59,20 @@ def test_a_push_into_a_dead_end_is_given_up_for_another_way():
         limits={"max_cycles": 80, "stall_cycles": 80},
     )
     res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    check(problem, res)
+    assert not res.stuck
+    assert res.frames[-1] == dict(enumerate(problem.goals))
+
+
+@pytest.mark.skipif(not (DATA / "paper-analog").exists(), reason="shared benchmark data not present")
+def test_a_robot_pushed_along_a_corridor_does_not_run_ahead_of_its_pusher():
+    """The paper-analog one-shot instance dense4 10 (75 robots, parked on arrival), as
+    ``netguide bench navigate --suite oneshot`` runs it: robots 14 and 30, goals on the top
+    row two apart, used to push each other off in turn, each stepping ahead of its pusher
+    along the row (73 of 75 home at the 200-cycle cap). A push off the pusher's way now ranks
+    before a free vertex on it, and every robot gets home."""
+    cfg = load_config(None, defaults=one_config("dense4", 10, DATA, Options()))
+    problem, _net, res = run(cfg)
     check(problem, res)
     assert not res.stuck
     assert res.frames[-1] == dict(enumerate(problem.goals))
