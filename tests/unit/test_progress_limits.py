@@ -64,7 +64,9 @@ def test_a_push_into_a_dead_end_is_given_up_for_another_way():
     assert res.frames[-1] == dict(enumerate(problem.goals))
 
 
-@pytest.mark.skipif(not (DATA / "paper-analog").exists(), reason="shared benchmark data not present")
+@pytest.mark.skipif(
+    not (DATA / "paper-analog").exists(), reason="shared benchmark data not present"
+)
 def test_a_robot_pushed_along_a_corridor_does_not_run_ahead_of_its_pusher():
     """The paper-analog one-shot instance dense4 10 (75 robots, parked on arrival), as
     ``netguide bench navigate --suite oneshot`` runs it: robots 14 and 30, goals on the top
