@@ -72,7 +72,8 @@ class Bounds:
     def _entry(self, e: Any) -> Cause:
         if not self._r((e.robot,)):
             return "robot"
-        if not self._v(e.vertex, e.prev, e.goal, e.start):
+        # every vertex a report names: the planner indexes its tables by them
+        if not self._v(e.vertex, e.prev, e.goal, e.start, e.pending, e.origin):
             return "vertex"
         return None
 
@@ -81,7 +82,9 @@ class Bounds:
 
 
 #: the columns of a packed report that hold a vertex the bounds check (-1: ``None``)
-_INFO_VERTICES = [m.REPORT_COLUMNS.index(c) for c in ("vertex", "prev", "goal", "start")]
+_INFO_VERTICES = [
+    m.REPORT_COLUMNS.index(c) for c in ("vertex", "prev", "goal", "start", "pending", "origin")
+]
 _INFO_ROBOT = m.REPORT_COLUMNS.index("robot")
 
 
@@ -187,9 +190,16 @@ def _query(b: Bounds, msg: m.Query) -> Cause:
     return None if b._r(msg.robots) else "robot"
 
 
+def _state(b: Bounds, msg: m.State) -> Cause:
+    # a state names no start, pending move or origin
+    if not b._r((msg.robot,)):
+        return "robot"
+    return None if b._v(msg.vertex, msg.prev, msg.goal) else "vertex"
+
+
 _CHECKS: dict[type, Callable[[Bounds, Any], Cause]] = {
     m.Report: Bounds._entry,
-    m.State: Bounds._entry,
+    m.State: _state,
     m.Info: _info,
     m.Candidates: _candidates,
     m.MaxPlus: _maxplus,
