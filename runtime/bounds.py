@@ -98,11 +98,10 @@ def _info(b: Bounds, msg: m.Info) -> Cause:
     high = rows.max(axis=0).tolist()
     if high[_INFO_ROBOT] < b.robots and max(high[k] for k in _INFO_VERTICES) < b.vertices:
         return None
-    # as :meth:`Bounds._entry` row by row: the first bad row's robot, else its vertices
+    # some row is out of bounds; as :meth:`Bounds._entry` row by row: the first bad row's
+    # robot, else its vertices
     bad_robot = rows[:, _INFO_ROBOT] >= b.robots
     bad = bad_robot | (rows[:, _INFO_VERTICES] >= b.vertices).any(axis=1)
-    if not bad.any():
-        return None
     return "robot" if bad_robot[int(bad.argmax())] else "vertex"
 
 

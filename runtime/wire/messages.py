@@ -373,7 +373,7 @@ def pack_row(row: tuple[int, ...]) -> bytes:
 
 def pack_rows(rows: Iterable[tuple[int, ...]]) -> bytes:
     """An info's ``reports`` from rows (:func:`report_row`)."""
-    return b"".join(REPORT_STRUCT.pack(*row) for row in rows)
+    return b"".join(pack_row(row) for row in rows)
 
 
 def pack_reports(entries: Iterable[Any]) -> bytes:
