@@ -25,6 +25,7 @@ confirmation also feeds the fail-safe memory: the confirmed robot is pinned to i
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Mapping, Sequence
 
 from netguide.nodes.arbitration import acceleration_grants
@@ -46,6 +47,15 @@ class Follow:
     neighbours: tuple[int, ...]
     own_vertices: frozenset[int]
     failsafe: bool
+
+    def _with_detours(self, actions: dict[int, Action]) -> dict[int, Action]:
+        """``actions`` with the detour the progress rule gave each robot this cycle, which
+        the robot keeps until it is home and reports (navigate.md "Progress")."""
+        for rid, x in self.s.detours.items():
+            act = actions.get(rid)
+            if act is not None:
+                actions[rid] = dataclasses.replace(act, detour=x)
+        return actions
 
     def owner(self, v: int) -> int:
         return int(self.network.owner[v])
@@ -194,6 +204,7 @@ class Follow:
             elif s.actions.get(rid, Action(rid, None)).kind != "accel":
                 self.mem.admit(rid, w, self._goal(rid))
                 out[rid] = Action(rid, w, "accel", confirm=not last)
+        out = self._with_detours(out)
         for rid, act in out.items():
             s.actions[rid] = act
         s.chained = {rid for rid, act in out.items() if act.confirm}

@@ -152,6 +152,11 @@ class PlannerParams:
         "progress mode: a robot with no closer move and no push left steps to a free "
         "successor farther from its goal instead of waiting (PIBT's next vertex)",
     )
+    progress_holes: bool = knob(
+        True,
+        "progress mode: a pushed robot with no free successor pushes on toward the nearest "
+        "free vertex its node sees (the fewest robots to move), before closer to its goal",
+    )
     time_limit_s: float = knob(10.0, "coupled/prioritized baselines", gt=0)
     on_arrival: OnArrival = knob("exit", key="robots.on_arrival")
     seed: int = knob(0, key="seed")

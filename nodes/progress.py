@@ -24,6 +24,12 @@ reaches ``progress_after`` the robot is *in progress mode* until it is home:
   pusher tries its next way; a robot whose every way failed starts over and has no way out
   itself, so the failure travels back up the chain one robot a round (or a cycle).
 
+A pushed robot with no free successor pushes on towards the nearest free vertex its node
+sees (``progress_holes``: the fewest robots to move, Push and Swap's clearing). A robot whose
+push would move a robot home on its goal along a corridor onto the pusher's own goal goes
+round that vertex instead, until it is home (its ``detour``: its node tells it, it reports
+it).
+
 A push moves the robot in the way; the pusher follows it into the vacated vertex in the same
 cycle by the confirmed acceleration (``nodes/follow.py``). With ``select_rounds`` the pushes of
 a round are recorded (``fresh``) and given way to in the next round of the same cycle, so a
@@ -40,10 +46,11 @@ import numpy as np
 import numpy.typing as npt
 
 from netguide.nodes.arbitration import priority
+from netguide.nodes.network import SensorNetwork
 from netguide.nodes.offers import CycleState
 from netguide.nodes.params import PlannerParams
 from netguide.nodes.protocol import Report, Selection
-from netguide.nodes.roadmap import Roadmap
+from netguide.nodes.roadmap import UNREACHABLE, Roadmap
 
 Rank = tuple[int, int]
 Dist = npt.NDArray[np.integer]
@@ -193,6 +200,8 @@ class Progress:
     roadmap: Roadmap
     params: PlannerParams
     own_vertices: frozenset[int]
+    network: SensorNetwork
+    neighbours: tuple[int, ...]
     s: CycleState
     #: robot -> the push on it recorded in the last cycle's check (own robots on own vertices)
     pushes: dict[int, Push]
@@ -252,7 +261,7 @@ class Progress:
             taken.add(push.pusher)
             target, way = self._way_out(r, push, taken, below, mine)
             return target, way, mine
-        dg = rm.dist_to(r.goal)
+        dg = self._goal_dist(r)
         if target is not None and dg[target] < dg[v]:
             return target, None, mine
         free = closest_free(rm, v, dg, taken, closer=True)
@@ -260,6 +269,15 @@ class Progress:
             return free, None, mine
         failed = self.pushes_failed(r)
         way = push_target(rm, v, dg, below, mine=mine, closer=True, avoid=failed)
+        if way is not None and self._walled(r, way):  # go round it from now on
+            d_round = rm.dist_round(r.goal, way)
+            if d_round[v] < UNREACHABLE:
+                s.detours[r.robot] = way
+                dg = d_round
+                free = closest_free(rm, v, dg, taken, closer=True)
+                if free is not None:
+                    return free, None, mine
+                way = push_target(rm, v, dg, below, mine=mine, closer=True, avoid=failed)
         if way is None and self.params.progress_aside:
             aside = closest_free(rm, v, dg, taken, closer=False)
             if aside is not None:  # its failures from here are forgotten: back, it tries anew
@@ -271,6 +289,38 @@ class Progress:
         if way is None and follow not in failed:
             way = follow
         return None, way, mine
+
+    def _goal_dist(self, r: Report) -> Dist:
+        """The distances by which ``r`` in progress mode moves closer to its goal: round the
+        vertex of its detour (this cycle's, else the one it reports), if it has one, does not
+        stand on it and can get home that way; else plain."""
+        rm = self.roadmap
+        x = self.s.detours.get(r.robot, r.detour)
+        if x is None or x == r.vertex or x == r.goal or r.vertex is None:
+            return rm.dist_to(r.goal)
+        d = rm.dist_round(r.goal, x)
+        return d if d[r.vertex] < UNREACHABLE else rm.dist_to(r.goal)
+
+    def _walled(self, r: Report, w: int) -> bool:
+        """Whether pushing the robot on ``w``, home there, would push it along a corridor (no
+        vertex on the way to step aside to) onto ``r``'s goal and out through it: it could come
+        back only through that goal, and would push ``r`` off it in turn ("Going round a goal
+        in a corridor")."""
+        s = self.s
+        rm = self.roadmap
+        rid = s.occupied.get(w)
+        k = None if rid is None else s.known.get(rid)
+        if k is None or k.report.goal != w or k.report.vertex != w:
+            return False
+        prev, x = r.vertex, w
+        for _ in range(rm.n):
+            if x == r.goal:
+                return len(rm.succ[x]) <= 2
+            nxt = [u for u in rm.succ[x] if u != prev]
+            if len(nxt) != 1:
+                return False
+            prev, x = x, nxt[0]
+        return False
 
     def _way_out(
         self, r: Report, push: Push, taken: Collection[int], below: Mapping[int, Rank], mine: Rank
@@ -285,7 +335,10 @@ class Progress:
         last = 4 * rm.n  # the escape cost of the pusher's goal
         free = closest_free(rm, v, dg, taken, closer=False)
         failed = self.pushes_failed(r)
-        way = push_target(rm, v, dg, below, mine=mine, closer=False, avoid={push.pusher, *failed})
+        avoid = {push.pusher, *failed}
+        if free is None and self.params.progress_holes:
+            dg = dg + self._holes(v, push.pusher, taken, mine) * (8 * rm.n)
+        way = push_target(rm, v, dg, below, mine=mine, closer=False, avoid=avoid)
         off = 2 * rm.n  # the escape cost from which a vertex is on the pusher's way
         if free is not None and way is not None and dg[free] >= off and dg[way] < off:
             return None, way  # a push off the pusher's way before a free vertex on it
@@ -294,6 +347,47 @@ class Progress:
         if way is None and failed:  # every way failed: start over (and say so upstream)
             self.failed.pop(r.robot, None)
         return None, way
+
+    def _holes(self, v: int, pusher: int, taken: Collection[int], mine: Rank) -> Dist:
+        """Per vertex, how many robots a chain of pushes from it must move to reach a free
+        vertex of this node's or its neighbours' regions (Push and Swap's clearing, in the
+        region the node sees): a breadth-first search back from the free vertices through
+        the vertices of robots ranking below ``mine``, not through ``v`` nor ``pusher``
+        (``taken``: the vertices that are not free)."""
+        rm = self.roadmap
+        s = self.s
+        far = rm.n
+        h = np.full(rm.n, far, dtype=np.int64)
+        seen = self._seen_vertices()
+        frontier = [u for u in seen if u not in taken and u != v]
+        for u in frontier:
+            h[u] = 0
+        k = 0
+        while frontier and k < far:
+            k += 1
+            nxt: list[int] = []
+            for x in frontier:
+                for p in rm.pred[x]:
+                    if h[p] <= k or p in (v, pusher) or p not in s.occupied:
+                        continue
+                    if p not in seen or self._held_rank(s.occupied[p]) >= mine:
+                        continue
+                    h[p] = k
+                    nxt.append(p)
+            frontier = nxt
+        return h
+
+    def _seen_vertices(self) -> frozenset[int]:
+        """This node's vertices and its neighbours': where it knows every robot."""
+        net = self.network
+        got: tuple[SensorNetwork, frozenset[int]] | None = getattr(self, "_seen_cache", None)
+        if got is not None and got[0] is net:
+            return got[1]
+        out = frozenset(
+            {*self.own_vertices, *(u for n in self.neighbours for u in net.vertices[n])}
+        )
+        self._seen_cache = (net, out)
+        return out
 
     def _escape(self, r: Report, push: Push) -> Dist:
         """How a pushed robot ranks the ways out: off the pusher's way first (a vertex that

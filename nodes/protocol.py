@@ -95,6 +95,9 @@ class Report:
     #: (its start, or its goal): the progress rule's lag and priority (navigate.md "Progress")
     away: int = 0
     origin: Vertex | None = None
+    #: the vertex its way home goes round, set by its node and kept until it is home
+    #: (navigate.md "Progress": "Going round a goal in a corridor")
+    detour: Vertex | None = None
 
 
 @dataclass(frozen=True)
@@ -205,6 +208,8 @@ class Action:
     #: an ``accel`` of a follow round before the last: the robot confirms it, so that a robot
     #: behind it may follow in the next round (navigate.md "Confirmed acceleration")
     confirm: bool = False
+    #: from now until it is home, the robot's way goes round this vertex (it reports it)
+    detour: Vertex | None = None
 
 
 @dataclass(frozen=True)

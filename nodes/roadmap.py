@@ -43,6 +43,7 @@ class Roadmap:
         default_factory=dict, repr=False
     )
     _left: dict[tuple[int, int], npt.NDArray[np.bool_]] = field(default_factory=dict, repr=False)
+    _round: dict[tuple[int, int], npt.NDArray[np.int32]] = field(default_factory=dict, repr=False)
 
     @staticmethod
     def from_edges(
@@ -114,6 +115,16 @@ class Roadmap:
         if d is None:
             self.precompute_dist_to([target])
             d = self._dist[target]
+        return d
+
+    def dist_round(self, target: int, avoid: int) -> npt.NDArray[np.int32]:
+        """``d[x]`` = the number of moves from ``x`` to ``target`` that never enter ``avoid``
+        (``UNREACHABLE`` if none; cached)."""
+        key = (target, avoid)
+        d = self._round.get(key)
+        if d is None:
+            d = self.without((avoid,)).dist_to(target)
+            self._round[key] = d
         return d
 
     def keep_right_left(self, start: int, goal: int) -> npt.NDArray[np.bool_]:

@@ -69,6 +69,7 @@ def report_fields(r: p.Report) -> dict[str, Any]:
         "pending": _opt(r.pending),
         "away": int(r.away),
         "origin": _opt(r.origin),
+        "detour": _opt(r.detour),
     }
 
 
@@ -87,6 +88,7 @@ def report_from_entry(e: m.RobotReport | m.Report) -> p.Report:
         pending=e.pending,
         away=e.away,
         origin=e.origin,
+        detour=e.detour,
     )
 
 
@@ -129,7 +131,20 @@ def _unpacked(v: int) -> int | None:
 
 
 def _report_of_row(row: tuple[int, ...]) -> p.Report:
-    robot, vertex, prev, goal, start, status, queued_since, waited, pending, away, origin = row
+    (
+        robot,
+        vertex,
+        prev,
+        goal,
+        start,
+        status,
+        queued_since,
+        waited,
+        pending,
+        away,
+        origin,
+        detour,
+    ) = row
     if start < 0:
         raise ValueError(f"report of robot {robot} has no start vertex")
     return p.Report(
@@ -144,6 +159,7 @@ def _report_of_row(row: tuple[int, ...]) -> p.Report:
         pending=_unpacked(pending),
         away=away,
         origin=_unpacked(origin),
+        detour=_unpacked(detour),
     )
 
 
@@ -317,12 +333,17 @@ def action_wire(a: p.Action, make: m.MessageFactory, cycle: int, phase: str = "a
         next=_opt(a.target),
         mode=mode,
         confirm=bool(a.confirm and mode == "accel"),
+        detour=_opt(a.detour),
     )
 
 
 def action_value(msg: m.Action) -> p.Action:
     return p.Action(
-        robot=msg.robot, target=msg.next, kind=msg.mode, confirm=msg.confirm and msg.mode == "accel"
+        robot=msg.robot,
+        target=msg.next,
+        kind=msg.mode,
+        confirm=msg.confirm and msg.mode == "accel",
+        detour=msg.detour,
     )
 
 

@@ -73,7 +73,7 @@ class Bounds:
         if not self._r((e.robot,)):
             return "robot"
         # every vertex a report names: the planner indexes its tables by them
-        if not self._v(e.vertex, e.prev, e.goal, e.start, e.pending, e.origin):
+        if not self._v(e.vertex, e.prev, e.goal, e.start, e.pending, e.origin, e.detour):
             return "vertex"
         return None
 
@@ -83,7 +83,8 @@ class Bounds:
 
 #: the columns of a packed report that hold a vertex the bounds check (-1: ``None``)
 _INFO_VERTICES = [
-    m.REPORT_COLUMNS.index(c) for c in ("vertex", "prev", "goal", "start", "pending", "origin")
+    m.REPORT_COLUMNS.index(c)
+    for c in ("vertex", "prev", "goal", "start", "pending", "origin", "detour")
 ]
 _INFO_ROBOT = m.REPORT_COLUMNS.index("robot")
 
@@ -160,7 +161,7 @@ def _grants(b: Bounds, msg: m.Grants) -> Cause:
 def _action(b: Bounds, msg: m.Action) -> Cause:
     if not b._r((msg.robot,)):
         return "robot"
-    return None if b._v(msg.next) else "vertex"
+    return None if b._v(msg.next, msg.detour) else "vertex"
 
 
 def _confirm(b: Bounds, msg: m.Confirm) -> Cause:

@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 #: a packed max-plus batch: ``(from_robot, to_robot, width)`` int32 triplets, float64 values
 PAIR_DTYPE = np.dtype("<i4")
 VALUE_DTYPE = np.dtype("<f8")
@@ -106,10 +106,11 @@ def register(cls: M) -> M:
 
 class RobotReport(_Model):
     """``robot, vertex, prev, goal, status: str, start, queued_since, waited, pending, away,
-    origin``. ``vertex`` is ``None`` while the robot is not on the roadmap (queued or done);
-    ``queued_since`` orders an entry queue (the cycle the robot started waiting); ``waited``
-    counts the cycles since the robot last moved; ``pending``: a late move's target; ``away``:
-    cycles since it was last on its goal, counted from ``origin``."""
+    origin, detour``. ``vertex`` is ``None`` while the robot is not on the roadmap (queued or
+    done); ``queued_since`` orders an entry queue (the cycle the robot started waiting);
+    ``waited`` counts the cycles since the robot last moved; ``pending``: a late move's
+    target; ``away``: cycles since it was last on its goal, counted from ``origin``;
+    ``detour``: the vertex its way home goes round, as its node told it."""
 
     robot: RobotId
     vertex: Vertex | None
@@ -122,6 +123,7 @@ class RobotReport(_Model):
     pending: Vertex | None = None
     away: Count = 0
     origin: Vertex | None = None
+    detour: Vertex | None = None
 
 
 class CandidateSet(_Model):
@@ -187,6 +189,7 @@ class Report(Envelope):
     pending: Vertex | None = None
     away: Count = 0
     origin: Vertex | None = None
+    detour: Vertex | None = None
 
     def as_entry(self) -> RobotReport:
         return RobotReport.model_validate(self.model_dump(include=set(RobotReport.model_fields)))
@@ -196,13 +199,15 @@ class Report(Envelope):
 class Action(Envelope):
     """Node -> robot: ``robot, next: int|None`` (``None``: stay), ``mode`` (``wait``: stay
     unless a phase ``follow`` action comes), ``confirm: bool`` (a follow action of a round
-    before the last: the robot confirms it as it does a move)."""
+    before the last: the robot confirms it as it does a move), ``detour: int|None`` (from
+    now until it is home its way goes round this vertex; ``None``: as it was)."""
 
     kind: Literal["action"] = "action"
     robot: RobotId
     next: Vertex | None
     mode: Literal["move", "stay", "enter", "accel", "wait"] = "move"
     confirm: bool = False
+    detour: Vertex | None = None
 
 
 #: a process's running totals (``fault.<kind>[.<phase>]``, ``dropped.<cause>``) since it started
@@ -325,6 +330,7 @@ REPORT_COLUMNS = (
     "pending",
     "away",
     "origin",
+    "detour",
 )
 REPORT_DTYPE = np.dtype("<i4")
 REPORT_BYTES = len(REPORT_COLUMNS) * REPORT_DTYPE.itemsize
@@ -359,6 +365,7 @@ def report_row(e: Any) -> tuple[int, ...]:
         _packed(e.pending),
         int(e.away),
         _packed(e.origin),
+        _packed(e.detour),
     )
 
 

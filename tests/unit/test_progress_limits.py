@@ -1,7 +1,8 @@
 """The progress rule's answers to its hard cases (navigate.md "Progress"): two robots whose
 goals are neighbours no longer push each other off in turn, a push into a dead end is given
-up for the pusher's other ways (PIBT's backtracking), and a robot pushed along a corridor no
-longer runs ahead of its pusher."""
+up for the pusher's other ways (PIBT's backtracking), a robot pushed along a corridor no
+longer runs ahead of its pusher, and two robots each standing on the other's goal in a
+corridor go round instead of pushing each other through it."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from netguide.launch.bench.oneshot import one_config
 from netguide.launch.config.model import load_config
 from netguide.launch.navigation.simulate import build_network, simulate_navigation
 from netguide.nodes.problem import Problem
+from netguide.nodes.roadmap import Roadmap
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
 
@@ -78,3 +80,25 @@ def test_a_robot_pushed_along_a_corridor_does_not_run_ahead_of_its_pusher():
     check(problem, res)
     assert not res.stuck
     assert res.frames[-1] == dict(enumerate(problem.goals))
+
+
+def test_two_robots_on_each_others_goals_in_a_corridor_go_round():
+    """A ring of ten vertices (every vertex a corridor), robot 0 on 2 with its goal on 3,
+    robot 1 on 3 with its goal on 2. Without the detour they pushed each other through their
+    goals in turn to the cap (robot 0 home on 3, pushed back off it by robot 1 coming round,
+    and so on); now the robot whose push would send the other through its own goal goes
+    round the ring instead, and both get home."""
+    n = 10
+    rm = Roadmap.from_edges(
+        [(float(i), 0.0) for i in range(n)], [(i, (i + 1) % n) for i in range(n)], directed=False
+    )
+    problem = Problem(roadmap=rm, starts=(2, 3), goals=(3, 2), queue=False, on_arrival="stay")
+    cfg = config(
+        sensors={"count": 2},
+        robots={"count": 2},
+        limits={"max_cycles": 120, "stall_cycles": 120},
+    )
+    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    check(problem, res)
+    assert not res.stuck
+    assert res.frames[-1] == {0: 3, 1: 2}

@@ -38,6 +38,9 @@ def test_every_report_field_travels() -> None:
         status=p.Status.QUEUED,
         queued_since=2,
         waited=5,
+        away=6,
+        origin=1,
+        detour=8,
     )
     back = convert.report_value(wire(convert.report_wire(r, MAKE, 1)))  # type: ignore[arg-type]
     assert back == r
@@ -67,6 +70,7 @@ count = st.integers(0, 2**31 - 1)
             pending=optional,
             away=count,
             origin=optional,
+            detour=optional,
         ),
         max_size=12,
     )
@@ -157,7 +161,12 @@ def test_selection_verdicts_grants_actions_round_trip() -> None:
     assert convert.phase_value("check", wire(convert.phase_wire("check", vd, MAKE, 0))) == vd
     g = (4, 8)
     assert convert.phase_value("accel", wire(convert.phase_wire("accel", g, MAKE, 0))) == g
-    for a in (p.Action(3, 5, "move"), p.Action(3, None, "stay"), p.Action(3, 2, "enter")):
+    for a in (
+        p.Action(3, 5, "move"),
+        p.Action(3, None, "stay"),
+        p.Action(3, 2, "enter"),
+        p.Action(3, 5, "move", detour=9),
+    ):
         assert convert.action_value(wire(convert.action_wire(a, MAKE, 1))) == a  # type: ignore[arg-type]
 
 
