@@ -269,8 +269,8 @@ class Progress:
             return free, None, mine
         failed = self.pushes_failed(r)
         way = push_target(rm, v, dg, below, mine=mine, closer=True, avoid=failed)
-        if way is not None and self._walled(r, way):  # go round it from now on
-            d_round = rm.dist_round(r.goal, way)
+        if way is not None and not self._detoured(r) and self._walled(r, way):
+            d_round = rm.dist_round(r.goal, way)  # go round ``way`` from now until home
             if d_round[v] < UNREACHABLE:
                 s.detours[r.robot] = way
                 dg = d_round
@@ -291,21 +291,31 @@ class Progress:
         return None, way, mine
 
     def _goal_dist(self, r: Report) -> Dist:
-        """The distances by which ``r`` in progress mode moves closer to its goal: round the
-        vertex of its detour (this cycle's, else the one it reports), if it has one, does not
-        stand on it and can get home that way; else plain."""
+        """The distances by which ``r`` in progress mode moves closer to its goal: round its
+        detour (:meth:`_detour`), if it has one, else plain."""
+        x = self._detour(r)
         rm = self.roadmap
+        return rm.dist_to(r.goal) if x is None else rm.dist_round(r.goal, x)
+
+    def _detour(self, r: Report) -> int | None:
+        """The vertex ``r``'s way home goes round: this cycle's detour, else the one it
+        reports, while it does not stand on it and can get home that way."""
         x = self.s.detours.get(r.robot, r.detour)
-        if x is None or x == r.vertex or x == r.goal or r.vertex is None:
-            return rm.dist_to(r.goal)
-        d = rm.dist_round(r.goal, x)
-        return d if d[r.vertex] < UNREACHABLE else rm.dist_to(r.goal)
+        v = r.vertex
+        if x is None or v is None or x in (v, r.goal):
+            return None
+        return x if self.roadmap.dist_round(r.goal, x)[v] < UNREACHABLE else None
+
+    def _detoured(self, r: Report) -> bool:
+        """Whether ``r`` goes round a vertex already (one detour until it is home: a second
+        could send it back round the first)."""
+        return self._detour(r) is not None
 
     def _walled(self, r: Report, w: int) -> bool:
         """Whether pushing the robot on ``w``, home there, would push it along a corridor (no
-        vertex on the way to step aside to) onto ``r``'s goal and out through it: it could come
-        back only through that goal, and would push ``r`` off it in turn ("Going round a goal
-        in a corridor")."""
+        vertex on the way to step aside to) onto ``r``'s goal: it could come back only
+        through that goal, and would push ``r`` off it in turn ("Going round a goal in a
+        corridor")."""
         s = self.s
         rm = self.roadmap
         rid = s.occupied.get(w)
@@ -315,7 +325,7 @@ class Progress:
         prev, x = r.vertex, w
         for _ in range(rm.n):
             if x == r.goal:
-                return len(rm.succ[x]) <= 2
+                return True
             nxt = [u for u in rm.succ[x] if u != prev]
             if len(nxt) != 1:
                 return False
