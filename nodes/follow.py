@@ -48,13 +48,13 @@ class Follow:
     own_vertices: frozenset[int]
     failsafe: bool
 
-    def _with_detours(self, actions: dict[int, Action]) -> dict[int, Action]:
-        """``actions`` with the detour the progress rule gave each robot this cycle, which
+    def _with_avoids(self, actions: dict[int, Action]) -> dict[int, Action]:
+        """``actions`` with the vertex the progress rule sent each robot's way round this cycle, which
         the robot keeps until it is home and reports (navigate.md "Progress")."""
-        for rid, x in self.s.detours.items():
+        for rid, x in self.s.avoiding.items():
             act = actions.get(rid)
             if act is not None:
-                actions[rid] = dataclasses.replace(act, detour=x)
+                actions[rid] = dataclasses.replace(act, avoid=x)
         return actions
 
     def owner(self, v: int) -> int:
@@ -204,7 +204,7 @@ class Follow:
             elif s.actions.get(rid, Action(rid, None)).kind != "accel":
                 self.mem.admit(rid, w, self._goal(rid))
                 out[rid] = Action(rid, w, "accel", confirm=not last)
-        out = self._with_detours(out)
+        out = self._with_avoids(out)
         for rid, act in out.items():
             s.actions[rid] = act
         s.chained = {rid for rid, act in out.items() if act.confirm}

@@ -63,8 +63,8 @@ class CycleState:
     hear_select: frozenset[int] = frozenset()
     chained: set[int] = field(default_factory=set)  # own robots the last follow round moved
     #: own robot -> the vertex the progress rule sent its way round this cycle (its actions
-    #: carry it; navigate.md "Progress")
-    detours: dict[int, int] = field(default_factory=dict)
+    #: carry it as ``avoid``; navigate.md "Progress")
+    avoiding: dict[int, int] = field(default_factory=dict)
     # robot -> (neighbour, sighting) relayed to this node this cycle, off its vertices: passed on
     forward: dict[int, tuple[int, Report]] = field(default_factory=dict)
     stats: NodeCycleStats = field(default_factory=NodeCycleStats)

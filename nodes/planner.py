@@ -555,7 +555,7 @@ class NodePlanner(Offers, Follow, Custody, Progress):
                 actions[r.robot] = Action(r.robot, None, "stay")
         for rid, v in sorted(s.entering.items()):
             actions[rid] = Action(rid, v, "enter")
-        actions = self._with_detours(actions)
+        actions = self._with_avoids(actions)
         s.actions = dict(actions)
         self._remember(actions)
         return actions

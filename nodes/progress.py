@@ -27,7 +27,7 @@ reaches ``progress_after`` the robot is *in progress mode* until it is home:
 A pushed robot with no free successor pushes on towards the nearest free vertex its node
 sees (``progress_holes``: the fewest robots to move, Push and Swap's clearing). A robot whose
 push would move a robot home on its goal along a corridor onto the pusher's own goal goes
-round that vertex instead, until it is home (its ``detour``: its node tells it, it reports
+round that vertex instead, until it is home (its ``avoid``: its node tells it, it reports
 it).
 
 A push moves the robot in the way; the pusher follows it into the vacated vertex in the same
@@ -269,10 +269,10 @@ class Progress:
             return free, None, mine
         failed = self.pushes_failed(r)
         way = push_target(rm, v, dg, below, mine=mine, closer=True, avoid=failed)
-        if way is not None and not self._detoured(r) and self._walled(r, way):
+        if way is not None and not self._going_round(r) and self._walled(r, way):
             d_round = rm.dist_round(r.goal, way)  # go round ``way`` from now until home
             if d_round[v] < UNREACHABLE:
-                s.detours[r.robot] = way
+                s.avoiding[r.robot] = way
                 dg = d_round
                 free = closest_free(rm, v, dg, taken, closer=True)
                 if free is not None:
@@ -292,24 +292,24 @@ class Progress:
 
     def _goal_dist(self, r: Report) -> Dist:
         """The distances by which ``r`` in progress mode moves closer to its goal: round its
-        detour (:meth:`_detour`), if it has one, else plain."""
-        x = self._detour(r)
+        ``avoid`` (:meth:`_avoided`), if it has one, else plain."""
+        x = self._avoided(r)
         rm = self.roadmap
         return rm.dist_to(r.goal) if x is None else rm.dist_round(r.goal, x)
 
-    def _detour(self, r: Report) -> int | None:
-        """The vertex ``r``'s way home goes round: this cycle's detour, else the one it
+    def _avoided(self, r: Report) -> int | None:
+        """The vertex ``r``'s way home goes round: this cycle's, else the one it
         reports, while it does not stand on it and can get home that way."""
-        x = self.s.detours.get(r.robot, r.detour)
+        x = self.s.avoiding.get(r.robot, r.avoid)
         v = r.vertex
         if x is None or v is None or x in (v, r.goal):
             return None
         return x if self.roadmap.dist_round(r.goal, x)[v] < UNREACHABLE else None
 
-    def _detoured(self, r: Report) -> bool:
-        """Whether ``r`` goes round a vertex already (one detour until it is home: a second
+    def _going_round(self, r: Report) -> bool:
+        """Whether ``r`` goes round a vertex already (one a trip, until it is home: a second
         could send it back round the first)."""
-        return self._detour(r) is not None
+        return self._avoided(r) is not None
 
     def _walled(self, r: Report, w: int) -> bool:
         """Whether pushing the robot on ``w``, home there, would push it along a corridor (no

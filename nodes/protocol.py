@@ -97,7 +97,7 @@ class Report:
     origin: Vertex | None = None
     #: the vertex its way home goes round, set by its node and kept until it is home
     #: (navigate.md "Progress": "Going round a goal in a corridor")
-    detour: Vertex | None = None
+    avoid: Vertex | None = None
 
 
 @dataclass(frozen=True)
@@ -209,7 +209,7 @@ class Action:
     #: behind it may follow in the next round (navigate.md "Confirmed acceleration")
     confirm: bool = False
     #: from now until it is home, the robot's way goes round this vertex (it reports it)
-    detour: Vertex | None = None
+    avoid: Vertex | None = None
 
 
 @dataclass(frozen=True)

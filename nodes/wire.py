@@ -69,7 +69,7 @@ def report_fields(r: p.Report) -> dict[str, Any]:
         "pending": _opt(r.pending),
         "away": int(r.away),
         "origin": _opt(r.origin),
-        "detour": _opt(r.detour),
+        "avoid": _opt(r.avoid),
     }
 
 
@@ -88,7 +88,7 @@ def report_from_entry(e: m.RobotReport | m.Report) -> p.Report:
         pending=e.pending,
         away=e.away,
         origin=e.origin,
-        detour=e.detour,
+        avoid=e.avoid,
     )
 
 
@@ -143,7 +143,7 @@ def _report_of_row(row: tuple[int, ...]) -> p.Report:
         pending,
         away,
         origin,
-        detour,
+        avoid,
     ) = row
     if start < 0:
         raise ValueError(f"report of robot {robot} has no start vertex")
@@ -159,7 +159,7 @@ def _report_of_row(row: tuple[int, ...]) -> p.Report:
         pending=_unpacked(pending),
         away=away,
         origin=_unpacked(origin),
-        detour=_unpacked(detour),
+        avoid=_unpacked(avoid),
     )
 
 
@@ -333,7 +333,7 @@ def action_wire(a: p.Action, make: m.MessageFactory, cycle: int, phase: str = "a
         next=_opt(a.target),
         mode=mode,
         confirm=bool(a.confirm and mode == "accel"),
-        detour=_opt(a.detour),
+        avoid=_opt(a.avoid),
     )
 
 
@@ -343,7 +343,7 @@ def action_value(msg: m.Action) -> p.Action:
         target=msg.next,
         kind=msg.mode,
         confirm=msg.confirm and msg.mode == "accel",
-        detour=msg.detour,
+        avoid=msg.avoid,
     )
 
 

@@ -46,7 +46,7 @@ class RobotState:
     origin: int | None = None
     #: the vertex its way home goes round, as an action of its node said, until it is home
     #: (navigate.md "Progress")
-    detour: int | None = None
+    avoid: int | None = None
     #: cycles since it left the roadmap at its goal (``on_arrival: exit``)
     left: int = 0
 
@@ -69,7 +69,7 @@ class RobotState:
             pending=self.pending,
             away=self.away,
             origin=self.origin,
-            detour=self.detour,
+            avoid=self.avoid,
         )
 
     @property
@@ -112,15 +112,15 @@ class RobotState:
             return
         was_active = self.status is Status.ACTIVE
         self._apply(action, succ, fault)
-        if action is not None and action.detour is not None and 0 <= action.detour < len(succ):
-            self.detour = action.detour
+        if action is not None and action.avoid is not None and 0 <= action.avoid < len(succ):
+            self.avoid = action.avoid
         if self.status is not Status.ACTIVE:
-            self.detour = None
+            self.avoid = None
             return
         if not was_active:  # entered: the count starts at the entry
             self.away, self.origin = 0, self.start
         elif self.vertex == self.goal:
-            self.away, self.origin, self.detour = 0, self.goal, None
+            self.away, self.origin, self.avoid = 0, self.goal, None
         else:
             self.away += 1
 

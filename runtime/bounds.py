@@ -73,7 +73,7 @@ class Bounds:
         if not self._r((e.robot,)):
             return "robot"
         # every vertex a report names: the planner indexes its tables by them
-        if not self._v(e.vertex, e.prev, e.goal, e.start, e.pending, e.origin, e.detour):
+        if not self._v(e.vertex, e.prev, e.goal, e.start, e.pending, e.origin, e.avoid):
             return "vertex"
         return None
 
@@ -84,7 +84,7 @@ class Bounds:
 #: the columns of a packed report that hold a vertex the bounds check (-1: ``None``)
 _INFO_VERTICES = [
     m.REPORT_COLUMNS.index(c)
-    for c in ("vertex", "prev", "goal", "start", "pending", "origin", "detour")
+    for c in ("vertex", "prev", "goal", "start", "pending", "origin", "avoid")
 ]
 _INFO_ROBOT = m.REPORT_COLUMNS.index("robot")
 
@@ -161,7 +161,7 @@ def _grants(b: Bounds, msg: m.Grants) -> Cause:
 def _action(b: Bounds, msg: m.Action) -> Cause:
     if not b._r((msg.robot,)):
         return "robot"
-    return None if b._v(msg.next, msg.detour) else "vertex"
+    return None if b._v(msg.next, msg.avoid) else "vertex"
 
 
 def _confirm(b: Bounds, msg: m.Confirm) -> Cause:

@@ -106,11 +106,11 @@ def register(cls: M) -> M:
 
 class RobotReport(_Model):
     """``robot, vertex, prev, goal, status: str, start, queued_since, waited, pending, away,
-    origin, detour``. ``vertex`` is ``None`` while the robot is not on the roadmap (queued or
+    origin, avoid``. ``vertex`` is ``None`` while the robot is not on the roadmap (queued or
     done); ``queued_since`` orders an entry queue (the cycle the robot started waiting);
     ``waited`` counts the cycles since the robot last moved; ``pending``: a late move's
     target; ``away``: cycles since it was last on its goal, counted from ``origin``;
-    ``detour``: the vertex its way home goes round, as its node told it."""
+    ``avoid``: the vertex its way home goes round, as its node told it."""
 
     robot: RobotId
     vertex: Vertex | None
@@ -123,7 +123,7 @@ class RobotReport(_Model):
     pending: Vertex | None = None
     away: Count = 0
     origin: Vertex | None = None
-    detour: Vertex | None = None
+    avoid: Vertex | None = None
 
 
 class CandidateSet(_Model):
@@ -189,7 +189,7 @@ class Report(Envelope):
     pending: Vertex | None = None
     away: Count = 0
     origin: Vertex | None = None
-    detour: Vertex | None = None
+    avoid: Vertex | None = None
 
     def as_entry(self) -> RobotReport:
         return RobotReport.model_validate(self.model_dump(include=set(RobotReport.model_fields)))
@@ -199,7 +199,7 @@ class Report(Envelope):
 class Action(Envelope):
     """Node -> robot: ``robot, next: int|None`` (``None``: stay), ``mode`` (``wait``: stay
     unless a phase ``follow`` action comes), ``confirm: bool`` (a follow action of a round
-    before the last: the robot confirms it as it does a move), ``detour: int|None`` (from
+    before the last: the robot confirms it as it does a move), ``avoid: int|None`` (from
     now until it is home its way goes round this vertex; ``None``: as it was)."""
 
     kind: Literal["action"] = "action"
@@ -207,7 +207,7 @@ class Action(Envelope):
     next: Vertex | None
     mode: Literal["move", "stay", "enter", "accel", "wait"] = "move"
     confirm: bool = False
-    detour: Vertex | None = None
+    avoid: Vertex | None = None
 
 
 #: a process's running totals (``fault.<kind>[.<phase>]``, ``dropped.<cause>``) since it started
@@ -330,7 +330,7 @@ REPORT_COLUMNS = (
     "pending",
     "away",
     "origin",
-    "detour",
+    "avoid",
 )
 REPORT_DTYPE = np.dtype("<i4")
 REPORT_BYTES = len(REPORT_COLUMNS) * REPORT_DTYPE.itemsize
@@ -365,7 +365,7 @@ def report_row(e: Any) -> tuple[int, ...]:
         _packed(e.pending),
         int(e.away),
         _packed(e.origin),
-        _packed(e.detour),
+        _packed(e.avoid),
     )
 
 

@@ -45,9 +45,9 @@ def _report(**kw: int | None) -> RobotReport:
         (State(run=RUN, cycle=0, phase="info", src="node/1", robot=1, vertex=64, prev=None, goal=5, status="active"), "vertex"),
         (State(run=RUN, cycle=0, phase="info", src="node/1", robot=16, vertex=3, prev=None, goal=5, status="active"), "robot"),
         (Report(run=RUN, cycle=0, phase="report", src="robot/1", robot=1, vertex=3, prev=None, goal=5, status="active", start=3, origin=99), "vertex"),
-        (Report(run=RUN, cycle=0, phase="report", src="robot/1", robot=1, vertex=3, prev=None, goal=5, status="active", start=3, detour=64), "vertex"),
-        (Action(run=RUN, cycle=0, phase="action", src="node/1", robot=1, next=3, detour=64), "vertex"),
-        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=pack_reports([_report(detour=64)])), "vertex"),
+        (Report(run=RUN, cycle=0, phase="report", src="robot/1", robot=1, vertex=3, prev=None, goal=5, status="active", start=3, avoid=64), "vertex"),
+        (Action(run=RUN, cycle=0, phase="action", src="node/1", robot=1, next=3, avoid=64), "vertex"),
+        (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=pack_reports([_report(avoid=64)])), "vertex"),
         # the progress rule indexes the distance tables by a report's origin
         (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=pack_reports([_report(origin=64)])), "vertex"),
         (Info(run=RUN, cycle=0, phase="info", src="node/1", reports=pack_reports([_report(pending=64)])), "vertex"),

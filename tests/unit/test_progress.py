@@ -31,21 +31,21 @@ def test_lag_never_falls_until_the_robot_is_home(seed):
         last = now if rb.vertex != rb.goal else 0
 
 
-def test_a_robot_keeps_its_detour_until_it_is_home():
-    """An action's detour stays with the robot, which reports it, until it reaches its goal
+def test_a_robot_keeps_the_vertex_it_goes_round_until_it_is_home():
+    """An action's ``avoid`` stays with the robot, which reports it, until it reaches its goal
     (navigate.md "Going round a goal in a corridor"); one naming no vertex of the roadmap is
     ignored."""
     rm = grid(5, 1)  # 0 - 1 - 2 - 3 - 4
     rb = RobotState(robot=0, start=0, goal=3, on_arrival="stay")
     rb.place()
-    rb.apply(Action(0, 1, "move", detour=99), rm.succ)
-    assert rb.report().detour is None
-    rb.apply(Action(0, 2, "move", detour=4), rm.succ)
-    assert rb.report().detour == 4
+    rb.apply(Action(0, 1, "move", avoid=99), rm.succ)
+    assert rb.report().avoid is None
+    rb.apply(Action(0, 2, "move", avoid=4), rm.succ)
+    assert rb.report().avoid == 4
     rb.apply(Action(0, None, "stay"), rm.succ)  # an action without one keeps it
-    assert rb.report().detour == 4
+    assert rb.report().avoid == 4
     rb.apply(Action(0, 3, "move"), rm.succ)  # home
-    assert rb.vertex == 3 and rb.report().detour is None
+    assert rb.vertex == 3 and rb.report().avoid is None
 
 
 def test_a_lagging_robot_ranks_above_every_robot_not_lagging():

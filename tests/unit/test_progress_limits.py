@@ -84,7 +84,7 @@ def test_a_robot_pushed_along_a_corridor_does_not_run_ahead_of_its_pusher():
 
 def test_two_robots_on_each_others_goals_in_a_corridor_go_round():
     """A ring of ten vertices (every vertex a corridor), robot 0 on 2 with its goal on 3,
-    robot 1 on 3 with its goal on 2. Without the detour they pushed each other through their
+    robot 1 on 3 with its goal on 2. Without going round they pushed each other through their
     goals in turn to the cap (robot 0 home on 3, pushed back off it by robot 1 coming round,
     and so on); now the robot whose push would send the other through its own goal goes
     round the ring instead, and both get home."""

@@ -40,7 +40,7 @@ def test_every_report_field_travels() -> None:
         waited=5,
         away=6,
         origin=1,
-        detour=8,
+        avoid=8,
     )
     back = convert.report_value(wire(convert.report_wire(r, MAKE, 1)))  # type: ignore[arg-type]
     assert back == r
@@ -70,7 +70,7 @@ count = st.integers(0, 2**31 - 1)
             pending=optional,
             away=count,
             origin=optional,
-            detour=optional,
+            avoid=optional,
         ),
         max_size=12,
     )
@@ -165,7 +165,7 @@ def test_selection_verdicts_grants_actions_round_trip() -> None:
         p.Action(3, 5, "move"),
         p.Action(3, None, "stay"),
         p.Action(3, 2, "enter"),
-        p.Action(3, 5, "move", detour=9),
+        p.Action(3, 5, "move", avoid=9),
     ):
         assert convert.action_value(wire(convert.action_wire(a, MAKE, 1))) == a  # type: ignore[arg-type]
 

@@ -221,7 +221,7 @@ def _info_raw(reports: object) -> bytes:
             pending=st.none() | st.integers(0, 2**31 - 1),
             away=st.integers(0, 2**31 - 1),
             origin=st.none() | st.integers(0, 2**31 - 1),
-            detour=st.none() | st.integers(0, 2**31 - 1),
+            avoid=st.none() | st.integers(0, 2**31 - 1),
         ),
         max_size=20,
     )
