@@ -155,7 +155,8 @@ class PlannerParams:
     progress_holes: bool = knob(
         True,
         "progress mode: a pushed robot with no free successor pushes on toward the nearest "
-        "free vertex its node sees (the fewest robots to move), before closer to its goal",
+        "free vertex its node sees (the fewest robots to move) before by the way-out order, the "
+        "chain leader's goal still last",
     )
     time_limit_s: float = knob(10.0, "coupled/prioritized baselines", gt=0)
     on_arrival: OnArrival = knob("exit", key="robots.on_arrival")

@@ -286,7 +286,7 @@ class Progress:
         if way is None and failed:  # every way failed: start over (and say so upstream)
             self.failed.pop(r.robot, None)
             return None, None, mine
-        if way is None and follow not in failed:
+        if way is None and follow not in failed and follow != self._avoided(r):
             way = follow
         return None, way, mine
 
@@ -307,9 +307,9 @@ class Progress:
         return x if self.roadmap.dist_round(r.goal, x)[v] < UNREACHABLE else None
 
     def _going_round(self, r: Report) -> bool:
-        """Whether ``r`` goes round a vertex already (one a trip, until it is home: a second
-        could send it back round the first)."""
-        return self._avoided(r) is not None
+        """Whether ``r`` has a vertex to go round already, in effect or not (one a trip, until
+        it is home: a second could send it back round the first)."""
+        return self.s.avoiding.get(r.robot, r.avoid) is not None
 
     def _walled(self, r: Report, w: int) -> bool:
         """Whether pushing the robot on ``w``, home there, would push it along a corridor (no
@@ -318,6 +318,8 @@ class Progress:
         corridor")."""
         s = self.s
         rm = self.roadmap
+        if self.params.on_arrival == "exit":  # a robot home leaves the roadmap next cycle
+            return False
         rid = s.occupied.get(w)
         k = None if rid is None else s.known.get(rid)
         if k is None or k.report.goal != w or k.report.vertex != w:
@@ -346,8 +348,11 @@ class Progress:
         free = closest_free(rm, v, dg, taken, closer=False)
         failed = self.pushes_failed(r)
         avoid = {push.pusher, *failed}
-        if free is None and self.params.progress_holes:
-            dg = dg + self._holes(v, push.pusher, taken, mine) * (8 * rm.n)
+        ways = [u for u in rm.succ[v] if u in below and below[u] < mine and u not in avoid]
+        if free is None and ways and self.params.progress_holes:
+            # the fewest robots to move first, the leader's goal still last of all
+            h = self._holes(v, push.pusher, taken, mine, ways)
+            dg = dg + h * (8 * rm.n) + (dg >= last) * (8 * rm.n * (rm.n + 1))
         way = push_target(rm, v, dg, below, mine=mine, closer=False, avoid=avoid)
         off = 2 * rm.n  # the escape cost from which a vertex is on the pusher's way
         if free is not None and way is not None and dg[free] >= off and dg[way] < off:
@@ -358,12 +363,15 @@ class Progress:
             self.failed.pop(r.robot, None)
         return None, way
 
-    def _holes(self, v: int, pusher: int, taken: Collection[int], mine: Rank) -> Dist:
+    def _holes(
+        self, v: int, pusher: int, taken: Collection[int], mine: Rank, ways: Collection[int]
+    ) -> Dist:
         """Per vertex, how many robots a chain of pushes from it must move to reach a free
         vertex of this node's or its neighbours' regions (Push and Swap's clearing, in the
         region the node sees): a breadth-first search back from the free vertices through
         the vertices of robots ranking below ``mine``, not through ``v`` nor ``pusher``
-        (``taken``: the vertices that are not free)."""
+        (``taken``: the vertices that are not free), until every vertex of ``ways`` has its
+        count (``rm.n``: none)."""
         rm = self.roadmap
         s = self.s
         far = rm.n
@@ -373,7 +381,8 @@ class Progress:
         for u in frontier:
             h[u] = 0
         k = 0
-        while frontier and k < far:
+        left = {u for u in ways if h[u] == far}
+        while frontier and left and k < far:
             k += 1
             nxt: list[int] = []
             for x in frontier:
@@ -383,6 +392,7 @@ class Progress:
                     if p not in seen or self._held_rank(s.occupied[p]) >= mine:
                         continue
                     h[p] = k
+                    left.discard(p)
                     nxt.append(p)
             frontier = nxt
         return h

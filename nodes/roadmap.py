@@ -22,6 +22,8 @@ Vertex: TypeAlias = int
 
 #: distance used for "unreachable" in integer distance tables
 UNREACHABLE = np.iinfo(np.int32).max // 4
+#: at most this many tables of :meth:`Roadmap.dist_round` kept
+ROUND_KEPT = 1024
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +125,8 @@ class Roadmap:
         key = (target, avoid)
         d = self._round.get(key)
         if d is None:
+            if len(self._round) >= ROUND_KEPT:  # the keys come from reports: bounded
+                self._round.clear()
             d = self.without((avoid,)).dist_to(target)
             self._round[key] = d
         return d
