@@ -156,7 +156,7 @@ class PlannerParams:
         True,
         "progress mode: a pushed robot with no free successor pushes on toward the nearest "
         "free vertex its node sees (the fewest robots to move) before by the way-out order, the "
-        "chain leader's goal still last",
+        "chain leader's goal included",
     )
     time_limit_s: float = knob(10.0, "coupled/prioritized baselines", gt=0)
     on_arrival: OnArrival = knob("exit", key="robots.on_arrival")

@@ -339,7 +339,8 @@ class Progress:
     ) -> tuple[int | None, int | None]:
         """A pushed robot's move (``target``) or push on (``follow``): off the pusher's way
         before on it, and there a free successor before a push; the pusher's goal only when
-        nothing else is left (navigate.md "Progress")."""
+        nothing else is left; with no free successor and ``progress_holes``, the push nearest
+        a free vertex first, whatever its place in that order (navigate.md "Progress")."""
         rm = self.roadmap
         v = r.vertex
         assert v is not None
@@ -350,9 +351,10 @@ class Progress:
         avoid = {push.pusher, *failed}
         ways = [u for u in rm.succ[v] if u in below and below[u] < mine and u not in avoid]
         if free is None and ways and self.params.progress_holes:
-            # the fewest robots to move first, the leader's goal still last of all
+            # the fewest robots to move first, before the whole order above (the leader's
+            # goal too: kept last of all, instances were lost; docs/bench.md)
             h = self._holes(v, push.pusher, taken, mine, ways)
-            dg = dg + h * (8 * rm.n) + (dg >= last) * (8 * rm.n * (rm.n + 1))
+            dg = dg + h * (8 * rm.n)
         way = push_target(rm, v, dg, below, mine=mine, closer=False, avoid=avoid)
         off = 2 * rm.n  # the escape cost from which a vertex is on the pusher's way
         if free is not None and way is not None and dg[free] >= off and dg[way] < off:
