@@ -56,6 +56,10 @@ class Custody:
         self.leaves = network.leaves[self.node]
         self.leaf_dists = self.roadmap.dist_table(self.leaves)
         self.border, self.facing = borders(self.roadmap, network, self.node)
+        #: its vertices and its neighbours': where it knows every robot
+        self.seen_vertices = frozenset(
+            {*self.own_vertices, *(u for n in self.neighbours for u in network.vertices[n])}
+        )
 
     def repartition(self, network: SensorNetwork, exposed: Iterable[int] = ()) -> None:
         """Plan on a new partition from the next cycle on (navigate.md "Node failover"): the

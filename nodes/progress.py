@@ -46,7 +46,6 @@ import numpy as np
 import numpy.typing as npt
 
 from netguide.nodes.arbitration import priority
-from netguide.nodes.network import SensorNetwork
 from netguide.nodes.offers import CycleState
 from netguide.nodes.params import PlannerParams
 from netguide.nodes.protocol import Report, Selection
@@ -200,8 +199,7 @@ class Progress:
     roadmap: Roadmap
     params: PlannerParams
     own_vertices: frozenset[int]
-    network: SensorNetwork
-    neighbours: tuple[int, ...]
+    seen_vertices: frozenset[int]
     s: CycleState
     #: robot -> the push on it recorded in the last cycle's check (own robots on own vertices)
     pushes: dict[int, Push]
@@ -378,7 +376,7 @@ class Progress:
         s = self.s
         far = rm.n
         h = np.full(rm.n, far, dtype=np.int64)
-        seen = self._seen_vertices()
+        seen = self.seen_vertices
         frontier = [u for u in seen if u not in taken and u != v]
         for u in frontier:
             h[u] = 0
@@ -398,18 +396,6 @@ class Progress:
                     nxt.append(p)
             frontier = nxt
         return h
-
-    def _seen_vertices(self) -> frozenset[int]:
-        """This node's vertices and its neighbours': where it knows every robot."""
-        net = self.network
-        got: tuple[SensorNetwork, frozenset[int]] | None = getattr(self, "_seen_cache", None)
-        if got is not None and got[0] is net:
-            return got[1]
-        out = frozenset(
-            {*self.own_vertices, *(u for n in self.neighbours for u in net.vertices[n])}
-        )
-        self._seen_cache = (net, out)
-        return out
 
     def _escape(self, r: Report, push: Push) -> Dist:
         """How a pushed robot ranks the ways out: off the pusher's way first (a vertex that

@@ -65,6 +65,13 @@ def check(problem: Problem, res: NavResult) -> None:
     assert chk.ok, chk.describe()
 
 
+def ring(n: int) -> Roadmap:
+    """A ring of ``n`` vertices, ``i`` next to ``i + 1`` (mod ``n``): every vertex a corridor."""
+    return Roadmap.from_edges(
+        [(float(i), 0.0) for i in range(n)], [(i, (i + 1) % n) for i in range(n)], directed=False
+    )
+
+
 def grid(width: int, height: int, blocked: Sequence[tuple[int, int]] = ()) -> Roadmap:
     """A 4-connected grid roadmap; vertex ids row by row over the free cells."""
     free = [(x, y) for y in range(height) for x in range(width) if (x, y) not in set(blocked)]

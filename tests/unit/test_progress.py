@@ -4,13 +4,17 @@ home, and the rule gets robots home where max-plus alone leaves them circling.""
 from __future__ import annotations
 
 import random
-from typing import Any
 
 import pytest
-from helpers_nav import check, config, grid, run
+from helpers_nav import check, config, grid, ring, run
 
+from netguide.launch.navigation.simulate import build_network
+from netguide.nodes.offers import CycleState, Known
+from netguide.nodes.params import PlannerParams
+from netguide.nodes.planner import NodePlanner
+from netguide.nodes.problem import Problem
 from netguide.nodes.progress import closest_free, in_mode, lag, rank
-from netguide.nodes.protocol import Action, Status
+from netguide.nodes.protocol import Action, Report, Status
 from netguide.robots.state import RobotState
 
 
@@ -89,21 +93,10 @@ def test_stepping_aside_takes_the_free_successor_closest_to_the_goal():
     assert closest_free(rm, 4, dg, {1, 5, 7}, closer=False) == 3
 
 
-def _ring_planner(on_arrival: str) -> tuple[Any, Any]:
+def _ring_planner(on_arrival: str) -> tuple[NodePlanner, Report]:
     """One node over a ring of ten; robot 0 on 2 (goal 4) long in progress mode, robot 1 home
     on 3: the push into 3 would send robot 1 along the ring onto robot 0's goal."""
-    from netguide.launch.navigation.simulate import build_network
-    from netguide.nodes.offers import CycleState, Known
-    from netguide.nodes.params import PlannerParams
-    from netguide.nodes.planner import NodePlanner
-    from netguide.nodes.problem import Problem
-    from netguide.nodes.protocol import Report
-    from netguide.nodes.roadmap import Roadmap
-
-    n = 10
-    rm = Roadmap.from_edges(
-        [(float(i), 0.0) for i in range(n)], [(i, (i + 1) % n) for i in range(n)], directed=False
-    )
+    rm = ring(10)
     problem = Problem(roadmap=rm, starts=(2, 3), goals=(4, 3), queue=False, on_arrival="stay")
     cfg = config(sensors={"count": 1}, robots={"count": 2})
     node = NodePlanner(0, rm, build_network(cfg, problem), PlannerParams(on_arrival=on_arrival))
@@ -137,9 +130,6 @@ def test_nobody_goes_round_a_robot_that_leaves_at_its_goal():
 def test_a_robot_going_round_does_not_push_into_the_vertex_it_goes_round():
     """The way round held by a robot ranking above it, it waits: it neither pushes into the
     vertex it goes round nor names it to follow into."""
-    from netguide.nodes.offers import Known
-    from netguide.nodes.protocol import Report
-
     node, mover = _ring_planner("stay")
     high = Report(2, 1, None, 9, 1, away=40, origin=1)
     node.s.known[2] = Known(high, 0)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from helpers_nav import check, config, grid, run
+from helpers_nav import check, config, grid, ring, run
 
 from netguide.launch.bench.navigate import Options
 from netguide.launch.bench.oneshot import one_config
@@ -19,6 +19,20 @@ from netguide.nodes.problem import Problem
 from netguide.nodes.roadmap import Roadmap
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
+
+
+def _solved(rm: Roadmap, starts: tuple[int, ...], goals: tuple[int, ...], *, cycles: int) -> None:
+    """Robots parked on arrival, two nodes: every robot home within ``cycles``, no collision."""
+    problem = Problem(roadmap=rm, starts=starts, goals=goals, queue=False, on_arrival="stay")
+    cfg = config(
+        sensors={"count": 2},
+        robots={"count": len(starts)},
+        limits={"max_cycles": cycles, "stall_cycles": cycles},
+    )
+    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
+    check(problem, res)
+    assert not res.stuck
+    assert res.frames[-1] == dict(enumerate(goals))
 
 
 def test_two_robots_with_neighbouring_goals_do_not_push_each_other_off_in_turn():
@@ -51,19 +65,7 @@ def test_a_push_into_a_dead_end_is_given_up_for_another_way():
         # 3 # #
         4 5 6 7
     """
-    rm = grid(3, 4, blocked=[(0, 1), (2, 1)])
-    problem = Problem(
-        roadmap=rm, starts=(0, 1, 2, 3), goals=(9, 1, 2, 3), queue=False, on_arrival="stay"
-    )
-    cfg = config(
-        sensors={"count": 2},
-        robots={"count": 4},
-        limits={"max_cycles": 80, "stall_cycles": 80},
-    )
-    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
-    check(problem, res)
-    assert not res.stuck
-    assert res.frames[-1] == dict(enumerate(problem.goals))
+    _solved(grid(3, 4, blocked=[(0, 1), (2, 1)]), (0, 1, 2, 3), (9, 1, 2, 3), cycles=80)
 
 
 @pytest.mark.skipif(
@@ -88,17 +90,4 @@ def test_two_robots_on_each_others_goals_in_a_corridor_go_round():
     goals in turn to the cap (robot 0 home on 3, pushed back off it by robot 1 coming round,
     and so on); now the robot whose push would send the other through its own goal goes
     round the ring instead, and both get home."""
-    n = 10
-    rm = Roadmap.from_edges(
-        [(float(i), 0.0) for i in range(n)], [(i, (i + 1) % n) for i in range(n)], directed=False
-    )
-    problem = Problem(roadmap=rm, starts=(2, 3), goals=(3, 2), queue=False, on_arrival="stay")
-    cfg = config(
-        sensors={"count": 2},
-        robots={"count": 2},
-        limits={"max_cycles": 120, "stall_cycles": 120},
-    )
-    res = simulate_navigation(cfg, problem, build_network(cfg, problem), count_bytes=False)
-    check(problem, res)
-    assert not res.stuck
-    assert res.frames[-1] == {0: 3, 1: 2}
+    _solved(ring(10), (2, 3), (3, 2), cycles=120)
